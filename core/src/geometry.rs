@@ -1,0 +1,180 @@
+//! Geometry kernels of `MODEL.md` §1, shared by meshes, moduli and observers.
+//!
+//! Conventions: triangle `(a, b, c)` has the outward normal `(b − a) × (c − a)`; the dihedral
+//! angle θ of a hinge is π for a flat pair, below π on convex edges, above π on concave ones,
+//! θ ∈ [0, 2π).
+
+use crate::Vec3;
+use std::f64::consts::{PI, TAU};
+
+/// Twice the vector area of triangle `abc`: `(b − a) × (c − a)` (outward for an outward
+/// triangle; its length is twice the area).
+#[inline]
+pub fn double_area_vector(a: &Vec3, b: &Vec3, c: &Vec3) -> Vec3 {
+    (b - a).cross(&(c - a))
+}
+
+/// Area S = ½ |(b − a) × (c − a)|.
+#[inline]
+pub fn area(a: &Vec3, b: &Vec3, c: &Vec3) -> f64 {
+    0.5 * double_area_vector(a, b, c).norm()
+}
+
+/// Unit outward normal of triangle `abc` (NaN components for a zero-area triangle).
+#[inline]
+pub fn unit_normal(a: &Vec3, b: &Vec3, c: &Vec3) -> Vec3 {
+    let n = double_area_vector(a, b, c);
+    n / n.norm()
+}
+
+/// Centroid T = (a + b + c) / 3.
+#[inline]
+pub fn centroid(a: &Vec3, b: &Vec3, c: &Vec3) -> Vec3 {
+    (a + b + c) / 3.0
+}
+
+/// Contribution of triangle `abc` to the signed volume: a · (b × c) / 6.
+#[inline]
+pub fn signed_volume_term(a: &Vec3, b: &Vec3, c: &Vec3) -> f64 {
+    a.dot(&b.cross(c)) / 6.0
+}
+
+/// Shape quality Q_T = 2√3 ρ / h_max, with ρ = 2S / perimeter the inradius and h_max the
+/// longest edge: 1 for an equilateral triangle, 0 for a degenerate one.
+pub fn quality(a: &Vec3, b: &Vec3, c: &Vec3) -> f64 {
+    let (l0, l1, l2) = ((b - a).norm(), (c - b).norm(), (a - c).norm());
+    let perimeter = l0 + l1 + l2;
+    let h_max = l0.max(l1).max(l2);
+    if perimeter == 0.0 || h_max == 0.0 {
+        return 0.0;
+    }
+    let inradius = 2.0 * area(a, b, c) / perimeter;
+    2.0 * 3f64.sqrt() * inradius / h_max
+}
+
+/// Wraps an angle difference into (−π, π].
+///
+/// NOTE: bending compares θ with a rest angle θ0 that may sit on the other side of the 0/2π
+/// cut (a concave rest angle near 2π, say); wrapping keeps θ − θ0 the short way round.
+#[inline]
+pub fn wrap_angle(delta: f64) -> f64 {
+    let mut d = delta % TAU; // in (−2π, 2π)
+    if d > PI {
+        d -= TAU;
+    } else if d <= -PI {
+        d += TAU;
+    }
+    d
+}
+
+/// Dihedral angle θ ∈ [0, 2π) of the hinge with edge `a b`, triangle `(a, b, c)` and
+/// triangle `(b, a, d)`, in the ESPResSo convention (π flat, < π convex, > π concave).
+#[inline]
+pub fn dihedral_angle(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> f64 {
+    let n1 = double_area_vector(a, b, c);
+    let n2 = double_area_vector(b, a, d);
+    let e = b - a;
+    // Signed bend ψ of n2 from n1 about the edge; positive when the hinge folds outward
+    // (convex).
+    let sin_term = n1.cross(&n2).dot(&e) / e.norm();
+    let cos_term = n1.dot(&n2);
+    let psi = sin_term.atan2(cos_term);
+    let theta = PI - psi; // in [0, 2π)
+    if theta >= TAU { theta - TAU } else { theta }
+}
+
+/// Gradient of the dihedral angle θ of [`dihedral_angle`] with respect to `a, b, c, d`.
+///
+/// Wings move along their triangle's unit normal, `∇_c θ = n̂₁ |ab| / (2 S₁)`,
+/// `∇_d θ = n̂₂ |ab| / (2 S₂)`; the edge ends take the balancing share by the projection of
+/// each wing on the edge, which makes the four gradients sum to zero and carry no torque.
+#[inline]
+pub fn dihedral_gradient(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> [Vec3; 4] {
+    let e = b - a;
+    let e2 = e.norm_squared();
+    let n1 = double_area_vector(a, b, c); // |n1| = 2 S1
+    let n2 = double_area_vector(b, a, d);
+    // n̂ |e| / (2S) = n |e| / (2S)^2
+    let len = e2.sqrt();
+    let gc = n1 * (len / n1.norm_squared());
+    let gd = n2 * (len / n2.norm_squared());
+    let sc = (c - a).dot(&e) / e2;
+    let sd = (d - a).dot(&e) / e2;
+    let ga = -gc * (1.0 - sc) - gd * (1.0 - sd);
+    let gb = -gc * sc - gd * sd;
+    [ga, gb, gc, gd]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn equilateral_quality_is_one_and_degenerate_is_zero() {
+        let a = Vec3::new(0.0, 0.0, 0.0);
+        let b = Vec3::new(1.0, 0.0, 0.0);
+        let c = Vec3::new(0.5, 3f64.sqrt() / 2.0, 0.0);
+        assert_relative_eq!(quality(&a, &b, &c), 1.0, epsilon = 1e-14);
+        assert_eq!(quality(&a, &b, &Vec3::new(2.0, 0.0, 0.0)), 0.0);
+        assert_eq!(quality(&a, &a, &a), 0.0);
+    }
+
+    #[test]
+    fn flat_hinge_is_pi_and_convexity_sets_the_side() {
+        let a = Vec3::new(0.0, 0.0, 0.0);
+        let b = Vec3::new(1.0, 0.0, 0.0);
+        let c = Vec3::new(0.5, 1.0, 0.0);
+        // (a,b,c) has normal +z; (b,a,d) is the other side of the edge.
+        let d_flat = Vec3::new(0.5, -1.0, 0.0);
+        assert_relative_eq!(dihedral_angle(&a, &b, &c, &d_flat), PI, epsilon = 1e-14);
+        // Fold d down (away from the +z outside): a ridge, convex.
+        let d_convex = Vec3::new(0.5, -1.0, -0.5);
+        assert!(dihedral_angle(&a, &b, &c, &d_convex) < PI);
+        let d_concave = Vec3::new(0.5, -1.0, 0.5);
+        assert!(dihedral_angle(&a, &b, &c, &d_concave) > PI);
+        // A right-angle ridge.
+        let d_right = Vec3::new(0.5, 0.0, -1.0);
+        assert_relative_eq!(
+            dihedral_angle(&a, &b, &c, &d_right),
+            PI / 2.0,
+            epsilon = 1e-14
+        );
+    }
+
+    #[test]
+    fn wrap_angle_stays_in_half_open_interval() {
+        for k in -20..=20 {
+            let x = k as f64 * 0.37;
+            let w = wrap_angle(x);
+            assert!(w > -PI && w <= PI, "{x} -> {w}");
+            assert_relative_eq!(((x - w) / TAU).round() * TAU, x - w, epsilon = 1e-12);
+        }
+        assert_relative_eq!(wrap_angle(1.9 * PI), -0.1 * PI, epsilon = 1e-12);
+        assert_relative_eq!(wrap_angle(-PI), PI, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn dihedral_gradient_matches_finite_differences() {
+        let p = [
+            Vec3::new(0.1, -0.2, 0.05),
+            Vec3::new(1.2, 0.1, -0.1),
+            Vec3::new(0.4, 1.1, 0.3),
+            Vec3::new(0.6, -0.9, -0.4),
+        ];
+        let g = dihedral_gradient(&p[0], &p[1], &p[2], &p[3]);
+        let h = 1e-6;
+        for v in 0..4 {
+            for k in 0..3 {
+                let mut plus = p;
+                let mut minus = p;
+                plus[v][k] += h;
+                minus[v][k] -= h;
+                let fd = (dihedral_angle(&plus[0], &plus[1], &plus[2], &plus[3])
+                    - dihedral_angle(&minus[0], &minus[1], &minus[2], &minus[3]))
+                    / (2.0 * h);
+                assert_relative_eq!(g[v][k], fd, epsilon = 1e-7, max_relative = 1e-6);
+            }
+        }
+    }
+}

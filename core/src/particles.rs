@@ -1,0 +1,93 @@
+//! The particle store: structure of arrays, one entry per membrane node.
+
+use crate::Vec3;
+
+/// All particles of a simulation, stored as structure of arrays so that hot loops stream
+/// through contiguous slices.
+#[derive(Debug, Clone, Default)]
+pub struct Particles {
+    /// Positions (scene length unit).
+    pub positions: Vec<Vec3>,
+    /// Velocities (length / time).
+    pub velocities: Vec<Vec3>,
+    /// Forces accumulated during the current step (mass · length / time²).
+    pub forces: Vec<Vec3>,
+    /// Masses (scene mass unit).
+    pub masses: Vec<f64>,
+    /// Pinned particles never move.
+    pub pinned: Vec<bool>,
+}
+
+/// A read-only view of one particle.
+pub trait Particle {
+    /// Position.
+    fn position(&self) -> Vec3;
+    /// Velocity.
+    fn velocity(&self) -> Vec3;
+    /// Mass.
+    fn mass(&self) -> f64;
+    /// Whether the particle is held in place.
+    fn is_pinned(&self) -> bool;
+}
+
+/// A borrowed view of particle `index` of a [`Particles`] store.
+#[derive(Debug, Clone, Copy)]
+pub struct ParticleRef<'a> {
+    store: &'a Particles,
+    index: usize,
+}
+
+impl Particle for ParticleRef<'_> {
+    fn position(&self) -> Vec3 {
+        self.store.positions[self.index]
+    }
+    fn velocity(&self) -> Vec3 {
+        self.store.velocities[self.index]
+    }
+    fn mass(&self) -> f64 {
+        self.store.masses[self.index]
+    }
+    fn is_pinned(&self) -> bool {
+        self.store.pinned[self.index]
+    }
+}
+
+impl Particles {
+    /// An empty store.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Whether the store holds no particle.
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    /// Appends particles at `positions`, at rest, with the given mass; returns the index range
+    /// they occupy.
+    pub fn extend(&mut self, positions: &[Vec3], mass: f64) -> std::ops::Range<usize> {
+        let start = self.len();
+        self.positions.extend_from_slice(positions);
+        self.velocities
+            .resize(start + positions.len(), Vec3::zeros());
+        self.forces.resize(start + positions.len(), Vec3::zeros());
+        self.masses.resize(start + positions.len(), mass);
+        self.pinned.resize(start + positions.len(), false);
+        start..self.len()
+    }
+
+    /// A view of particle `index`.
+    pub fn get(&self, index: usize) -> ParticleRef<'_> {
+        ParticleRef { store: self, index }
+    }
+
+    /// Sets every force to zero (step 1 of the step).
+    pub fn zero_forces(&mut self) {
+        self.forces.fill(Vec3::zeros());
+    }
+}

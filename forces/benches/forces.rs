@@ -1,0 +1,2 @@
+//! Benchmarks of the elastic moduli (filled in below).
+fn main() {}

@@ -1,0 +1,178 @@
+//! `bending`: dihedral-angle springs on every hinge.
+//!
+//! For the hinge with edge AB and wings C (triangle ABC) and D (triangle BAD), θ is the
+//! dihedral angle in ESPResSo's convention (π flat, < π convex, > π concave, θ ∈ [0, 2π)) and
+//! Δθ = wrap(θ − θ₀) ∈ (−π, π] so concave rest angles (red-cell dimples) are safe:
+//!
+//! ```text
+//! E = ½ k_b Δθ²            (normalize: false, default)
+//! E = ½ k_b Δθ² / θ₀       (normalize: true, the paper's k_b Δθ/θ₀ wing scaling)
+//! F_X = −∂E/∂X = −k_b Δθ (/θ₀) ∇_X θ,  X ∈ {A, B, C, D}
+//! ∇_C θ = n̂₁ |AB| / (2 S₁),  ∇_D θ = n̂₂ |AB| / (2 S₂),  edge ends balance by projection
+//! ```
+//!
+//! The forces are the exact gradient of E: force-free and torque-free (ESPResSo since 2019).
+//! Parameter `kb`: energy per radian² in scene units. Source: `MODEL.md` §2; Jančigová & Cimrák
+//! (2016); ESPResSo's `oif_local_forces`.
+//!
+//! ```
+//! use oif_core::{shapes, Mesh, RestShape, Surface, Vec3, ObjectQuantities, Needs, ForceContext, BuildContext, ModulusSpec};
+//! use oif_forces::bending::Bending;
+//! let (mut p, t) = shapes::tetrahedron();
+//! let (mesh, _) = Mesh::new(&p, &t, Surface::Closed).unwrap();
+//! let rest = RestShape::new(&mesh, &p).unwrap();
+//! let m = Bending { kb: 1.0, normalize: false }
+//!     .build(&BuildContext { object: "tet", mesh: &mesh, rest: &rest }).unwrap();
+//! let v = vec![Vec3::zeros(); 4];
+//! let q = ObjectQuantities::compute(&mesh, &p, Needs::NONE);
+//! let ctx = ForceContext { mesh: &mesh, rest: &rest, positions: &p, velocities: &v, object: &q };
+//! assert_eq!(m.energy(&ctx), 0.0); // at rest
+//! ```
+
+use crate::common::{apply, non_negative};
+use oif_core::geometry::{dihedral_angle, dihedral_gradient, wrap_angle};
+use oif_core::registry::{ModulusFactory, parse_spec};
+use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
+use serde::Deserialize;
+
+/// Parameters of `bending`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bending {
+    /// Bending stiffness k_b (energy / rad²).
+    pub kb: f64,
+    /// Divide by the rest angle θ₀ (the paper's scaling). Default false (ESPResSo).
+    #[serde(default)]
+    pub normalize: bool,
+}
+
+const NAME: &str = "bending";
+
+inventory::submit! {
+    ModulusFactory {
+        name: NAME,
+        summary: "dihedral springs: E = ½ kb (θ−θ0)² [/θ0 with normalize: true], exact gradient; parameters kb, normalize",
+        parse: parse_spec::<Bending>,
+    }
+}
+
+impl ModulusSpec for Bending {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+        let kb = non_negative(NAME, "kb", self.kb)?;
+        let scale: Vec<f64> = if self.normalize {
+            ctx.rest
+                .hinge_angles
+                .iter()
+                .map(|&t0| {
+                    if t0 > 1e-6 {
+                        Ok(kb / t0)
+                    } else {
+                        Err(ModulusError::Parameter {
+                            modulus: NAME,
+                            parameter: "normalize",
+                            value: t0,
+                            expected: "needs every rest angle θ0 > 0 (a hinge is folded flat at rest); hint: use normalize: false",
+                        })
+                    }
+                })
+                .collect::<Result<_, _>>()?
+        } else {
+            Vec::new()
+        };
+        Ok(Box::new(BendingModulus {
+            kb,
+            scale,
+            contrib: vec![Vec3::zeros(); 4 * ctx.mesh.hinges().len()],
+        }))
+    }
+}
+
+/// The built `bending` law of one object.
+#[derive(Debug)]
+pub struct BendingModulus {
+    kb: f64,
+    /// k_b / θ₀ per hinge when normalized; empty otherwise.
+    scale: Vec<f64>,
+    contrib: Vec<Vec3>,
+}
+
+impl BendingModulus {
+    #[inline]
+    fn stiffness(&self, hinge: usize) -> f64 {
+        if self.scale.is_empty() {
+            self.kb
+        } else {
+            self.scale[hinge]
+        }
+    }
+}
+
+impl Modulus for BendingModulus {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn add_forces(
+        &mut self,
+        ctx: &ForceContext<'_>,
+        forces: &mut [Vec3],
+    ) -> Result<(), ModulusError> {
+        let hinges = ctx.mesh.hinges();
+        let theta0 = &ctx.rest.hinge_angles;
+        let x = ctx.positions;
+        let (kb, scale) = (self.kb, &self.scale);
+        let contrib = &mut self.contrib;
+        apply::<4, _>(
+            NAME,
+            "hinge",
+            ctx.mesh.hinge_incidence(),
+            contrib,
+            forces,
+            |i| {
+                let h = hinges[i];
+                let (a, b, c, d) = (&x[h.a], &x[h.b], &x[h.c], &x[h.d]);
+                let delta = wrap_angle(dihedral_angle(a, b, c, d) - theta0[i]);
+                let k = if scale.is_empty() { kb } else { scale[i] };
+                let g = dihedral_gradient(a, b, c, d);
+                let s = -k * delta;
+                [g[0] * s, g[1] * s, g[2] * s, g[3] * s]
+            },
+        )
+    }
+
+    fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
+        let hinges = ctx.mesh.hinges();
+        let x = ctx.positions;
+        parallel::sum(hinges.len(), |i| {
+            let h = hinges[i];
+            let delta = wrap_angle(
+                dihedral_angle(&x[h.a], &x[h.b], &x[h.c], &x[h.d]) - ctx.rest.hinge_angles[i],
+            );
+            0.5 * self.stiffness(i) * delta * delta
+        })
+    }
+
+    fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
+        // A wing displaced by δ along its normal turns the hinge by ≈ δ/h, h the wing's height
+        // over the edge: stiffness ≈ k_b / h², summed over the hinges a node belongs to.
+        let x = &ctx.rest.positions;
+        let inc = ctx.mesh.hinge_incidence();
+        let mut worst: f64 = 0.0;
+        for node in 0..inc.nodes() {
+            let mut k = 0.0;
+            for &slot in inc.of(node) {
+                let i = slot as usize / 4;
+                let h = ctx.mesh.hinges()[i];
+                let e = (x[h.b] - x[h.a]).norm();
+                let s1 = oif_core::geometry::area(&x[h.a], &x[h.b], &x[h.c]);
+                let height = 2.0 * s1 / e;
+                k += self.stiffness(i) / (height * height);
+            }
+            worst = worst.max(k);
+        }
+        worst
+    }
+}

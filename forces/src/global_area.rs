@@ -1,0 +1,213 @@
+//! `global_area_uniform` and `global_area_proportional`: the object's total area S_g held near
+//! its rest value S_g0.
+//!
+//! Per triangle, with S its current area, m_X = T − X, t_X = |m_X|, w_X = m_X / t_X and
+//! ΔS_g = S_g − S_g0:
+//!
+//! ```text
+//! uniform:       F_X = k_ag ΔS_g / S_g0 · w_X
+//! proportional:  F_X = k_ag S ΔS_g / S_g0 · m_X / (t_A² + t_B² + t_C²)   (ESPResSo's weighting)
+//! ```
+//!
+//! Energies are the work along the homothety of the whole object about its node centroid W,
+//! with 1 + τ = √(S_g / S_g0):
+//!
+//! ```text
+//! proportional:  E = k_ag ΔS_g² / (4 S_g0)
+//! uniform:       E = k_ag Q₀ (τ² + τ³/3),  Q₀ = −Σ_triangles Σ_X w_X · (X − W) / (1 + τ)
+//! ```
+//!
+//! (For the uniform law the three unit vectors of a triangle do not cancel, so the work depends
+//! on where each triangle sits relative to W; Q₀ is that lever, ≈ the sum of all t_X0.) The
+//! paper prints the proportional law as k_ag ΔS_g m_X / Σt² per triangle; weighting by the
+//! triangle's own area S makes k_ag independent of the mesh density, as in ESPResSo. The
+//! proportional law is force-free and torque-free. Parameter `kag`: force per length.
+//!
+//! ```
+//! use oif_core::{shapes, Mesh, RestShape, Surface, Vec3, ObjectQuantities, Needs, ForceContext, BuildContext, ModulusSpec};
+//! use oif_forces::global_area::GlobalAreaProportional;
+//! let (p0, t) = shapes::icosphere(1);
+//! let (mesh, _) = Mesh::new(&p0, &t, Surface::Closed).unwrap();
+//! let rest = RestShape::new(&mesh, &p0).unwrap();
+//! let m = GlobalAreaProportional { kag: 1.0 }
+//!     .build(&BuildContext { object: "sphere", mesh: &mesh, rest: &rest }).unwrap();
+//! let p: Vec<Vec3> = p0.iter().map(|x| x * 2.0).collect(); // S_g = 4 S_g0
+//! let v = vec![Vec3::zeros(); p.len()];
+//! let q = ObjectQuantities::compute(&mesh, &p, m.needs());
+//! let ctx = ForceContext { mesh: &mesh, rest: &rest, positions: &p, velocities: &v, object: &q };
+//! // k_ag (3 S_g0)² / (4 S_g0) = 9/4 S_g0
+//! assert!((m.energy(&ctx) - 2.25 * rest.area).abs() < 1e-12 * rest.area);
+//! ```
+
+use crate::common::{apply, corners, non_negative};
+use oif_core::registry::{ModulusFactory, parse_spec};
+use oif_core::{
+    BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, geometry, parallel,
+};
+use serde::Deserialize;
+
+/// Parameters of `global_area_uniform`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GlobalAreaUniform {
+    /// Global area stiffness k_ag (force / length).
+    pub kag: f64,
+}
+
+/// Parameters of `global_area_proportional`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GlobalAreaProportional {
+    /// Global area stiffness k_ag (force / length).
+    pub kag: f64,
+}
+
+const UNIFORM: &str = "global_area_uniform";
+const PROPORTIONAL: &str = "global_area_proportional";
+
+inventory::submit! {
+    ModulusFactory {
+        name: UNIFORM,
+        summary: "global area, uniform allocation: F_X = kag ΔSg/Sg0 · w_X; parameter kag",
+        parse: parse_spec::<GlobalAreaUniform>,
+    }
+}
+
+inventory::submit! {
+    ModulusFactory {
+        name: PROPORTIONAL,
+        summary: "global area, proportional allocation: F_X = kag S ΔSg/Sg0 · m_X/Σt²; force- and torque-free; parameter kag",
+        parse: parse_spec::<GlobalAreaProportional>,
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Allocation {
+    Uniform,
+    Proportional,
+}
+
+impl ModulusSpec for GlobalAreaUniform {
+    fn name(&self) -> &'static str {
+        UNIFORM
+    }
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+        GlobalAreaModulus::boxed(Allocation::Uniform, self.kag, ctx)
+    }
+}
+
+impl ModulusSpec for GlobalAreaProportional {
+    fn name(&self) -> &'static str {
+        PROPORTIONAL
+    }
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+        GlobalAreaModulus::boxed(Allocation::Proportional, self.kag, ctx)
+    }
+}
+
+/// A built global area law of one object.
+#[derive(Debug)]
+pub struct GlobalAreaModulus {
+    allocation: Allocation,
+    kag: f64,
+    contrib: Vec<Vec3>,
+}
+
+impl GlobalAreaModulus {
+    fn boxed(
+        allocation: Allocation,
+        kag: f64,
+        ctx: &BuildContext<'_>,
+    ) -> Result<Box<dyn Modulus>, ModulusError> {
+        let name = match allocation {
+            Allocation::Uniform => UNIFORM,
+            Allocation::Proportional => PROPORTIONAL,
+        };
+        Ok(Box::new(GlobalAreaModulus {
+            allocation,
+            kag: non_negative(name, "kag", kag)?,
+            contrib: vec![Vec3::zeros(); 3 * ctx.mesh.triangles().len()],
+        }))
+    }
+}
+
+impl Modulus for GlobalAreaModulus {
+    fn name(&self) -> &'static str {
+        match self.allocation {
+            Allocation::Uniform => UNIFORM,
+            Allocation::Proportional => PROPORTIONAL,
+        }
+    }
+
+    fn needs(&self) -> Needs {
+        Needs {
+            area: true,
+            ..Needs::NONE
+        }
+    }
+
+    fn add_forces(
+        &mut self,
+        ctx: &ForceContext<'_>,
+        forces: &mut [Vec3],
+    ) -> Result<(), ModulusError> {
+        let tris = ctx.mesh.triangles();
+        let x = ctx.positions;
+        let strain = self.kag * (ctx.object.area() - ctx.rest.area) / ctx.rest.area;
+        let name = self.name();
+        let inc = ctx.mesh.triangle_incidence();
+        match self.allocation {
+            Allocation::Uniform => {
+                apply::<3, _>(name, "triangle", inc, &mut self.contrib, forces, |i| {
+                    let [a, b, c] = corners(&tris[i], x);
+                    let t = (a + b + c) / 3.0;
+                    let unit = |m: Vec3| m * (strain / m.norm());
+                    [unit(t - a), unit(t - b), unit(t - c)]
+                })
+            }
+            Allocation::Proportional => {
+                apply::<3, _>(name, "triangle", inc, &mut self.contrib, forces, |i| {
+                    let [a, b, c] = corners(&tris[i], x);
+                    let s = geometry::area(&a, &b, &c);
+                    let t = (a + b + c) / 3.0;
+                    let (ma, mb, mc) = (t - a, t - b, t - c);
+                    let k =
+                        strain * s / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
+                    [ma * k, mb * k, mc * k]
+                })
+            }
+        }
+    }
+
+    fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
+        let (sg, sg0) = (ctx.object.area(), ctx.rest.area);
+        match self.allocation {
+            Allocation::Proportional => self.kag * (sg - sg0) * (sg - sg0) / (4.0 * sg0),
+            Allocation::Uniform => {
+                let tau = (sg / sg0).sqrt() - 1.0;
+                let x = ctx.positions;
+                // The centroid is needed for the energy only, so it is computed here rather than
+                // declared as a per-step need.
+                let w = parallel::sum_vec3(x.len(), |i| x[i]) / x.len() as f64;
+                let tris = ctx.mesh.triangles();
+                let lever = -parallel::sum(tris.len(), |i| {
+                    let [a, b, c] = corners(&tris[i], x);
+                    let t = (a + b + c) / 3.0;
+                    [a, b, c]
+                        .iter()
+                        .map(|p| (t - p).normalize().dot(&(p - w)))
+                        .sum::<f64>()
+                });
+                let q0 = lever / (1.0 + tau);
+                self.kag * q0 * tau * tau * (1.0 + tau / 3.0)
+            }
+        }
+    }
+
+    fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
+        // dF_X/dx ≈ k_ag · (dS_g/dx) t / S_g0 ~ k_ag · (local area)/S_g0: small per node, but the
+        // mode is global; bound it by k_ag.
+        let _ = ctx;
+        self.kag
+    }
+}

@@ -1,0 +1,211 @@
+//! `local_area_uniform` and `local_area_proportional`: each triangle's area held near its rest
+//! area S₀.
+//!
+//! With S the current area, T the centroid, m_X = T − X, t_X = |m_X|, w_X = m_X / t_X for each
+//! vertex X ∈ {A, B, C}, and τ = √(S/S₀) − 1, φ(τ) = τ + τ²/2 − ln(1 + τ):
+//!
+//! ```text
+//! uniform (Dupin et al. 2007):   F_X = k_al (S − S₀)/√S · w_X
+//!                                E   = k_al (t_A0 + t_B0 + t_C0) √S₀ φ(τ),  t_X0 = t_X/(1 + τ)
+//! proportional (the paper):      F_X = k_al (S − S₀) · m_X / (t_A² + t_B² + t_C²)
+//!                                E   = k_al S₀ φ(τ)
+//! ```
+//!
+//! Neither law is the gradient of an energy; E is the work the force does along the homothety
+//! of the triangle about its centroid from the rest area to the current one (`MODEL.md` §2).
+//! The paper prints k_al S₀ (τ² + τ³/3)/(1 + τ) for the proportional law: that is a
+//! third-order expansion of the same integral; φ is exact.
+//!
+//! The proportional law is force-free and torque-free per triangle (Σ m_X = 0, m_X ∥ X − T),
+//! so a triangle relaxes through similar triangles. The uniform law is neither: its three unit
+//! vectors do not cancel unless the triangle is equilateral, and it drifts an object's
+//! centroid. Strain softening of the proportional law on an equilateral triangle scaled by
+//! (1 + τ): |F_X| = ⅓ k_al (S₀/t₀)(2 + τ)τ/(1 + τ).
+//!
+//! Parameter `kal`: force per length in scene units. Source: Jančigová & Cimrák, Int. J. Numer.
+//! Meth. Biomed. Eng. (2016).
+//!
+//! ```
+//! use oif_core::{shapes, Mesh, RestShape, Surface, Vec3, ObjectQuantities, Needs, ForceContext, BuildContext, ModulusSpec};
+//! use oif_forces::local_area::LocalAreaProportional;
+//! let (p0, t) = shapes::unit_triangle();
+//! let (mesh, _) = Mesh::new(&p0, &t, Surface::Open).unwrap();
+//! let rest = RestShape::new(&mesh, &p0).unwrap();
+//! let mut m = LocalAreaProportional { kal: 1.0 }
+//!     .build(&BuildContext { object: "tri", mesh: &mesh, rest: &rest }).unwrap();
+//! let c = (p0[0] + p0[1] + p0[2]) / 3.0;
+//! let p: Vec<Vec3> = p0.iter().map(|x| c + (x - c) * 2.0).collect(); // τ = 1
+//! let v = vec![Vec3::zeros(); 3];
+//! let q = ObjectQuantities::compute(&mesh, &p, Needs::NONE);
+//! let ctx = ForceContext { mesh: &mesh, rest: &rest, positions: &p, velocities: &v, object: &q };
+//! let mut f = vec![Vec3::zeros(); 3];
+//! m.add_forces(&ctx, &mut f).unwrap();
+//! // ⅓ kal (S0/t0)(2+τ)τ/(1+τ) with S0 = √3/4, t0 = 1/√3: ¾ · 3/2 · ⅓ = 0.375
+//! assert!((f[0].norm() - 0.375).abs() < 1e-12);
+//! ```
+
+use crate::common::{apply, corners, non_negative, phi};
+use oif_core::registry::{ModulusFactory, parse_spec};
+use oif_core::{
+    BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, geometry, parallel,
+};
+use serde::Deserialize;
+
+/// Parameters of `local_area_uniform`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LocalAreaUniform {
+    /// Local area stiffness k_al (force / length).
+    pub kal: f64,
+}
+
+/// Parameters of `local_area_proportional`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LocalAreaProportional {
+    /// Local area stiffness k_al (force / length).
+    pub kal: f64,
+}
+
+const UNIFORM: &str = "local_area_uniform";
+const PROPORTIONAL: &str = "local_area_proportional";
+
+inventory::submit! {
+    ModulusFactory {
+        name: UNIFORM,
+        summary: "local area, Dupin allocation: F_X = kal (S−S0)/√S · w_X; parameter kal",
+        parse: parse_spec::<LocalAreaUniform>,
+    }
+}
+
+inventory::submit! {
+    ModulusFactory {
+        name: PROPORTIONAL,
+        summary: "local area, proportional allocation: F_X = kal (S−S0) m_X / Σt²; force- and torque-free; parameter kal",
+        parse: parse_spec::<LocalAreaProportional>,
+    }
+}
+
+/// Which allocation a local area law uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Allocation {
+    Uniform,
+    Proportional,
+}
+
+impl ModulusSpec for LocalAreaUniform {
+    fn name(&self) -> &'static str {
+        UNIFORM
+    }
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+        LocalAreaModulus::boxed(Allocation::Uniform, self.kal, ctx)
+    }
+}
+
+impl ModulusSpec for LocalAreaProportional {
+    fn name(&self) -> &'static str {
+        PROPORTIONAL
+    }
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+        LocalAreaModulus::boxed(Allocation::Proportional, self.kal, ctx)
+    }
+}
+
+/// A built local area law of one object.
+#[derive(Debug)]
+pub struct LocalAreaModulus {
+    allocation: Allocation,
+    kal: f64,
+    contrib: Vec<Vec3>,
+}
+
+impl LocalAreaModulus {
+    fn boxed(
+        allocation: Allocation,
+        kal: f64,
+        ctx: &BuildContext<'_>,
+    ) -> Result<Box<dyn Modulus>, ModulusError> {
+        let name = match allocation {
+            Allocation::Uniform => UNIFORM,
+            Allocation::Proportional => PROPORTIONAL,
+        };
+        Ok(Box::new(LocalAreaModulus {
+            allocation,
+            kal: non_negative(name, "kal", kal)?,
+            contrib: vec![Vec3::zeros(); 3 * ctx.mesh.triangles().len()],
+        }))
+    }
+}
+
+impl Modulus for LocalAreaModulus {
+    fn name(&self) -> &'static str {
+        match self.allocation {
+            Allocation::Uniform => UNIFORM,
+            Allocation::Proportional => PROPORTIONAL,
+        }
+    }
+
+    fn add_forces(
+        &mut self,
+        ctx: &ForceContext<'_>,
+        forces: &mut [Vec3],
+    ) -> Result<(), ModulusError> {
+        let kal = self.kal;
+        let tris = ctx.mesh.triangles();
+        let s0 = &ctx.rest.triangle_areas;
+        let x = ctx.positions;
+        let name = self.name();
+        let inc = ctx.mesh.triangle_incidence();
+        // NOTE: the allocation is matched once per step, outside the element loop.
+        match self.allocation {
+            Allocation::Uniform => {
+                apply::<3, _>(name, "triangle", inc, &mut self.contrib, forces, |i| {
+                    let [a, b, c] = corners(&tris[i], x);
+                    let s = geometry::area(&a, &b, &c);
+                    let t = (a + b + c) / 3.0;
+                    let k = kal * (s - s0[i]) / s.sqrt();
+                    let unit = |m: Vec3| m * (k / m.norm());
+                    [unit(t - a), unit(t - b), unit(t - c)]
+                })
+            }
+            Allocation::Proportional => {
+                apply::<3, _>(name, "triangle", inc, &mut self.contrib, forces, |i| {
+                    let [a, b, c] = corners(&tris[i], x);
+                    let s = geometry::area(&a, &b, &c);
+                    let t = (a + b + c) / 3.0;
+                    let (ma, mb, mc) = (t - a, t - b, t - c);
+                    let k = kal * (s - s0[i])
+                        / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
+                    [ma * k, mb * k, mc * k]
+                })
+            }
+        }
+    }
+
+    fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
+        let tris = ctx.mesh.triangles();
+        let s0 = &ctx.rest.triangle_areas;
+        parallel::sum(tris.len(), |i| {
+            let [a, b, c] = corners(&tris[i], ctx.positions);
+            let s = geometry::area(&a, &b, &c);
+            let tau = (s / s0[i]).sqrt() - 1.0;
+            match self.allocation {
+                Allocation::Proportional => self.kal * s0[i] * phi(tau),
+                Allocation::Uniform => {
+                    let t = (a + b + c) / 3.0;
+                    let perimeter0 =
+                        ((t - a).norm() + (t - b).norm() + (t - c).norm()) / (1.0 + tau);
+                    self.kal * perimeter0 * s0[i].sqrt() * phi(tau)
+                }
+            }
+        })
+    }
+
+    fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
+        // dF/dx ≈ k_al · 2S/(Σt² · ...) ~ 2 k_al for a well-shaped triangle; a node shares it with
+        // all its triangles.
+        let inc = ctx.mesh.triangle_incidence();
+        let deg = (0..inc.nodes()).map(|i| inc.of(i).len()).max().unwrap_or(0);
+        2.0 * self.kal * deg as f64
+    }
+}

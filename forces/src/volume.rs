@@ -1,0 +1,216 @@
+//! `volume_uniform` and `volume_proportional`: the enclosed volume V held near V₀.
+//!
+//! ```text
+//! uniform (per triangle, n̂ outward):  F_X = −k_v (V − V₀)/V₀ · S n̂ / 3     for X ∈ {A, B, C}
+//!                                      E   = k_v (V − V₀)² / (2 V₀)         (exact gradient)
+//! proportional (per node, m_i = W − x_i, W the node centroid):
+//!                                      F_i = k_v (V − V₀) · m_i / Σ_j |m_j|²
+//!                                      E   = k_v V₀ [((1+τ)³ − 1)/3 − ln(1+τ)],  1+τ = (V/V₀)^⅓
+//!                                          = k_v V₀ (r − 1 − ln r)/3,  r = V/V₀
+//! ```
+//!
+//! The uniform law is −∇E because Σ_{t∋i} S n̂/3 = ∂V/∂x_i on a closed fan; the paper prints it
+//! without the ⅓, ESPResSo has it. The proportional law (the paper's extension) is force-free
+//! and torque-free; its E is the work along the homothety about W. Parameter `kv`: energy per
+//! volume (force / area). Both need a closed mesh.
+//!
+//! ```
+//! use oif_core::{shapes, Mesh, RestShape, Surface, Vec3, ObjectQuantities, ForceContext, BuildContext, ModulusSpec};
+//! use oif_forces::volume::VolumeUniform;
+//! let (p0, t) = shapes::icosphere(2);
+//! let (mesh, _) = Mesh::new(&p0, &t, Surface::Closed).unwrap();
+//! let rest = RestShape::new(&mesh, &p0).unwrap();
+//! let m = VolumeUniform { kv: 2.0 }.build(&BuildContext { object: "s", mesh: &mesh, rest: &rest }).unwrap();
+//! let p: Vec<Vec3> = p0.iter().map(|x| x * 2f64.cbrt()).collect(); // V = 2 V0
+//! let v = vec![Vec3::zeros(); p.len()];
+//! let q = ObjectQuantities::compute(&mesh, &p, m.needs());
+//! let ctx = ForceContext { mesh: &mesh, rest: &rest, positions: &p, velocities: &v, object: &q };
+//! let v0 = rest.volume.unwrap();
+//! assert!((m.energy(&ctx) - v0).abs() < 1e-12 * v0); // k_v V0² / (2 V0) = V0
+//! ```
+
+use crate::common::{apply, corners, non_negative, x_minus_ln1p};
+use oif_core::mesh::Surface;
+use oif_core::registry::{ModulusFactory, parse_spec};
+use oif_core::{
+    BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, geometry, parallel,
+};
+use rayon::prelude::*;
+use serde::Deserialize;
+
+/// Parameters of `volume_uniform`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VolumeUniform {
+    /// Volume stiffness k_v (energy / volume).
+    pub kv: f64,
+}
+
+/// Parameters of `volume_proportional`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VolumeProportional {
+    /// Volume stiffness k_v (energy / volume).
+    pub kv: f64,
+}
+
+const UNIFORM: &str = "volume_uniform";
+const PROPORTIONAL: &str = "volume_proportional";
+
+inventory::submit! {
+    ModulusFactory {
+        name: UNIFORM,
+        summary: "volume, per triangle: F_X = −kv ΔV/V0 · S n̂/3, E = kv ΔV²/(2 V0); parameter kv",
+        parse: parse_spec::<VolumeUniform>,
+    }
+}
+
+inventory::submit! {
+    ModulusFactory {
+        name: PROPORTIONAL,
+        summary: "volume, per node: F_i = kv ΔV m_i/Σ|m_j|² towards the centroid; force- and torque-free; parameter kv",
+        parse: parse_spec::<VolumeProportional>,
+    }
+}
+
+fn closed(name: &'static str, ctx: &BuildContext<'_>) -> Result<f64, ModulusError> {
+    match (ctx.mesh.surface(), ctx.rest.volume) {
+        (Surface::Closed, Some(v0)) => Ok(v0),
+        _ => Err(ModulusError::NeedsClosedMesh {
+            modulus: name,
+            why: "it acts on the enclosed volume",
+        }),
+    }
+}
+
+impl ModulusSpec for VolumeUniform {
+    fn name(&self) -> &'static str {
+        UNIFORM
+    }
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+        let v0 = closed(UNIFORM, ctx)?;
+        Ok(Box::new(VolumeUniformModulus {
+            kv: non_negative(UNIFORM, "kv", self.kv)?,
+            v0,
+            contrib: vec![Vec3::zeros(); 3 * ctx.mesh.triangles().len()],
+        }))
+    }
+}
+
+impl ModulusSpec for VolumeProportional {
+    fn name(&self) -> &'static str {
+        PROPORTIONAL
+    }
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+        let v0 = closed(PROPORTIONAL, ctx)?;
+        Ok(Box::new(VolumeProportionalModulus {
+            kv: non_negative(PROPORTIONAL, "kv", self.kv)?,
+            v0,
+        }))
+    }
+}
+
+/// The built `volume_uniform` law of one object.
+#[derive(Debug)]
+pub struct VolumeUniformModulus {
+    kv: f64,
+    v0: f64,
+    contrib: Vec<Vec3>,
+}
+
+impl Modulus for VolumeUniformModulus {
+    fn name(&self) -> &'static str {
+        UNIFORM
+    }
+    fn needs(&self) -> Needs {
+        Needs {
+            volume: true,
+            ..Needs::NONE
+        }
+    }
+    fn add_forces(
+        &mut self,
+        ctx: &ForceContext<'_>,
+        forces: &mut [Vec3],
+    ) -> Result<(), ModulusError> {
+        let tris = ctx.mesh.triangles();
+        let x = ctx.positions;
+        // S n̂ / 3 = (double-area vector) / 6
+        let k = -self.kv * (ctx.object.volume() - self.v0) / self.v0 / 6.0;
+        apply::<3, _>(
+            UNIFORM,
+            "triangle",
+            ctx.mesh.triangle_incidence(),
+            &mut self.contrib,
+            forces,
+            |i| {
+                let [a, b, c] = corners(&tris[i], x);
+                let f = geometry::double_area_vector(&a, &b, &c) * k;
+                [f, f, f]
+            },
+        )
+    }
+    fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
+        let dv = ctx.object.volume() - self.v0;
+        self.kv * dv * dv / (2.0 * self.v0)
+    }
+    fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
+        // ∂²E/∂x² ≈ k_v |∂V/∂x|² / V0 with |∂V/∂x| ≈ the node's share of area.
+        let share = ctx.rest.area / ctx.mesh.nodes() as f64;
+        self.kv * share * share / self.v0
+    }
+}
+
+/// The built `volume_proportional` law of one object.
+#[derive(Debug)]
+pub struct VolumeProportionalModulus {
+    kv: f64,
+    v0: f64,
+}
+
+impl Modulus for VolumeProportionalModulus {
+    fn name(&self) -> &'static str {
+        PROPORTIONAL
+    }
+    fn needs(&self) -> Needs {
+        Needs {
+            volume: true,
+            centroid: true,
+            ..Needs::NONE
+        }
+    }
+    fn add_forces(
+        &mut self,
+        ctx: &ForceContext<'_>,
+        forces: &mut [Vec3],
+    ) -> Result<(), ModulusError> {
+        let x = ctx.positions;
+        let w = ctx.object.centroid();
+        let spread = parallel::sum(x.len(), |i| (w - x[i]).norm_squared());
+        let k = self.kv * (ctx.object.volume() - self.v0) / spread;
+        if !k.is_finite() {
+            return Err(ModulusError::Degenerate {
+                modulus: PROPORTIONAL,
+                element: "node",
+                index: 0,
+            });
+        }
+        forces
+            .par_chunks_mut(parallel::CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                for (j, f) in chunk.iter_mut().enumerate() {
+                    *f += (w - x[c * parallel::CHUNK + j]) * k;
+                }
+            });
+        Ok(())
+    }
+    fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
+        let r = ctx.object.volume() / self.v0;
+        self.kv * self.v0 * x_minus_ln1p(r - 1.0) / 3.0
+    }
+    fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
+        let share = ctx.rest.area / ctx.mesh.nodes() as f64;
+        self.kv * share * share / self.v0
+    }
+}
