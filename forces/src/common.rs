@@ -84,7 +84,7 @@ mod tests {
     #[test]
     fn x_minus_ln1p_is_continuous_across_the_series_switch() {
         for u in [
-            0.049_999_999,
+            0.049_999_999f64,
             0.05,
             0.050_000_001,
             -0.049_999_999,
@@ -92,7 +92,7 @@ mod tests {
             1e-8,
             -1e-8,
         ] {
-            let exact = u - (u as f64).ln_1p();
+            let exact: f64 = u - u.ln_1p();
             assert_relative_eq!(x_minus_ln1p(u), exact, max_relative = 1e-7);
         }
         // Against the series itself where the direct form loses digits.
