@@ -1,1 +1,119 @@
 //! Shared helpers for oif's cross-crate integration tests (the tests live in `tests/tests/`).
+
+use oif_core::{
+    BuildContext, ForceContext, Mesh, Modulus, ObjectQuantities, RestShape, Surface, Vec3, registry, shapes,
+};
+
+// The crates whose moduli the tests look up by name must be linked.
+use oif_custom_modulus as _;
+use oif_forces as _;
+
+/// A mesh with its rest shape taken at `positions`.
+pub struct Body {
+    /// Topology.
+    pub mesh: Mesh,
+    /// Rest shape.
+    pub rest: RestShape,
+}
+
+impl Body {
+    /// Builds a body from node positions and triangles.
+    pub fn new(positions: &[Vec3], triangles: &[[usize; 3]], surface: Surface) -> Body {
+        let (mesh, _) = Mesh::new(positions, triangles, surface).expect("test mesh is valid");
+        let rest = RestShape::new(&mesh, positions).expect("rest shape");
+        Body { mesh, rest }
+    }
+
+    /// A unit icosphere subdivided `level` times, at rest.
+    pub fn icosphere(level: u32) -> Body {
+        let (p, t) = shapes::icosphere(level);
+        Body::new(&p, &t, Surface::Closed)
+    }
+
+    /// Builds the registered modulus `name` with RON parameters `params`, e.g. `"(kal: 1.0)"`.
+    pub fn modulus(&self, name: &str, params: &str) -> Box<dyn Modulus> {
+        build(name, params, self).unwrap_or_else(|e| panic!("building {name}{params}: {e}"))
+    }
+
+    /// Forces of `m` at `x` with velocities `v`.
+    pub fn forces(&self, m: &mut dyn Modulus, x: &[Vec3], v: &[Vec3]) -> Vec<Vec3> {
+        let q = ObjectQuantities::compute(&self.mesh, x, m.needs());
+        let ctx = ForceContext { mesh: &self.mesh, rest: &self.rest, positions: x, velocities: v, object: &q };
+        let mut f = vec![Vec3::zeros(); x.len()];
+        m.add_forces(&ctx, &mut f).expect("finite forces");
+        f
+    }
+
+    /// Energy of `m` at `x`.
+    pub fn energy(&self, m: &dyn Modulus, x: &[Vec3]) -> f64 {
+        let q = ObjectQuantities::compute(&self.mesh, x, m.needs());
+        let v = vec![Vec3::zeros(); x.len()];
+        let ctx = ForceContext { mesh: &self.mesh, rest: &self.rest, positions: x, velocities: &v, object: &q };
+        m.energy(&ctx)
+    }
+
+    /// Rest positions.
+    pub fn x0(&self) -> Vec<Vec3> {
+        self.rest.positions.clone()
+    }
+}
+
+/// Builds registered modulus `name` from RON `params` through the registry, as a scene would.
+pub fn build(name: &str, params: &str, body: &Body) -> Result<Box<dyn Modulus>, String> {
+    let factory = registry::find(name).map_err(|e| e.to_string())?;
+    let mut de = ron::Deserializer::from_str(params).map_err(|e| e.to_string())?;
+    let spec = (factory.parse)(&mut <dyn erased_serde::Deserializer>::erase(&mut de)).map_err(|e| e.to_string())?;
+    spec.build(&BuildContext { object: "test", mesh: &body.mesh, rest: &body.rest }).map_err(|e| e.to_string())
+}
+
+/// A small deterministic generator (SplitMix64) so tests need no RNG crate.
+pub struct Rng(pub u64);
+
+impl Rng {
+    /// Next value uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A vector with components uniform in [−a, a).
+    pub fn vec(&mut self, a: f64) -> Vec3 {
+        Vec3::new(self.uniform() - 0.5, self.uniform() - 0.5, self.uniform() - 0.5) * (2.0 * a)
+    }
+}
+
+/// `x` with every node displaced by a random vector of components in [−a, a).
+pub fn perturb(x: &[Vec3], a: f64, rng: &mut Rng) -> Vec<Vec3> {
+    x.iter().map(|p| p + rng.vec(a)).collect()
+}
+
+/// Net force Σ F and net torque Σ x × F about the origin.
+pub fn net(x: &[Vec3], f: &[Vec3]) -> (Vec3, Vec3) {
+    let force = f.iter().sum();
+    let torque = x.iter().zip(f).map(|(x, f)| x.cross(f)).sum();
+    (force, torque)
+}
+
+/// Node centroid.
+pub fn centroid(x: &[Vec3]) -> Vec3 {
+    x.iter().sum::<Vec3>() / x.len() as f64
+}
+
+/// Energy-conserving laws, each as (name, RON parameters).
+pub const CONSERVATIVE: [(&str, &str); 3] =
+    [("stretching", "(ks: 1.3, kslin: 0.7)"), ("bending", "(kb: 0.9)"), ("volume_uniform", "(kv: 1.1)")];
+
+/// Every law that must be force-free and torque-free.
+pub const BALANCED: [(&str, &str); 7] = [
+    ("stretching", "(ks: 1.3, kslin: 0.7)"),
+    ("bending", "(kb: 0.9)"),
+    ("local_area_proportional", "(kal: 1.2)"),
+    ("global_area_proportional", "(kag: 0.8)"),
+    ("volume_uniform", "(kv: 1.1)"),
+    ("volume_proportional", "(kv: 1.4)"),
+    ("membrane_viscosity", "(kvisc: 0.6)"),
+];
