@@ -55,16 +55,82 @@ pub fn quality(a: &Vec3, b: &Vec3, c: &Vec3) -> f64 {
 /// Wraps an angle difference into (−π, π].
 ///
 /// NOTE: bending compares θ with a rest angle θ0 that may sit on the other side of the 0/2π
-/// cut (a concave rest angle near 2π, say); wrapping keeps θ − θ0 the short way round.
+/// cut (a concave rest angle near 2π, say); wrapping keeps θ − θ0 the short way round. The
+/// common case, a difference of two angles in [0, 2π), needs no division.
 #[inline]
 pub fn wrap_angle(delta: f64) -> f64 {
-    let mut d = delta % TAU; // in (−2π, 2π)
+    let d = if delta.abs() < TAU {
+        delta
+    } else {
+        delta % TAU
+    };
     if d > PI {
-        d -= TAU;
+        d - TAU
     } else if d <= -PI {
-        d += TAU;
+        d + TAU
+    } else {
+        d
     }
-    d
+}
+
+/// atan(x), Cephes' rational approximation (relative error ≈ 1e-16), inlined.
+///
+/// NOTE: libm's `atan2` was a fifth of the whole membrane step in profiles; this one is a
+/// handful of multiplications and one division.
+#[inline]
+fn atan(x: f64) -> f64 {
+    const P: [f64; 5] = [
+        -8.750_608_600_031_904e-1,
+        -1.615_753_718_733_365e1,
+        -7.500_855_792_314_705e1,
+        -1.228_866_684_490_136_2e2,
+        -6.485_021_904_942_025e1,
+    ];
+    const Q: [f64; 5] = [
+        2.485_846_490_142_306_3e1,
+        1.650_270_098_316_988_6e2,
+        4.328_810_604_912_903e2,
+        4.853_903_996_359_137e2,
+        1.945_506_571_482_614e2,
+    ];
+    const T3P8: f64 = 2.414_213_562_373_095; // tan(3π/8)
+    const MOREBITS: f64 = 6.123_233_995_736_766e-17;
+    let negative = x < 0.0;
+    let x = x.abs();
+    let (base, x, extra) = if x > T3P8 {
+        (PI / 2.0, -1.0 / x, MOREBITS)
+    } else if x <= 0.66 {
+        (0.0, x, 0.0)
+    } else {
+        (PI / 4.0, (x - 1.0) / (x + 1.0), 0.5 * MOREBITS)
+    };
+    let z = x * x;
+    let p = (((P[0] * z + P[1]) * z + P[2]) * z + P[3]) * z + P[4];
+    let q = ((((z + Q[0]) * z + Q[1]) * z + Q[2]) * z + Q[3]) * z + Q[4];
+    let r = base + (x * (z * p / q) + x + extra);
+    if negative { -r } else { r }
+}
+
+/// atan2(y, x) ∈ (−π, π], built on [`atan`]; agrees with `f64::atan2` to a few ulp.
+#[inline]
+pub fn fast_atan2(y: f64, x: f64) -> f64 {
+    if x > 0.0 {
+        atan(y / x)
+    } else if x < 0.0 {
+        if y >= 0.0 {
+            atan(y / x) + PI
+        } else {
+            atan(y / x) - PI
+        }
+    } else if y > 0.0 {
+        PI / 2.0
+    } else if y < 0.0 {
+        -PI / 2.0
+    } else if x.is_nan() || y.is_nan() {
+        f64::NAN
+    } else {
+        0.0
+    }
 }
 
 /// Dihedral angle θ ∈ [0, 2π) of the hinge with edge `a b`, triangle `(a, b, c)` and
@@ -74,12 +140,16 @@ pub fn dihedral_angle(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> f64 {
     let n1 = double_area_vector(a, b, c);
     let n2 = double_area_vector(b, a, d);
     let e = b - a;
+    angle_from_normals(&n1, &n2, &e, e.norm())
+}
+
+#[inline]
+fn angle_from_normals(n1: &Vec3, n2: &Vec3, e: &Vec3, len: f64) -> f64 {
     // Signed bend ψ of n2 from n1 about the edge; positive when the hinge folds outward
     // (convex).
-    let sin_term = n1.cross(&n2).dot(&e) / e.norm();
-    let cos_term = n1.dot(&n2);
-    let psi = sin_term.atan2(cos_term);
-    let theta = PI - psi; // in [0, 2π)
+    let sin_term = n1.cross(n2).dot(e) / len;
+    let cos_term = n1.dot(n2);
+    let theta = PI - fast_atan2(sin_term, cos_term); // in [0, 2π]
     if theta >= TAU { theta - TAU } else { theta }
 }
 
@@ -90,19 +160,27 @@ pub fn dihedral_angle(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> f64 {
 /// each wing on the edge, which makes the four gradients sum to zero and carry no torque.
 #[inline]
 pub fn dihedral_gradient(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> [Vec3; 4] {
+    dihedral_angle_and_gradient(a, b, c, d).1
+}
+
+/// [`dihedral_angle`] and [`dihedral_gradient`] together, sharing the normals.
+#[inline]
+pub fn dihedral_angle_and_gradient(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> (f64, [Vec3; 4]) {
     let e = b - a;
     let e2 = e.norm_squared();
+    let len = e2.sqrt();
     let n1 = double_area_vector(a, b, c); // |n1| = 2 S1
     let n2 = double_area_vector(b, a, d);
-    // n̂ |e| / (2S) = n |e| / (2S)^2
-    let len = e2.sqrt();
+    let theta = angle_from_normals(&n1, &n2, &e, len);
+    // n̂ |e| / (2S) = n |e| / (2S)²
     let gc = n1 * (len / n1.norm_squared());
     let gd = n2 * (len / n2.norm_squared());
-    let sc = (c - a).dot(&e) / e2;
-    let sd = (d - a).dot(&e) / e2;
+    let inv_e2 = 1.0 / e2;
+    let sc = (c - a).dot(&e) * inv_e2;
+    let sd = (d - a).dot(&e) * inv_e2;
     let ga = -gc * (1.0 - sc) - gd * (1.0 - sd);
     let gb = -gc * sc - gd * sd;
-    [ga, gb, gc, gd]
+    (theta, [ga, gb, gc, gd])
 }
 
 #[cfg(test)]
@@ -152,6 +230,55 @@ mod tests {
         }
         assert_relative_eq!(wrap_angle(1.9 * PI), -0.1 * PI, epsilon = 1e-12);
         assert_relative_eq!(wrap_angle(-PI), PI, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn fast_atan2_agrees_with_libm() {
+        let mut worst: f64 = 0.0;
+        let mut seed = 1u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..200_000 {
+            let (y, x) = (
+                next() * 10f64.powf(3.0 * next()),
+                next() * 10f64.powf(3.0 * next()),
+            );
+            let (fast, libm) = (fast_atan2(y, x), y.atan2(x));
+            worst = worst.max((fast - libm).abs() / libm.abs().max(1e-300));
+        }
+        assert!(worst < 1e-15, "worst relative error {worst:e}");
+        for (y, x) in [
+            (0.0, 1.0),
+            (1.0, 0.0),
+            (-1.0, 0.0),
+            (0.0, -1.0),
+            (1e-300, -1.0),
+            (-1e-300, -1.0),
+            (1.0, 1.0),
+        ] {
+            assert!(
+                (fast_atan2(y, x) - f64::atan2(y, x)).abs() <= 4.0 * f64::EPSILON,
+                "atan2({y}, {x})"
+            );
+        }
+        assert!(fast_atan2(f64::NAN, 1.0).is_nan());
+    }
+
+    #[test]
+    fn fused_angle_and_gradient_agree_with_the_separate_ones() {
+        let p = [
+            Vec3::new(0.1, -0.2, 0.05),
+            Vec3::new(1.2, 0.1, -0.1),
+            Vec3::new(0.4, 1.1, 0.3),
+            Vec3::new(0.6, -0.9, -0.4),
+        ];
+        let (theta, g) = dihedral_angle_and_gradient(&p[0], &p[1], &p[2], &p[3]);
+        assert_eq!(theta, dihedral_angle(&p[0], &p[1], &p[2], &p[3]));
+        assert_eq!(g, dihedral_gradient(&p[0], &p[1], &p[2], &p[3]));
     }
 
     #[test]

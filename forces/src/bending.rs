@@ -30,7 +30,7 @@
 //! ```
 
 use crate::common::{apply, non_negative};
-use oif_core::geometry::{dihedral_angle, dihedral_gradient, wrap_angle};
+use oif_core::geometry::{dihedral_angle, dihedral_angle_and_gradient, wrap_angle};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
 use serde::Deserialize;
@@ -134,9 +134,9 @@ impl Modulus for BendingModulus {
             |i| {
                 let h = hinges[i];
                 let (a, b, c, d) = (&x[h.a], &x[h.b], &x[h.c], &x[h.d]);
-                let delta = wrap_angle(dihedral_angle(a, b, c, d) - theta0[i]);
+                let (theta, g) = dihedral_angle_and_gradient(a, b, c, d);
+                let delta = wrap_angle(theta - theta0[i]);
                 let k = if scale.is_empty() { kb } else { scale[i] };
-                let g = dihedral_gradient(a, b, c, d);
                 let s = -k * delta;
                 [g[0] * s, g[1] * s, g[2] * s, g[3] * s]
             },

@@ -17,6 +17,7 @@
 
 mod common;
 
+pub mod bench;
 pub mod bending;
 pub mod global_area;
 pub mod local_area;

@@ -1,7 +1,8 @@
 //! Shared helpers for oif's cross-crate integration tests (the tests live in `tests/tests/`).
 
 use oif_core::{
-    BuildContext, ForceContext, Mesh, Modulus, ObjectQuantities, RestShape, Surface, Vec3, registry, shapes,
+    BuildContext, ForceContext, Mesh, Modulus, ObjectQuantities, RestShape, Surface, Vec3,
+    registry, shapes,
 };
 
 // The crates whose moduli the tests look up by name must be linked.
@@ -38,7 +39,13 @@ impl Body {
     /// Forces of `m` at `x` with velocities `v`.
     pub fn forces(&self, m: &mut dyn Modulus, x: &[Vec3], v: &[Vec3]) -> Vec<Vec3> {
         let q = ObjectQuantities::compute(&self.mesh, x, m.needs());
-        let ctx = ForceContext { mesh: &self.mesh, rest: &self.rest, positions: x, velocities: v, object: &q };
+        let ctx = ForceContext {
+            mesh: &self.mesh,
+            rest: &self.rest,
+            positions: x,
+            velocities: v,
+            object: &q,
+        };
         let mut f = vec![Vec3::zeros(); x.len()];
         m.add_forces(&ctx, &mut f).expect("finite forces");
         f
@@ -48,7 +55,13 @@ impl Body {
     pub fn energy(&self, m: &dyn Modulus, x: &[Vec3]) -> f64 {
         let q = ObjectQuantities::compute(&self.mesh, x, m.needs());
         let v = vec![Vec3::zeros(); x.len()];
-        let ctx = ForceContext { mesh: &self.mesh, rest: &self.rest, positions: x, velocities: &v, object: &q };
+        let ctx = ForceContext {
+            mesh: &self.mesh,
+            rest: &self.rest,
+            positions: x,
+            velocities: &v,
+            object: &q,
+        };
         m.energy(&ctx)
     }
 
@@ -62,8 +75,14 @@ impl Body {
 pub fn build(name: &str, params: &str, body: &Body) -> Result<Box<dyn Modulus>, String> {
     let factory = registry::find(name).map_err(|e| e.to_string())?;
     let mut de = ron::Deserializer::from_str(params).map_err(|e| e.to_string())?;
-    let spec = (factory.parse)(&mut <dyn erased_serde::Deserializer>::erase(&mut de)).map_err(|e| e.to_string())?;
-    spec.build(&BuildContext { object: "test", mesh: &body.mesh, rest: &body.rest }).map_err(|e| e.to_string())
+    let spec = (factory.parse)(&mut <dyn erased_serde::Deserializer>::erase(&mut de))
+        .map_err(|e| e.to_string())?;
+    spec.build(&BuildContext {
+        object: "test",
+        mesh: &body.mesh,
+        rest: &body.rest,
+    })
+    .map_err(|e| e.to_string())
 }
 
 /// A small deterministic generator (SplitMix64) so tests need no RNG crate.
@@ -82,7 +101,11 @@ impl Rng {
 
     /// A vector with components uniform in [−a, a).
     pub fn vec(&mut self, a: f64) -> Vec3 {
-        Vec3::new(self.uniform() - 0.5, self.uniform() - 0.5, self.uniform() - 0.5) * (2.0 * a)
+        Vec3::new(
+            self.uniform() - 0.5,
+            self.uniform() - 0.5,
+            self.uniform() - 0.5,
+        ) * (2.0 * a)
     }
 }
 
@@ -104,8 +127,11 @@ pub fn centroid(x: &[Vec3]) -> Vec3 {
 }
 
 /// Energy-conserving laws, each as (name, RON parameters).
-pub const CONSERVATIVE: [(&str, &str); 3] =
-    [("stretching", "(ks: 1.3, kslin: 0.7)"), ("bending", "(kb: 0.9)"), ("volume_uniform", "(kv: 1.1)")];
+pub const CONSERVATIVE: [(&str, &str); 3] = [
+    ("stretching", "(ks: 1.3, kslin: 0.7)"),
+    ("bending", "(kb: 0.9)"),
+    ("volume_uniform", "(kv: 1.1)"),
+];
 
 /// Every law that must be force-free and torque-free.
 pub const BALANCED: [(&str, &str); 7] = [

@@ -17,7 +17,11 @@ fn strain_softening_matches_the_closed_form() {
         let f = body.forces(m.as_mut(), &x, &[Vec3::zeros(); 3]);
         let closed = 1.3 / 3.0 * (s0 / t0) * (2.0 + tau) * tau / (1.0 + tau);
         for (k, fk) in f.iter().enumerate() {
-            assert!((fk.norm() - closed).abs() <= 1e-12 * closed.max(1e-300), "τ = {tau}, vertex {k}: {} vs {closed}", fk.norm());
+            assert!(
+                (fk.norm() - closed).abs() <= 1e-12 * closed.max(1e-300),
+                "τ = {tau}, vertex {k}: {} vs {closed}",
+                fk.norm()
+            );
             // Pointing at the centroid: the stretched triangle is pulled back.
             assert!(fk.dot(&(c - x[k])) >= 0.0);
         }
@@ -70,14 +74,20 @@ fn a_scaled_triangle_relaxes_through_similar_triangles() {
             }
             assert!(worst < 1e-10, "Q_T drifted by {worst:e}");
             let s = geometry::area(&x[0], &x[1], &x[2]);
-            assert!((s - body.rest.triangle_areas[0]).abs() < 1e-9, "relaxed to the rest area");
+            assert!(
+                (s - body.rest.triangle_areas[0]).abs() < 1e-9,
+                "relaxed to the rest area"
+            );
         }
         // The uniform law does not keep the shape of a generic triangle.
         let c = centroid(&rest);
         let mut x: Vec<Vec3> = rest.iter().map(|p| c + (p - c) * 1.6).collect();
         relax(&body, "local_area_uniform", &mut x, 0.05, 1e-10, 200_000);
         let q = geometry::quality(&x[0], &x[1], &x[2]);
-        assert!((q - q_rest).abs() > 1e-4, "uniform law kept Q_T: {q} vs {q_rest}");
+        assert!(
+            (q - q_rest).abs() > 1e-4,
+            "uniform law kept Q_T: {q} vs {q_rest}"
+        );
     }
 }
 
@@ -90,12 +100,25 @@ fn tetrahedron_centroid_moves_under_uniform_and_stays_under_proportional() {
     let w0 = centroid(&start);
 
     let mut x = start.clone();
-    relax(&body, "local_area_proportional", &mut x, 0.02, 1e-9, 400_000);
+    relax(
+        &body,
+        "local_area_proportional",
+        &mut x,
+        0.02,
+        1e-9,
+        400_000,
+    );
     let drift = (centroid(&x) - w0).norm();
-    assert!(drift < 1e-12, "proportional law moved the centroid by {drift:e}");
+    assert!(
+        drift < 1e-12,
+        "proportional law moved the centroid by {drift:e}"
+    );
 
     let mut x = start.clone();
     relax(&body, "local_area_uniform", &mut x, 0.02, 1e-9, 400_000);
     let drift = (centroid(&x) - w0).norm();
-    assert!(drift > 1e-3, "uniform law should move the centroid, moved {drift:e}");
+    assert!(
+        drift > 1e-3,
+        "uniform law should move the centroid, moved {drift:e}"
+    );
 }

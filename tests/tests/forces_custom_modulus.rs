@@ -22,8 +22,13 @@ fn tether_is_registered_and_pulls_nodes_home() {
             let (mut plus, mut minus) = (x.clone(), x.clone());
             plus[i][k] += h;
             minus[i][k] -= h;
-            let fd = -(body.energy(m.as_ref(), &plus) - body.energy(m.as_ref(), &minus)) / (2.0 * h);
-            assert!((fd - f[i][k]).abs() < 1e-8, "node {i}, axis {k}: {fd} vs {}", f[i][k]);
+            let fd =
+                -(body.energy(m.as_ref(), &plus) - body.energy(m.as_ref(), &minus)) / (2.0 * h);
+            assert!(
+                (fd - f[i][k]).abs() < 1e-8,
+                "node {i}, axis {k}: {fd} vs {}",
+                f[i][k]
+            );
         }
     }
 }

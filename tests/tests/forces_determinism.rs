@@ -17,13 +17,19 @@ const ALL: [(&str, &str); 9] = [
 ];
 
 fn all_forces(body: &Body, x: &[Vec3], v: &[Vec3], threads: usize) -> Vec<(Vec<[u64; 3]>, u64)> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         ALL.iter()
             .map(|(name, params)| {
                 let mut m = body.modulus(name, params);
                 let f = body.forces(m.as_mut(), x, v);
-                let bits = f.iter().map(|f| [f.x.to_bits(), f.y.to_bits(), f.z.to_bits()]).collect();
+                let bits = f
+                    .iter()
+                    .map(|f| [f.x.to_bits(), f.y.to_bits(), f.z.to_bits()])
+                    .collect();
                 (bits, body.energy(m.as_ref(), x).to_bits())
             })
             .collect()
@@ -42,6 +48,10 @@ fn thread_count_determinism_on_a_10242_node_sphere() {
     for ((name, _), (a, b)) in ALL.iter().zip(one.iter().zip(&two)) {
         assert!(a.0 == b.0, "{name}: forces differ between 1 and 2 threads");
         assert_eq!(a.1, b.1, "{name}: energies differ between 1 and 2 threads");
-        assert!(a.0.iter().any(|f| f.iter().any(|&c| f64::from_bits(c) != 0.0)), "{name}: all forces zero");
+        assert!(
+            a.0.iter()
+                .any(|f| f.iter().any(|&c| f64::from_bits(c) != 0.0)),
+            "{name}: all forces zero"
+        );
     }
 }

@@ -64,9 +64,17 @@ fn uniform_area_laws_push_the_deformed_tetrahedron() {
         let (force, _) = net(&x, &f);
         let sum: f64 = f.iter().map(|f| f.norm()).sum();
         if balanced {
-            assert!(force.norm() <= 1e-12 * sum, "{name}: |ΣF| = {:e}", force.norm());
+            assert!(
+                force.norm() <= 1e-12 * sum,
+                "{name}: |ΣF| = {:e}",
+                force.norm()
+            );
         } else {
-            assert!(force.norm() > 1e-2 * sum, "{name}: expected a net force, |ΣF| = {:e} of Σ|F| = {sum:e}", force.norm());
+            assert!(
+                force.norm() > 1e-2 * sum,
+                "{name}: expected a net force, |ΣF| = {:e} of Σ|F| = {sum:e}",
+                force.norm()
+            );
         }
     }
 }

@@ -33,7 +33,9 @@ fn registered_names_are_the_expected_list() {
 #[test]
 fn an_unknown_name_lists_the_known_ones() {
     let err = registry::find("local_area").unwrap_err();
-    let RegistryError::Unknown { name, known } = &err else { panic!("wrong error {err:?}") };
+    let RegistryError::Unknown { name, known } = &err else {
+        panic!("wrong error {err:?}")
+    };
     assert_eq!(name, "local_area");
     assert_eq!(known, &registry::names());
     let msg = err.to_string();
@@ -50,8 +52,15 @@ fn parameters_are_typed_and_strict() {
     let missing = build("stretching", "(kslin: 1.0)", &body).unwrap_err();
     assert!(missing.contains("ks"), "{missing}");
     let negative = build("volume_uniform", "(kv: -1.0)", &body).unwrap_err();
-    assert!(negative.contains("kv") && negative.contains("≥ 0"), "{negative}");
-    let open = Body::new(&oif_core::shapes::unit_triangle().0, &[[0, 1, 2]], oif_core::Surface::Open);
+    assert!(
+        negative.contains("kv") && negative.contains("≥ 0"),
+        "{negative}"
+    );
+    let open = Body::new(
+        &oif_core::shapes::unit_triangle().0,
+        &[[0, 1, 2]],
+        oif_core::Surface::Open,
+    );
     let needs_closed = build("volume_proportional", "(kv: 1.0)", &open).unwrap_err();
     assert!(needs_closed.contains("closed"), "{needs_closed}");
 }

@@ -33,7 +33,7 @@
 //! assert_eq!(m.energy(&ctx), 0.25);
 //! ```
 
-use oif_core::registry::{parse_spec, ModulusFactory};
+use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3};
 use serde::Deserialize;
 
@@ -85,16 +85,29 @@ impl Modulus for TetherModulus {
         NAME
     }
 
-    fn add_forces(&mut self, ctx: &ForceContext<'_>, forces: &mut [Vec3]) -> Result<(), ModulusError> {
+    fn add_forces(
+        &mut self,
+        ctx: &ForceContext<'_>,
+        forces: &mut [Vec3],
+    ) -> Result<(), ModulusError> {
         // Per node, so each force is written once: no gather, trivially deterministic.
-        for ((f, x), x0) in forces.iter_mut().zip(ctx.positions).zip(&ctx.rest.positions) {
+        for ((f, x), x0) in forces
+            .iter_mut()
+            .zip(ctx.positions)
+            .zip(&ctx.rest.positions)
+        {
             *f -= (x - x0) * self.k;
         }
         Ok(())
     }
 
     fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
-        let sum: f64 = ctx.positions.iter().zip(&ctx.rest.positions).map(|(x, x0)| (x - x0).norm_squared()).sum();
+        let sum: f64 = ctx
+            .positions
+            .iter()
+            .zip(&ctx.rest.positions)
+            .map(|(x, x0)| (x - x0).norm_squared())
+            .sum();
         0.5 * self.k * sum
     }
 
