@@ -1,0 +1,112 @@
+//! The D3Q19 velocity set.
+//!
+//! Nineteen lattice velocities $c_q$ with weights $w_0 = 1/3$ (rest), $w_q = 1/18$ for the six
+//! axis neighbours and $w_q = 1/36$ for the twelve face diagonals; speed of sound
+//! $c_s^2 = 1/3$ (lattice units: one node spacing per time step).
+//!
+//! Directions are numbered so that the opposite of $q \ge 1$ is its partner in the pair
+//! $(2k-1, 2k)$: `OPP[q] = q + 1` for odd $q$, `q - 1` for even $q \ge 2$. The collision kernels
+//! rely on this pairing.
+//!
+//! ```
+//! use oif_integrators::lb::lattice::{C, W, OPP, Q};
+//! let wsum: f64 = W.iter().sum();
+//! assert!((wsum - 1.0).abs() < 1e-15);
+//! // second moment is isotropic: sum_q w_q c_qx^2 = c_s^2 = 1/3
+//! let cxx: f64 = (0..Q).map(|q| W[q] * (C[q][0] * C[q][0]) as f64).sum();
+//! assert!((cxx - 1.0 / 3.0).abs() < 1e-15);
+//! assert_eq!(OPP[7], 8);
+//! ```
+
+/// Number of velocities.
+pub const Q: usize = 19;
+
+/// Lattice velocities $c_q$.
+pub const C: [[i32; 3]; Q] = [
+    [0, 0, 0],
+    [1, 0, 0],
+    [-1, 0, 0],
+    [0, 1, 0],
+    [0, -1, 0],
+    [0, 0, 1],
+    [0, 0, -1],
+    [1, 1, 0],
+    [-1, -1, 0],
+    [1, -1, 0],
+    [-1, 1, 0],
+    [1, 0, 1],
+    [-1, 0, -1],
+    [1, 0, -1],
+    [-1, 0, 1],
+    [0, 1, 1],
+    [0, -1, -1],
+    [0, 1, -1],
+    [0, -1, 1],
+];
+
+const W0: f64 = 1.0 / 3.0;
+const W1: f64 = 1.0 / 18.0;
+const W2: f64 = 1.0 / 36.0;
+
+/// Weights $w_q$.
+pub const W: [f64; Q] = [
+    W0, W1, W1, W1, W1, W1, W1, W2, W2, W2, W2, W2, W2, W2, W2, W2, W2, W2, W2,
+];
+
+/// Index of the opposite velocity, $c_{\bar q} = -c_q$.
+pub const OPP: [usize; Q] = [
+    0, 2, 1, 4, 3, 6, 5, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15, 18, 17,
+];
+
+/// Squared lattice speed of sound $c_s^2$.
+pub const CS2: f64 = 1.0 / 3.0;
+
+/// Second-order equilibrium
+/// $f^{eq}_q = w_q \rho \left(1 + 3\,c_q\cdot u + \tfrac92 (c_q\cdot u)^2 - \tfrac32 u^2\right)$
+/// (lattice units).
+pub fn equilibrium(rho: f64, u: [f64; 3]) -> [f64; Q] {
+    let uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+    let mut f = [0.0; Q];
+    for q in 0..Q {
+        let cu = C[q][0] as f64 * u[0] + C[q][1] as f64 * u[1] + C[q][2] as f64 * u[2];
+        f[q] = W[q] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * uu);
+    }
+    f
+}
+
+/// Density $\rho = \sum_q f_q$ and momentum $j = \sum_q f_q c_q$ (lattice units).
+pub fn moments(f: &[f64; Q]) -> (f64, [f64; 3]) {
+    let mut rho = 0.0;
+    let mut j = [0.0; 3];
+    for q in 0..Q {
+        rho += f[q];
+        for (a, ja) in j.iter_mut().enumerate() {
+            *ja += f[q] * C[q][a] as f64;
+        }
+    }
+    (rho, j)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn opposites_are_negated_velocities() {
+        for q in 0..Q {
+            for a in 0..3 {
+                assert_eq!(C[OPP[q]][a], -C[q][a]);
+            }
+        }
+    }
+
+    #[test]
+    fn equilibrium_has_the_prescribed_moments() {
+        let u = [0.03, -0.02, 0.01];
+        let (rho, j) = moments(&equilibrium(1.3, u));
+        assert!((rho - 1.3).abs() < 1e-14);
+        for a in 0..3 {
+            assert!((j[a] - 1.3 * u[a]).abs() < 1e-15);
+        }
+    }
+}

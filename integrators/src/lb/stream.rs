@@ -1,0 +1,521 @@
+//! Fused stream–collide in the AA pattern (Bailey et al., ICPP 2009): one population array,
+//! updated in place, with no write-allocate traffic.
+//!
+//! Slot $q$ of node $x$ is `pops[q * n + x]` (structure of arrays, x fastest). Two kinds of
+//! step alternate:
+//!
+//! - **even** step: node $x$ reads $f_q$ from its own slot $q$, collides, and writes the
+//!   post-collision $f^*_q$ into its own slot $\bar q$;
+//! - **odd** step: node $x$ reads $f_q(x) = f^*_q(x - c_q)$ from slot $\bar q$ of node
+//!   $x - c_q$ (where the even step left it), collides, and writes $f^*_q$ into slot $q$ of
+//!   node $x + c_q$, which is where the next even step reads it.
+//!
+//! After an odd step the array is in the natural layout again. Every memory location is read and
+//! written by exactly one node per step (location $(q, y)$ belongs to node $y$ in an even step
+//! and to node $y - c_q$ in an odd one), which makes the in-place update race free in parallel
+//! and the result independent of the thread count. Boundary nodes are never collided; their
+//! slots are scratch space through which the bounce-back pass
+//! ([`boundary`](super::boundary)) returns populations to their fluid node.
+//!
+//! Units: lattice. Traffic: each fluid node update reads and writes its 19 populations once,
+//! $2\cdot19\cdot$ `size_of::<T>()` bytes.
+
+// NOTE: this is the one module of the crate that uses `unsafe`: threads write disjoint
+// populations of one shared array, which the borrow checker cannot express for the odd step
+// (node x writes into the rows of its neighbours). The argument is at `Shared`.
+#![allow(unsafe_code)]
+
+use rayon::prelude::*;
+
+use super::lattice::{C, OPP, Q};
+use super::mrt::MrtOperator;
+use super::real::Real;
+use super::trt::{self, TrtRates};
+
+/// Grid dimensions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Dims {
+    pub nx: usize,
+    pub ny: usize,
+    pub nz: usize,
+}
+
+impl Dims {
+    pub(crate) fn n(&self) -> usize {
+        self.nx * self.ny * self.nz
+    }
+
+    /// Linear index of node (i, j, k).
+    #[inline]
+    pub(crate) fn index(&self, i: usize, j: usize, k: usize) -> usize {
+        i + self.nx * (j + self.ny * k)
+    }
+
+    /// (i, j, k) of a linear index.
+    #[inline]
+    pub(crate) fn coords(&self, idx: usize) -> [usize; 3] {
+        [
+            idx % self.nx,
+            (idx / self.nx) % self.ny,
+            idx / (self.nx * self.ny),
+        ]
+    }
+
+    /// The index of the neighbour of `idx` along `c`, periodically wrapped.
+    #[inline]
+    pub(crate) fn neighbour(&self, idx: usize, c: [i32; 3]) -> usize {
+        let [i, j, k] = self.coords(idx);
+        let w = |v: usize, d: i32, n: usize| (v as i64 + d as i64).rem_euclid(n as i64) as usize;
+        self.index(
+            w(i, c[0], self.nx),
+            w(j, c[1], self.ny),
+            w(k, c[2], self.nz),
+        )
+    }
+}
+
+/// A contiguous run of fluid nodes `x0..x1` in the x-row `row = j + ny * k`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Run {
+    pub row: usize,
+    pub x0: usize,
+    pub x1: usize,
+}
+
+/// Which collision the kernel applies.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Op<'a> {
+    Trt(TrtRates),
+    Mrt(&'a MrtOperator),
+}
+
+/// The force density (lattice units) on every fluid node: `body` plus, in the rows flagged in
+/// `rows`, the per-node `field`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ForceInput<'a> {
+    pub body: [f64; 3],
+    pub field: Option<(&'a [[f64; 3]], &'a [bool])>,
+}
+
+impl ForceInput<'_> {
+    fn forced(&self) -> bool {
+        self.body != [0.0; 3] || self.field.is_some()
+    }
+}
+
+/// A raw view of the population array shared by the worker threads.
+///
+/// SAFETY: a `Shared` is created from a `&mut [T]` that stays mutably borrowed for the whole
+/// parallel step, so no other code touches the array meanwhile. Within the step every location
+/// is accessed by a single node (see the module documentation: the AA pattern maps
+/// (node, direction) one-to-one onto locations, for reads and for writes, also across the
+/// periodic wrap), each node is processed by exactly one task (the runs are disjoint), and a
+/// node reads all of its populations before writing any. Hence no two threads access one
+/// location with at least one of them writing, and there is no data race. Every index is
+/// bounds-checked (a real `assert!`, once per block and direction) before the raw access.
+#[derive(Clone, Copy)]
+struct Shared<T> {
+    ptr: *mut T,
+    len: usize,
+}
+
+// SAFETY: see the type's documentation; `T: Real` is plain data.
+unsafe impl<T: Real> Send for Shared<T> {}
+// SAFETY: as above.
+unsafe impl<T: Real> Sync for Shared<T> {}
+
+impl<T: Real> Shared<T> {
+    fn new(s: &mut [T]) -> Self {
+        Self {
+            ptr: s.as_mut_ptr(),
+            len: s.len(),
+        }
+    }
+
+    /// Loads `B` consecutive populations starting at `start`, widened to f64.
+    #[inline(always)]
+    fn load<const B: usize>(self, start: usize) -> [f64; B] {
+        assert!(start + B <= self.len, "population index out of range");
+        // SAFETY: in bounds by the assert; race freedom by the type's argument.
+        std::array::from_fn(|l| unsafe { self.ptr.add(start + l).read() }.to_f64())
+    }
+
+    /// `load` without the bounds check, for blocks inside a range checked by `check_range`.
+    #[inline(always)]
+    fn load_checked_before<const B: usize>(self, start: usize) -> [f64; B] {
+        debug_assert!(start + B <= self.len);
+        // SAFETY: the caller checked `start + B <= len` for the whole run (`check_range`);
+        // race freedom by the type's argument. `[T; B]` has the layout of B consecutive `T`s.
+        let raw: [T; B] = unsafe { self.ptr.add(start).cast::<[T; B]>().read_unaligned() };
+        // NOTE: an explicit loop; `array::map` is not inlined and costs a call and a copy.
+        let mut out = [0.0f64; B];
+        for l in 0..B {
+            out[l] = raw[l].to_f64();
+        }
+        out
+    }
+
+    /// `store` without the bounds check, for blocks inside a range checked by `check_range`.
+    #[inline(always)]
+    fn store_checked_before<const B: usize>(self, start: usize, v: &[f64; B]) {
+        debug_assert!(start + B <= self.len);
+        let mut raw = [T::default(); B];
+        for l in 0..B {
+            raw[l] = T::from_f64(v[l]);
+        }
+        // SAFETY: as in `load_checked_before`.
+        unsafe { self.ptr.add(start).cast::<[T; B]>().write_unaligned(raw) };
+    }
+
+    /// Asserts that `base + x` is in bounds for every `x` in `x0..x1`.
+    #[inline(always)]
+    fn check_range(self, base: usize, x0: usize, x1: usize) {
+        assert!(
+            x0 <= x1 && base + x1 <= self.len,
+            "population index out of range"
+        );
+    }
+
+    /// Stores `B` consecutive populations starting at `start`, rounded to `T`.
+    #[inline(always)]
+    fn store<const B: usize>(self, start: usize, v: &[f64; B]) {
+        assert!(start + B <= self.len, "population index out of range");
+        for (l, x) in v.iter().enumerate() {
+            // SAFETY: in bounds by the assert; race freedom by the type's argument.
+            unsafe { self.ptr.add(start + l).write(T::from_f64(*x)) };
+        }
+    }
+}
+
+#[inline(always)]
+fn wrap(v: isize, n: usize) -> usize {
+    let n = n as isize;
+    (if v < 0 {
+        v + n
+    } else if v >= n {
+        v - n
+    } else {
+        v
+    }) as usize
+}
+
+/// Per-run precomputed row bases for reading and writing each direction; `rdi`/`wri` already
+/// include the x-shift $\mp c_{qx}$ valid away from the row ends.
+struct RowBases {
+    rd: [usize; Q],
+    wr: [usize; Q],
+    rdi: [usize; Q],
+    wri: [usize; Q],
+}
+
+impl RowBases {
+    fn new<const ODD: bool>(d: &Dims, row: usize) -> Self {
+        let n = d.n();
+        let mut rd = [0; Q];
+        let mut wr = [0; Q];
+        let y = (row % d.ny) as isize;
+        let z = (row / d.ny) as isize;
+        for q in 0..Q {
+            if ODD {
+                let cy = C[q][1] as isize;
+                let cz = C[q][2] as isize;
+                let rrow = wrap(y - cy, d.ny) + d.ny * wrap(z - cz, d.nz);
+                let wrow = wrap(y + cy, d.ny) + d.ny * wrap(z + cz, d.nz);
+                rd[q] = OPP[q] * n + rrow * d.nx;
+                wr[q] = q * n + wrow * d.nx;
+            } else {
+                rd[q] = q * n + row * d.nx;
+                wr[q] = OPP[q] * n + row * d.nx;
+            }
+        }
+        let mut rdi = rd;
+        let mut wri = wr;
+        if ODD {
+            for q in 0..Q {
+                // only used for 1 <= x <= nx - 2, where x - c and x + c stay in the row
+                rdi[q] = (rd[q] as isize - C[q][0] as isize) as usize;
+                wri[q] = (wr[q] as isize + C[q][0] as isize) as usize;
+            }
+        }
+        Self { rd, wr, rdi, wri }
+    }
+}
+
+/// A node whose density was not positive and finite: (lane or x, density).
+type Bad = Option<(usize, f64)>;
+
+/// Streams and collides `B` consecutive nodes starting at `x` of one row; returns the first
+/// lane whose density was not positive and finite.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn block<T: Real, const B: usize, const ODD: bool, const FORCED: bool, const FAST: bool>(
+    p: Shared<T>,
+    nx: usize,
+    bases: &RowBases,
+    x: usize,
+    field_row: Option<&[[f64; 3]]>,
+    body: [f64; 3],
+    op: &Op<'_>,
+) -> Bad {
+    // NOTE: arrays are built with `from_fn`, not zero-filled and overwritten: the fill would
+    // be a memset call per block.
+    let mut f: [[f64; B]; Q] = std::array::from_fn(|q| {
+        if FAST {
+            p.load_checked_before::<B>(bases.rdi[q] + x)
+        } else if ODD {
+            p.load::<B>(bases.rd[q] + wrap(x as isize - C[q][0] as isize, nx))
+        } else {
+            p.load::<B>(bases.rd[q] + x)
+        }
+    });
+    let force: [[f64; B]; 3] = std::array::from_fn(|a| {
+        std::array::from_fn(|l| match field_row {
+            Some(row) if FORCED => body[a] + row[x + l][a],
+            _ => body[a],
+        })
+    });
+    let mut rho = [1.0f64; B];
+    let good = match op {
+        Op::Trt(rates) => trt::collide::<B, FORCED>(&mut f, &force, *rates, &mut rho),
+        Op::Mrt(mrt) => {
+            for l in 0..B {
+                let mut node = [0.0; Q];
+                for q in 0..Q {
+                    node[q] = f[q][l];
+                }
+                rho[l] = mrt.collide(&mut node, [force[0][l], force[1][l], force[2][l]]);
+                for q in 0..Q {
+                    f[q][l] = node[q];
+                }
+            }
+            rho.iter()
+                .filter(|r| **r > 0.0 && **r < f64::INFINITY)
+                .count()
+        }
+    };
+    for q in 0..Q {
+        if FAST {
+            p.store_checked_before::<B>(bases.wri[q] + x, &f[q]);
+        } else if ODD {
+            p.store::<B>(bases.wr[q] + wrap(x as isize + C[q][0] as isize, nx), &f[q]);
+        } else {
+            p.store::<B>(bases.wr[q] + x, &f[q]);
+        }
+    }
+    if good == B {
+        None
+    } else {
+        rho.iter()
+            .position(|r| !(*r > 0.0 && *r < f64::INFINITY))
+            .map(|l| (l, rho[l]))
+    }
+}
+
+/// Processes one run; returns the first node (x, density) whose density was not positive and
+/// finite.
+#[inline(always)]
+fn run_one<T: Real, const ODD: bool, const FORCED: bool>(
+    p: Shared<T>,
+    d: &Dims,
+    run: Run,
+    op: &Op<'_>,
+    force: &ForceInput<'_>,
+) -> Bad {
+    let nx = d.nx;
+    let bases = RowBases::new::<ODD>(d, run.row);
+    let field_row = match force.field {
+        Some((data, rows)) if rows[run.row] => Some(&data[run.row * nx..(run.row + 1) * nx]),
+        _ => None,
+    };
+    let mut bad: Bad = None;
+    let mut note = |x: usize, b: Bad| {
+        if bad.is_none() {
+            bad = b.map(|(l, rho)| (x + l, rho));
+        }
+    };
+    // the part of the run whose neighbours along x need no periodic wrap
+    let (xs, xe) = if ODD {
+        (
+            run.x0.max(1),
+            run.x1.min(nx.saturating_sub(1)).max(run.x0.max(1)),
+        )
+    } else {
+        (run.x0, run.x1)
+    };
+    // bounds of every block in xs..xe, checked once for the run
+    for q in 0..Q {
+        p.check_range(bases.rdi[q], xs, xe);
+        p.check_range(bases.wri[q], xs, xe);
+    }
+    let mut x = run.x0;
+    while x < xs {
+        note(
+            x,
+            block::<T, 1, ODD, FORCED, false>(p, nx, &bases, x, field_row, force.body, op),
+        );
+        x += 1;
+    }
+    while x + 32 <= xe {
+        note(
+            x,
+            block::<T, 32, ODD, FORCED, true>(p, nx, &bases, x, field_row, force.body, op),
+        );
+        x += 32;
+    }
+    if x + 16 <= xe {
+        note(
+            x,
+            block::<T, 16, ODD, FORCED, true>(p, nx, &bases, x, field_row, force.body, op),
+        );
+        x += 16;
+    }
+    if x + 8 <= xe {
+        note(
+            x,
+            block::<T, 8, ODD, FORCED, true>(p, nx, &bases, x, field_row, force.body, op),
+        );
+        x += 8;
+    }
+    if x + 4 <= xe {
+        note(
+            x,
+            block::<T, 4, ODD, FORCED, true>(p, nx, &bases, x, field_row, force.body, op),
+        );
+        x += 4;
+    }
+    while x < xe {
+        note(
+            x,
+            block::<T, 1, ODD, FORCED, true>(p, nx, &bases, x, field_row, force.body, op),
+        );
+        x += 1;
+    }
+    while x < run.x1 {
+        note(
+            x,
+            block::<T, 1, ODD, FORCED, false>(p, nx, &bases, x, field_row, force.body, op),
+        );
+        x += 1;
+    }
+    bad
+}
+
+/// `run_one` compiled for AVX2 (the same IEEE operations, wider registers; no FMA contraction,
+/// so the bits equal those of the baseline path).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_one_avx2<T: Real, const ODD: bool, const FORCED: bool>(
+    p: Shared<T>,
+    d: &Dims,
+    run: Run,
+    op: &Op<'_>,
+    force: &ForceInput<'_>,
+) -> Bad {
+    run_one::<T, ODD, FORCED>(p, d, run, op, force)
+}
+
+/// Which SIMD paths the CPU offers (AVX2, AVX-512F), detected once. `OIF_LB_NO_AVX512` in the
+/// environment disables the AVX-512 path (for comparisons).
+#[cfg(target_arch = "x86_64")]
+static SIMD: std::sync::OnceLock<(bool, bool)> = std::sync::OnceLock::new();
+
+/// `run_one` compiled for AVX-512 (as for AVX2: same operations, same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+fn run_one_avx512<T: Real, const ODD: bool, const FORCED: bool>(
+    p: Shared<T>,
+    d: &Dims,
+    run: Run,
+    op: &Op<'_>,
+    force: &ForceInput<'_>,
+) -> Bad {
+    run_one::<T, ODD, FORCED>(p, d, run, op, force)
+}
+
+fn dispatch<T: Real, const ODD: bool, const FORCED: bool>(
+    p: Shared<T>,
+    d: &Dims,
+    runs: &[Run],
+    op: &Op<'_>,
+    force: &ForceInput<'_>,
+) -> Option<Failure> {
+    #[cfg(target_arch = "x86_64")]
+    let (avx2, avx512) = *SIMD.get_or_init(|| {
+        (
+            std::arch::is_x86_feature_detected!("avx2"),
+            std::arch::is_x86_feature_detected!("avx512f")
+                && std::env::var_os("OIF_LB_NO_AVX512").is_none(),
+        )
+    });
+    runs.par_iter()
+        .enumerate()
+        .with_min_len(8)
+        .filter_map(|(i, run)| {
+            #[cfg(target_arch = "x86_64")]
+            let bad = if avx512 {
+                // SAFETY: the CPU supports AVX-512F (checked above).
+                unsafe { run_one_avx512::<T, ODD, FORCED>(p, d, *run, op, force) }
+            } else if avx2 {
+                // SAFETY: the CPU supports AVX2 (checked above).
+                unsafe { run_one_avx2::<T, ODD, FORCED>(p, d, *run, op, force) }
+            } else {
+                run_one::<T, ODD, FORCED>(p, d, *run, op, force)
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            let bad = run_one::<T, ODD, FORCED>(p, d, *run, op, force);
+            bad.map(|(x, rho)| Failure {
+                run: i,
+                node: run.row * d.nx + x,
+                rho,
+            })
+        })
+        .reduce_with(|a, b| if a.run <= b.run { a } else { b })
+}
+
+/// The first node (in memory order) whose density was not positive and finite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Failure {
+    /// Index of the run.
+    pub run: usize,
+    /// Linear node index.
+    pub node: usize,
+    /// Its density before the collision (lattice units).
+    pub rho: f64,
+}
+
+/// One fused stream–collide over all fluid runs, on the current rayon pool. `odd` selects the
+/// kind of AA step. Returns the first node whose density was non-positive or not finite.
+pub(crate) fn stream_collide<T: Real>(
+    pops: &mut [T],
+    d: &Dims,
+    runs: &[Run],
+    odd: bool,
+    op: &Op<'_>,
+    force: &ForceInput<'_>,
+) -> Option<Failure> {
+    assert_eq!(
+        pops.len(),
+        Q * d.n(),
+        "population array does not match the grid"
+    );
+    let p = Shared::new(pops);
+    match (odd, force.forced()) {
+        (false, false) => dispatch::<T, false, false>(p, d, runs, op, force),
+        (false, true) => dispatch::<T, false, true>(p, d, runs, op, force),
+        (true, false) => dispatch::<T, true, false>(p, d, runs, op, force),
+        (true, true) => dispatch::<T, true, true>(p, d, runs, op, force),
+    }
+}
+
+/// Where population $f_q$ of node `idx` is stored between steps: after an even number of
+/// steps in slot $q$ of the node itself, after an odd number in slot $\bar q$ of node
+/// $x - c_q$.
+#[inline]
+pub(crate) fn location(d: &Dims, idx: usize, q: usize, odd: bool) -> usize {
+    if odd {
+        let c = C[q];
+        OPP[q] * d.n() + d.neighbour(idx, [-c[0], -c[1], -c[2]])
+    } else {
+        q * d.n() + idx
+    }
+}
