@@ -2,3 +2,14 @@
 //!
 //! Particle integrators, the lattice-Boltzmann fluid and the fluid couplings. Depends on
 //! `oif-core` only, never on `oif-forces`.
+
+pub mod integrator;
+pub mod langevin;
+pub mod lb;
+pub mod overdamped;
+pub mod verlet;
+
+pub use integrator::Integrator;
+pub use langevin::Langevin;
+pub use overdamped::Overdamped;
+pub use verlet::Verlet;

@@ -2,3 +2,29 @@
 //!
 //! Scenes in RON, mesh sources, observers, outputs and the `oif` command. The only crate that
 //! does I/O.
+//!
+//! Data flows one way: a [`SceneSource`](scene::SceneSource) is parsed into the RON schema
+//! ([`spec`]), validated by [`build`] into a [`Scene`](build::Scene) that owns a
+//! [`Simulation`](simulation::Simulation) and its [`Plan`](plan::Plan), and [`runner::run`]
+//! steps it while the observers of [`output`] write the output contract.
+
+pub mod build;
+pub mod error;
+pub mod meshes;
+pub mod moduli;
+pub mod output;
+pub mod plan;
+pub mod plot;
+pub mod runner;
+pub mod scene;
+pub mod simulation;
+pub mod spec;
+pub mod studies;
+
+pub use build::{LoadOptions, Scene, load};
+pub use error::{RunError, SceneError, Unstable};
+pub use scene::SceneSource;
+
+// NOTE: the moduli register through `inventory`; linking oif-forces here keeps them in every
+// binary and test that uses this crate.
+use oif_forces as _;

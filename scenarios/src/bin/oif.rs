@@ -1,0 +1,317 @@
+//! The `oif` command: run, check and plan scenes, list what is registered and built in, run
+//! the paper's studies, and benchmark the force kernels.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use oif_scenarios::build::{LoadOptions, Scene};
+use oif_scenarios::error::{RunError, SceneError};
+use oif_scenarios::{SceneSource, plan, runner, scene, studies};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use tracing_subscriber::prelude::*;
+
+// NOTE: moduli register through `inventory`; without this the linker drops them.
+use oif_forces as _;
+
+/// Elastic cell membranes (spring networks): scenes, studies and benchmarks.
+#[derive(Debug, Parser)]
+#[command(name = "oif", version, about)]
+struct Cli {
+    /// Write a Chrome trace (chrome://tracing, Perfetto) of every effect span to FILE.
+    #[arg(long, global = true, value_name = "FILE")]
+    trace_chrome: Option<PathBuf>,
+    /// Folder that `@meshes/` in scenes resolves against (default: $OIF_MESHES, else
+    /// ../shared/reference/meshes beside the repository).
+    #[arg(long, global = true, value_name = "DIR")]
+    meshes: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run a scene (a .ron path or a built-in name; none: the built-in default).
+    Run {
+        /// Scene file or built-in name.
+        scene: Option<String>,
+        /// Output folder (default: out/NAME).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
+    /// Validate a scene; print its plan, units and the estimated stable time step.
+    Check {
+        /// Scene file or built-in name.
+        scene: String,
+    },
+    /// Print the effects one step of a scene runs, in order.
+    Plan {
+        /// Scene file or built-in name.
+        scene: String,
+    },
+    /// List registered moduli or built-in scenes.
+    List {
+        /// What to list.
+        what: ListWhat,
+    },
+    /// Run a family of scenes and write its table and figure.
+    Study {
+        /// Study name (see `oif list studies`).
+        name: String,
+        /// Output folder.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
+    /// Benchmarks.
+    Bench {
+        /// What to benchmark.
+        what: BenchWhat,
+        /// Mesh, as `icosphere:LEVEL`.
+        #[arg(long, default_value = "icosphere:5")]
+        mesh: String,
+        /// Rayon threads.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Steps to time.
+        #[arg(long, default_value_t = 100)]
+        steps: usize,
+    },
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum ListWhat {
+    /// Registered moduli.
+    Moduli,
+    /// Built-in scenes.
+    Scenes,
+    /// Studies.
+    Studies,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum BenchWhat {
+    /// All moduli on one mesh.
+    Forces,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let _guard = init_tracing(cli.trace_chrome.as_deref());
+    let opts = LoadOptions {
+        mesh_dir: cli
+            .meshes
+            .clone()
+            .unwrap_or_else(oif_scenarios::meshes::Paths::default_mesh_dir),
+    };
+    match execute(cli.command, &opts) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}
+
+fn init_tracing(chrome: Option<&std::path::Path>) -> Option<tracing_chrome::FlushGuard> {
+    let fmt = tracing_subscriber::fmt::layer()
+        .with_writer(std::io::stderr)
+        .with_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        );
+    match chrome {
+        Some(path) => {
+            let (layer, guard) = tracing_chrome::ChromeLayerBuilder::new()
+                .file(path)
+                .include_args(true)
+                .build();
+            tracing_subscriber::registry()
+                .with(fmt)
+                .with(layer.with_filter(tracing_subscriber::filter::LevelFilter::DEBUG))
+                .init();
+            Some(guard)
+        }
+        None => {
+            tracing_subscriber::registry().with(fmt).init();
+            None
+        }
+    }
+}
+
+fn load(name: &str, opts: &LoadOptions) -> Result<Scene, SceneError> {
+    let src = SceneSource::find(name)?;
+    let scene = oif_scenarios::load(&src, opts)?;
+    for n in &scene.notices {
+        eprintln!("notice: {n}");
+    }
+    Ok(scene)
+}
+
+fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
+    match command {
+        Command::Run { scene, out } => {
+            let name = scene.unwrap_or_else(|| "default".to_owned());
+            let mut scene = load(&name, opts)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
+            warn_unstable_dt(&scene);
+            let bar = indicatif::ProgressBar::with_draw_target(
+                Some(scene.stop.max_steps),
+                indicatif::ProgressDrawTarget::stderr(),
+            );
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{spinner} {msg} [{bar:40}] step {pos}/{len} ({elapsed}, ETA {eta})",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar.set_message(scene.name.clone());
+            let result = runner::run(&mut scene, Some(&out), &mut |s, _| {
+                if s.is_multiple_of(64) {
+                    bar.set_position(s);
+                }
+            });
+            bar.finish_and_clear();
+            let o = result?;
+            println!(
+                "{}: {} steps, t = {}, {}, {:.2} s wall; outputs in {}",
+                scene.name,
+                o.steps,
+                o.time,
+                if scene.stop.is_convergence() {
+                    if o.converged {
+                        "converged"
+                    } else {
+                        "not converged (step cap reached)"
+                    }
+                } else {
+                    "done"
+                },
+                o.wall_seconds,
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Check { scene } => {
+            let scene = load(&scene, opts)?;
+            println!("scene `{}` ({}) is valid", scene.name, scene.file);
+            if !scene.description.is_empty() {
+                println!("  {}", scene.description);
+            }
+            let u = &scene.units;
+            println!(
+                "units: length {}, time {}, mass {} (membrane-only scene: no conversion to lattice units)",
+                u.length, u.time, u.mass
+            );
+            print_plan(&scene);
+            for o in &scene.sim.objects {
+                println!(
+                    "object `{}`: {} nodes, {} triangles, node stiffness ≈ {:.4e}, mass {}",
+                    o.name,
+                    o.mesh.nodes(),
+                    o.mesh.triangles().len(),
+                    o.node_stiffness(),
+                    o.mass
+                );
+            }
+            let stable = scene.sim.stable_dt();
+            println!(
+                "time step: dt = {}, estimated stable dt ≈ {:.4e} ({})",
+                scene.sim.dt,
+                stable,
+                scene.sim.integrator.name()
+            );
+            warn_unstable_dt(&scene);
+            Ok(())
+        }
+        Command::Plan { scene } => {
+            let scene = load(&scene, opts)?;
+            print_plan(&scene);
+            Ok(())
+        }
+        Command::List { what } => {
+            match what {
+                ListWhat::Moduli => {
+                    for f in oif_core::registry::all() {
+                        println!("{:<26} {}", f.name, f.summary);
+                    }
+                }
+                ListWhat::Scenes => {
+                    for n in scene::builtin_names() {
+                        println!("{n}");
+                    }
+                }
+                ListWhat::Studies => {
+                    for (n, what) in studies::STUDIES {
+                        println!("{n:<28} {what}");
+                    }
+                }
+            }
+            Ok(())
+        }
+        Command::Study { name, out } => {
+            let report = studies::run(&name, &out, opts)?;
+            println!("{report}");
+            Ok(())
+        }
+        Command::Bench {
+            what: BenchWhat::Forces,
+            mesh,
+            threads,
+            steps,
+        } => {
+            let level = mesh
+                .strip_prefix("icosphere:")
+                .and_then(|l| l.parse::<u32>().ok())
+                .ok_or_else(|| {
+                    RunError::Usage(format!(
+                        "--mesh {mesh}: expected icosphere:LEVEL, e.g. icosphere:5"
+                    ))
+                })?;
+            match oif_forces::bench::ns_per_vertex(level, threads, steps) {
+                Ok(ns) => {
+                    println!(
+                        "icosphere:{level}, {threads} thread(s), all moduli: {ns:.1} ns per vertex per step"
+                    );
+                    Ok(())
+                }
+                Err(e) => Err(RunError::Bench(e)),
+            }
+        }
+    }
+}
+
+fn print_plan(scene: &Scene) {
+    println!("plan (each step, in order):");
+    println!("  zero forces");
+    for e in &scene.sim.plan().effects {
+        match &e.kind {
+            plan::EffectKind::Quantities { needs, .. } => {
+                println!(
+                    "  {:<40} reductions: {}",
+                    e.name,
+                    plan::describe_needs(*needs)
+                )
+            }
+            plan::EffectKind::Modulus { .. } => println!("  {:<40} forces", e.name),
+            plan::EffectKind::Integrate => println!("  {:<40} move particles", e.name),
+        }
+    }
+    let s = &scene.stop;
+    match (s.max_force, s.max_velocity) {
+        (None, None) => println!("stop: after {} steps", s.max_steps),
+        (f, v) => println!(
+            "stop: converged when{}{} (at most {} steps)",
+            f.map_or(String::new(), |t| format!(" max|F| < {t:e}")),
+            v.map_or(String::new(), |t| format!(" max|v| < {t:e}")),
+            s.max_steps
+        ),
+    }
+}
+
+fn warn_unstable_dt(scene: &Scene) {
+    let stable = scene.sim.stable_dt();
+    if scene.sim.dt > stable {
+        eprintln!(
+            "warning: dt = {} is above the estimated stable time step {:.4e}; hint: lower dt if the run blows up",
+            scene.sim.dt, stable
+        );
+    }
+}

@@ -1,0 +1,450 @@
+//! Mesh sources (`MODEL.md` §7): the generators, the file readers (ESPResSo `nodes.dat` +
+//! `triangles.dat`, OFF, OBJ), placement and the deformations applied after the rest shape.
+
+use crate::error::SceneError;
+use crate::spec::{About, DeformSpec, MeshSpec, PlaceSpec};
+use oif_core::{Surface, Vec3, shapes};
+use std::path::{Path, PathBuf};
+
+/// Node positions, triangles, and whether the surface is closed.
+#[derive(Debug, Clone)]
+pub struct RawMesh {
+    /// Node positions.
+    pub positions: Vec<Vec3>,
+    /// Triangles (0-based).
+    pub triangles: Vec<[usize; 3]>,
+    /// Closed or open.
+    pub surface: Surface,
+}
+
+/// Where relative paths of a scene resolve.
+#[derive(Debug, Clone)]
+pub struct Paths {
+    /// Folder of the scene file (built-in scenes: the current folder).
+    pub scene_dir: PathBuf,
+    /// The reference mesh folder that `@meshes/` names.
+    pub mesh_dir: PathBuf,
+}
+
+impl Paths {
+    /// The default reference mesh folder: `OIF_MESHES`, else `../shared/reference/meshes`
+    /// relative to the repository root.
+    pub fn default_mesh_dir() -> PathBuf {
+        match std::env::var_os("OIF_MESHES") {
+            Some(dir) => PathBuf::from(dir),
+            None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/reference/meshes"),
+        }
+    }
+
+    /// Resolves a path written in a scene.
+    pub fn resolve(&self, p: &str) -> PathBuf {
+        match p.strip_prefix("@meshes/") {
+            Some(rest) => self.mesh_dir.join(rest),
+            None => self.scene_dir.join(p),
+        }
+    }
+}
+
+/// Evans–Fung coefficients (`MODEL.md` §7).
+const EVANS_FUNG: [f64; 3] = [0.207161, 2.002558, -1.122762];
+
+/// Generates or reads the mesh of `spec`.
+pub fn load(spec: &MeshSpec, paths: &Paths) -> Result<RawMesh, SceneError> {
+    let closed = |(positions, triangles): shapes::Shape| RawMesh {
+        positions,
+        triangles,
+        surface: Surface::Closed,
+    };
+    Ok(match spec {
+        MeshSpec::Triangle { a, b, c } => RawMesh {
+            positions: vec![v(a), v(b), v(c)],
+            triangles: vec![[0, 1, 2]],
+            surface: Surface::Open,
+        },
+        MeshSpec::Tetrahedron => closed(shapes::tetrahedron()),
+        MeshSpec::Icosphere { level, radius } => {
+            let (p, t) = shapes::icosphere(*level);
+            closed((p.into_iter().map(|x| x * *radius).collect(), t))
+        }
+        MeshSpec::Ellipsoid { level, axes } => {
+            let (p, t) = shapes::icosphere(*level);
+            let s = v(axes);
+            closed((p.into_iter().map(|x| x.component_mul(&s)).collect(), t))
+        }
+        MeshSpec::Rbc { level, radius } => {
+            let (p, t) = shapes::icosphere(*level);
+            let [c0, c1, c2] = EVANS_FUNG;
+            let r0 = *radius;
+            let p = p
+                .into_iter()
+                .map(|x| {
+                    let r2 = (x.x * x.x + x.y * x.y).min(1.0);
+                    let z = 0.5 * r0 * (1.0 - r2).sqrt() * (c0 + c1 * r2 + c2 * r2 * r2);
+                    Vec3::new(r0 * x.x, r0 * x.y, z.copysign(x.z))
+                })
+                .collect();
+            closed((p, t))
+        }
+        MeshSpec::Espresso { nodes, triangles } => {
+            let np = paths.resolve(nodes);
+            let tp = paths.resolve(triangles);
+            let positions = read_rows::<f64>(&np, 3)?
+                .into_iter()
+                .map(|r| Vec3::new(r[0], r[1], r[2]))
+                .collect();
+            let triangles = read_rows::<usize>(&tp, 3)?
+                .into_iter()
+                .map(|r| [r[0], r[1], r[2]])
+                .collect();
+            RawMesh {
+                positions,
+                triangles,
+                surface: Surface::Closed,
+            }
+        }
+        MeshSpec::Off { path } => read_off(&paths.resolve(path))?,
+        MeshSpec::Obj { path } => read_obj(&paths.resolve(path))?,
+    })
+}
+
+fn v(t: &[f64; 3]) -> Vec3 {
+    Vec3::new(t[0], t[1], t[2])
+}
+
+fn read_text(path: &Path) -> Result<String, SceneError> {
+    std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        path: path.to_owned(),
+        source,
+    })
+}
+
+fn bad(path: &Path, line: usize, message: impl Into<String>) -> SceneError {
+    SceneError::MeshFile {
+        path: path.to_owned(),
+        line,
+        message: message.into(),
+    }
+}
+
+/// Whitespace-separated rows of exactly `n` numbers; blank lines and `#` comments skipped.
+fn read_rows<T: std::str::FromStr>(path: &Path, n: usize) -> Result<Vec<Vec<T>>, SceneError> {
+    let text = read_text(path)?;
+    let mut rows = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let row: Vec<T> = line
+            .split_whitespace()
+            .map(|w| w.parse::<T>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad(path, i + 1, format!("expected {n} numbers, found `{line}`")))?;
+        if row.len() != n {
+            return Err(bad(
+                path,
+                i + 1,
+                format!("expected {n} numbers, found {}", row.len()),
+            ));
+        }
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+fn read_off(path: &Path) -> Result<RawMesh, SceneError> {
+    let text = read_text(path)?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.split('#').next().unwrap_or("").trim()))
+        .filter(|(_, l)| !l.is_empty());
+    let (n, header) = lines.next().ok_or_else(|| bad(path, 1, "empty OFF file"))?;
+    let mut counts_line = header.strip_prefix("OFF").map(str::trim).unwrap_or(header);
+    let mut at = n;
+    if counts_line.is_empty() {
+        let (n, l) = lines
+            .next()
+            .ok_or_else(|| bad(path, n, "expected the counts `nv nf ne`"))?;
+        counts_line = l;
+        at = n;
+    }
+    let counts: Vec<usize> = counts_line
+        .split_whitespace()
+        .map(str::parse)
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad(path, at, "expected the counts `nv nf ne`"))?;
+    if counts.len() < 2 {
+        return Err(bad(path, at, "expected the counts `nv nf ne`"));
+    }
+    let mut positions = Vec::with_capacity(counts[0]);
+    for _ in 0..counts[0] {
+        let (n, l) = lines
+            .next()
+            .ok_or_else(|| bad(path, at, "fewer vertices than announced"))?;
+        let x: Vec<f64> = l
+            .split_whitespace()
+            .take(3)
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad(path, n, "expected a vertex `x y z`"))?;
+        if x.len() != 3 {
+            return Err(bad(path, n, "expected a vertex `x y z`"));
+        }
+        positions.push(Vec3::new(x[0], x[1], x[2]));
+    }
+    let mut triangles = Vec::with_capacity(counts[1]);
+    for _ in 0..counts[1] {
+        let (n, l) = lines
+            .next()
+            .ok_or_else(|| bad(path, at, "fewer faces than announced"))?;
+        let f: Vec<usize> = l
+            .split_whitespace()
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad(path, n, "expected a face `3 i j k`"))?;
+        if f.len() != 4 || f[0] != 3 {
+            return Err(bad(
+                path,
+                n,
+                "expected a triangle `3 i j k`; hint: triangulate polygons first",
+            ));
+        }
+        triangles.push([f[1], f[2], f[3]]);
+    }
+    Ok(RawMesh {
+        positions,
+        triangles,
+        surface: Surface::Closed,
+    })
+}
+
+fn read_obj(path: &Path) -> Result<RawMesh, SceneError> {
+    let text = read_text(path)?;
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let mut words = line.split('#').next().unwrap_or("").split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let x: Vec<f64> = words
+                    .take(3)
+                    .map(str::parse)
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| bad(path, i + 1, "expected `v x y z`"))?;
+                if x.len() != 3 {
+                    return Err(bad(path, i + 1, "expected `v x y z`"));
+                }
+                positions.push(Vec3::new(x[0], x[1], x[2]));
+            }
+            Some("f") => {
+                let f: Vec<usize> = words
+                    .map(|w| w.split('/').next().unwrap_or("").parse::<usize>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| bad(path, i + 1, "expected `f i j k` (1-based)"))?;
+                if f.len() != 3 || f.contains(&0) {
+                    return Err(bad(
+                        path,
+                        i + 1,
+                        "expected a triangle `f i j k` with 1-based indices; hint: triangulate polygons first",
+                    ));
+                }
+                triangles.push([f[0] - 1, f[1] - 1, f[2] - 1]);
+            }
+            _ => {}
+        }
+    }
+    Ok(RawMesh {
+        positions,
+        triangles,
+        surface: Surface::Closed,
+    })
+}
+
+/// Applies a placement: scale, rotate, translate.
+pub fn place(positions: &mut [Vec3], place: &PlaceSpec) -> Result<(), String> {
+    let s = v(&place.scale);
+    let rot = match &place.rotate {
+        Some(r) => {
+            let axis = v(&r.axis);
+            if axis.norm() == 0.0 || !axis.norm().is_finite() {
+                return Err("rotation axis must be a non-zero finite vector".into());
+            }
+            Some(nalgebra::Rotation3::from_axis_angle(
+                &nalgebra::Unit::new_normalize(axis),
+                r.degrees.to_radians(),
+            ))
+        }
+        None => None,
+    };
+    let t = v(&place.translate);
+    for x in positions {
+        let mut y = x.component_mul(&s);
+        if let Some(r) = &rot {
+            y = r * y;
+        }
+        *x = y + t;
+    }
+    Ok(())
+}
+
+/// Applies one deformation to the current positions; pins are returned as node indices.
+pub fn deform(
+    positions: &mut [Vec3],
+    pinned: &mut Vec<usize>,
+    d: &DeformSpec,
+) -> Result<(), String> {
+    let n = positions.len();
+    match d {
+        DeformSpec::Scale { factors, about } => {
+            let c = match about {
+                About::Centroid => positions.iter().sum::<Vec3>() / n as f64,
+                About::Origin => Vec3::zeros(),
+            };
+            let f = v(factors);
+            for x in positions {
+                *x = c + (*x - c).component_mul(&f);
+            }
+        }
+        DeformSpec::MoveVertex { node, to } => {
+            if *node >= n {
+                return Err(format!(
+                    "move_vertex: node {node} does not exist (the mesh has {n} nodes, 0-based)"
+                ));
+            }
+            positions[*node] = v(to);
+        }
+        DeformSpec::Pin { nodes } => {
+            for &i in nodes {
+                if i >= n {
+                    return Err(format!(
+                        "pin: node {i} does not exist (the mesh has {n} nodes, 0-based)"
+                    ));
+                }
+                pinned.push(i);
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paths() -> Paths {
+        Paths {
+            scene_dir: PathBuf::from("."),
+            mesh_dir: Paths::default_mesh_dir(),
+        }
+    }
+
+    #[test]
+    fn rbc_has_the_evans_fung_thickness() {
+        let m = load(
+            &MeshSpec::Rbc {
+                level: 3,
+                radius: 3.91,
+            },
+            &paths(),
+        )
+        .unwrap();
+        let zmax = m.positions.iter().map(|p| p.z).fold(f64::MIN, f64::max);
+        let rmax = m
+            .positions
+            .iter()
+            .map(|p| p.xy().norm())
+            .fold(0.0, f64::max);
+        assert!((rmax - 3.91).abs() < 1e-9);
+        // The thickest point of the Evans–Fung profile is near ρ ≈ 0.8 R0, ≈ 2.6 µm thick.
+        assert!(zmax > 1.1 && zmax < 1.4, "half thickness {zmax}");
+        oif_core::Mesh::new(&m.positions, &m.triangles, Surface::Closed).unwrap();
+    }
+
+    #[test]
+    fn off_and_obj_read_the_same_tetrahedron() {
+        let dir = tempfile::tempdir().unwrap();
+        let off = dir.path().join("t.off");
+        std::fs::write(
+            &off,
+            "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n",
+        )
+        .unwrap();
+        let obj = dir.path().join("t.obj");
+        std::fs::write(
+            &obj,
+            "# tet\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1/1 4/1 3/1\nf 2 3 4\n",
+        )
+        .unwrap();
+        let p = Paths {
+            scene_dir: dir.path().to_owned(),
+            mesh_dir: dir.path().to_owned(),
+        };
+        let a = load(
+            &MeshSpec::Off {
+                path: "t.off".into(),
+            },
+            &p,
+        )
+        .unwrap();
+        let b = load(
+            &MeshSpec::Obj {
+                path: "t.obj".into(),
+            },
+            &p,
+        )
+        .unwrap();
+        assert_eq!(a.triangles, b.triangles);
+        assert_eq!(a.positions, b.positions);
+        assert_eq!(a.triangles, shapes::tetrahedron().1);
+    }
+
+    #[test]
+    fn malformed_files_name_the_line() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("n.dat"), "0 0 0\n1 0\n").unwrap();
+        let p = Paths {
+            scene_dir: dir.path().to_owned(),
+            mesh_dir: dir.path().to_owned(),
+        };
+        let e = load(
+            &MeshSpec::Espresso {
+                nodes: "n.dat".into(),
+                triangles: "n.dat".into(),
+            },
+            &p,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("n.dat:2: expected 3 numbers"), "{e}");
+    }
+
+    #[test]
+    fn rotation_and_scaling_about_the_centroid() {
+        let mut p = vec![Vec3::new(1.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0)];
+        place(
+            &mut p,
+            &PlaceSpec {
+                scale: [2.0, 1.0, 1.0],
+                rotate: Some(crate::spec::RotateSpec {
+                    axis: [0.0, 0.0, 1.0],
+                    degrees: 90.0,
+                }),
+                translate: [0.0, 0.0, 1.0],
+            },
+        )
+        .unwrap();
+        assert!((p[0] - Vec3::new(0.0, 2.0, 1.0)).norm() < 1e-12);
+        let mut pins = Vec::new();
+        deform(
+            &mut p,
+            &mut pins,
+            &DeformSpec::Scale {
+                factors: [1.0, 0.5, 1.0],
+                about: About::Centroid,
+            },
+        )
+        .unwrap();
+        assert!((p[0] - Vec3::new(0.0, 3.0, 1.0)).norm() < 1e-12);
+        assert!((p[1] - Vec3::new(0.0, 5.0, 1.0)).norm() < 1e-12);
+    }
+}

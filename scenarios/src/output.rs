@@ -1,0 +1,250 @@
+//! The output contract (DESIGN.md): `summary.json`, `series.csv`, `vtk/*.vtp` + `.pvd`.
+//! Every file is written to a temporary name and renamed, so no half-written file is left.
+
+use crate::build::Scene;
+use crate::error::RunError;
+use crate::simulation::Simulation;
+use serde_json::{Map, Value, json};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Writes `contents` to `path` atomically (temporary file, then rename).
+pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), RunError> {
+    let err = |source| RunError::Write {
+        path: path.to_owned(),
+        source,
+    };
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(err)?;
+    }
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, contents).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(err)
+}
+
+/// The `summary.json` document of the current state.
+pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
+    let sim = &scene.sim;
+    let names = sim.plan().names();
+    let mut effect_seconds = Map::new();
+    for (n, s) in names.iter().zip(sim.effect_seconds()) {
+        effect_seconds.insert(n.clone(), json!(s));
+    }
+    let objects: Vec<Value> = sim
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(o, obj)| {
+            let st = sim.object_state(o);
+            let d = st.centroid - obj.initial_centroid;
+            let mut energies = Map::new();
+            for (name, e) in &st.energies {
+                energies.insert((*name).to_owned(), json!(e));
+            }
+            json!({
+                "name": obj.name,
+                "nodes": obj.mesh.nodes(),
+                "triangles": obj.mesh.triangles().len(),
+                "centroid": [st.centroid.x, st.centroid.y, st.centroid.z],
+                "centroid_displacement": [d.x, d.y, d.z],
+                "area": st.area,
+                "volume": st.volume,
+                "mean_quality": st.mean_quality,
+                "min_quality": st.min_quality,
+                "mean_sphere_distance": st.mean_sphere_distance,
+                "energies": energies,
+            })
+        })
+        .collect();
+    json!({
+        "scene": scene.name,
+        "steps": sim.step,
+        "time": sim.time,
+        "wall_seconds": wall_seconds,
+        "converged": converged,
+        "effects": names,
+        "effect_seconds": effect_seconds,
+        "objects": objects,
+    })
+}
+
+/// Accumulates `series.csv` rows.
+#[derive(Debug, Default)]
+pub struct Series {
+    text: String,
+}
+
+impl Series {
+    /// A series with its header row.
+    pub fn new(sim: &Simulation) -> Self {
+        let mut h = String::from("step,time,max_force,max_velocity");
+        for o in &sim.objects {
+            let n = &o.name;
+            write!(
+                h,
+                ",{n}.area,{n}.volume,{n}.centroid_x,{n}.centroid_y,{n}.centroid_z,{n}.mean_quality,{n}.min_quality"
+            )
+            .ok();
+            for m in &o.moduli {
+                write!(h, ",{n}.energy.{}", m.name()).ok();
+            }
+        }
+        h.push('\n');
+        Self { text: h }
+    }
+
+    /// Appends the row of the current step.
+    pub fn record(&mut self, sim: &Simulation) {
+        let (f, v) = sim.max_force_and_velocity();
+        let t = &mut self.text;
+        write!(t, "{},{:e},{:e},{:e}", sim.step, sim.time, f, v).ok();
+        for o in 0..sim.objects.len() {
+            let s = sim.object_state(o);
+            write!(
+                t,
+                ",{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+                s.area,
+                s.volume,
+                s.centroid.x,
+                s.centroid.y,
+                s.centroid.z,
+                s.mean_quality,
+                s.min_quality
+            )
+            .ok();
+            for (_, e) in &s.energies {
+                write!(t, ",{e:e}").ok();
+            }
+        }
+        t.push('\n');
+    }
+
+    /// The CSV text.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+}
+
+/// Writes VTK PolyData files per object and keeps the `.pvd` collections up to date.
+#[derive(Debug)]
+pub struct VtkWriter {
+    dir: PathBuf,
+    /// Per object: (time, file name) of every file written.
+    written: Vec<Vec<(f64, String)>>,
+}
+
+/// A file-system-safe version of an object name.
+fn safe(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+impl VtkWriter {
+    /// A writer into `dir` (created on first write).
+    pub fn new(dir: PathBuf, objects: usize) -> Self {
+        Self {
+            dir,
+            written: vec![Vec::new(); objects],
+        }
+    }
+
+    /// Writes every object at the current step, then the `.pvd` collections.
+    pub fn write(&mut self, sim: &Simulation) -> Result<(), RunError> {
+        for (o, obj) in sim.objects.iter().enumerate() {
+            if self.written[o].last().is_some_and(|(t, _)| *t == sim.time) {
+                continue;
+            }
+            let file = format!("{}_{:08}.vtp", safe(&obj.name), sim.step);
+            write_atomic(&self.dir.join(&file), polydata(sim, o).as_bytes())?;
+            self.written[o].push((sim.time, file));
+            let mut pvd = String::from(
+                "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+            );
+            for (t, f) in &self.written[o] {
+                writeln!(
+                    pvd,
+                    "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>"
+                )
+                .ok();
+            }
+            pvd.push_str("  </Collection>\n</VTKFile>\n");
+            write_atomic(
+                &self.dir.join(format!("{}.pvd", safe(&obj.name))),
+                pvd.as_bytes(),
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// The `.vtp` XML PolyData (ASCII) of object `o`: points, triangles, per-vertex force and
+/// velocity, per-triangle quality Q_T and area.
+pub fn polydata(sim: &Simulation, o: usize) -> String {
+    let obj = &sim.objects[o];
+    let x = &sim.particles.positions[obj.range.clone()];
+    let f = &sim.particles.forces[obj.range.clone()];
+    let v = &sim.particles.velocities[obj.range.clone()];
+    let tris = obj.mesh.triangles();
+    let mut s = String::with_capacity(200 * x.len());
+    writeln!(
+        s,
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <PolyData>\n    <Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{}\">",
+        x.len(),
+        tris.len()
+    )
+    .ok();
+    let vectors = |s: &mut String, name: &str, data: &[oif_core::Vec3]| {
+        writeln!(
+            s,
+            "        <DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">"
+        )
+        .ok();
+        for p in data {
+            writeln!(s, "          {:e} {:e} {:e}", p.x, p.y, p.z).ok();
+        }
+        s.push_str("        </DataArray>\n");
+    };
+    s.push_str("      <PointData Vectors=\"force\">\n");
+    vectors(&mut s, "force", f);
+    vectors(&mut s, "velocity", v);
+    s.push_str("      </PointData>\n      <CellData Scalars=\"quality\">\n");
+    for (name, value) in [("quality", 0usize), ("area", 1usize)] {
+        writeln!(
+            s,
+            "        <DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">"
+        )
+        .ok();
+        for t in tris {
+            let [a, b, c] = t.0;
+            let q = if value == 0 {
+                oif_core::geometry::quality(&x[a], &x[b], &x[c])
+            } else {
+                oif_core::geometry::area(&x[a], &x[b], &x[c])
+            };
+            writeln!(s, "          {q:e}").ok();
+        }
+        s.push_str("        </DataArray>\n");
+    }
+    s.push_str("      </CellData>\n      <Points>\n");
+    vectors(&mut s, "points", x);
+    s.push_str("      </Points>\n      <Polys>\n");
+    s.push_str("        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
+    for t in tris {
+        writeln!(s, "          {} {} {}", t.0[0], t.0[1], t.0[2]).ok();
+    }
+    s.push_str("        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
+    for (i, _) in tris.iter().enumerate() {
+        writeln!(s, "          {}", 3 * (i + 1)).ok();
+    }
+    s.push_str("        </DataArray>\n      </Polys>\n    </Piece>\n  </PolyData>\n</VTKFile>\n");
+    s
+}

@@ -1,0 +1,63 @@
+//! The plan: the ordered effects one step of a scene runs, and nothing else.
+
+use oif_core::Needs;
+
+/// One thing a step does, in plan order.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EffectKind {
+    /// Object-wide reductions (area, volume, centroid) of one object, exactly as its moduli
+    /// declared in `Modulus::needs`.
+    Quantities {
+        /// Object index.
+        object: usize,
+        /// What is computed.
+        needs: Needs,
+    },
+    /// One modulus of one object adds its forces.
+    Modulus {
+        /// Object index.
+        object: usize,
+        /// Index into the object's moduli.
+        modulus: usize,
+    },
+    /// The particle integrator (both halves of the step).
+    Integrate,
+}
+
+/// A named effect.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Effect {
+    /// Unique name: `OBJECT/quantities`, `OBJECT/MODULUS`, `integrate/NAME`.
+    pub name: String,
+    /// What it does.
+    pub kind: EffectKind,
+}
+
+/// The ordered effects of a scene.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Plan {
+    /// In the order they run within a step.
+    pub effects: Vec<Effect>,
+}
+
+impl Plan {
+    /// Effect names in order.
+    pub fn names(&self) -> Vec<String> {
+        self.effects.iter().map(|e| e.name.clone()).collect()
+    }
+}
+
+/// The human-readable list of reductions in `needs`.
+pub fn describe_needs(needs: Needs) -> String {
+    let mut v = Vec::new();
+    if needs.area {
+        v.push("area");
+    }
+    if needs.volume {
+        v.push("volume");
+    }
+    if needs.centroid {
+        v.push("centroid");
+    }
+    v.join(", ")
+}

@@ -1,0 +1,101 @@
+//! Running a scene to its stop rule, with observers writing the output contract.
+
+use crate::build::Scene;
+use crate::error::{RunError, Unstable};
+use crate::output::{Series, VtkWriter, summary, write_atomic};
+use std::path::Path;
+use std::time::Instant;
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Steps taken.
+    pub steps: u64,
+    /// Time reached.
+    pub time: f64,
+    /// Whether a convergence stop rule was met (always false for `steps` and `time`).
+    pub converged: bool,
+    /// Wall-clock seconds of the run.
+    pub wall_seconds: f64,
+}
+
+/// Runs `scene` to its stop rule. With `out`, writes `summary.json`, `series.csv` and (if the
+/// scene records it) `vtk/`. `progress(step, max_steps)` is called after every step.
+///
+/// If the run becomes unstable, the last good state is written and
+/// [`RunError::Unstable`] returned.
+pub fn run(
+    scene: &mut Scene,
+    out: Option<&Path>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Outcome, RunError> {
+    let t0 = Instant::now();
+    let max = scene.stop.max_steps;
+    let mut series = out.map(|_| Series::new(&scene.sim));
+    let mut vtk = match out {
+        Some(dir) if scene.record.vtk => {
+            Some(VtkWriter::new(dir.join("vtk"), scene.sim.objects.len()))
+        }
+        _ => None,
+    };
+    let mut last_row = None;
+    let mut observe = |scene: &Scene,
+                       series: &mut Option<Series>,
+                       vtk: &mut Option<VtkWriter>,
+                       force_all: bool|
+     -> Result<(), RunError> {
+        let step = scene.sim.step;
+        if let Some(s) = series
+            && (force_all || step.is_multiple_of(scene.record.series_every))
+            && last_row != Some(step)
+        {
+            s.record(&scene.sim);
+            last_row = Some(step);
+        }
+        if let Some(w) = vtk
+            && (force_all
+                || scene
+                    .record
+                    .vtk_every
+                    .is_some_and(|k| step.is_multiple_of(k)))
+        {
+            w.write(&scene.sim)?;
+        }
+        Ok(())
+    };
+    observe(scene, &mut series, &mut vtk, true)?;
+    let converged_now = |scene: &Scene| {
+        let (f, v) = scene.sim.max_force_and_velocity();
+        scene.stop.converged(f, v)
+    };
+    let mut converged = converged_now(scene);
+    let mut unstable: Option<Unstable> = None;
+    while !converged && scene.sim.step < max {
+        if let Err(u) = scene.sim.step() {
+            unstable = Some(u);
+            break;
+        }
+        converged = converged_now(scene);
+        observe(scene, &mut series, &mut vtk, false)?;
+        progress(scene.sim.step, max);
+    }
+    observe(scene, &mut series, &mut vtk, true)?;
+    let wall_seconds = t0.elapsed().as_secs_f64();
+    if let Some(dir) = out {
+        if let Some(s) = &series {
+            write_atomic(&dir.join("series.csv"), s.text().as_bytes())?;
+        }
+        let doc = summary(scene, wall_seconds, converged);
+        let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
+        write_atomic(&dir.join("summary.json"), text.as_bytes())?;
+    }
+    if let Some(u) = unstable {
+        return Err(u.into());
+    }
+    Ok(Outcome {
+        steps: scene.sim.step,
+        time: scene.sim.time,
+        converged,
+        wall_seconds,
+    })
+}

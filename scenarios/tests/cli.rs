@@ -1,0 +1,119 @@
+//! The `oif` binary end to end: the README's main command (`oif run`, the built-in default
+//! scene), `check`, `plan`, `list`, and the exit statuses 2 (invalid input) and 3 (unstable).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn oif(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_oif"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("the oif binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn readme_main_command_runs_the_default_scene_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = oif(&["run", "--out", "default-out"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("default-out");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["scene"], "default");
+    let objects = summary["objects"].as_array().unwrap();
+    let names: Vec<&str> = objects
+        .iter()
+        .map(|o| o["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["uniform", "proportional"]);
+    for o in objects {
+        assert_eq!(o["nodes"], 642);
+        // Relaxation from 3×2×1 moves nodes back toward the sphere: started at a mean distance
+        // well above 0.3.
+        let d = o["mean_sphere_distance"].as_f64().unwrap();
+        assert!(d > 0.0 && d < 0.3, "{d}");
+    }
+    assert_eq!(
+        summary["effects"],
+        serde_json::json!([
+            "uniform/local_area_uniform",
+            "proportional/local_area_proportional",
+            "integrate/overdamped"
+        ])
+    );
+    assert!(out.join("series.csv").exists());
+    assert!(out.join("vtk").join("uniform.pvd").exists());
+    assert!(out.join("vtk").join("proportional.pvd").exists());
+}
+
+#[test]
+fn check_plan_and_list_describe_scenes() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = oif(&["check", "espresso/sphere393-ks"], dir.path());
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("estimated stable dt"), "{t}");
+    assert!(t.contains("warning: dt = 0.4 is above"), "{t}");
+    assert!(t.contains("sphere393/quantities") && t.contains("reductions: area, volume"));
+
+    let o = oif(&["plan", "paper/tetrahedron-uniform"], dir.path());
+    let t = text(&o);
+    assert!(t.contains("tetrahedron/local_area_uniform") && t.contains("integrate/overdamped"));
+    assert!(!t.contains("quantities"), "{t}");
+
+    let o = oif(&["list", "moduli"], dir.path());
+    let t = text(&o);
+    for name in oif_forces::REGISTERED {
+        assert!(t.contains(name), "{name} missing from\n{t}");
+    }
+    let o = oif(&["list", "scenes"], dir.path());
+    let t = text(&o);
+    for name in oif_scenarios::scene::builtin_names() {
+        assert!(t.contains(name));
+    }
+}
+
+#[test]
+fn invalid_input_exits_2_with_location_and_unstable_exits_3() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("bad.ron"),
+        "(objects: [(name: \"c\", mesh: tetrahedron, moduli: [bendin(kb: 1.0)])],\n integrator: overdamped(), dt: 0.1, stop: steps(1))\n",
+    )
+    .unwrap();
+    let o = oif(&["run", "bad.ron"], dir.path());
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("bad.ron:1:") && t.contains("`bendin`") && t.contains("bending"),
+        "{t}"
+    );
+
+    let o = oif(&["run", "no-such-scene"], dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("paper/tetrahedron-uniform"));
+
+    std::fs::write(
+        dir.path().join("unstable.ron"),
+        "(objects: [(name: \"cell\", mesh: icosphere(level: 2), deform: [scale(factors: (1.3, 1.0, 0.8))], \
+         moduli: [stretching(ks: 1.0)])], integrator: verlet(), dt: 20.0, stop: steps(100))\n",
+    )
+    .unwrap();
+    let o = oif(&["run", "unstable.ron", "--out", "u"], dir.path());
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(3), "{t}");
+    assert!(
+        t.contains("numerically unstable at step") && t.contains("`cell`"),
+        "{t}"
+    );
+    assert!(dir.path().join("u").join("summary.json").exists());
+}

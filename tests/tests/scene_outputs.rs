@@ -1,0 +1,213 @@
+//! The output contract of DESIGN.md: `summary.json` keys, `series.csv`, `vtk/` with `.vtp`
+//! per object per output step and a `.pvd` series, all well-formed; no temporary file left.
+
+use oif_scenarios::{LoadOptions, SceneSource, load, runner};
+use serde_json::Value;
+use std::path::Path;
+
+const SCENE: &str = "(name: \"outputs\", objects: [\
+    (name: \"a\", mesh: icosphere(level: 1), deform: [scale(factors: (1.3, 1.0, 0.8))], moduli: [local_area_proportional(kal: 1.0), volume_uniform(kv: 1.0)]), \
+    (name: \"b\", mesh: tetrahedron, place: (translate: (3.0, 0.0, 0.0)), moduli: [stretching(ks: 1.0)])], \
+    integrator: verlet(damping: 1.0), dt: 0.01, stop: steps(25), record: (series_every: 10, vtk_every: 10))";
+
+/// A minimal XML well-formedness check: balanced tags, quoted attributes, one root.
+fn check_xml(text: &str) -> Result<String, String> {
+    let mut stack: Vec<String> = Vec::new();
+    let mut root = None;
+    let mut rest = text;
+    while let Some(open) = rest.find('<') {
+        let close = rest[open..].find('>').ok_or("unclosed `<`")? + open;
+        let tag = &rest[open + 1..close];
+        rest = &rest[close + 1..];
+        if tag.starts_with('?') || tag.starts_with('!') {
+            continue;
+        }
+        if !tag.matches('"').count().is_multiple_of(2) {
+            return Err(format!("unbalanced quotes in <{tag}>"));
+        }
+        if let Some(name) = tag.strip_prefix('/') {
+            let top = stack.pop().ok_or(format!("stray </{name}>"))?;
+            if top != name.trim() {
+                return Err(format!("</{name}> closes <{top}>"));
+            }
+        } else {
+            let name = tag
+                .split_whitespace()
+                .next()
+                .unwrap_or("")
+                .trim_end_matches('/');
+            if stack.is_empty() {
+                if root.is_some() {
+                    return Err("two root elements".into());
+                }
+                root = Some(name.to_owned());
+            }
+            if !tag.ends_with('/') {
+                stack.push(name.to_owned());
+            }
+        }
+    }
+    if !stack.is_empty() {
+        return Err(format!("unclosed {stack:?}"));
+    }
+    root.ok_or_else(|| "no element".into())
+}
+
+/// The whitespace-separated numbers of the `DataArray` called `name`.
+fn data_array(text: &str, name: &str) -> Vec<f64> {
+    let key = format!("Name=\"{name}\"");
+    let at = text
+        .find(&key)
+        .unwrap_or_else(|| panic!("no DataArray {name}"));
+    let start = text[at..].find('>').unwrap() + at + 1;
+    let end = text[start..].find('<').unwrap() + start;
+    text[start..end]
+        .split_whitespace()
+        .map(|w| w.parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn a_run_writes_the_output_contract() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut scene = load(
+        &SceneSource::from_text("outputs", SCENE.into()),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let outcome = runner::run(&mut scene, Some(&out), &mut |_, _| {}).unwrap();
+    assert_eq!(outcome.steps, 25);
+
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "scene",
+        "steps",
+        "time",
+        "wall_seconds",
+        "converged",
+        "effects",
+        "effect_seconds",
+        "objects",
+    ] {
+        assert!(summary.get(key).is_some(), "summary lacks `{key}`");
+    }
+    assert_eq!(summary["scene"], "outputs");
+    assert_eq!(summary["steps"], 25);
+    assert!((summary["time"].as_f64().unwrap() - 0.25).abs() < 1e-12);
+    assert_eq!(summary["converged"], false);
+    let effects: Vec<&str> = summary["effects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        effects,
+        [
+            "a/quantities",
+            "a/local_area_proportional",
+            "a/volume_uniform",
+            "b/stretching",
+            "integrate/verlet"
+        ]
+    );
+    for e in &effects {
+        assert!(summary["effect_seconds"][e].as_f64().unwrap() >= 0.0);
+    }
+    let objects = summary["objects"].as_array().unwrap();
+    assert_eq!(objects.len(), 2);
+    for key in [
+        "name",
+        "nodes",
+        "triangles",
+        "centroid",
+        "centroid_displacement",
+        "area",
+        "volume",
+        "mean_quality",
+        "min_quality",
+        "mean_sphere_distance",
+        "energies",
+    ] {
+        assert!(objects[0].get(key).is_some(), "object lacks `{key}`");
+    }
+    assert_eq!(objects[0]["nodes"], 42);
+    assert_eq!(objects[0]["triangles"], 80);
+    assert_eq!(objects[1]["nodes"], 4);
+    // The icosphere's rest shape is a sphere, the tetrahedron's is not.
+    assert!(objects[0]["mean_sphere_distance"].as_f64().unwrap() > 0.0);
+    assert!(objects[1]["mean_sphere_distance"].is_null());
+    assert!(objects[0]["energies"]["volume_uniform"].as_f64().unwrap() >= 0.0);
+    // Proportional local area and volume are force-free: the centroid stays put.
+    for d in objects[0]["centroid_displacement"].as_array().unwrap() {
+        assert!(d.as_f64().unwrap().abs() < 1e-12);
+    }
+
+    let series = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let lines: Vec<&str> = series.lines().collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    assert_eq!(&header[..4], ["step", "time", "max_force", "max_velocity"]);
+    assert!(header.contains(&"a.energy.local_area_proportional"));
+    // Steps 0, 10, 20 and the last, 25.
+    let steps: Vec<&str> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(steps, ["0", "10", "20", "25"]);
+    for l in &lines[1..] {
+        assert_eq!(l.split(',').count(), header.len());
+    }
+
+    let vtk = out.join("vtk");
+    for (object, triangles, nodes) in [("a", 80, 42), ("b", 4, 4)] {
+        let pvd = std::fs::read_to_string(vtk.join(format!("{object}.pvd"))).unwrap();
+        assert_eq!(check_xml(&pvd).unwrap(), "VTKFile");
+        let files: Vec<&str> = pvd
+            .split("file=\"")
+            .skip(1)
+            .map(|s| s.split('"').next().unwrap())
+            .collect();
+        assert_eq!(files.len(), 4, "steps 0, 10, 20, 25");
+        for f in files {
+            let text = std::fs::read_to_string(vtk.join(f)).unwrap();
+            assert_eq!(check_xml(&text).unwrap(), "VTKFile");
+            assert!(text.contains("type=\"PolyData\""));
+            assert_eq!(data_array(&text, "points").len(), 3 * nodes);
+            assert_eq!(data_array(&text, "force").len(), 3 * nodes);
+            let q = data_array(&text, "quality");
+            assert_eq!(q.len(), triangles);
+            assert!(q.iter().all(|&q| q > 0.0 && q <= 1.0 + 1e-12));
+            assert_eq!(data_array(&text, "connectivity").len(), 3 * triangles);
+            assert_eq!(
+                data_array(&text, "offsets").last().copied(),
+                Some(3.0 * triangles as f64)
+            );
+        }
+    }
+    assert_no_temporaries(&out);
+}
+
+fn assert_no_temporaries(dir: &Path) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            assert_no_temporaries(&p);
+        } else {
+            assert!(
+                !p.to_string_lossy().ends_with(".tmp"),
+                "left {}",
+                p.display()
+            );
+        }
+    }
+}
+
+#[test]
+fn the_xml_check_can_fail() {
+    assert!(check_xml("<a><b></a></b>").is_err());
+    assert!(check_xml("<a x=\"1></a>").is_err());
+    assert!(check_xml("<a/><b/>").is_err());
+    assert_eq!(check_xml("<?xml?><a><b/></a>").unwrap(), "a");
+}

@@ -1,0 +1,150 @@
+//! Only what the scene calls for: the plan holds exactly the effects a scene needs, the step
+//! runs exactly those (captured `tracing` spans and per-effect counters), and object
+//! reductions are the union of the moduli's declared needs.
+
+use oif_core::Needs;
+use oif_scenarios::plan::EffectKind;
+use oif_scenarios::{LoadOptions, Scene, SceneSource, load};
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+use tracing::field::{Field, Visit};
+use tracing_subscriber::layer::{Context, Layer, SubscriberExt};
+
+fn scene(objects: &str) -> Scene {
+    let text = format!(
+        "(objects: [{objects}], integrator: overdamped(gamma: 1.0), dt: 0.01, stop: steps(5))"
+    );
+    load(
+        &SceneSource::from_text("test", text),
+        &LoadOptions::default(),
+    )
+    .unwrap()
+}
+
+/// Counts `effect` spans by their `name` field.
+#[derive(Clone, Default)]
+struct Spans(Arc<Mutex<BTreeMap<String, usize>>>);
+
+struct NameField(Option<String>);
+
+impl Visit for NameField {
+    fn record_str(&mut self, field: &Field, value: &str) {
+        if field.name() == "name" {
+            self.0 = Some(value.to_owned());
+        }
+    }
+    fn record_debug(&mut self, field: &Field, value: &dyn std::fmt::Debug) {
+        if field.name() == "name" {
+            self.0 = Some(format!("{value:?}"));
+        }
+    }
+}
+
+impl<S: tracing::Subscriber> Layer<S> for Spans {
+    fn on_new_span(
+        &self,
+        attrs: &tracing::span::Attributes<'_>,
+        _id: &tracing::span::Id,
+        _ctx: Context<'_, S>,
+    ) {
+        if attrs.metadata().name() == "effect" {
+            let mut v = NameField(None);
+            attrs.record(&mut v);
+            *self
+                .0
+                .lock()
+                .unwrap()
+                .entry(v.0.unwrap_or_default())
+                .or_default() += 1;
+        }
+    }
+}
+
+#[test]
+fn a_local_area_scene_computes_nothing_else() {
+    let spans = Spans::default();
+    let subscriber = tracing_subscriber::registry().with(spans.clone());
+    let mut s = tracing::subscriber::with_default(subscriber, || {
+        let mut s = scene(
+            "(name: \"cell\", mesh: icosphere(level: 1), deform: [scale(factors: (1.2, 1.0, 0.9))], moduli: [local_area_uniform(kal: 1.0)])",
+        );
+        for _ in 0..5 {
+            s.sim.step().unwrap();
+        }
+        s
+    });
+    assert_eq!(
+        s.sim.plan().names(),
+        ["cell/local_area_uniform", "integrate/overdamped"]
+    );
+    // Initial forces once, then one force pass per step; the integrator once per step.
+    assert_eq!(s.sim.effect_runs(), [6, 5]);
+    let seen = spans.0.lock().unwrap().clone();
+    let names: Vec<&str> = seen.keys().map(String::as_str).collect();
+    assert_eq!(names, ["cell/local_area_uniform", "integrate/overdamped"]);
+    assert_eq!(seen["cell/local_area_uniform"], 6);
+    // Drift and kick each open the integrator's span.
+    assert_eq!(seen["integrate/overdamped"], 10);
+    // And the object's reductions were never computed.
+    assert_eq!(s.sim.objects[0].quantities.present(), Needs::NONE);
+    s.sim.step().unwrap();
+    assert_eq!(s.sim.objects[0].quantities.present(), Needs::NONE);
+}
+
+#[test]
+fn reductions_are_the_union_of_the_declared_needs_per_object() {
+    let s = scene(
+        "(name: \"a\", mesh: icosphere(level: 1), moduli: [local_area_proportional(kal: 1.0), stretching(ks: 1.0)]), \
+         (name: \"b\", mesh: icosphere(level: 1), moduli: [global_area_proportional(kag: 1.0), volume_uniform(kv: 1.0)]), \
+         (name: \"c\", mesh: icosphere(level: 1), moduli: [volume_proportional(kv: 1.0)])",
+    );
+    let plan = s.sim.plan();
+    assert_eq!(
+        plan.names(),
+        [
+            "a/local_area_proportional",
+            "a/stretching",
+            "b/quantities",
+            "b/global_area_proportional",
+            "b/volume_uniform",
+            "c/quantities",
+            "c/volume_proportional",
+            "integrate/overdamped",
+        ]
+    );
+    let needs: Vec<Needs> = plan
+        .effects
+        .iter()
+        .filter_map(|e| match e.kind {
+            EffectKind::Quantities { needs, .. } => Some(needs),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        needs[0],
+        Needs {
+            area: true,
+            volume: true,
+            centroid: false,
+            velocities: false
+        }
+    );
+    assert!(needs[1].volume && needs[1].centroid && !needs[1].area);
+    assert_eq!(s.sim.objects[0].quantities.present(), Needs::NONE);
+    assert_eq!(s.sim.objects[1].quantities.present(), needs[0]);
+}
+
+#[test]
+fn the_same_modulus_twice_gets_distinct_effect_names() {
+    let s = scene(
+        "(name: \"a\", mesh: tetrahedron, moduli: [local_area_uniform(kal: 1.0), local_area_uniform(kal: 2.0)])",
+    );
+    assert_eq!(
+        s.sim.plan().names(),
+        [
+            "a/local_area_uniform",
+            "a/local_area_uniform#2",
+            "integrate/overdamped"
+        ]
+    );
+}

@@ -1,0 +1,154 @@
+//! The study machinery on small members of each family: the files a study writes, and the
+//! physics they must show (not today's numbers).
+
+use oif_scenarios::LoadOptions;
+use oif_scenarios::studies;
+
+fn rows(csv: &str) -> Vec<Vec<f64>> {
+    csv.lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|w| w.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn triangle_sweep_writes_its_table_and_plots_and_proportional_keeps_the_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    studies::triangle_sweep(dir.path(), &LoadOptions::default(), 45.0).unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("triangle-sweep.csv")).unwrap();
+    assert_eq!(
+        csv.lines().next().unwrap(),
+        "phi_deg,initial_area,q_initial,q_uniform,q_proportional"
+    );
+    let r = rows(&csv);
+    assert_eq!(r.len(), 9);
+    let s0 = 3f64.sqrt() / 4.0;
+    for row in &r {
+        let (phi, area, q0, qu, qp) = (row[0], row[1], row[2], row[3], row[4]);
+        let expected_area = 0.5 * (3f64.sqrt() / 2.0 + 0.5 * phi.to_radians().sin());
+        assert!((area - expected_area).abs() < 1e-12, "φ = {phi}");
+        // The proportional law relaxes through similar triangles: Q_T is kept.
+        assert!((qp - q0).abs() < 1e-6, "φ = {phi}: {qp} vs {q0}");
+        if (area - s0).abs() < 1e-12 {
+            // Already at rest area: nothing moves.
+            assert!((qu - q0).abs() < 1e-12);
+        }
+    }
+    for ext in ["png", "svg"] {
+        let p = dir.path().join(format!("triangle-sweep.{ext}"));
+        assert!(
+            std::fs::metadata(&p).unwrap().len() > 1000,
+            "{}",
+            p.display()
+        );
+    }
+    let svg = std::fs::read_to_string(dir.path().join("triangle-sweep.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+}
+
+#[test]
+fn sphere_relaxation_of_a_uniform_inflation_returns_near_the_sphere() {
+    let dir = tempfile::tempdir().unwrap();
+    let md = studies::sphere_relaxation(dir.path(), &LoadOptions::default(), 1, &[[1.2, 1.2, 1.2]])
+        .unwrap();
+    assert!(md.starts_with("| deformation | law |"));
+    let csv = std::fs::read_to_string(dir.path().join("sphere-relaxation.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "deformation,law,mean_quality,mean_sphere_distance,steps"
+    );
+    assert_eq!(lines.len(), 3);
+    for l in &lines[1..] {
+        let w: Vec<&str> = l.split(',').collect();
+        assert_eq!(w[0], "1.2x1.2x1.2");
+        let distance: f64 = w[3].parse().unwrap();
+        // Started 0.2 from the unit sphere.
+        assert!(distance < 0.02, "{l}");
+    }
+    assert!(dir.path().join("sphere-relaxation.md").exists());
+}
+
+#[test]
+fn strain_softening_matches_the_closed_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = studies::strain_softening(dir.path(), &LoadOptions::default(), 10).unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("strain-softening.csv")).unwrap();
+    assert_eq!(csv.lines().next().unwrap(), "tau,force,closed_form");
+    let r = rows(&csv);
+    assert_eq!(r.len(), 11);
+    assert_eq!(r[0][1], 0.0);
+    for row in &r {
+        assert!(
+            (row[1] - row[2]).abs() <= 1e-12 * row[2].max(1.0),
+            "{row:?}"
+        );
+    }
+    assert!(report.contains("largest"));
+}
+
+#[test]
+fn the_exponential_fit_recovers_a_known_relaxation() {
+    let t: Vec<f64> = (0..20).map(|k| 28.0 + 8.0 * k as f64).collect();
+    let y: Vec<f64> = t.iter().map(|&t| 3.0 * (-0.013 * t).exp() + 24.0).collect();
+    let (rate, a, d) = studies::fit_exponential(&t, &y);
+    assert!((rate - 0.013).abs() < 1e-6, "{rate}");
+    assert!((d - 24.0).abs() < 1e-6 && (a - 3.0).abs() < 1e-4, "{a} {d}");
+}
+
+#[test]
+fn diameter_is_the_largest_node_distance() {
+    use oif_core::Vec3;
+    let x = [
+        Vec3::zeros(),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 3.0, 4.0),
+    ];
+    assert_eq!(studies::diameter(&x), 26f64.sqrt());
+}
+
+#[test]
+fn every_builtin_scene_loads() {
+    for name in oif_scenarios::scene::builtin_names() {
+        let src = oif_scenarios::SceneSource::find(name).unwrap();
+        oif_scenarios::load(&src, &LoadOptions::default())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}
+
+#[test]
+fn paper_tetrahedron_uniform_drifts_and_proportional_stays() {
+    let drift = |name: &str| {
+        let src = oif_scenarios::SceneSource::find(name).unwrap();
+        let mut s = oif_scenarios::load(&src, &LoadOptions::default()).unwrap();
+        let o = oif_scenarios::runner::run(&mut s, None, &mut |_, _| {}).unwrap();
+        assert!(o.converged, "{name} did not converge");
+        (s.sim.object_state(0).centroid - s.sim.objects[0].initial_centroid).norm()
+    };
+    let uniform = drift("paper/tetrahedron-uniform");
+    let proportional = drift("paper/tetrahedron-proportional");
+    assert!(uniform > 1e-2, "uniform moved the centroid by {uniform}");
+    assert!(
+        proportional < 1e-12,
+        "proportional moved it by {proportional}"
+    );
+}
+
+#[test]
+fn scenes_md_shows_every_builtin_scene() {
+    let doc = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/SCENES.md"),
+    )
+    .unwrap();
+    for (name, text) in oif_scenarios::scene::BUILTIN {
+        assert!(doc.contains(&format!("### `{name}`")), "{name} missing");
+        assert!(
+            doc.contains(text.trim_end()),
+            "{name}: SCENES.md shows an old version"
+        );
+    }
+}
