@@ -1,11 +1,11 @@
 //! Validates a parsed [`SceneSpec`] into runtime types: meshes, rest shapes, built moduli, the
 //! integrator, the stop rule, and the [`Simulation`] with its plan.
 
-use crate::error::{SceneError, Unstable, locate_nth, snippet};
+use crate::error::{SceneError, Unstable, locate_nth, locate_word, snippet};
 use crate::meshes::{self, Paths};
 use crate::scene::SceneSource;
 use crate::simulation::{Object, Simulation};
-use crate::spec::{IntegratorSpec, SceneSpec, StopSpec, UnitsSpec};
+use crate::spec::{IntegratorSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec};
 use oif_core::{BuildContext, Mesh, Needs, ObjectQuantities, Particles, RestShape, Vec3};
 use oif_integrators::{Integrator, Langevin, Overdamped, Verlet};
 use std::path::PathBuf;
@@ -44,6 +44,8 @@ pub struct Record {
     pub vtk: bool,
     /// VTK cadence in steps (first and last always).
     pub vtk_every: Option<u64>,
+    /// The fluid velocity profile written to `profile.csv`.
+    pub profile: Option<ProfileSpec>,
 }
 
 /// A validated scene, ready to run.
@@ -121,17 +123,80 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
         scene_dir: src.dir.clone(),
         mesh_dir: opts.mesh_dir.clone(),
     };
-    let dt = positive(src, "dt:", "`dt`", spec.dt)?;
-    if spec.objects.is_empty() {
+    if spec.objects.is_empty() && spec.fluid.is_none() {
         return Err(invalid(
             src,
             "objects:",
-            "the scene has no objects; hint: add at least one membrane to `objects`".into(),
+            "the scene has no objects and no fluid; hint: add a membrane to `objects` or a `fluid` section".into(),
+        ));
+    }
+    if let Some(dt) = spec.dt {
+        positive(src, "dt:", "`dt`", dt)?;
+    }
+    if !spec.boundaries.is_empty() && spec.fluid.is_none() {
+        return Err(invalid(
+            src,
+            "boundaries:",
+            "`boundaries` act on the fluid, and the scene has no `fluid` section; hint: add one (membrane–wall contact is not available yet)".into(),
+        ));
+    }
+    let mut notices = Vec::new();
+    let (fluid, dt) = match &spec.fluid {
+        Some(f) => {
+            let (fluid, dt) = crate::fluid::build(f, &spec.boundaries, spec.dt).map_err(|e| {
+                let (line, col) = match e.boundary {
+                    Some(b) => locate_nth(&src.text, e.near, b),
+                    None => locate_word(&src.text, &[e.near, "fluid:"]),
+                };
+                SceneError::Invalid {
+                    file: src.file.clone(),
+                    line,
+                    col,
+                    what: e.what,
+                    snippet: snippet(&src.text, line, col),
+                }
+            })?;
+            if let Some(o) = spec.objects.iter().find(|o| o.name == "fluid") {
+                return Err(invalid(
+                    src,
+                    &format!("\"{}\"", o.name),
+                    "an object is named `fluid`, the name of the fluid's outputs; hint: rename the object".into(),
+                ));
+            }
+            if !spec.objects.is_empty() {
+                notices.push(
+                    "the objects and the fluid run side by side without coupling (fluid–membrane coupling is not available yet)".into(),
+                );
+            }
+            (Some(fluid), dt)
+        }
+        None => match spec.dt {
+            Some(dt) => (None, dt),
+            None => {
+                return Err(invalid(
+                    src,
+                    "stop:",
+                    "missing field named `dt`; hint: a scene without a fluid needs a time step, e.g. `dt: 0.01`".into(),
+                ));
+            }
+        },
+    };
+    if !spec.objects.is_empty() && spec.integrator.is_none() {
+        return Err(invalid(
+            src,
+            "objects:",
+            "missing field named `integrator`; hint: objects need one, e.g. `integrator: overdamped(gamma: 1.0)`".into(),
+        ));
+    }
+    if spec.objects.is_empty() && matches!(spec.stop, StopSpec::Converged { .. }) {
+        return Err(invalid(
+            src,
+            "converged",
+            "`converged` watches membrane forces and velocities, and the scene has no objects; hint: use `steps(N)` or `time(T)`".into(),
         ));
     }
     let mut particles = Particles::new();
     let mut objects = Vec::new();
-    let mut notices = Vec::new();
     for (k, o) in spec.objects.iter().enumerate() {
         let near = format!("\"{}\"", o.name);
         let earlier = spec.objects[..k]
@@ -238,7 +303,12 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
             mass,
         });
     }
-    let integrator: Box<dyn Integrator> = match spec.integrator {
+    // NOTE: a scene without objects has no integrator; the placeholder never enters the plan.
+    let integrator_spec = spec
+        .integrator
+        .clone()
+        .unwrap_or(IntegratorSpec::Overdamped { gamma: 1.0 });
+    let integrator: Box<dyn Integrator> = match integrator_spec {
         IntegratorSpec::Overdamped { gamma } => Box::new(Overdamped::new(positive(
             src,
             "overdamped",
@@ -322,17 +392,30 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
         series_every: spec.record.series_every,
         vtk: spec.record.vtk,
         vtk_every: spec.record.vtk_every,
+        profile: None,
     };
-    let sim = Simulation::new(particles, objects, integrator, dt).map_err(|u: Unstable| {
-        invalid(
+    if spec.record.profile.is_some() && fluid.is_none() {
+        return Err(invalid(
             src,
-            &format!("\"{}\"", u.object),
-            format!(
-                "the initial configuration already has undefined forces: {}",
-                u.detail
-            ),
-        )
-    })?;
+            "profile",
+            "`profile` records a fluid velocity profile, and the scene has no `fluid`".into(),
+        ));
+    }
+    let record = Record {
+        profile: spec.record.profile,
+        ..record
+    };
+    let sim =
+        Simulation::new(particles, objects, integrator, dt, fluid).map_err(|u: Unstable| {
+            invalid(
+                src,
+                &format!("\"{}\"", u.object),
+                format!(
+                    "the initial configuration already has undefined forces: {}",
+                    u.detail
+                ),
+            )
+        })?;
     Ok(Scene {
         name: spec.name.unwrap_or_else(|| src.name.clone()),
         file: src.file.clone(),

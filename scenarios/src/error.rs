@@ -73,18 +73,36 @@ pub enum SceneError {
 }
 
 /// Why a run stopped early (exit status 3).
-#[derive(Debug, Clone, PartialEq, Error)]
-#[error(
-    "numerically unstable at step {step}: object `{object}`: {detail}; hint: lower dt (see `oif check` for the estimated stable step)"
-)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Unstable {
     /// The step during which it was detected (1-based: the step being taken).
     pub step: u64,
-    /// Object name.
+    /// Object name (`"fluid"` for the lattice).
     pub object: String,
+    /// Whether the fluid, not a membrane, became unstable.
+    pub fluid: bool,
     /// The node or element and what was found.
     pub detail: String,
+    /// What to change.
+    pub hint: String,
 }
+
+impl std::fmt::Display for Unstable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "numerically unstable at step {}: ", self.step)?;
+        if self.fluid {
+            write!(f, "the fluid")?;
+        } else {
+            write!(f, "object `{}`", self.object)?;
+        }
+        write!(f, ": {}; hint: {}", self.detail, self.hint)
+    }
+}
+
+impl std::error::Error for Unstable {}
+
+/// The hint of a membrane blow-up.
+pub const MEMBRANE_HINT: &str = "lower dt (see `oif check` for the estimated stable step)";
 
 /// Why a run failed.
 #[derive(Debug, Error)]
@@ -139,6 +157,23 @@ pub fn snippet(src: &str, line: usize, col: usize) -> String {
 /// comments, or (1, 1).
 pub fn locate(src: &str, needle: &str) -> (usize, usize) {
     locate_nth(src, needle, 0)
+}
+
+/// The 1-based line and column of the first of `needles` that occurs in `src` outside `//`
+/// comments as a whole word (not preceded by a letter, digit or `_`), or (1, 1).
+pub fn locate_word(src: &str, needles: &[&str]) -> (usize, usize) {
+    for needle in needles {
+        for (i, line) in src.lines().enumerate() {
+            let code = line.split("//").next().unwrap_or("");
+            for (at, _) in code.match_indices(needle) {
+                let before = code[..at].chars().next_back();
+                if !before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+                    return (i + 1, code[..at].chars().count() + 1);
+                }
+            }
+        }
+    }
+    (1, 1)
 }
 
 /// Like [`locate`], for the occurrence number `nth` (0-based); the last one if there are fewer.

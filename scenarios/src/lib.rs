@@ -10,6 +10,7 @@
 
 pub mod build;
 pub mod error;
+pub mod fluid;
 pub mod meshes;
 pub mod moduli;
 pub mod output;

@@ -3,7 +3,9 @@
 
 use crate::build::Scene;
 use crate::error::RunError;
+use crate::fluid::FluidState;
 use crate::simulation::Simulation;
+use crate::spec::ProfileSpec;
 use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -67,7 +69,49 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
         "effects": names,
         "effect_seconds": effect_seconds,
         "objects": objects,
+        "fluid": sim.fluid.as_ref().map(fluid_summary),
     })
+}
+
+/// The `fluid` object of `summary.json` (scene units).
+fn fluid_summary(f: &FluidState) -> Value {
+    let l = &f.lattice;
+    let p = l.params();
+    let r = &f.report;
+    let b = p.body_force_density;
+    json!({
+        "grid": l.grid(),
+        "agrid": p.agrid,
+        "tau": p.tau,
+        "density": p.density,
+        "kinematic_viscosity": p.kinematic_viscosity,
+        "body_force_density": [b.x, b.y, b.z],
+        "collision": r.collision,
+        "precision": l.precision().to_string(),
+        "tau_plus": r.tau_plus,
+        "tau_minus": r.tau_minus,
+        "fluid_nodes": r.fluid_nodes,
+        "boundary_nodes": r.boundary_nodes,
+        "lb_steps": l.steps(),
+        "mass": l.total_mass(),
+        "initial_mass": f.initial_mass,
+        "max_velocity": l.max_velocity(),
+        "mach_estimate": r.mach_estimate,
+    })
+}
+
+/// The `profile.csv` text: a header `AXIS,uCOMPONENT` (e.g. `y,ux`), then one row per layer of
+/// nodes with fluid: the layer's position and the mean velocity component over its fluid
+/// nodes (scene units).
+pub fn profile_csv(f: &FluidState, p: &ProfileSpec) -> String {
+    let mut t = format!("{},u{}\n", p.axis.name(), p.component.name());
+    for pt in f
+        .lattice
+        .velocity_profile(p.axis.index(), p.component.index())
+    {
+        writeln!(t, "{:e},{:e}", pt.position, pt.value).ok();
+    }
+    t
 }
 
 /// Accumulates `series.csv` rows.
@@ -80,6 +124,9 @@ impl Series {
     /// A series with its header row.
     pub fn new(sim: &Simulation) -> Self {
         let mut h = String::from("step,time,max_force,max_velocity");
+        if sim.fluid.is_some() {
+            h.push_str(",fluid.mass,fluid.max_velocity");
+        }
         for o in &sim.objects {
             let n = &o.name;
             write!(
@@ -100,6 +147,15 @@ impl Series {
         let (f, v) = sim.max_force_and_velocity();
         let t = &mut self.text;
         write!(t, "{},{:e},{:e},{:e}", sim.step, sim.time, f, v).ok();
+        if let Some(fl) = &sim.fluid {
+            write!(
+                t,
+                ",{:e},{:e}",
+                fl.lattice.total_mass(),
+                fl.lattice.max_velocity()
+            )
+            .ok();
+        }
         for o in 0..sim.objects.len() {
             let s = sim.object_state(o);
             write!(
@@ -133,6 +189,24 @@ pub struct VtkWriter {
     dir: PathBuf,
     /// Per object: (time, file name) of every file written.
     written: Vec<Vec<(f64, String)>>,
+    /// The fluid's files.
+    fluid: Vec<(f64, String)>,
+}
+
+/// The `.pvd` collection of `files` (time, file name).
+fn collection(files: &[(f64, String)]) -> String {
+    let mut pvd = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+    );
+    for (t, f) in files {
+        writeln!(
+            pvd,
+            "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>"
+        )
+        .ok();
+    }
+    pvd.push_str("  </Collection>\n</VTKFile>\n");
+    pvd
 }
 
 /// A file-system-safe version of an object name.
@@ -154,10 +228,11 @@ impl VtkWriter {
         Self {
             dir,
             written: vec![Vec::new(); objects],
+            fluid: Vec::new(),
         }
     }
 
-    /// Writes every object at the current step, then the `.pvd` collections.
+    /// Writes every object (and the fluid) at the current step, then the `.pvd` collections.
     pub fn write(&mut self, sim: &Simulation) -> Result<(), RunError> {
         for (o, obj) in sim.objects.iter().enumerate() {
             if self.written[o].last().is_some_and(|(t, _)| *t == sim.time) {
@@ -166,24 +241,67 @@ impl VtkWriter {
             let file = format!("{}_{:08}.vtp", safe(&obj.name), sim.step);
             write_atomic(&self.dir.join(&file), polydata(sim, o).as_bytes())?;
             self.written[o].push((sim.time, file));
-            let mut pvd = String::from(
-                "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
-            );
-            for (t, f) in &self.written[o] {
-                writeln!(
-                    pvd,
-                    "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>"
-                )
-                .ok();
-            }
-            pvd.push_str("  </Collection>\n</VTKFile>\n");
             write_atomic(
                 &self.dir.join(format!("{}.pvd", safe(&obj.name))),
-                pvd.as_bytes(),
+                collection(&self.written[o]).as_bytes(),
+            )?;
+        }
+        if let Some(f) = &sim.fluid
+            && self.fluid.last().is_none_or(|(t, _)| *t != sim.time)
+        {
+            let file = format!("fluid_{:08}.vti", sim.step);
+            write_atomic(&self.dir.join(&file), image_data(f).as_bytes())?;
+            self.fluid.push((sim.time, file));
+            write_atomic(
+                &self.dir.join("fluid.pvd"),
+                collection(&self.fluid).as_bytes(),
             )?;
         }
         Ok(())
     }
+}
+
+/// The `.vti` XML ImageData (ASCII) of the fluid: one point per node (origin at the centre of
+/// node (0,0,0), spacing agrid), with point data `velocity` (3 components), `density` and
+/// `boundary` (0 fluid, 1 + b inside boundary b), x fastest.
+pub fn image_data(f: &FluidState) -> String {
+    let l = &f.lattice;
+    let [nx, ny, nz] = l.grid();
+    let (o, a) = l.image_geometry();
+    let n = nx * ny * nz;
+    let mut s = String::with_capacity(80 * n + 1024);
+    writeln!(
+        s,
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <ImageData WholeExtent=\"0 {} 0 {} 0 {}\" Origin=\"{:e} {:e} {:e}\" Spacing=\"{a:e} {a:e} {a:e}\">\n    <Piece Extent=\"0 {} 0 {} 0 {}\">\n      <PointData Scalars=\"density\" Vectors=\"velocity\">",
+        nx - 1,
+        ny - 1,
+        nz - 1,
+        o.x,
+        o.y,
+        o.z,
+        nx - 1,
+        ny - 1,
+        nz - 1,
+    )
+    .ok();
+    s.push_str("        <DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+    for u in l.velocity_field() {
+        writeln!(s, "          {:e} {:e} {:e}", u[0], u[1], u[2]).ok();
+    }
+    s.push_str("        </DataArray>\n        <DataArray type=\"Float64\" Name=\"density\" format=\"ascii\">\n");
+    for r in l.density_field() {
+        writeln!(s, "          {r:e}").ok();
+    }
+    s.push_str("        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"boundary\" format=\"ascii\">\n");
+    for row in l.flags().chunks(nx.max(1)) {
+        s.push_str("         ");
+        for b in row {
+            write!(s, " {b}").ok();
+        }
+        s.push('\n');
+    }
+    s.push_str("        </DataArray>\n      </PointData>\n      <CellData>\n      </CellData>\n    </Piece>\n  </ImageData>\n</VTKFile>\n");
+    s
 }
 
 /// The `.vtp` XML PolyData (ASCII) of object `o`: points, triangles, per-vertex force and

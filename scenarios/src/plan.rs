@@ -22,12 +22,17 @@ pub enum EffectKind {
     },
     /// The particle integrator (both halves of the step).
     Integrate,
+    /// The lattice-Boltzmann fluid collides and streams, once every `every` steps.
+    Fluid {
+        /// Scene steps per LB step.
+        every: u64,
+    },
 }
 
 /// A named effect.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Effect {
-    /// Unique name: `OBJECT/quantities`, `OBJECT/MODULUS`, `integrate/NAME`.
+    /// Unique name: `OBJECT/quantities`, `OBJECT/MODULUS`, `integrate/NAME`, `fluid/lb`.
     pub name: String,
     /// What it does.
     pub kind: EffectKind,

@@ -2,7 +2,7 @@
 
 use crate::build::Scene;
 use crate::error::{RunError, Unstable};
-use crate::output::{Series, VtkWriter, summary, write_atomic};
+use crate::output::{Series, VtkWriter, profile_csv, summary, write_atomic};
 use std::path::Path;
 use std::time::Instant;
 
@@ -19,8 +19,8 @@ pub struct Outcome {
     pub wall_seconds: f64,
 }
 
-/// Runs `scene` to its stop rule. With `out`, writes `summary.json`, `series.csv` and (if the
-/// scene records it) `vtk/`. `progress(step, max_steps)` is called after every step.
+/// Runs `scene` to its stop rule. With `out`, writes `summary.json`, `series.csv`, (if the
+/// scene records them) `vtk/` and `profile.csv`. `progress(step, max_steps)` is called after every step.
 ///
 /// If the run becomes unstable, the last good state is written and
 /// [`RunError::Unstable`] returned.
@@ -84,6 +84,9 @@ pub fn run(
     if let Some(dir) = out {
         if let Some(s) = &series {
             write_atomic(&dir.join("series.csv"), s.text().as_bytes())?;
+        }
+        if let (Some(p), Some(f)) = (&scene.record.profile, &scene.sim.fluid) {
+            write_atomic(&dir.join("profile.csv"), profile_csv(f, p).as_bytes())?;
         }
         let doc = summary(scene, wall_seconds, converged);
         let text = serde_json::to_string_pretty(&doc).unwrap_or_default();

@@ -34,6 +34,23 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "espresso/sphere393-kslin",
         include_str!("../scenes/espresso/sphere393-kslin.ron"),
     ),
+    (
+        "lb/poiseuille-slab",
+        include_str!("../scenes/lb/poiseuille-slab.ron"),
+    ),
+    (
+        "lb/poiseuille-duct",
+        include_str!("../scenes/lb/poiseuille-duct.ron"),
+    ),
+    ("lb/couette", include_str!("../scenes/lb/couette.ron")),
+    (
+        "lb/taylor-green",
+        include_str!("../scenes/lb/taylor-green.ron"),
+    ),
+    (
+        "lb/channel-constriction",
+        include_str!("../scenes/lb/channel-constriction.ron"),
+    ),
 ];
 
 /// The names of the built-in scenes.

@@ -5,7 +5,8 @@
 //! exactly as its moduli declared; each modulus adds its forces; the integrator's second half
 //! (kick) finishes the step. Each effect runs inside a `tracing` span named after it.
 
-use crate::error::Unstable;
+use crate::error::{MEMBRANE_HINT, Unstable};
+use crate::fluid::FluidState;
 use crate::plan::{Effect, EffectKind, Plan};
 use oif_core::{
     BuildContext, ForceContext, Mesh, Modulus, Needs, ObjectQuantities, Particles, RestShape, Vec3,
@@ -90,19 +91,25 @@ pub struct Simulation {
     pub step: u64,
     /// Time reached.
     pub time: f64,
+    /// The lattice-Boltzmann fluid, if the scene has one (not coupled to the objects).
+    pub fluid: Option<FluidState>,
     plan: Plan,
+    integrate: Option<usize>,
+    lb: Option<usize>,
     effect_seconds: Vec<f64>,
     effect_runs: Vec<u64>,
     last_good: Particles,
 }
 
 impl Simulation {
-    /// Assembles a simulation and computes the forces of the initial configuration.
+    /// Assembles a simulation and computes the forces of the initial configuration. The plan
+    /// integrates particles only if there are any, and steps the fluid only if there is one.
     pub fn new(
         particles: Particles,
         objects: Vec<Object>,
         integrator: Box<dyn Integrator>,
         dt: f64,
+        fluid: Option<FluidState>,
     ) -> Result<Self, Unstable> {
         let mut effects = Vec::new();
         for (o, obj) in objects.iter().enumerate() {
@@ -136,9 +143,19 @@ impl Simulation {
                 });
             }
         }
-        effects.push(Effect {
-            name: format!("integrate/{}", integrator.name()),
-            kind: EffectKind::Integrate,
+        let integrate = (!particles.is_empty()).then(|| {
+            effects.push(Effect {
+                name: format!("integrate/{}", integrator.name()),
+                kind: EffectKind::Integrate,
+            });
+            effects.len() - 1
+        });
+        let lb = fluid.as_ref().map(|f| {
+            effects.push(Effect {
+                name: "fluid/lb".into(),
+                kind: EffectKind::Fluid { every: f.every },
+            });
+            effects.len() - 1
         });
         let n = effects.len();
         let mut sim = Simulation {
@@ -149,7 +166,10 @@ impl Simulation {
             dt,
             step: 0,
             time: 0.0,
+            fluid,
             plan: Plan { effects },
+            integrate,
+            lb,
             effect_seconds: vec![0.0; n],
             effect_runs: vec![0; n],
         };
@@ -179,7 +199,10 @@ impl Simulation {
         self.particles.zero_forces();
         let step = self.step + 1;
         for (i, effect) in self.plan.effects.iter().enumerate() {
-            if effect.kind == EffectKind::Integrate {
+            if matches!(
+                effect.kind,
+                EffectKind::Integrate | EffectKind::Fluid { .. }
+            ) {
                 continue;
             }
             let span = tracing::debug_span!("effect", name = effect.name.as_str());
@@ -209,19 +232,17 @@ impl Simulation {
                         .map_err(|e| Unstable {
                             step,
                             object: obj.name.clone(),
+                            fluid: false,
                             detail: e.to_string(),
+                            hint: MEMBRANE_HINT.into(),
                         })?;
                 }
-                EffectKind::Integrate => {}
+                EffectKind::Integrate | EffectKind::Fluid { .. } => {}
             }
             self.effect_seconds[i] += t0.elapsed().as_secs_f64();
             self.effect_runs[i] += 1;
         }
         Ok(())
-    }
-
-    fn integrate_index(&self) -> usize {
-        self.plan.effects.len() - 1
     }
 
     /// Takes one step. On failure the state is reset to the last good step, which the caller
@@ -237,8 +258,7 @@ impl Simulation {
         self.last_good
             .forces
             .copy_from_slice(&self.particles.forces);
-        let ii = self.integrate_index();
-        let result = self.try_step(ii);
+        let result = self.try_step();
         if result.is_err() {
             self.particles
                 .positions
@@ -264,24 +284,38 @@ impl Simulation {
         result
     }
 
-    fn try_step(&mut self, ii: usize) -> Result<(), Unstable> {
-        let name = self.plan.effects[ii].name.clone();
-        {
-            let _e = tracing::debug_span!("effect", name = name.as_str()).entered();
-            let t0 = Instant::now();
-            self.integrator.drift(&mut self.particles, self.dt);
-            self.effect_seconds[ii] += t0.elapsed().as_secs_f64();
+    fn try_step(&mut self) -> Result<(), Unstable> {
+        if let Some(ii) = self.integrate {
+            let name = self.plan.effects[ii].name.clone();
+            {
+                let _e = tracing::debug_span!("effect", name = name.as_str()).entered();
+                let t0 = Instant::now();
+                self.integrator.drift(&mut self.particles, self.dt);
+                self.effect_seconds[ii] += t0.elapsed().as_secs_f64();
+            }
+            self.guard_moves()?;
+            self.compute_forces()?;
+            {
+                let _e = tracing::debug_span!("effect", name = name.as_str()).entered();
+                let t0 = Instant::now();
+                self.integrator.kick(&mut self.particles, self.dt);
+                self.effect_seconds[ii] += t0.elapsed().as_secs_f64();
+                self.effect_runs[ii] += 1;
+            }
         }
-        self.guard_moves()?;
-        self.compute_forces()?;
+        let next = self.step + 1;
+        if let (Some(li), Some(fluid)) = (self.lb, self.fluid.as_mut())
+            && next.is_multiple_of(fluid.every)
         {
-            let _e = tracing::debug_span!("effect", name = name.as_str()).entered();
+            let _e = tracing::debug_span!("effect", name = self.plan.effects[li].name.as_str())
+                .entered();
             let t0 = Instant::now();
-            self.integrator.kick(&mut self.particles, self.dt);
-            self.effect_seconds[ii] += t0.elapsed().as_secs_f64();
-            self.effect_runs[ii] += 1;
+            let result = fluid.advance(next);
+            self.effect_seconds[li] += t0.elapsed().as_secs_f64();
+            self.effect_runs[li] += 1;
+            result?;
         }
-        self.step += 1;
+        self.step = next;
         self.time = self.step as f64 * self.dt;
         Ok(())
     }
@@ -295,7 +329,9 @@ impl Simulation {
                 let fail = |detail: String| Unstable {
                     step: self.step + 1,
                     object: obj.name.clone(),
+                    fluid: false,
                     detail,
+                    hint: MEMBRANE_HINT.into(),
                 };
                 if !x.iter().all(|c| c.is_finite()) {
                     return Err(fail(format!("node {local} has a non-finite position")));

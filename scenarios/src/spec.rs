@@ -20,29 +20,34 @@ pub struct SceneSpec {
     /// Free text.
     #[serde(default)]
     pub description: String,
-    /// The units the numbers of this scene are in (printed, never converted for membranes).
+    /// The units the numbers of this scene are in (printed; the fluid converts them to
+    /// lattice units, membranes use them as they are).
     #[serde(default)]
     pub units: UnitsSpec,
-    /// The membranes.
+    /// The membranes (may be empty when the scene has a fluid).
+    #[serde(default)]
     pub objects: Vec<ObjectSpec>,
-    /// How particles move.
-    pub integrator: IntegratorSpec,
-    /// Time step (time unit).
-    pub dt: f64,
+    /// How particles move (required when there are objects).
+    #[serde(default)]
+    pub integrator: Option<IntegratorSpec>,
+    /// Time step (time unit); with a fluid it defaults to the LB step `tau`, of which it
+    /// must be a whole fraction.
+    #[serde(default)]
+    pub dt: Option<f64>,
     /// When the run ends.
     pub stop: StopSpec,
     /// What is recorded and how often.
     #[serde(default)]
     pub record: RecordSpec,
-    /// Reserved for the lattice-Boltzmann fluid (not available yet).
+    /// The lattice-Boltzmann fluid.
     #[serde(default)]
-    pub fluid: Option<Reserved>,
+    pub fluid: Option<FluidSpec>,
     /// Reserved for the fluid–membrane coupling (not available yet).
     #[serde(default)]
     pub coupling: Option<Reserved>,
-    /// Reserved for walls and obstacles (not available yet).
+    /// Solid boundaries of the fluid (walls, obstacles), in scene coordinates.
     #[serde(default)]
-    pub boundaries: Option<Reserved>,
+    pub boundaries: Vec<BoundarySpec>,
 }
 
 /// The unit system a scene is written in.
@@ -303,6 +308,48 @@ pub struct RecordSpec {
     /// VTK cadence in steps.
     #[serde(default)]
     pub vtk_every: Option<u64>,
+    /// A fluid velocity profile written to `profile.csv` at the end of the run.
+    #[serde(default)]
+    pub profile: Option<ProfileSpec>,
+}
+
+/// A velocity profile across the fluid: one row per layer of nodes normal to `axis`, the
+/// velocity `component` averaged over the fluid nodes of the layer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileSpec {
+    /// The direction the profile runs along (the first column, in scene length units).
+    pub axis: Axis,
+    /// The velocity component averaged (the second column).
+    pub component: Axis,
+}
+
+/// A coordinate axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Axis {
+    /// x.
+    X,
+    /// y.
+    Y,
+    /// z.
+    Z,
+}
+
+impl Axis {
+    /// 0, 1 or 2.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+
+    /// `"x"`, `"y"` or `"z"`.
+    pub fn name(self) -> &'static str {
+        ["x", "y", "z"][self.index()]
+    }
 }
 
 fn hundred() -> u64 {
@@ -319,8 +366,158 @@ impl Default for RecordSpec {
             series_every: hundred(),
             vtk: true,
             vtk_every: None,
+            profile: None,
         }
     }
+}
+
+/// The lattice-Boltzmann fluid (MODEL §4), in the scene's physical units.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidSpec {
+    /// Nodes along x, y and z; node (i, j, k) sits at ((i + ½)·agrid, (j + ½)·agrid, (k + ½)·agrid).
+    pub grid: [usize; 3],
+    /// Node spacing (length unit).
+    pub agrid: f64,
+    /// LB time step (time unit).
+    pub tau: f64,
+    /// Mass density (mass / length³).
+    pub density: f64,
+    /// Kinematic viscosity (length² / time).
+    pub kinematic_viscosity: f64,
+    /// Uniform body force density (force / length³), default zero.
+    #[serde(default)]
+    pub body_force_density: Triple,
+    /// Collision operator, default `trt(magic: 0.1875)`.
+    #[serde(default)]
+    pub collision: CollisionSpec,
+    /// Storage precision of the populations, default `f64`.
+    #[serde(default)]
+    pub precision: PrecisionSpec,
+    /// Initial flow, default `rest`.
+    #[serde(default)]
+    pub initial: InitialSpec,
+}
+
+fn magic() -> f64 {
+    3.0 / 16.0
+}
+
+/// The collision operator.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum CollisionSpec {
+    /// Two relaxation times; `magic` Λ = (τ⁺ − ½)(τ⁻ − ½), default 3/16.
+    Trt {
+        /// The magic parameter.
+        #[serde(default = "magic")]
+        magic: f64,
+    },
+    /// One relaxation time.
+    Bgk,
+    /// Multiple relaxation times (d'Humières).
+    Mrt {
+        /// Magic parameter of the odd moments, default 3/16.
+        #[serde(default = "magic")]
+        magic: f64,
+        /// Bulk viscosity (length² / time); default ⅔ of the kinematic viscosity.
+        #[serde(default)]
+        bulk_viscosity: Option<f64>,
+    },
+}
+
+impl Default for CollisionSpec {
+    fn default() -> Self {
+        CollisionSpec::Trt { magic: magic() }
+    }
+}
+
+/// Storage precision of the populations (the collision is computed in f64 either way).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PrecisionSpec {
+    /// 8 bytes per population.
+    #[default]
+    F64,
+    /// 4 bytes per population.
+    F32,
+}
+
+/// The flow the fluid starts from (equilibrium populations of this velocity and the
+/// scene's density).
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum InitialSpec {
+    /// At rest.
+    #[default]
+    Rest,
+    /// The same velocity everywhere (velocity unit).
+    Uniform {
+        /// The velocity.
+        velocity: Triple,
+    },
+    /// The Taylor–Green vortex in the x–y plane of a square periodic box of side L:
+    /// u = u0 (−cos(kx) sin(ky), sin(kx) cos(ky), 0), k = 2π/L.
+    TaylorGreen {
+        /// Amplitude (velocity unit).
+        u0: f64,
+    },
+}
+
+/// One solid boundary of the fluid.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundarySpec {
+    /// The region it occupies (nodes whose centre lies inside are boundary nodes).
+    pub shape: ShapeSpec,
+    /// Velocity of its surface (velocity unit), default at rest.
+    #[serde(default)]
+    pub velocity: Triple,
+}
+
+/// A solid region in scene coordinates.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum ShapeSpec {
+    /// A half-space: solid where n̂·x < offset (the normal points into the fluid).
+    Wall {
+        /// Normal, pointing into the fluid (any length but zero).
+        normal: Triple,
+        /// Signed distance of the plane from the origin along n̂.
+        offset: f64,
+    },
+    /// An axis-aligned box, lower ≤ x ≤ upper.
+    Box {
+        /// Lower corner.
+        lower: Triple,
+        /// Upper corner.
+        upper: Triple,
+    },
+    /// A circular cylinder; infinitely long unless `length` is given.
+    Cylinder {
+        /// A point on the axis (the centre when finite).
+        center: Triple,
+        /// Axis direction (any length but zero).
+        axis: Triple,
+        /// Radius.
+        radius: f64,
+        /// Length along the axis; default infinite.
+        #[serde(default)]
+        length: Option<f64>,
+    },
+    /// A ball.
+    Sphere {
+        /// Centre.
+        center: Triple,
+        /// Radius.
+        radius: f64,
+    },
+    /// Inside any of the shapes.
+    Union(Vec<ShapeSpec>),
+    /// Inside the first shape and outside the second.
+    Difference(Box<ShapeSpec>, Box<ShapeSpec>),
+    /// Outside the shape (a pipe is the complement of a cylinder).
+    Complement(Box<ShapeSpec>),
 }
 
 /// A section the format reserves for a later release; any content is refused with a message.
@@ -330,7 +527,7 @@ pub struct Reserved;
 impl<'de> Deserialize<'de> for Reserved {
     fn deserialize<D: serde::Deserializer<'de>>(_: D) -> Result<Self, D::Error> {
         Err(serde::de::Error::custom(
-            "this section is reserved for the lattice-Boltzmann fluid, its coupling and boundaries, which this build does not run yet; hint: remove it (membrane-only scenes need none)",
+            "this section is reserved for the coupling of membranes to the fluid, which this build does not run yet; hint: remove it (objects and a fluid run side by side, uncoupled)",
         ))
     }
 }

@@ -117,3 +117,66 @@ fn invalid_input_exits_2_with_location_and_unstable_exits_3() {
     );
     assert!(dir.path().join("u").join("summary.json").exists());
 }
+
+#[test]
+fn check_prints_the_fluid_conversion_tau_mach_and_walls() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = oif(&["check", "lb/channel-constriction"], dir.path());
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    for want in [
+        "fluid/lb",
+        "lattice units: length agrid = 1 µm, time tau = 0.05 µs",
+        "u_lb = u × 5.000000e-2",
+        "tau+ = 0.725000",
+        "Mach",
+        "wall y = 8 (solid on the + side",
+        "wall x = 30",
+    ] {
+        assert!(t.contains(want), "`{want}` missing from\n{t}");
+    }
+    // No membranes: no stability estimate for them.
+    assert!(!t.contains("estimated stable dt"), "{t}");
+
+    std::fs::write(
+        dir.path().join("slow.ron"),
+        "(fluid: (grid: (4, 4, 4), agrid: 1.0, tau: 1.0, density: 1.0,\n kinematic_viscosity: -1.0), stop: steps(1))\n",
+    )
+    .unwrap();
+    let o = oif(&["check", "slow.ron"], dir.path());
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(
+        t.contains("slow.ron:2:2") && t.contains("must exceed 1/2"),
+        "{t}"
+    );
+}
+
+#[test]
+fn bench_lb_prints_mlups_and_bytes_per_cell() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = oif(
+        &[
+            "bench",
+            "lb",
+            "--size",
+            "8",
+            "--precision",
+            "f32",
+            "--threads",
+            "1",
+            "--steps",
+            "4",
+        ],
+        dir.path(),
+    );
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("f32 N=8") && t.contains("MLUPS") && t.contains("77 B/cell held"),
+        "{t}"
+    );
+    let o = oif(&["bench", "lb", "--precision", "f16"], dir.path());
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("expected f64 or f32"));
+}

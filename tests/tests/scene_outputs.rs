@@ -211,3 +211,126 @@ fn the_xml_check_can_fail() {
     assert!(check_xml("<a/><b/>").is_err());
     assert_eq!(check_xml("<?xml?><a><b/></a>").unwrap(), "a");
 }
+
+/// The value of attribute `name` of the first element that has it.
+fn attribute<'a>(text: &'a str, name: &str) -> &'a str {
+    let key = format!(" {name}=\"");
+    let at = text.find(&key).unwrap_or_else(|| panic!("no {name}")) + key.len();
+    &text[at..at + text[at..].find('"').unwrap()]
+}
+
+#[test]
+fn a_fluid_run_writes_image_data_and_the_fluid_summary() {
+    // A Couette cell with a sphere obstacle: 5 x 7 x 3 nodes, agrid 0.5.
+    let text = "(name: \"fluid-outputs\", \
+        fluid: (grid: (5, 7, 3), agrid: 0.5, tau: 0.05, density: 2.0, kinematic_viscosity: 1.0, body_force_density: (0.0, 0.0, 0.01), precision: f32), \
+        boundaries: [(shape: wall(normal: (0.0, 1.0, 0.0), offset: 0.5)), \
+                     (shape: wall(normal: (0.0, -1.0, 0.0), offset: -3.0), velocity: (0.2, 0.0, 0.0)), \
+                     (shape: sphere(center: (1.25, 1.75, 0.75), radius: 0.3))], \
+        stop: steps(30), record: (series_every: 10, vtk_every: 20))";
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut scene = load(
+        &SceneSource::from_text("fluid-outputs", text.into()),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let report = scene.sim.fluid.as_ref().unwrap().report.clone();
+    runner::run(&mut scene, Some(&out), &mut |_, _| {}).unwrap();
+
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["effects"], serde_json::json!(["fluid/lb"]));
+    assert!(summary["effect_seconds"]["fluid/lb"].as_f64().unwrap() >= 0.0);
+    assert_eq!(summary["objects"], serde_json::json!([]));
+    let f = &summary["fluid"];
+    for key in [
+        "grid",
+        "agrid",
+        "tau",
+        "density",
+        "kinematic_viscosity",
+        "body_force_density",
+        "mass",
+        "max_velocity",
+    ] {
+        assert!(f.get(key).is_some(), "fluid lacks `{key}`");
+    }
+    assert_eq!(f["grid"], serde_json::json!([5, 7, 3]));
+    assert_eq!(f["agrid"], 0.5);
+    assert_eq!(f["tau"], 0.05);
+    assert_eq!(f["body_force_density"], serde_json::json!([0.0, 0.0, 0.01]));
+    assert_eq!(f["precision"], "f32");
+    assert_eq!(f["lb_steps"], 30);
+    // Mass: density × fluid volume, conserved to f32 rounding.
+    let mass = f["mass"].as_f64().unwrap();
+    let expected = 2.0 * report.fluid_nodes as f64 * 0.125;
+    assert!(
+        (mass - expected).abs() < 1e-5 * expected,
+        "{mass} vs {expected}"
+    );
+    // The moving wall drags the fluid: some speed, below the wall's.
+    let umax = f["max_velocity"].as_f64().unwrap();
+    assert!(umax > 1e-3 && umax < 0.2, "{umax}");
+
+    let series = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let header: Vec<&str> = series.lines().next().unwrap().split(',').collect();
+    assert!(header.contains(&"fluid.mass") && header.contains(&"fluid.max_velocity"));
+
+    let vtk = out.join("vtk");
+    let pvd = std::fs::read_to_string(vtk.join("fluid.pvd")).unwrap();
+    assert_eq!(check_xml(&pvd).unwrap(), "VTKFile");
+    let files: Vec<&str> = pvd
+        .split("file=\"")
+        .skip(1)
+        .map(|s| s.split('"').next().unwrap())
+        .collect();
+    assert_eq!(
+        files,
+        [
+            "fluid_00000000.vti",
+            "fluid_00000020.vti",
+            "fluid_00000030.vti"
+        ]
+    );
+    let n = 5 * 7 * 3;
+    for file in files {
+        let text = std::fs::read_to_string(vtk.join(file)).unwrap();
+        assert_eq!(check_xml(&text).unwrap(), "VTKFile");
+        assert!(text.contains("type=\"ImageData\""));
+        assert_eq!(attribute(&text, "WholeExtent"), "0 4 0 6 0 2");
+        assert_eq!(attribute(&text, "Spacing"), "5e-1 5e-1 5e-1");
+        assert_eq!(attribute(&text, "Origin"), "2.5e-1 2.5e-1 2.5e-1");
+        assert_eq!(data_array(&text, "velocity").len(), 3 * n);
+        let rho = data_array(&text, "density");
+        assert_eq!(rho.len(), n);
+        assert!(rho.iter().all(|r| (r - 2.0).abs() < 1e-2), "{rho:?}");
+        let flags = data_array(&text, "boundary");
+        assert_eq!(flags.len(), n);
+        assert_eq!(
+            flags.iter().filter(|b| **b != 0.0).count(),
+            report.boundary_nodes
+        );
+        // The sphere (boundary 3) holds the node at (2, 3, 1), x fastest.
+        assert_eq!(flags[2 + 5 * (3 + 7)], 3.0);
+        // Boundary nodes report their wall velocity: the moving wall's 0.2 along x.
+        let u = data_array(&text, "velocity");
+        let top = 3 * (5 * 6);
+        assert_eq!(flags[5 * 6], 2.0);
+        assert!((u[top] - 0.2).abs() < 1e-12 && u[top + 1] == 0.0 && u[top + 2] == 0.0);
+    }
+    assert!(!out.join("profile.csv").exists());
+    assert_no_temporaries(&out);
+}
+
+#[test]
+fn a_membrane_run_has_a_null_fluid() {
+    let mut scene = load(
+        &SceneSource::from_text("outputs", SCENE.into()),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let s = oif_scenarios::output::summary(&scene, 0.0, false);
+    assert!(s["fluid"].is_null());
+    runner::run(&mut scene, None, &mut |_, _| {}).unwrap();
+}

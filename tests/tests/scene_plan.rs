@@ -148,3 +148,77 @@ fn the_same_modulus_twice_gets_distinct_effect_names() {
         ]
     );
 }
+
+const FLUID: &str = "fluid: (grid: (4, 6, 4), agrid: 1.0, tau: 0.1, density: 1.0, kinematic_viscosity: 1.0, body_force_density: (0.01, 0.0, 0.0)), \
+                     boundaries: [(shape: wall(normal: (0.0, 1.0, 0.0), offset: 1.0)), (shape: wall(normal: (0.0, -1.0, 0.0), offset: -5.0))]";
+
+fn load_text(text: String) -> Scene {
+    load(
+        &SceneSource::from_text("test", text),
+        &LoadOptions::default(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_fluid_only_scene_runs_the_lb_effect_and_nothing_else() {
+    let spans = Spans::default();
+    let subscriber = tracing_subscriber::registry().with(spans.clone());
+    let s = tracing::subscriber::with_default(subscriber, || {
+        let mut s = load_text(format!("({FLUID}, stop: steps(5))"));
+        for _ in 0..5 {
+            s.sim.step().unwrap();
+        }
+        s
+    });
+    assert_eq!(s.sim.plan().names(), ["fluid/lb"]);
+    assert_eq!(s.sim.plan().effects[0].kind, EffectKind::Fluid { every: 1 });
+    assert_eq!(s.sim.effect_runs(), [5]);
+    let seen = spans.0.lock().unwrap().clone();
+    assert_eq!(seen.keys().collect::<Vec<_>>(), ["fluid/lb"]);
+    assert_eq!(seen["fluid/lb"], 5);
+    assert_eq!(s.sim.fluid.as_ref().unwrap().lattice.steps(), 5);
+    // dt defaults to the LB step.
+    assert_eq!(s.sim.dt, 0.1);
+}
+
+#[test]
+fn objects_and_a_fluid_step_side_by_side_at_their_own_rates() {
+    let mut s = load_text(format!(
+        "(objects: [(name: \"cell\", mesh: icosphere(level: 1), deform: [scale(factors: (1.2, 1.0, 0.9))], moduli: [local_area_uniform(kal: 1.0)])], \
+         integrator: overdamped(gamma: 1.0), dt: 0.025, {FLUID}, stop: steps(8))"
+    ));
+    assert_eq!(
+        s.sim.plan().names(),
+        [
+            "cell/local_area_uniform",
+            "integrate/overdamped",
+            "fluid/lb"
+        ]
+    );
+    assert_eq!(s.sim.plan().effects[2].kind, EffectKind::Fluid { every: 4 });
+    for _ in 0..8 {
+        s.sim.step().unwrap();
+    }
+    // tau = 4 dt: two LB steps in eight scene steps.
+    assert_eq!(s.sim.effect_runs(), [9, 8, 2]);
+    assert_eq!(s.sim.fluid.as_ref().unwrap().lattice.steps(), 2);
+    assert!(
+        s.notices.iter().any(|n| n.contains("without coupling")),
+        "{:?}",
+        s.notices
+    );
+}
+
+#[test]
+fn a_membrane_scene_has_no_fluid_effect() {
+    let s = scene("(name: \"cell\", mesh: tetrahedron, moduli: [local_area_uniform(kal: 1.0)])");
+    assert!(s.sim.fluid.is_none());
+    assert!(
+        s.sim
+            .plan()
+            .effects
+            .iter()
+            .all(|e| !matches!(e.kind, EffectKind::Fluid { .. }) && e.name != "fluid/lb")
+    );
+}

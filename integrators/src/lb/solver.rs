@@ -541,6 +541,21 @@ impl<T: Real> LbFluid<T> {
         setup.report(&self.params)
     }
 
+    /// Makes `self` a copy of `other`'s evolving state (populations, step count, force fields,
+    /// boundary momenta) without reallocating when both were built from the same parameters,
+    /// so a caller can keep the last good state of a run at the cost of one copy per step.
+    pub fn copy_state_from(&mut self, other: &Self) {
+        if self.params != other.params || self.pops.len() != other.pops.len() {
+            *self = other.clone();
+            return;
+        }
+        self.pops.copy_from_slice(&other.pops);
+        self.steps = other.steps;
+        self.boundary_momentum.clone_from(&other.boundary_momentum);
+        self.pending.clone_from(&other.pending);
+        self.last.clone_from(&other.last);
+    }
+
     /// The parameters the fluid was built from.
     pub fn params(&self) -> &FluidParams {
         &self.params

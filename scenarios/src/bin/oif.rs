@@ -1,5 +1,5 @@
 //! The `oif` command: run, check and plan scenes, list what is registered and built in, run
-//! the paper's studies, and benchmark the force kernels.
+//! the paper's studies, and benchmark the force kernels and the fluid.
 
 use clap::{Parser, Subcommand, ValueEnum};
 use oif_scenarios::build::{LoadOptions, Scene};
@@ -60,13 +60,19 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
     },
-    /// Benchmarks.
+    /// Benchmarks: `forces` (all moduli on one mesh) or `lb` (the fluid's stream–collide).
     Bench {
         /// What to benchmark.
         what: BenchWhat,
-        /// Mesh, as `icosphere:LEVEL`.
+        /// Mesh, as `icosphere:LEVEL` (forces).
         #[arg(long, default_value = "icosphere:5")]
         mesh: String,
+        /// Lattice side N, an N³ periodic box (lb).
+        #[arg(long, default_value_t = 64)]
+        size: usize,
+        /// Population storage, f64 or f32 (lb).
+        #[arg(long, default_value = "f64")]
+        precision: String,
         /// Rayon threads.
         #[arg(long, default_value_t = 1)]
         threads: usize,
@@ -90,6 +96,8 @@ enum ListWhat {
 enum BenchWhat {
     /// All moduli on one mesh.
     Forces,
+    /// The lattice-Boltzmann stream–collide (TRT) on a periodic N³ box.
+    Lb,
 }
 
 fn main() -> ExitCode {
@@ -152,6 +160,11 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             let mut scene = load(&name, opts)?;
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
             warn_unstable_dt(&scene);
+            if let Some(f) = &scene.sim.fluid {
+                for w in &f.report.warnings {
+                    eprintln!("warning: fluid: {w}");
+                }
+            }
             let bar = indicatif::ProgressBar::with_draw_target(
                 Some(scene.stop.max_steps),
                 indicatif::ProgressDrawTarget::stderr(),
@@ -196,11 +209,36 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 println!("  {}", scene.description);
             }
             let u = &scene.units;
-            println!(
-                "units: length {}, time {}, mass {} (membrane-only scene: no conversion to lattice units)",
-                u.length, u.time, u.mass
-            );
+            match &scene.sim.fluid {
+                None => println!(
+                    "units: length {}, time {}, mass {} (membrane-only scene: no conversion to lattice units)",
+                    u.length, u.time, u.mass
+                ),
+                Some(f) => {
+                    let p = f.lattice.params();
+                    let (a, t) = (p.agrid, p.tau);
+                    println!(
+                        "units: length {}, time {}, mass {}; the fluid's lattice units: length agrid = {a} {}, time tau = {t} {}, mass kept",
+                        u.length, u.time, u.mass, u.length, u.time
+                    );
+                    println!(
+                        "  x_lb = x / {a}, u_lb = u × {:.6e}, nu_lb = nu × {:.6e}, rho_lb = rho × {:.6e}, f_lb = f × {:.6e} (force density)",
+                        t / a,
+                        t / (a * a),
+                        a * a * a,
+                        t * t * a * a
+                    );
+                }
+            }
             print_plan(&scene);
+            if let Some(f) = &scene.sim.fluid {
+                print!("{}", f.report);
+                if !scene.sim.objects.is_empty() {
+                    println!(
+                        "  the objects run side by side with the fluid, without coupling (coupling is not available yet)"
+                    );
+                }
+            }
             for o in &scene.sim.objects {
                 println!(
                     "object `{}`: {} nodes, {} triangles, node stiffness ≈ {:.4e}, mass {}",
@@ -211,14 +249,18 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                     o.mass
                 );
             }
-            let stable = scene.sim.stable_dt();
-            println!(
-                "time step: dt = {}, estimated stable dt ≈ {:.4e} ({})",
-                scene.sim.dt,
-                stable,
-                scene.sim.integrator.name()
-            );
-            warn_unstable_dt(&scene);
+            if scene.sim.objects.is_empty() {
+                println!("time step: dt = {} (the LB step)", scene.sim.dt);
+            } else {
+                let stable = scene.sim.stable_dt();
+                println!(
+                    "time step: dt = {}, estimated stable dt ≈ {:.4e} ({})",
+                    scene.sim.dt,
+                    stable,
+                    scene.sim.integrator.name()
+                );
+                warn_unstable_dt(&scene);
+            }
             Ok(())
         }
         Command::Plan { scene } => {
@@ -252,10 +294,32 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             Ok(())
         }
         Command::Bench {
+            what: BenchWhat::Lb,
+            size,
+            precision,
+            threads,
+            steps,
+            ..
+        } => {
+            let precision: oif_integrators::lb::Precision = precision.parse().map_err(|_| {
+                RunError::Usage(format!("--precision {precision}: expected f64 or f32"))
+            })?;
+            if size == 0 || threads == 0 || steps == 0 {
+                return Err(RunError::Usage(
+                    "--size, --threads and --steps must be ≥ 1".into(),
+                ));
+            }
+            let report = oif_integrators::lb::bench::run(size, precision, threads, steps)
+                .map_err(|e| RunError::Bench(e.to_string()))?;
+            println!("{report}");
+            Ok(())
+        }
+        Command::Bench {
             what: BenchWhat::Forces,
             mesh,
             threads,
             steps,
+            ..
         } => {
             let level = mesh
                 .strip_prefix("icosphere:")
@@ -280,7 +344,9 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
 
 fn print_plan(scene: &Scene) {
     println!("plan (each step, in order):");
-    println!("  zero forces");
+    if !scene.sim.objects.is_empty() {
+        println!("  zero forces");
+    }
     for e in &scene.sim.plan().effects {
         match &e.kind {
             plan::EffectKind::Quantities { needs, .. } => {
@@ -292,6 +358,15 @@ fn print_plan(scene: &Scene) {
             }
             plan::EffectKind::Modulus { .. } => println!("  {:<40} forces", e.name),
             plan::EffectKind::Integrate => println!("  {:<40} move particles", e.name),
+            plan::EffectKind::Fluid { every } => println!(
+                "  {:<40} collide and stream the fluid{}",
+                e.name,
+                if *every == 1 {
+                    String::new()
+                } else {
+                    format!(" (every {every} steps)")
+                }
+            ),
         }
     }
     let s = &scene.stop;

@@ -1,0 +1,452 @@
+//! The scene's lattice-Boltzmann fluid: its `fluid` and `boundaries` sections validated into
+//! [`FluidParams`], and the running lattice in either storage precision.
+//!
+//! The fluid advances once every `every` scene steps (`tau = every · dt`). Before each LB step
+//! its state is copied, so that when a step finds a NaN or a non-positive density the fluid is
+//! put back to the last good state, which the runner then writes out (exit status 3), as the
+//! membranes' blow-up guard does.
+
+use crate::error::Unstable;
+use crate::spec::{CollisionSpec, FluidSpec, InitialSpec, PrecisionSpec, ShapeSpec};
+use oif_core::Vec3;
+use oif_core::fluid::FluidError;
+use oif_integrators::lb::{
+    Boundary, Collision, FluidParams, LbError, LbFluid, LbReport, Precision, ProfilePoint, Shape,
+};
+
+/// The lattice in its storage precision.
+#[derive(Debug, Clone)]
+pub enum Lattice {
+    /// Populations stored as f64.
+    F64(LbFluid<f64>),
+    /// Populations stored as f32.
+    F32(LbFluid<f32>),
+}
+
+macro_rules! each {
+    ($lattice:expr, $f:ident => $body:expr) => {
+        match $lattice {
+            Lattice::F64($f) => $body,
+            Lattice::F32($f) => $body,
+        }
+    };
+}
+
+impl Lattice {
+    /// Builds the lattice at rest.
+    pub fn new(params: FluidParams, precision: Precision) -> Result<Self, LbError> {
+        Ok(match precision {
+            Precision::F64 => Lattice::F64(LbFluid::new(params)?),
+            Precision::F32 => Lattice::F32(LbFluid::new(params)?),
+        })
+    }
+
+    /// The storage precision.
+    pub fn precision(&self) -> Precision {
+        match self {
+            Lattice::F64(_) => Precision::F64,
+            Lattice::F32(_) => Precision::F32,
+        }
+    }
+
+    /// One LB step.
+    pub fn advance(&mut self) -> Result<(), FluidError> {
+        each!(self, f => f.advance())
+    }
+
+    /// The parameters (physical units).
+    pub fn params(&self) -> &FluidParams {
+        each!(self, f => f.params())
+    }
+
+    /// Nodes along x, y, z.
+    pub fn grid(&self) -> [usize; 3] {
+        each!(self, f => f.grid())
+    }
+
+    /// LB steps taken.
+    pub fn steps(&self) -> u64 {
+        each!(self, f => f.steps())
+    }
+
+    /// The conversion and stability report.
+    pub fn report(&self) -> LbReport {
+        each!(self, f => f.report())
+    }
+
+    /// Total fluid mass.
+    pub fn total_mass(&self) -> f64 {
+        each!(self, f => f.total_mass())
+    }
+
+    /// Largest fluid speed.
+    pub fn max_velocity(&self) -> f64 {
+        each!(self, f => f.max_velocity())
+    }
+
+    /// Layer-averaged velocity profile.
+    pub fn velocity_profile(&self, axis: usize, component: usize) -> Vec<ProfilePoint> {
+        each!(self, f => f.velocity_profile(axis, component))
+    }
+
+    /// Density of every node, x fastest.
+    pub fn density_field(&self) -> Vec<f64> {
+        each!(self, f => f.density_field())
+    }
+
+    /// Velocity of every node, x fastest.
+    pub fn velocity_field(&self) -> Vec<[f64; 3]> {
+        each!(self, f => f.velocity_field())
+    }
+
+    /// Boundary flag of every node (0 fluid, 1 + b boundary b), x fastest.
+    pub fn flags(&self) -> &[u8] {
+        each!(self, f => f.flags())
+    }
+
+    /// Origin (centre of node (0,0,0)) and spacing.
+    pub fn image_geometry(&self) -> (Vec3, f64) {
+        each!(self, f => f.image_geometry())
+    }
+
+    /// Centre of node (i, j, k).
+    pub fn node_position(&self, ijk: [usize; 3]) -> Vec3 {
+        each!(self, f => f.node_position(ijk))
+    }
+
+    /// Sets every fluid node to the equilibrium of `init(x) = (density, velocity)`.
+    pub fn initialize_with(&mut self, init: impl Fn(&Vec3) -> (f64, Vec3)) {
+        each!(self, f => f.initialize_with(init))
+    }
+
+    fn copy_state_from(&mut self, other: &Lattice) {
+        match (self, other) {
+            (Lattice::F64(a), Lattice::F64(b)) => a.copy_state_from(b),
+            (Lattice::F32(a), Lattice::F32(b)) => a.copy_state_from(b),
+            (a, b) => *a = b.clone(),
+        }
+    }
+}
+
+/// The fluid of a running scene.
+#[derive(Debug)]
+pub struct FluidState {
+    /// The lattice.
+    pub lattice: Lattice,
+    /// Scene steps per LB step (`tau / dt`).
+    pub every: u64,
+    /// The report of the set-up (what `oif check` prints), with the scene layer's warnings.
+    pub report: LbReport,
+    /// Mass at the start of the run.
+    pub initial_mass: f64,
+    saved: Option<Lattice>,
+}
+
+impl FluidState {
+    /// Wraps a built lattice.
+    pub fn new(lattice: Lattice, every: u64, report: LbReport) -> Self {
+        Self {
+            initial_mass: lattice.total_mass(),
+            lattice,
+            every,
+            report,
+            saved: None,
+        }
+    }
+
+    /// One LB step; on failure the lattice is back at its state before the step and the
+    /// error names scene step `step`, the node and what was found.
+    pub fn advance(&mut self, step: u64) -> Result<(), Unstable> {
+        match &mut self.saved {
+            Some(s) => s.copy_state_from(&self.lattice),
+            None => self.saved = Some(self.lattice.clone()),
+        }
+        match self.lattice.advance() {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                if let Some(s) = &self.saved {
+                    self.lattice.copy_state_from(s);
+                }
+                let x = self.lattice.node_position(e.node);
+                let [i, j, k] = e.node;
+                Err(Unstable {
+                    step,
+                    object: "fluid".into(),
+                    fluid: true,
+                    detail: format!(
+                        "node ({i}, {j}, {k}) at ({:.4}, {:.4}, {:.4}): {} (LB step {})",
+                        x.x, x.y, x.z, e.what, e.step
+                    ),
+                    hint: "the flow is too fast for the lattice or tau+ is too close to 1/2: \
+                           lower the body force, the wall speeds or the initial velocity, or \
+                           refine agrid with a larger tau+ (see `oif check` for the Mach estimate)"
+                        .into(),
+                })
+            }
+        }
+    }
+}
+
+/// What went wrong with a fluid section and the field it concerns (to point the message at).
+#[derive(Debug)]
+pub struct FluidSpecError {
+    /// The field (or keyword) in the scene text closest to the problem.
+    pub near: &'static str,
+    /// Which boundary (0-based), if the problem is in one.
+    pub boundary: Option<usize>,
+    /// The message, with a hint.
+    pub what: String,
+}
+
+fn err(near: &'static str, what: String) -> FluidSpecError {
+    FluidSpecError {
+        near,
+        boundary: None,
+        what,
+    }
+}
+
+fn vec3(t: [f64; 3]) -> Vec3 {
+    Vec3::new(t[0], t[1], t[2])
+}
+
+fn finite(t: &[f64]) -> bool {
+    t.iter().all(|x| x.is_finite())
+}
+
+fn shape(s: &ShapeSpec) -> Result<Shape, String> {
+    Ok(match s {
+        ShapeSpec::Wall { normal, offset } => {
+            let n = vec3(*normal);
+            if !(finite(normal) && n.norm() > 0.0 && offset.is_finite()) {
+                return Err(format!(
+                    "wall: the normal must be finite and non-zero and the offset finite, found normal {normal:?}, offset {offset}"
+                ));
+            }
+            Shape::HalfSpace {
+                normal: n,
+                offset: *offset,
+            }
+        }
+        ShapeSpec::Box { lower, upper } => {
+            if !(finite(lower) && finite(upper) && (0..3).all(|a| lower[a] <= upper[a])) {
+                return Err(format!(
+                    "box: expected finite corners with lower ≤ upper in every component, found lower {lower:?}, upper {upper:?}"
+                ));
+            }
+            Shape::Cuboid {
+                lower: vec3(*lower),
+                upper: vec3(*upper),
+            }
+        }
+        ShapeSpec::Cylinder {
+            center,
+            axis,
+            radius,
+            length,
+        } => {
+            let length = length.unwrap_or(f64::INFINITY);
+            if !(finite(center) && finite(axis) && vec3(*axis).norm() > 0.0) {
+                return Err(format!(
+                    "cylinder: the centre and axis must be finite and the axis non-zero, found center {center:?}, axis {axis:?}"
+                ));
+            }
+            if !(radius.is_finite() && *radius > 0.0 && length > 0.0) {
+                return Err(format!(
+                    "cylinder: radius and length must be > 0, found radius {radius}, length {length}"
+                ));
+            }
+            Shape::Cylinder {
+                center: vec3(*center),
+                axis: vec3(*axis),
+                radius: *radius,
+                length,
+            }
+        }
+        ShapeSpec::Sphere { center, radius } => {
+            if !(finite(center) && radius.is_finite() && *radius > 0.0) {
+                return Err(format!(
+                    "sphere: expected a finite centre and a radius > 0, found center {center:?}, radius {radius}"
+                ));
+            }
+            Shape::Sphere {
+                center: vec3(*center),
+                radius: *radius,
+            }
+        }
+        ShapeSpec::Union(v) => {
+            if v.is_empty() {
+                return Err("union: needs at least one shape".into());
+            }
+            Shape::Union(v.iter().map(shape).collect::<Result<_, _>>()?)
+        }
+        ShapeSpec::Difference(a, b) => Shape::Difference(Box::new(shape(a)?), Box::new(shape(b)?)),
+        ShapeSpec::Complement(a) => Shape::Complement(Box::new(shape(a)?)),
+    })
+}
+
+/// Validates the `fluid` and `boundaries` sections into the lattice and its report. `dt` is
+/// the scene's time step (`None`: the LB step); returns the fluid and the scene time step.
+pub fn build(
+    spec: &FluidSpec,
+    boundaries: &[crate::spec::BoundarySpec],
+    dt: Option<f64>,
+) -> Result<(FluidState, f64), FluidSpecError> {
+    let collision = match spec.collision {
+        CollisionSpec::Trt { magic } => Collision::Trt { magic },
+        CollisionSpec::Bgk => Collision::Bgk,
+        CollisionSpec::Mrt {
+            magic,
+            bulk_viscosity,
+        } => Collision::Mrt {
+            magic,
+            bulk_viscosity,
+        },
+    };
+    let mut params = FluidParams::new(
+        spec.grid,
+        spec.agrid,
+        spec.tau,
+        spec.density,
+        spec.kinematic_viscosity,
+    )
+    .with_body_force_density(vec3(spec.body_force_density))
+    .with_collision(collision);
+    for (b, bs) in boundaries.iter().enumerate() {
+        let at = |what: String| FluidSpecError {
+            near: "shape:",
+            boundary: Some(b),
+            what: format!("boundary {b}: {what}"),
+        };
+        let s = shape(&bs.shape).map_err(at)?;
+        if !finite(&bs.velocity) {
+            return Err(at(format!(
+                "the velocity must be finite, found {:?}",
+                bs.velocity
+            )));
+        }
+        params = params.with_boundary(if bs.velocity == [0.0; 3] {
+            Boundary::fixed(s)
+        } else {
+            Boundary::moving(s, vec3(bs.velocity))
+        });
+    }
+    let precision = match spec.precision {
+        PrecisionSpec::F64 => Precision::F64,
+        PrecisionSpec::F32 => Precision::F32,
+    };
+    let mut lattice = Lattice::new(params, precision).map_err(lb_error)?;
+    let mut report = lattice.report();
+    let every = match dt {
+        None => 1,
+        Some(dt) => {
+            let k = spec.tau / dt;
+            let every = k.round();
+            if !(dt.is_finite() && dt > 0.0 && every >= 1.0 && (k - every).abs() <= 1e-9 * k) {
+                return Err(err(
+                    "dt:",
+                    format!(
+                        "the LB step tau = {} must be a whole multiple of dt = {dt} (tau/dt = {k}); hint: leave `dt` out to use tau, or pick dt = tau/n",
+                        spec.tau
+                    ),
+                ));
+            }
+            every as u64
+        }
+    };
+    let rho = spec.density;
+    let u_lb_scale = spec.tau / spec.agrid;
+    match spec.initial {
+        InitialSpec::Rest => {}
+        InitialSpec::Uniform { velocity } => {
+            if !finite(&velocity) {
+                return Err(err(
+                    "uniform",
+                    format!("the initial velocity must be finite, found {velocity:?}"),
+                ));
+            }
+            let u = vec3(velocity);
+            if u.norm() * u_lb_scale > 0.1 {
+                report.warnings.push(format!(
+                    "the initial velocity is {:.3} in lattice units, above 0.1; hint: lower it or tau",
+                    u.norm() * u_lb_scale
+                ));
+            }
+            lattice.initialize_with(|_| (rho, u));
+        }
+        InitialSpec::TaylorGreen { u0 } => {
+            let [nx, ny, _] = spec.grid;
+            if nx != ny {
+                return Err(err(
+                    "taylor_green",
+                    format!(
+                        "taylor_green needs a square x–y box, found grid {:?}; hint: make grid x and y equal",
+                        spec.grid
+                    ),
+                ));
+            }
+            if !u0.is_finite() {
+                return Err(err(
+                    "taylor_green",
+                    format!("`u0` must be finite, found {u0}"),
+                ));
+            }
+            if u0.abs() * u_lb_scale > 0.1 {
+                report.warnings.push(format!(
+                    "the Taylor–Green amplitude is {:.3} in lattice units, above 0.1; hint: lower u0 or tau",
+                    u0.abs() * u_lb_scale
+                ));
+            }
+            let k = 2.0 * std::f64::consts::PI / (nx as f64 * spec.agrid);
+            lattice.initialize_with(|x| {
+                (
+                    rho,
+                    Vec3::new(
+                        -u0 * (k * x[0]).cos() * (k * x[1]).sin(),
+                        u0 * (k * x[0]).sin() * (k * x[1]).cos(),
+                        0.0,
+                    ),
+                )
+            });
+        }
+    }
+    // The initial flow counts towards the peak speed estimate.
+    let initial_lb = u_lb_scale
+        * match spec.initial {
+            InitialSpec::Rest => 0.0,
+            InitialSpec::Uniform { velocity } => vec3(velocity).norm(),
+            InitialSpec::TaylorGreen { u0 } => u0.abs(),
+        };
+    if let Some(u) = report.velocity_estimate_lb.filter(|u| *u < initial_lb) {
+        debug_assert!(u < initial_lb);
+        report.velocity_estimate_lb = Some(initial_lb);
+        report.mach_estimate = Some(initial_lb * 3f64.sqrt());
+    }
+    let dt = dt.unwrap_or(spec.tau);
+    Ok((FluidState::new(lattice, every, report), dt))
+}
+
+/// Points an [`LbError`] at the scene field it comes from.
+fn lb_error(e: LbError) -> FluidSpecError {
+    let near = match &e {
+        LbError::TauTooSmall { .. } => "kinematic_viscosity:",
+        LbError::InvalidParameter { name, .. } => match *name {
+            "agrid" => "agrid:",
+            "tau" => "tau:",
+            "density" => "density:",
+            "body_force_density" => "body_force_density:",
+            "bulk_viscosity" => "bulk_viscosity:",
+            "magic" => "magic:",
+            _ => "collision:",
+        },
+        LbError::InvalidGrid { .. } => "grid:",
+        LbError::NoFluid { .. } => "boundaries:",
+        _ => "fluid:",
+    };
+    let hint = match &e {
+        LbError::InvalidGrid { .. } => "; hint: `grid: (nx, ny, nz)` counts nodes, each ≥ 1",
+        LbError::InvalidParameter { .. } => "; hint: see the `fluid` section in docs/SCENES.md",
+        _ => "",
+    };
+    err(near, format!("fluid: {e}{hint}"))
+}
