@@ -5,6 +5,7 @@
 //! θ ∈ [0, 2π).
 
 use crate::Vec3;
+use crate::lanes::{F4, V4};
 use std::f64::consts::{PI, TAU};
 
 /// Twice the vector area of triangle `abc`: `(b − a) × (c − a)` (outward for an outward
@@ -73,28 +74,31 @@ pub fn wrap_angle(delta: f64) -> f64 {
     }
 }
 
+const ATAN_P: [f64; 5] = [
+    -8.750_608_600_031_904e-1,
+    -1.615_753_718_733_365e1,
+    -7.500_855_792_314_705e1,
+    -1.228_866_684_490_136_2e2,
+    -6.485_021_904_942_025e1,
+];
+const ATAN_Q: [f64; 5] = [
+    2.485_846_490_142_306_3e1,
+    1.650_270_098_316_988_6e2,
+    4.328_810_604_912_903e2,
+    4.853_903_996_359_137e2,
+    1.945_506_571_482_614e2,
+];
+const T3P8: f64 = 2.414_213_562_373_095; // tan(3π/8)
+const MOREBITS: f64 = 6.123_233_995_736_766e-17;
+
 /// atan(x), Cephes' rational approximation (relative error ≈ 1e-16), inlined.
 ///
 /// NOTE: libm's `atan2` was a fifth of the whole membrane step in profiles; this one is a
 /// handful of multiplications and one division.
 #[inline]
 fn atan(x: f64) -> f64 {
-    const P: [f64; 5] = [
-        -8.750_608_600_031_904e-1,
-        -1.615_753_718_733_365e1,
-        -7.500_855_792_314_705e1,
-        -1.228_866_684_490_136_2e2,
-        -6.485_021_904_942_025e1,
-    ];
-    const Q: [f64; 5] = [
-        2.485_846_490_142_306_3e1,
-        1.650_270_098_316_988_6e2,
-        4.328_810_604_912_903e2,
-        4.853_903_996_359_137e2,
-        1.945_506_571_482_614e2,
-    ];
-    const T3P8: f64 = 2.414_213_562_373_095; // tan(3π/8)
-    const MOREBITS: f64 = 6.123_233_995_736_766e-17;
+    const P: [f64; 5] = ATAN_P;
+    const Q: [f64; 5] = ATAN_Q;
     let negative = x < 0.0;
     let x = x.abs();
     let (base, x, extra) = if x > T3P8 {
@@ -131,6 +135,93 @@ pub fn fast_atan2(y: f64, x: f64) -> f64 {
     } else {
         0.0
     }
+}
+
+/// [`atan`] on four lanes, branch-free: the three argument ranges become selects, and the
+/// reduced argument is always one division `num / den` (`x / 1` is exact), so each lane has
+/// the bits of the scalar function.
+#[inline(always)]
+fn atan_x4(x: F4) -> F4 {
+    let (p, q) = (ATAN_P, ATAN_Q);
+    let negative = x.lt(F4::splat(0.0));
+    let ax = x.abs();
+    let big = ax.gt(F4::splat(T3P8));
+    let small = (!big).and(ax.le(F4::splat(0.66)));
+    let one = F4::splat(1.0);
+    let num = F4::select(big, -one, F4::select(small, ax, ax - 1.0));
+    let den = F4::select(big, ax, F4::select(small, one, ax + 1.0));
+    let base = F4::select(
+        big,
+        F4::splat(PI / 2.0),
+        F4::select(small, F4::splat(0.0), F4::splat(PI / 4.0)),
+    );
+    let extra = F4::select(
+        big,
+        F4::splat(MOREBITS),
+        F4::select(small, F4::splat(0.0), F4::splat(0.5 * MOREBITS)),
+    );
+    let x = num / den;
+    let z = x * x;
+    let pz = (((z * p[0] + p[1]) * z + p[2]) * z + p[3]) * z + p[4];
+    let qz = ((((z + q[0]) * z + q[1]) * z + q[2]) * z + q[3]) * z + q[4];
+    let r = base + (x * (z * pz / qz) + x + extra);
+    F4::select(negative, -r, r)
+}
+
+/// [`fast_atan2`] on four lanes, branch-free, with the scalar function's bits in each lane
+/// (including its values on the axes, at the origin and for NaN).
+#[inline(always)]
+pub fn fast_atan2_x4(y: F4, x: F4) -> F4 {
+    let zero = F4::splat(0.0);
+    let r = atan_x4(y / x);
+    let on_axis = F4::select(
+        y.gt(zero),
+        F4::splat(PI / 2.0),
+        F4::select(
+            y.lt(zero),
+            F4::splat(-PI / 2.0),
+            F4::select(x.eq(zero).and(y.eq(zero)), zero, r),
+        ),
+    );
+    let left = F4::select(y.ge(zero), r + PI, r - PI);
+    F4::select(x.gt(zero), r, F4::select(x.lt(zero), left, on_axis))
+}
+
+/// [`wrap_angle`] on four lanes (the rare lane with |δ| ≥ 2π or NaN takes the scalar path).
+#[inline(always)]
+pub fn wrap_angle_x4(delta: F4) -> F4 {
+    let tau = F4::splat(TAU);
+    if !delta.abs().lt(tau).all() {
+        return F4(crate::lanes::each(|l| wrap_angle(delta.0[l])));
+    }
+    F4::select(
+        delta.gt(F4::splat(PI)),
+        delta - tau,
+        F4::select(delta.le(F4::splat(-PI)), delta + tau, delta),
+    )
+}
+
+/// [`dihedral_angle_and_gradient`] for four hinges at once, lane by lane with the same bits.
+#[inline(always)]
+pub fn dihedral_angle_and_gradient_x4(a: &V4, b: &V4, c: &V4, d: &V4) -> (F4, [V4; 4]) {
+    let e = *b - *a;
+    let e2 = e.norm_squared();
+    let len = e2.sqrt();
+    let ca = *c - *a;
+    let n1 = e.cross(&ca);
+    let n2 = (*a - *b).cross(&(*d - *b));
+    let sin_term = n1.cross(&n2).dot(&e) / len;
+    let cos_term = n1.dot(&n2);
+    let theta = PI - fast_atan2_x4(sin_term, cos_term);
+    let theta = F4::select(theta.ge(F4::splat(TAU)), theta - TAU, theta);
+    let gc = n1 * (len / n1.norm_squared());
+    let gd = n2 * (len / n2.norm_squared());
+    let inv_e2 = 1.0 / e2;
+    let sc = ca.dot(&e) * inv_e2;
+    let sd = (*d - *a).dot(&e) * inv_e2;
+    let ga = -gc * (1.0 - sc) - gd * (1.0 - sd);
+    let gb = -gc * sc - gd * sd;
+    (theta, [ga, gb, gc, gd])
 }
 
 /// Dihedral angle θ ∈ [0, 2π) of the hinge with edge `a b`, triangle `(a, b, c)` and

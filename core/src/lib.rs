@@ -14,6 +14,7 @@
 pub mod error;
 pub mod fluid;
 pub mod geometry;
+pub mod lanes;
 pub mod mesh;
 pub mod modulus;
 pub mod parallel;

@@ -4,6 +4,7 @@
 use crate::Vec3;
 use crate::error::MeshError;
 use crate::geometry;
+use crate::lanes::{self, LANES};
 use crate::topology::{Edge, Hinge, Tri};
 use std::collections::HashMap;
 
@@ -46,6 +47,9 @@ impl std::fmt::Display for MeshNotice {
 pub struct Incidence {
     offsets: Vec<u32>,
     slots: Vec<u32>,
+    /// The same slots in the lane layout of [`crate::parallel::fill_lanes`]: the offset of
+    /// the x component of `element * K + corner` in a buffer of `f64`.
+    lane_slots: Vec<u32>,
 }
 
 impl Incidence {
@@ -69,7 +73,15 @@ impl Incidence {
                 fill[v] += 1;
             }
         }
-        Self { offsets, slots }
+        let lane_slots = slots
+            .iter()
+            .map(|&s| crate::lanes::lane_offset::<K>(s as usize) as u32)
+            .collect();
+        Self {
+            offsets,
+            slots,
+            lane_slots,
+        }
     }
 
     /// The element slots of node `node`.
@@ -81,6 +93,18 @@ impl Incidence {
     /// Number of nodes.
     pub fn nodes(&self) -> usize {
         self.offsets.len() - 1
+    }
+
+    /// The compressed rows: `(offsets, slots)`, `offsets.len() == nodes + 1`.
+    #[inline]
+    pub fn raw(&self) -> (&[u32], &[u32]) {
+        (&self.offsets, &self.slots)
+    }
+
+    /// The compressed rows with the slots in the lane layout: `(offsets, lane offsets)`.
+    #[inline]
+    pub fn raw_lanes(&self) -> (&[u32], &[u32]) {
+        (&self.offsets, &self.lane_slots)
     }
 }
 
@@ -96,6 +120,9 @@ pub struct Mesh {
     edge_incidence: Incidence,
     triangle_incidence: Incidence,
     hinge_incidence: Incidence,
+    edge_lanes: Vec<[[u32; LANES]; 2]>,
+    triangle_lanes: Vec<[[u32; LANES]; 3]>,
+    hinge_lanes: Vec<[[u32; LANES]; 4]>,
 }
 
 /// Relative area below which a triangle counts as degenerate: S < ε · h_max².
@@ -281,6 +308,14 @@ impl Mesh {
         let edge_incidence = Incidence::build(nodes, edges.iter().map(|e| [e.a, e.b]));
         let triangle_incidence = Incidence::build(nodes, tris.iter().map(|t| t.0));
         let hinge_incidence = Incidence::build(nodes, hinges.iter().map(|h| [h.a, h.b, h.c, h.d]));
+        let edge_lanes = lanes::index_table(&edges.iter().map(|e| [e.a, e.b]).collect::<Vec<_>>());
+        let triangle_lanes = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
+        let hinge_lanes = lanes::index_table(
+            &hinges
+                .iter()
+                .map(|h| [h.a, h.b, h.c, h.d])
+                .collect::<Vec<_>>(),
+        );
         Ok((
             Mesh {
                 nodes,
@@ -291,6 +326,9 @@ impl Mesh {
                 edge_incidence,
                 triangle_incidence,
                 hinge_incidence,
+                edge_lanes,
+                triangle_lanes,
+                hinge_lanes,
             },
             notices,
         ))
@@ -327,6 +365,18 @@ impl Mesh {
     /// Node → hinge-corner incidence (slots `hinge * 4 + corner`, corners `a, b, c, d`).
     pub fn hinge_incidence(&self) -> &Incidence {
         &self.hinge_incidence
+    }
+    /// Edge ends `a, b` in lane order ([`lanes::index_table`]), for lane kernels.
+    pub fn edge_lanes(&self) -> &[[[u32; LANES]; 2]] {
+        &self.edge_lanes
+    }
+    /// Triangle corners in lane order ([`lanes::index_table`]), for lane kernels.
+    pub fn triangle_lanes(&self) -> &[[[u32; LANES]; 3]] {
+        &self.triangle_lanes
+    }
+    /// Hinge corners `a, b, c, d` in lane order ([`lanes::index_table`]), for lane kernels.
+    pub fn hinge_lanes(&self) -> &[[[u32; LANES]; 4]] {
+        &self.hinge_lanes
     }
 }
 

@@ -6,6 +6,7 @@
 //! bits of every result therefore depend on the input alone: 1 thread and 2 threads agree.
 
 use crate::Vec3;
+use crate::lanes::{LANES, V4, group_len};
 use crate::mesh::Incidence;
 use rayon::prelude::*;
 
@@ -28,26 +29,136 @@ where
         });
 }
 
+/// A force law computed [`LANES`] elements at a time (see [`crate::lanes`]).
+pub trait LaneKernel<const K: usize>: Sync {
+    /// The `K` contributions of the elements `LANES g .. LANES g + LANES` (one per lane) of
+    /// lane group `g`. The lanes past the last element are discarded, whatever they hold.
+    ///
+    /// Implementations should be `#[inline(always)]`, so that the kernel is compiled into
+    /// each instruction-set variant of the loop that calls it.
+    fn compute(&self, g: usize) -> [V4; K];
+}
+
+/// [`fill_elements`] for a lane kernel, into a buffer in the lane layout of
+/// [`crate::lanes::lane_offset`] (length [`crate::lanes::buffer_len`]), in parallel over
+/// fixed chunks. Gather it with [`gather_lanes`].
+///
+/// NOTE: on x86-64 CPUs with AVX2 the loop runs as a 4-wide AVX2 variant, chosen at run
+/// time, otherwise as SSE2. Both execute the same IEEE operations lane by lane (Rust never
+/// contracts `a * b + c` into a fused multiply-add), so the bits do not depend on the CPU
+/// variant, the chunking or the thread count.
+pub fn fill_lanes<const K: usize, L: LaneKernel<K>>(out: &mut [f64], n: usize, kernel: &L) {
+    assert_eq!(out.len(), crate::lanes::buffer_len::<K>(n));
+    if n == 0 {
+        return;
+    }
+    out.par_chunks_mut(group_len(K) * CHUNK / LANES)
+        .enumerate()
+        .for_each(|(c, chunk)| fill_chunk(chunk, c * CHUNK / LANES, kernel));
+}
+
+#[inline]
+fn fill_chunk<const K: usize, L: LaneKernel<K>>(chunk: &mut [f64], first: usize, kernel: &L) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        fill_chunk_avx2(chunk, first, kernel);
+        return;
+    }
+    fill_chunk_body(chunk, first, kernel);
+}
+
+/// [`fill_chunk_body`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+fn fill_chunk_avx2<const K: usize, L: LaneKernel<K>>(chunk: &mut [f64], first: usize, kernel: &L) {
+    #[target_feature(enable = "avx2")]
+    fn avx2<const K: usize, L: LaneKernel<K>>(chunk: &mut [f64], first: usize, kernel: &L) {
+        fill_chunk_body(chunk, first, kernel);
+    }
+    debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
+    // SAFETY: only called after `is_x86_feature_detected!("avx2")` returned true, so the
+    // CPU executes the AVX2 instructions of `avx2`; the function itself is safe code.
+    unsafe { avx2(chunk, first, kernel) }
+}
+
+#[inline(always)]
+fn fill_chunk_body<const K: usize, L: LaneKernel<K>>(chunk: &mut [f64], first: usize, kernel: &L) {
+    for (g, group) in chunk.chunks_exact_mut(group_len(K)).enumerate() {
+        let r = kernel.compute(first + g);
+        for (k, v) in r.iter().enumerate() {
+            let o = 3 * LANES * k;
+            group[o..o + LANES].copy_from_slice(&v.x.0);
+            group[o + LANES..o + 2 * LANES].copy_from_slice(&v.y.0);
+            group[o + 2 * LANES..o + 3 * LANES].copy_from_slice(&v.z.0);
+        }
+    }
+}
+
+/// [`gather`] from a lane-layout buffer filled by [`fill_lanes`]: adds to `forces[i]` the
+/// contributions of node `i` in incidence order (the same order, so the same bits, as
+/// [`gather`] from the element layout). Returns whether every resulting force is finite.
+#[inline]
+pub fn gather_lanes(incidence: &Incidence, contrib: &[f64], forces: &mut [Vec3]) -> bool {
+    debug_assert_eq!(incidence.nodes(), forces.len());
+    let (offsets, slots) = incidence.raw_lanes();
+    forces
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut probe = Vec3::zeros();
+            let rows = offsets[c * CHUNK..=c * CHUNK + chunk.len()].windows(2);
+            for (f, row) in chunk.iter_mut().zip(rows) {
+                let mut sum = Vec3::zeros();
+                for &o in &slots[row[0] as usize..row[1] as usize] {
+                    let v = &contrib[o as usize..o as usize + 2 * LANES + 1];
+                    sum += Vec3::new(v[0], v[LANES], v[2 * LANES]);
+                }
+                *f += sum;
+                probe += *f * 0.0;
+            }
+            probe == Vec3::zeros()
+        })
+        .reduce(|| true, |a, b| a && b)
+}
+
+/// The first of `n` elements whose `K` contributions in a lane-layout buffer are not all
+/// finite.
+pub fn first_non_finite_lanes<const K: usize>(contrib: &[f64], n: usize) -> Option<usize> {
+    (0..n).find(|&e| {
+        (0..K).any(|k| {
+            let o = crate::lanes::lane_offset::<K>(e * K + k);
+            [o, o + LANES, o + 2 * LANES]
+                .iter()
+                .any(|&o| !contrib[o].is_finite())
+        })
+    })
+}
+
 /// Adds to `forces[i]` the per-element contributions of node `i`, read from `contrib`
 /// (laid out `element * K + corner`) through `incidence`, in incidence order. Returns whether
 /// every resulting force is finite.
 #[inline]
 pub fn gather(incidence: &Incidence, contrib: &[Vec3], forces: &mut [Vec3]) -> bool {
     debug_assert_eq!(incidence.nodes(), forces.len());
+    let (offsets, slots) = incidence.raw();
     forces
         .par_chunks_mut(CHUNK)
         .enumerate()
         .map(|(c, chunk)| {
-            let mut finite = true;
-            for (j, f) in chunk.iter_mut().enumerate() {
+            // NOTE: 0 · x is ±0 for every finite x and NaN otherwise, so one running sum of
+            // those products tells whether any force of the chunk is non-finite, without a
+            // branch per node.
+            let mut probe = Vec3::zeros();
+            let rows = offsets[c * CHUNK..=c * CHUNK + chunk.len()].windows(2);
+            for (f, row) in chunk.iter_mut().zip(rows) {
                 let mut sum = Vec3::zeros();
-                for &s in incidence.of(c * CHUNK + j) {
+                for &s in &slots[row[0] as usize..row[1] as usize] {
                     sum += contrib[s as usize];
                 }
                 *f += sum;
-                finite &= f.x.is_finite() && f.y.is_finite() && f.z.is_finite();
+                probe += *f * 0.0;
             }
-            finite
+            probe == Vec3::zeros()
         })
         .reduce(|| true, |a, b| a && b)
 }
@@ -89,4 +200,62 @@ where
         })
         .collect();
     partial.iter().sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lanes::{LANES, V4, buffer_len, lane_offset};
+    use crate::{Mesh, Surface, geometry, shapes};
+
+    fn sphere() -> (Mesh, Vec<Vec3>) {
+        let (p, t) = shapes::icosphere(3);
+        let (mesh, _) = Mesh::new(&p, &t, Surface::Closed).unwrap();
+        let x = p
+            .iter()
+            .enumerate()
+            .map(|(i, p)| p * (1.0 + 0.1 * ((i * 31) % 17) as f64 / 17.0))
+            .collect();
+        (mesh, x)
+    }
+
+    struct Dihedral<'a>(&'a [[[u32; LANES]; 4]], &'a [Vec3]);
+
+    impl LaneKernel<4> for Dihedral<'_> {
+        #[inline(always)]
+        fn compute(&self, g: usize) -> [V4; 4] {
+            let [a, b, c, d] = self.0[g].map(|k| V4::gather_u32(self.1, k));
+            geometry::dihedral_angle_and_gradient_x4(&a, &b, &c, &d).1
+        }
+    }
+
+    #[test]
+    fn every_cpu_variant_of_a_lane_kernel_gives_the_scalar_bits() {
+        let (mesh, x) = sphere();
+        let n = mesh.hinges().len() - 1;
+        let corners: Vec<[usize; 4]> = mesh.hinges()[..n]
+            .iter()
+            .map(|h| [h.a, h.b, h.c, h.d])
+            .collect();
+        let table = crate::lanes::index_table(&corners);
+        let kernel = Dihedral(&table, &x);
+        let mut dispatched = vec![0.0; buffer_len::<4>(n)];
+        fill_lanes(&mut dispatched, n, &kernel);
+        let mut portable = vec![0.0; buffer_len::<4>(n)];
+        for (c, chunk) in portable
+            .chunks_mut(group_len(4) * CHUNK / LANES)
+            .enumerate()
+        {
+            fill_chunk_body(chunk, c * CHUNK / LANES, &kernel);
+        }
+        assert_eq!(dispatched, portable);
+        for (i, h) in mesh.hinges()[..n].iter().enumerate() {
+            let g = geometry::dihedral_gradient(&x[h.a], &x[h.b], &x[h.c], &x[h.d]);
+            for (k, g) in g.iter().enumerate() {
+                let o = lane_offset::<4>(i * 4 + k);
+                let lane = [portable[o], portable[o + LANES], portable[o + 2 * LANES]];
+                assert_eq!(lane, [g.x, g.y, g.z], "hinge {i} corner {k}");
+            }
+        }
+    }
 }

@@ -29,8 +29,14 @@
 //! assert_eq!(m.energy(&ctx), 0.0); // at rest
 //! ```
 
-use crate::common::{apply, non_negative};
-use oif_core::geometry::{dihedral_angle, dihedral_angle_and_gradient, wrap_angle};
+use crate::common::{apply_lanes, non_negative};
+#[cfg(test)]
+use oif_core::Hinge;
+use oif_core::geometry::{
+    dihedral_angle, dihedral_angle_and_gradient_x4, wrap_angle, wrap_angle_x4,
+};
+use oif_core::lanes::{self, F4, LANES, V4};
+use oif_core::parallel::LaneKernel;
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
 use serde::Deserialize;
@@ -85,7 +91,7 @@ impl ModulusSpec for Bending {
         Ok(Box::new(BendingModulus {
             kb,
             scale,
-            contrib: vec![Vec3::zeros(); 4 * ctx.mesh.hinges().len()],
+            contrib: vec![0.0; lanes::buffer_len::<4>(ctx.mesh.hinges().len())],
         }))
     }
 }
@@ -96,7 +102,8 @@ pub struct BendingModulus {
     kb: f64,
     /// k_b / θ₀ per hinge when normalized; empty otherwise.
     scale: Vec<f64>,
-    contrib: Vec<Vec3>,
+    /// Per-hinge forces in the lane layout.
+    contrib: Vec<f64>,
 }
 
 impl BendingModulus {
@@ -110,6 +117,55 @@ impl BendingModulus {
     }
 }
 
+/// One step's inputs of the hinge force F_X = −k Δθ ∇_X θ.
+struct Kernel<'a> {
+    corners: &'a [[[u32; LANES]; 4]],
+    theta0: &'a [f64],
+    x: &'a [Vec3],
+    kb: f64,
+    scale: &'a [f64],
+}
+
+impl Kernel<'_> {
+    /// The scalar reference of [`LaneKernel::compute`] for hinge `i`.
+    #[cfg(test)]
+    fn scalar(&self, h: Hinge, i: usize) -> [Vec3; 4] {
+        let x = self.x;
+        let (theta, g) =
+            oif_core::geometry::dihedral_angle_and_gradient(&x[h.a], &x[h.b], &x[h.c], &x[h.d]);
+        let delta = wrap_angle(theta - self.theta0[i]);
+        let k = if self.scale.is_empty() {
+            self.kb
+        } else {
+            self.scale[i]
+        };
+        let s = -k * delta;
+        [g[0] * s, g[1] * s, g[2] * s, g[3] * s]
+    }
+}
+
+impl LaneKernel<4> for Kernel<'_> {
+    #[inline(always)]
+    fn compute(&self, g: usize) -> [V4; 4] {
+        let h = &self.corners[g];
+        let (a, b, c, d) = (
+            V4::gather_u32(self.x, h[0]),
+            V4::gather_u32(self.x, h[1]),
+            V4::gather_u32(self.x, h[2]),
+            V4::gather_u32(self.x, h[3]),
+        );
+        let (theta, grad) = dihedral_angle_and_gradient_x4(&a, &b, &c, &d);
+        let delta = wrap_angle_x4(theta - lanes::load(self.theta0, g));
+        let k = if self.scale.is_empty() {
+            F4::splat(self.kb)
+        } else {
+            lanes::load(self.scale, g)
+        };
+        let s = -k * delta;
+        [grad[0] * s, grad[1] * s, grad[2] * s, grad[3] * s]
+    }
+}
+
 impl Modulus for BendingModulus {
     fn name(&self) -> &'static str {
         NAME
@@ -120,26 +176,21 @@ impl Modulus for BendingModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        let hinges = ctx.mesh.hinges();
-        let theta0 = &ctx.rest.hinge_angles;
-        let x = ctx.positions;
-        let (kb, scale) = (self.kb, &self.scale);
-        let contrib = &mut self.contrib;
-        apply::<4, _>(
+        let kernel = Kernel {
+            corners: ctx.mesh.hinge_lanes(),
+            theta0: &ctx.rest.hinge_angles,
+            x: ctx.positions,
+            kb: self.kb,
+            scale: &self.scale,
+        };
+        apply_lanes(
             NAME,
             "hinge",
             ctx.mesh.hinge_incidence(),
-            contrib,
+            &mut self.contrib,
             forces,
-            |i| {
-                let h = hinges[i];
-                let (a, b, c, d) = (&x[h.a], &x[h.b], &x[h.c], &x[h.d]);
-                let (theta, g) = dihedral_angle_and_gradient(a, b, c, d);
-                let delta = wrap_angle(theta - theta0[i]);
-                let k = if scale.is_empty() { kb } else { scale[i] };
-                let s = -k * delta;
-                [g[0] * s, g[1] * s, g[2] * s, g[3] * s]
-            },
+            ctx.mesh.hinges().len(),
+            &kernel,
         )
     }
 
@@ -174,5 +225,30 @@ impl Modulus for BendingModulus {
             worst = worst.max(k);
         }
         worst
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lane_kernel_gives_the_scalar_bits() {
+        let (mesh, rest, x, _) = crate::common::test_body();
+        let n = mesh.hinges().len() - 3; // a partial last lane group
+        let scale: Vec<f64> = rest.hinge_angles.iter().map(|t| 1.0 / t).collect();
+        let hinges = &mesh.hinges()[..n];
+        let corners: Vec<[usize; 4]> = hinges.iter().map(|h| [h.a, h.b, h.c, h.d]).collect();
+        let corners = lanes::index_table(&corners);
+        for scale in [&[][..], &scale[..]] {
+            let kernel = Kernel {
+                corners: &corners,
+                theta0: &rest.hinge_angles,
+                x: &x,
+                kb: 1.5,
+                scale,
+            };
+            crate::common::assert_lanes_match(n, &kernel, |i| kernel.scalar(hinges[i], i));
+        }
     }
 }

@@ -1,7 +1,11 @@
 //! Pieces every law shares: parameter checks, the scatter-free force application, and the
 //! numerically careful functions of the energies.
 
+#[cfg(test)]
+use oif_core::lanes;
+use oif_core::lanes::{LANES, V4};
 use oif_core::mesh::Incidence;
+use oif_core::parallel::LaneKernel;
 use oif_core::{ModulusError, Vec3, parallel};
 
 /// A modulus parameter must be finite and non-negative.
@@ -22,30 +26,93 @@ pub(crate) fn non_negative(
     }
 }
 
-/// Fills the per-element buffer with `element`, gathers it into `forces` in the fixed
-/// incidence order, and names the first degenerate element if a force came out non-finite.
+/// Fills the lane-layout buffer `contrib` ([`lanes::buffer_len`]) with the contributions of
+/// `n` elements computed by `kernel` ([`parallel::fill_lanes`]), gathers it into `forces` in
+/// the fixed incidence order, and names the first degenerate element if a force came out
+/// non-finite.
 #[inline]
-pub(crate) fn apply<const K: usize, F>(
+pub(crate) fn apply_lanes<const K: usize, L: LaneKernel<K>>(
     modulus: &'static str,
     element: &'static str,
     incidence: &Incidence,
-    contrib: &mut [Vec3],
+    contrib: &mut [f64],
     forces: &mut [Vec3],
-    per_element: F,
-) -> Result<(), ModulusError>
-where
-    F: Fn(usize) -> [Vec3; K] + Sync,
-{
-    parallel::fill_elements::<K, _>(contrib, per_element);
-    if parallel::gather(incidence, contrib, forces) {
+    n: usize,
+    kernel: &L,
+) -> Result<(), ModulusError> {
+    parallel::fill_lanes::<K, L>(contrib, n, kernel);
+    if parallel::gather_lanes(incidence, contrib, forces) {
         return Ok(());
     }
-    let index = parallel::first_non_finite::<K>(contrib).unwrap_or(0);
+    let index = parallel::first_non_finite_lanes::<K>(contrib, n).unwrap_or(0);
     Err(ModulusError::Degenerate {
         modulus,
         element,
         index,
     })
+}
+
+/// Corners of the triangles of lane group `g` ([`oif_core::Mesh::triangle_lanes`]).
+#[inline(always)]
+pub(crate) fn corners_x4(table: &[[[u32; LANES]; 3]], x: &[Vec3], g: usize) -> [V4; 3] {
+    let t = &table[g];
+    [
+        V4::gather_u32(x, t[0]),
+        V4::gather_u32(x, t[1]),
+        V4::gather_u32(x, t[2]),
+    ]
+}
+
+/// Ends `(a, b)` of the edges of lane group `g` ([`oif_core::Mesh::edge_lanes`]) in `values`
+/// (positions or velocities).
+#[inline(always)]
+pub(crate) fn ends_x4(table: &[[[u32; LANES]; 2]], values: &[Vec3], g: usize) -> [V4; 2] {
+    let t = &table[g];
+    [V4::gather_u32(values, t[0]), V4::gather_u32(values, t[1])]
+}
+
+/// A perturbed level-3 icosphere (642 nodes) with a few nearly degenerate spots, for the
+/// lane-kernel tests.
+#[cfg(test)]
+pub(crate) fn test_body() -> (oif_core::Mesh, oif_core::RestShape, Vec<Vec3>, Vec<Vec3>) {
+    use oif_core::{Mesh, RestShape, Surface, shapes};
+    let (p0, t) = shapes::icosphere(3);
+    let (mesh, _) = Mesh::new(&p0, &t, Surface::Closed).unwrap();
+    let rest = RestShape::new(&mesh, &p0).unwrap();
+    let mut x: Vec<Vec3> = p0
+        .iter()
+        .enumerate()
+        .map(|(i, p)| p * (1.0 + 0.05 * ((i * 7919) % 13) as f64 / 13.0))
+        .collect();
+    x[5] *= 0.2; // folds its hinges far from rest
+    x[17] = x[18]; // coincident nodes: zero-area triangles, zero-length edge
+    let v = (0..x.len())
+        .map(|i| Vec3::new((i % 7) as f64 - 3.0, (i % 5) as f64 - 2.0, (i % 3) as f64))
+        .collect();
+    (mesh, rest, x, v)
+}
+
+/// Checks that a lane kernel gives, for every element of a slice of `n`, exactly the bits of
+/// its scalar reference.
+#[cfg(test)]
+pub(crate) fn assert_lanes_match<const K: usize, L: LaneKernel<K>>(
+    n: usize,
+    kernel: &L,
+    scalar: impl Fn(usize) -> [Vec3; K],
+) {
+    let mut out = vec![0.0; lanes::buffer_len::<K>(n)];
+    parallel::fill_lanes::<K, L>(&mut out, n, kernel);
+    for i in 0..n {
+        let want = scalar(i);
+        for (k, w) in want.iter().enumerate() {
+            let o = lanes::lane_offset::<K>(i * K + k);
+            let g = Vec3::new(out[o], out[o + lanes::LANES], out[o + 2 * lanes::LANES]);
+            assert!(
+                (0..3).all(|c| g[c].to_bits() == w[c].to_bits()),
+                "element {i} corner {k}: lanes {g:?} vs scalar {w:?}"
+            );
+        }
+    }
 }
 
 /// u − ln(1 + u), accurate also for small |u| (where the difference cancels).

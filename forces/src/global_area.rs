@@ -39,11 +39,15 @@
 //! assert!((m.energy(&ctx) - 2.25 * rest.area).abs() < 1e-12 * rest.area);
 //! ```
 
-use crate::common::{apply, corners, non_negative};
+use crate::common::{apply_lanes, corners, corners_x4, non_negative};
+use oif_core::lanes::{self, F4, LANES, V4};
+use oif_core::parallel::LaneKernel;
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
-    BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, geometry, parallel,
+    BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, parallel,
 };
+#[cfg(test)]
+use oif_core::{Tri, geometry};
 use serde::Deserialize;
 
 /// Parameters of `global_area_uniform`.
@@ -110,7 +114,72 @@ impl ModulusSpec for GlobalAreaProportional {
 pub struct GlobalAreaModulus {
     allocation: Allocation,
     kag: f64,
-    contrib: Vec<Vec3>,
+    /// Per-triangle forces in the lane layout.
+    contrib: Vec<f64>,
+}
+
+/// One step's inputs of a global area law; `strain` = k_ag ΔS_g / S_g0.
+#[derive(Clone, Copy)]
+struct Kernel<'a> {
+    corners: &'a [[[u32; LANES]; 3]],
+    x: &'a [Vec3],
+    strain: f64,
+}
+
+/// F_X = k_ag ΔS_g / S_g0 · w_X.
+struct Uniform<'a>(Kernel<'a>);
+
+/// F_X = k_ag S ΔS_g / S_g0 · m_X / (t_A² + t_B² + t_C²).
+struct Proportional<'a>(Kernel<'a>);
+
+impl Uniform<'_> {
+    /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
+    #[cfg(test)]
+    fn scalar(&self, tri: &Tri) -> [Vec3; 3] {
+        let Kernel { x, strain, .. } = self.0;
+        let [a, b, c] = corners(tri, x);
+        let t = (a + b + c) / 3.0;
+        let unit = |m: Vec3| m * (strain / m.norm());
+        [unit(t - a), unit(t - b), unit(t - c)]
+    }
+}
+
+impl LaneKernel<3> for Uniform<'_> {
+    #[inline(always)]
+    fn compute(&self, g: usize) -> [V4; 3] {
+        let Kernel { corners, x, strain } = self.0;
+        let [a, b, c] = corners_x4(corners, x, g);
+        let t = (a + b + c) / F4::splat(3.0);
+        let unit = |m: V4| m * (strain / m.norm());
+        [unit(t - a), unit(t - b), unit(t - c)]
+    }
+}
+
+impl Proportional<'_> {
+    /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
+    #[cfg(test)]
+    fn scalar(&self, tri: &Tri) -> [Vec3; 3] {
+        let Kernel { x, strain, .. } = self.0;
+        let [a, b, c] = corners(tri, x);
+        let s = geometry::area(&a, &b, &c);
+        let t = (a + b + c) / 3.0;
+        let (ma, mb, mc) = (t - a, t - b, t - c);
+        let k = strain * s / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
+        [ma * k, mb * k, mc * k]
+    }
+}
+
+impl LaneKernel<3> for Proportional<'_> {
+    #[inline(always)]
+    fn compute(&self, g: usize) -> [V4; 3] {
+        let Kernel { corners, x, strain } = self.0;
+        let [a, b, c] = corners_x4(corners, x, g);
+        let s = (b - a).cross(&(c - a)).norm() * 0.5;
+        let t = (a + b + c) / F4::splat(3.0);
+        let (ma, mb, mc) = (t - a, t - b, t - c);
+        let k = s * strain / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
+        [ma * k, mb * k, mc * k]
+    }
 }
 
 impl GlobalAreaModulus {
@@ -126,7 +195,7 @@ impl GlobalAreaModulus {
         Ok(Box::new(GlobalAreaModulus {
             allocation,
             kag: non_negative(name, "kag", kag)?,
-            contrib: vec![Vec3::zeros(); 3 * ctx.mesh.triangles().len()],
+            contrib: vec![0.0; lanes::buffer_len::<3>(ctx.mesh.triangles().len())],
         }))
     }
 }
@@ -151,31 +220,27 @@ impl Modulus for GlobalAreaModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        let tris = ctx.mesh.triangles();
-        let x = ctx.positions;
-        let strain = self.kag * (ctx.object.area() - ctx.rest.area) / ctx.rest.area;
-        let name = self.name();
-        let inc = ctx.mesh.triangle_incidence();
+        let kernel = Kernel {
+            corners: ctx.mesh.triangle_lanes(),
+            x: ctx.positions,
+            strain: self.kag * (ctx.object.area() - ctx.rest.area) / ctx.rest.area,
+        };
+        let (name, inc) = (self.name(), ctx.mesh.triangle_incidence());
+        let n = ctx.mesh.triangles().len();
+        let contrib = &mut self.contrib;
         match self.allocation {
             Allocation::Uniform => {
-                apply::<3, _>(name, "triangle", inc, &mut self.contrib, forces, |i| {
-                    let [a, b, c] = corners(&tris[i], x);
-                    let t = (a + b + c) / 3.0;
-                    let unit = |m: Vec3| m * (strain / m.norm());
-                    [unit(t - a), unit(t - b), unit(t - c)]
-                })
+                apply_lanes(name, "triangle", inc, contrib, forces, n, &Uniform(kernel))
             }
-            Allocation::Proportional => {
-                apply::<3, _>(name, "triangle", inc, &mut self.contrib, forces, |i| {
-                    let [a, b, c] = corners(&tris[i], x);
-                    let s = geometry::area(&a, &b, &c);
-                    let t = (a + b + c) / 3.0;
-                    let (ma, mb, mc) = (t - a, t - b, t - c);
-                    let k =
-                        strain * s / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
-                    [ma * k, mb * k, mc * k]
-                })
-            }
+            Allocation::Proportional => apply_lanes(
+                name,
+                "triangle",
+                inc,
+                contrib,
+                forces,
+                n,
+                &Proportional(kernel),
+            ),
         }
     }
 
@@ -209,5 +274,28 @@ impl Modulus for GlobalAreaModulus {
         // mode is global; bound it by k_ag.
         let _ = ctx;
         self.kag
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::common::{assert_lanes_match, test_body};
+
+    #[test]
+    fn lane_kernels_give_the_scalar_bits() {
+        let (mesh, _, x, _) = test_body();
+        let n = mesh.triangles().len() - 1; // a partial last lane group
+        let tris = &mesh.triangles()[..n];
+        let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
+        let kernel = Kernel {
+            corners: &corners,
+            x: &x,
+            strain: 0.37,
+        };
+        let uniform = Uniform(kernel);
+        assert_lanes_match(n, &uniform, |i| uniform.scalar(&tris[i]));
+        let proportional = Proportional(kernel);
+        assert_lanes_match(n, &proportional, |i| proportional.scalar(&tris[i]));
     }
 }

@@ -44,7 +44,11 @@
 //! assert!((f[0].norm() - 0.375).abs() < 1e-12);
 //! ```
 
-use crate::common::{apply, corners, non_negative, phi};
+use crate::common::{apply_lanes, corners, corners_x4, non_negative, phi};
+#[cfg(test)]
+use oif_core::Tri;
+use oif_core::lanes::{self, F4, LANES, V4};
+use oif_core::parallel::LaneKernel;
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, geometry, parallel,
@@ -116,7 +120,88 @@ impl ModulusSpec for LocalAreaProportional {
 pub struct LocalAreaModulus {
     allocation: Allocation,
     kal: f64,
-    contrib: Vec<Vec3>,
+    /// Per-triangle forces in the lane layout.
+    contrib: Vec<f64>,
+}
+
+/// One step's inputs of a local area law.
+#[derive(Clone, Copy)]
+struct Kernel<'a> {
+    corners: &'a [[[u32; LANES]; 3]],
+    s0: &'a [f64],
+    x: &'a [Vec3],
+    kal: f64,
+}
+
+/// F_X = k_al (S − S₀)/√S · w_X.
+struct Uniform<'a>(Kernel<'a>);
+
+/// F_X = k_al (S − S₀) · m_X / (t_A² + t_B² + t_C²).
+struct Proportional<'a>(Kernel<'a>);
+
+impl Uniform<'_> {
+    /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
+    #[cfg(test)]
+    fn scalar(&self, tri: &Tri, i: usize) -> [Vec3; 3] {
+        let Kernel { s0, x, kal, .. } = self.0;
+        let [a, b, c] = corners(tri, x);
+        let s = geometry::area(&a, &b, &c);
+        let t = (a + b + c) / 3.0;
+        let k = kal * (s - s0[i]) / s.sqrt();
+        let unit = |m: Vec3| m * (k / m.norm());
+        [unit(t - a), unit(t - b), unit(t - c)]
+    }
+}
+
+impl LaneKernel<3> for Uniform<'_> {
+    #[inline(always)]
+    fn compute(&self, g: usize) -> [V4; 3] {
+        let Kernel {
+            corners,
+            s0,
+            x,
+            kal,
+        } = self.0;
+        let [a, b, c] = corners_x4(corners, x, g);
+        let s = (b - a).cross(&(c - a)).norm() * 0.5;
+        let t = (a + b + c) / F4::splat(3.0);
+        let k = (s - lanes::load(s0, g)) * kal / s.sqrt();
+        let unit = |m: V4| m * (k / m.norm());
+        [unit(t - a), unit(t - b), unit(t - c)]
+    }
+}
+
+impl Proportional<'_> {
+    /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
+    #[cfg(test)]
+    fn scalar(&self, tri: &Tri, i: usize) -> [Vec3; 3] {
+        let Kernel { s0, x, kal, .. } = self.0;
+        let [a, b, c] = corners(tri, x);
+        let s = geometry::area(&a, &b, &c);
+        let t = (a + b + c) / 3.0;
+        let (ma, mb, mc) = (t - a, t - b, t - c);
+        let k = kal * (s - s0[i]) / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
+        [ma * k, mb * k, mc * k]
+    }
+}
+
+impl LaneKernel<3> for Proportional<'_> {
+    #[inline(always)]
+    fn compute(&self, g: usize) -> [V4; 3] {
+        let Kernel {
+            corners,
+            s0,
+            x,
+            kal,
+        } = self.0;
+        let [a, b, c] = corners_x4(corners, x, g);
+        let s = (b - a).cross(&(c - a)).norm() * 0.5;
+        let t = (a + b + c) / F4::splat(3.0);
+        let (ma, mb, mc) = (t - a, t - b, t - c);
+        let k = (s - lanes::load(s0, g)) * kal
+            / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
+        [ma * k, mb * k, mc * k]
+    }
 }
 
 impl LocalAreaModulus {
@@ -132,7 +217,7 @@ impl LocalAreaModulus {
         Ok(Box::new(LocalAreaModulus {
             allocation,
             kal: non_negative(name, "kal", kal)?,
-            contrib: vec![Vec3::zeros(); 3 * ctx.mesh.triangles().len()],
+            contrib: vec![0.0; lanes::buffer_len::<3>(ctx.mesh.triangles().len())],
         }))
     }
 }
@@ -150,35 +235,29 @@ impl Modulus for LocalAreaModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        let kal = self.kal;
-        let tris = ctx.mesh.triangles();
-        let s0 = &ctx.rest.triangle_areas;
-        let x = ctx.positions;
-        let name = self.name();
-        let inc = ctx.mesh.triangle_incidence();
+        let kernel = Kernel {
+            corners: ctx.mesh.triangle_lanes(),
+            s0: &ctx.rest.triangle_areas,
+            x: ctx.positions,
+            kal: self.kal,
+        };
+        let (name, inc) = (self.name(), ctx.mesh.triangle_incidence());
+        let n = ctx.mesh.triangles().len();
+        let contrib = &mut self.contrib;
         // NOTE: the allocation is matched once per step, outside the element loop.
         match self.allocation {
             Allocation::Uniform => {
-                apply::<3, _>(name, "triangle", inc, &mut self.contrib, forces, |i| {
-                    let [a, b, c] = corners(&tris[i], x);
-                    let s = geometry::area(&a, &b, &c);
-                    let t = (a + b + c) / 3.0;
-                    let k = kal * (s - s0[i]) / s.sqrt();
-                    let unit = |m: Vec3| m * (k / m.norm());
-                    [unit(t - a), unit(t - b), unit(t - c)]
-                })
+                apply_lanes(name, "triangle", inc, contrib, forces, n, &Uniform(kernel))
             }
-            Allocation::Proportional => {
-                apply::<3, _>(name, "triangle", inc, &mut self.contrib, forces, |i| {
-                    let [a, b, c] = corners(&tris[i], x);
-                    let s = geometry::area(&a, &b, &c);
-                    let t = (a + b + c) / 3.0;
-                    let (ma, mb, mc) = (t - a, t - b, t - c);
-                    let k = kal * (s - s0[i])
-                        / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
-                    [ma * k, mb * k, mc * k]
-                })
-            }
+            Allocation::Proportional => apply_lanes(
+                name,
+                "triangle",
+                inc,
+                contrib,
+                forces,
+                n,
+                &Proportional(kernel),
+            ),
         }
     }
 
@@ -207,5 +286,29 @@ impl Modulus for LocalAreaModulus {
         let inc = ctx.mesh.triangle_incidence();
         let deg = (0..inc.nodes()).map(|i| inc.of(i).len()).max().unwrap_or(0);
         2.0 * self.kal * deg as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::common::{assert_lanes_match, test_body};
+
+    #[test]
+    fn lane_kernels_give_the_scalar_bits() {
+        let (mesh, rest, x, _) = test_body();
+        let n = mesh.triangles().len() - 2; // a partial last lane group
+        let tris = &mesh.triangles()[..n];
+        let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
+        let kernel = Kernel {
+            corners: &corners,
+            s0: &rest.triangle_areas,
+            x: &x,
+            kal: 1.3,
+        };
+        let uniform = Uniform(kernel);
+        assert_lanes_match(n, &uniform, |i| uniform.scalar(&tris[i], i));
+        let proportional = Proportional(kernel);
+        assert_lanes_match(n, &proportional, |i| proportional.scalar(&tris[i], i));
     }
 }

@@ -24,7 +24,11 @@
 //! assert!((f[0].x - 3.0).abs() < 1e-12); // node 0 is dragged along at k_visc · 1
 //! ```
 
-use crate::common::{apply, non_negative};
+use crate::common::{apply_lanes, ends_x4, non_negative};
+#[cfg(test)]
+use oif_core::Edge;
+use oif_core::lanes::{self, LANES, V4};
+use oif_core::parallel::LaneKernel;
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3};
 use serde::Deserialize;
@@ -54,7 +58,7 @@ impl ModulusSpec for MembraneViscosity {
     fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
         Ok(Box::new(MembraneViscosityModulus {
             kvisc: non_negative(NAME, "kvisc", self.kvisc)?,
-            contrib: vec![Vec3::zeros(); 2 * ctx.mesh.edges().len()],
+            contrib: vec![0.0; lanes::buffer_len::<2>(ctx.mesh.edges().len())],
         }))
     }
 }
@@ -63,7 +67,38 @@ impl ModulusSpec for MembraneViscosity {
 #[derive(Debug)]
 pub struct MembraneViscosityModulus {
     kvisc: f64,
-    contrib: Vec<Vec3>,
+    /// Per-edge forces in the lane layout.
+    contrib: Vec<f64>,
+}
+
+/// One step's inputs of the edge force F_A = k_visc ((v_B − v_A) · e) e.
+struct Kernel<'a> {
+    ends: &'a [[[u32; LANES]; 2]],
+    x: &'a [Vec3],
+    v: &'a [Vec3],
+    k: f64,
+}
+
+impl Kernel<'_> {
+    /// The scalar reference of [`LaneKernel::compute`] for edge `i`.
+    #[cfg(test)]
+    fn scalar(&self, e: Edge) -> [Vec3; 2] {
+        let d = self.x[e.a] - self.x[e.b];
+        // ((v_B − v_A)·e) e = ((v_B − v_A)·d) d / |d|²
+        let f = d * (self.k * (self.v[e.b] - self.v[e.a]).dot(&d) / d.norm_squared());
+        [f, -f]
+    }
+}
+
+impl LaneKernel<2> for Kernel<'_> {
+    #[inline(always)]
+    fn compute(&self, g: usize) -> [V4; 2] {
+        let [a, b] = ends_x4(self.ends, self.x, g);
+        let [va, vb] = ends_x4(self.ends, self.v, g);
+        let d = a - b;
+        let f = d * ((vb - va).dot(&d) * self.k / d.norm_squared());
+        [f, -f]
+    }
 }
 
 impl Modulus for MembraneViscosityModulus {
@@ -81,25 +116,44 @@ impl Modulus for MembraneViscosityModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        let edges = ctx.mesh.edges();
-        let (x, v) = (ctx.positions, ctx.velocities);
-        let k = self.kvisc;
-        apply::<2, _>(
+        let kernel = Kernel {
+            ends: ctx.mesh.edge_lanes(),
+            x: ctx.positions,
+            v: ctx.velocities,
+            k: self.kvisc,
+        };
+        apply_lanes(
             NAME,
             "edge",
             ctx.mesh.edge_incidence(),
             &mut self.contrib,
             forces,
-            |i| {
-                let e = edges[i];
-                let d = x[e.a] - x[e.b];
-                // ((v_B − v_A)·e) e = ((v_B − v_A)·d) d / |d|²
-                let f = d * (k * (v[e.b] - v[e.a]).dot(&d) / d.norm_squared());
-                [f, -f]
-            },
+            ctx.mesh.edges().len(),
+            &kernel,
         )
     }
     fn energy(&self, _ctx: &ForceContext<'_>) -> f64 {
         0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::common::{assert_lanes_match, test_body};
+
+    #[test]
+    fn lane_kernel_gives_the_scalar_bits() {
+        let (mesh, _, x, v) = test_body();
+        let n = mesh.edges().len() - 1; // a partial last lane group
+        let edges = &mesh.edges()[..n];
+        let ends = lanes::index_table(&edges.iter().map(|e| [e.a, e.b]).collect::<Vec<_>>());
+        let kernel = Kernel {
+            ends: &ends,
+            x: &x,
+            v: &v,
+            k: 0.8,
+        };
+        assert_lanes_match(n, &kernel, |i| kernel.scalar(edges[i]));
     }
 }

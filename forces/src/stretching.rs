@@ -35,7 +35,11 @@
 //! assert!(m.energy(&ctx) > 0.25);
 //! ```
 
-use crate::common::{apply, non_negative};
+use crate::common::{apply_lanes, ends_x4, non_negative};
+#[cfg(test)]
+use oif_core::Edge;
+use oif_core::lanes::{self, F4, LANES, V4};
+use oif_core::parallel::LaneKernel;
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
 use serde::Deserialize;
@@ -69,7 +73,7 @@ impl ModulusSpec for Stretching {
         Ok(Box::new(StretchingModulus {
             ks: non_negative(NAME, "ks", self.ks)?,
             kslin: non_negative(NAME, "kslin", self.kslin)?,
-            contrib: vec![Vec3::zeros(); 2 * ctx.mesh.edges().len()],
+            contrib: vec![0.0; lanes::buffer_len::<2>(ctx.mesh.edges().len())],
         }))
     }
 }
@@ -79,7 +83,8 @@ impl ModulusSpec for Stretching {
 pub struct StretchingModulus {
     ks: f64,
     kslin: f64,
-    contrib: Vec<Vec3>,
+    /// Per-edge forces in the lane layout.
+    contrib: Vec<f64>,
 }
 
 /// κ(λ) = √λ (λ³ + 1) / (λ⁴ + 1), the neo-Hookean softening factor.
@@ -125,6 +130,48 @@ pub fn neo_hookean_integral(lambda: f64) -> f64 {
     total
 }
 
+/// [`kappa`] on four lanes (same operations, same bits).
+#[inline(always)]
+fn kappa_x4(lambda: F4) -> F4 {
+    let l2 = lambda * lambda;
+    lambda.sqrt() * (l2 * lambda + 1.0) / (l2 * l2 + 1.0)
+}
+
+/// One step's inputs of the edge force F_A = −(k_slin + k_s κ(λ)) ΔL e.
+struct Kernel<'a> {
+    ends: &'a [[[u32; LANES]; 2]],
+    l0: &'a [f64],
+    x: &'a [Vec3],
+    ks: f64,
+    kslin: f64,
+}
+
+impl Kernel<'_> {
+    /// The scalar reference of [`LaneKernel::compute`] for edge `i`.
+    #[cfg(test)]
+    fn scalar(&self, e: Edge, i: usize) -> [Vec3; 2] {
+        let d = self.x[e.a] - self.x[e.b];
+        let len = d.norm();
+        let lambda = len / self.l0[i];
+        // −(kslin + ks κ) ΔL e = −(kslin + ks κ) (L − L0)/L · d
+        let f = d * (-(self.kslin + self.ks * kappa(lambda)) * (len - self.l0[i]) / len);
+        [f, -f]
+    }
+}
+
+impl LaneKernel<2> for Kernel<'_> {
+    #[inline(always)]
+    fn compute(&self, g: usize) -> [V4; 2] {
+        let [a, b] = ends_x4(self.ends, self.x, g);
+        let l0 = lanes::load(self.l0, g);
+        let d = a - b;
+        let len = d.norm();
+        let lambda = len / l0;
+        let f = d * (-(kappa_x4(lambda) * self.ks + self.kslin) * (len - l0) / len);
+        [f, -f]
+    }
+}
+
 impl Modulus for StretchingModulus {
     fn name(&self) -> &'static str {
         NAME
@@ -135,25 +182,21 @@ impl Modulus for StretchingModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        let (ks, kslin) = (self.ks, self.kslin);
-        let edges = ctx.mesh.edges();
-        let l0 = &ctx.rest.edge_lengths;
-        let x = ctx.positions;
-        apply::<2, _>(
+        let kernel = Kernel {
+            ends: ctx.mesh.edge_lanes(),
+            l0: &ctx.rest.edge_lengths,
+            x: ctx.positions,
+            ks: self.ks,
+            kslin: self.kslin,
+        };
+        apply_lanes(
             NAME,
             "edge",
             ctx.mesh.edge_incidence(),
             &mut self.contrib,
             forces,
-            |i| {
-                let e = edges[i];
-                let d = x[e.a] - x[e.b];
-                let len = d.norm();
-                let lambda = len / l0[i];
-                // −(kslin + ks κ) ΔL e = −(kslin + ks κ) (L − L0)/L · d
-                let f = d * (-(kslin + ks * kappa(lambda)) * (len - l0[i]) / len);
-                [f, -f]
-            },
+            ctx.mesh.edges().len(),
+            &kernel,
         )
     }
 
@@ -211,6 +254,24 @@ mod tests {
             assert_relative_eq!(neo_hookean_integral(lambda), trap, max_relative = 1e-8);
         }
         assert_eq!(neo_hookean_integral(1.0), 0.0);
+    }
+
+    #[test]
+    fn lane_kernel_gives_the_scalar_bits() {
+        let (mesh, rest, x, _) = crate::common::test_body();
+        let n = mesh.edges().len() - 2; // a partial last lane group
+        let edges = &mesh.edges()[..n];
+        let ends = lanes::index_table(&edges.iter().map(|e| [e.a, e.b]).collect::<Vec<_>>());
+        for (ks, kslin) in [(1.0, 0.5), (0.0, 2.0)] {
+            let kernel = Kernel {
+                ends: &ends,
+                l0: &rest.edge_lengths,
+                x: &x,
+                ks,
+                kslin,
+            };
+            crate::common::assert_lanes_match(n, &kernel, |i| kernel.scalar(edges[i], i));
+        }
     }
 
     #[test]

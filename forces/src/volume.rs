@@ -29,12 +29,18 @@
 //! assert!((m.energy(&ctx) - v0).abs() < 1e-12 * v0); // k_v V0² / (2 V0) = V0
 //! ```
 
-use crate::common::{apply, corners, non_negative, x_minus_ln1p};
+#[cfg(test)]
+use crate::common::corners;
+use crate::common::{apply_lanes, corners_x4, non_negative, x_minus_ln1p};
+use oif_core::lanes::{self, F4, LANES, V4};
 use oif_core::mesh::Surface;
+use oif_core::parallel::LaneKernel;
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
-    BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, geometry, parallel,
+    BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, parallel,
 };
+#[cfg(test)]
+use oif_core::{Tri, geometry};
 use rayon::prelude::*;
 use serde::Deserialize;
 
@@ -92,7 +98,7 @@ impl ModulusSpec for VolumeUniform {
         Ok(Box::new(VolumeUniformModulus {
             kv: non_negative(UNIFORM, "kv", self.kv)?,
             v0,
-            contrib: vec![Vec3::zeros(); 3 * ctx.mesh.triangles().len()],
+            contrib: vec![0.0; lanes::buffer_len::<3>(ctx.mesh.triangles().len())],
         }))
     }
 }
@@ -115,7 +121,34 @@ impl ModulusSpec for VolumeProportional {
 pub struct VolumeUniformModulus {
     kv: f64,
     v0: f64,
-    contrib: Vec<Vec3>,
+    /// Per-triangle forces in the lane layout.
+    contrib: Vec<f64>,
+}
+
+/// One step's inputs of F_X = k · (B − A) × (C − A), k = −k_v (V − V₀)/V₀ / 6.
+struct Kernel<'a> {
+    corners: &'a [[[u32; LANES]; 3]],
+    x: &'a [Vec3],
+    k: f64,
+}
+
+impl Kernel<'_> {
+    /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
+    #[cfg(test)]
+    fn scalar(&self, t: &Tri) -> [Vec3; 3] {
+        let [a, b, c] = corners(t, self.x);
+        let f = geometry::double_area_vector(&a, &b, &c) * self.k;
+        [f, f, f]
+    }
+}
+
+impl LaneKernel<3> for Kernel<'_> {
+    #[inline(always)]
+    fn compute(&self, g: usize) -> [V4; 3] {
+        let [a, b, c] = corners_x4(self.corners, self.x, g);
+        let f = (b - a).cross(&(c - a)) * F4::splat(self.k);
+        [f, f, f]
+    }
 }
 
 impl Modulus for VolumeUniformModulus {
@@ -133,21 +166,20 @@ impl Modulus for VolumeUniformModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        let tris = ctx.mesh.triangles();
-        let x = ctx.positions;
-        // S n̂ / 3 = (double-area vector) / 6
-        let k = -self.kv * (ctx.object.volume() - self.v0) / self.v0 / 6.0;
-        apply::<3, _>(
+        let kernel = Kernel {
+            corners: ctx.mesh.triangle_lanes(),
+            x: ctx.positions,
+            // S n̂ / 3 = (double-area vector) / 6
+            k: -self.kv * (ctx.object.volume() - self.v0) / self.v0 / 6.0,
+        };
+        apply_lanes(
             UNIFORM,
             "triangle",
             ctx.mesh.triangle_incidence(),
             &mut self.contrib,
             forces,
-            |i| {
-                let [a, b, c] = corners(&tris[i], x);
-                let f = geometry::double_area_vector(&a, &b, &c) * k;
-                [f, f, f]
-            },
+            ctx.mesh.triangles().len(),
+            &kernel,
         )
     }
     fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
@@ -212,5 +244,25 @@ impl Modulus for VolumeProportionalModulus {
     fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
         let share = ctx.rest.area / ctx.mesh.nodes() as f64;
         self.kv * share * share / self.v0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::common::{assert_lanes_match, test_body};
+
+    #[test]
+    fn lane_kernel_gives_the_scalar_bits() {
+        let (mesh, _, x, _) = test_body();
+        let n = mesh.triangles().len() - 3; // a partial last lane group
+        let tris = &mesh.triangles()[..n];
+        let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
+        let kernel = Kernel {
+            corners: &corners,
+            x: &x,
+            k: -0.21,
+        };
+        assert_lanes_match(n, &kernel, |i| kernel.scalar(&tris[i]));
     }
 }
