@@ -63,7 +63,7 @@ pub enum SceneError {
         known: Vec<&'static str>,
     },
     /// The scene file could not be read.
-    #[error("cannot read scene {}: {source}", path.display())]
+    #[error("cannot read scene {}: {source}; hint: give the path of a .ron file, or a built-in scene name (`oif list scenes`)", path.display())]
     ReadScene {
         /// The path.
         path: PathBuf,
