@@ -116,6 +116,7 @@ fn slab_poiseuille_in_f32_storage() {
     run_to_steady(&mut fluid, 200, 1e-6, 100_000);
     fluid.run(2000).unwrap();
     let (err, _) = slab_error(&fluid, &s);
+    eprintln!("f32 slab Poiseuille: max error {err:e} of the peak");
     // NOTE: rounding the populations (~w_q rho) to f32 each step leaves a ~1e-4 relative
     // error at this small lattice speed (1.7e-3); f64 storage is exact to 1e-11 above.
     assert!(err < 1e-3, "f32 error {err:e}");

@@ -38,7 +38,7 @@ pub mod units;
 pub use boundary::WallPlane;
 pub use collision::{Collision, Rates};
 pub use observables::ProfilePoint;
-pub use real::{Precision, Real};
+pub use real::{Precision, Real, Scalar};
 pub use shapes::Shape;
 pub use solver::{Boundary, FluidParams, LbFluid, LbReport};
 pub use units::{LbError, LbUnits};

@@ -1,21 +1,42 @@
-//! Storage precision of the populations.
+//! Storage precision of the populations, and the precision the collision is computed in.
 //!
-//! The populations are stored as `f32` or `f64`; every collision is computed in `f64` (loads
-//! widen, stores round once), so the storage type only changes the memory traffic per node
-//! update: $2 \cdot 19 \cdot$ `size_of::<T>()` bytes, 304 B in `f64` and 152 B in `f32`.
+//! The populations are stored as `f32` or `f64`, and each storage type computes its collision
+//! in its own precision ([`Real::Compute`]): f64 storage computes in `f64`, **f32 storage
+//! computes in `f32`** (8 lanes per AVX2 register instead of 4). Quantities that are not
+//! populations (rates, forces, densities reported back) are formed in `f64` and rounded once to
+//! the compute type. The storage type sets the memory traffic per node update,
+//! $2 \cdot 19 \cdot$ `size_of::<T>()` bytes, 304 B in `f64` and 152 B in `f32`.
 
-/// A floating-point type the populations can be stored in.
-pub trait Real: Copy + Default + PartialEq + Send + Sync + std::fmt::Debug + 'static {
-    /// Name used in reports ("f32", "f64").
-    const NAME: &'static str;
-    /// Rounds an `f64` to this type.
+use std::ops::{Add, AddAssign, Div, Mul, Sub};
+
+/// A floating-point type the collision kernel computes in (`f32` or `f64`): IEEE arithmetic
+/// and conversions from and to `f64`.
+pub trait Scalar:
+    Copy
+    + PartialOrd
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + AddAssign
+    + Send
+    + Sync
+    + std::fmt::Debug
+    + 'static
+{
+    /// Zero.
+    const ZERO: Self;
+    /// Positive infinity.
+    const INFINITY: Self;
+    /// Rounds an `f64` to this type (exact for `f64`).
     fn from_f64(x: f64) -> Self;
     /// Widens to `f64` (exact).
     fn to_f64(self) -> f64;
 }
 
-impl Real for f64 {
-    const NAME: &'static str = "f64";
+impl Scalar for f64 {
+    const ZERO: Self = 0.0;
+    const INFINITY: Self = f64::INFINITY;
     #[inline(always)]
     fn from_f64(x: f64) -> Self {
         x
@@ -26,8 +47,9 @@ impl Real for f64 {
     }
 }
 
-impl Real for f32 {
-    const NAME: &'static str = "f32";
+impl Scalar for f32 {
+    const ZERO: Self = 0.0;
+    const INFINITY: Self = f32::INFINITY;
     #[inline(always)]
     fn from_f64(x: f64) -> Self {
         x as f32
@@ -35,6 +57,65 @@ impl Real for f32 {
     #[inline(always)]
     fn to_f64(self) -> f64 {
         self as f64
+    }
+}
+
+/// A floating-point type the populations can be stored in.
+pub trait Real: Copy + Default + PartialEq + Send + Sync + std::fmt::Debug + 'static {
+    /// Name used in reports ("f32", "f64").
+    const NAME: &'static str;
+    /// The type the collision of populations stored as `Self` is computed in (`Self` for both
+    /// `f32` and `f64`).
+    type Compute: Scalar;
+    /// Rounds an `f64` to this type.
+    fn from_f64(x: f64) -> Self;
+    /// Widens to `f64` (exact).
+    fn to_f64(self) -> f64;
+    /// Converts a stored population to the compute type (exact).
+    fn to_compute(self) -> Self::Compute;
+    /// Rounds a computed population to the storage type.
+    fn from_compute(x: Self::Compute) -> Self;
+}
+
+impl Real for f64 {
+    const NAME: &'static str = "f64";
+    type Compute = f64;
+    #[inline(always)]
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn to_compute(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn from_compute(x: f64) -> Self {
+        x
+    }
+}
+
+impl Real for f32 {
+    const NAME: &'static str = "f32";
+    type Compute = f32;
+    #[inline(always)]
+    fn from_f64(x: f64) -> Self {
+        x as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+    #[inline(always)]
+    fn to_compute(self) -> f32 {
+        self
+    }
+    #[inline(always)]
+    fn from_compute(x: f32) -> Self {
+        x
     }
 }
 

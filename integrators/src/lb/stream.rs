@@ -18,7 +18,9 @@
 //! ([`boundary`](super::boundary)) returns populations to their fluid node.
 //!
 //! Units: lattice. Traffic: each fluid node update reads and writes its 19 populations once,
-//! $2\cdot19\cdot$ `size_of::<T>()` bytes.
+//! $2\cdot19\cdot$ `size_of::<T>()` bytes. Precision: populations are loaded into and collided
+//! in `T::Compute` ([`Real`]), i.e. f64 storage computes in `f64` and f32 storage computes in
+//! `f32` (the TRT kernel; MRT widens each node to `f64` and rounds back).
 
 // NOTE: this is the one module of the crate that uses `unsafe`: threads write disjoint
 // populations of one shared array, which the borrow checker cannot express for the odd step
@@ -29,7 +31,7 @@ use rayon::prelude::*;
 
 use super::lattice::{C, OPP, Q};
 use super::mrt::MrtOperator;
-use super::real::Real;
+use super::real::{Real, Scalar};
 use super::trt::{self, TrtRates};
 
 /// Grid dimensions.
@@ -132,36 +134,36 @@ impl<T: Real> Shared<T> {
         }
     }
 
-    /// Loads `B` consecutive populations starting at `start`, widened to f64.
+    /// Loads `B` consecutive populations starting at `start`, in the compute type.
     #[inline(always)]
-    fn load<const B: usize>(self, start: usize) -> [f64; B] {
+    fn load<const B: usize>(self, start: usize) -> [T::Compute; B] {
         assert!(start + B <= self.len, "population index out of range");
         // SAFETY: in bounds by the assert; race freedom by the type's argument.
-        std::array::from_fn(|l| unsafe { self.ptr.add(start + l).read() }.to_f64())
+        std::array::from_fn(|l| unsafe { self.ptr.add(start + l).read() }.to_compute())
     }
 
     /// `load` without the bounds check, for blocks inside a range checked by `check_range`.
     #[inline(always)]
-    fn load_checked_before<const B: usize>(self, start: usize) -> [f64; B] {
+    fn load_checked_before<const B: usize>(self, start: usize) -> [T::Compute; B] {
         debug_assert!(start + B <= self.len);
         // SAFETY: the caller checked `start + B <= len` for the whole run (`check_range`);
         // race freedom by the type's argument. `[T; B]` has the layout of B consecutive `T`s.
         let raw: [T; B] = unsafe { self.ptr.add(start).cast::<[T; B]>().read_unaligned() };
         // NOTE: an explicit loop; `array::map` is not inlined and costs a call and a copy.
-        let mut out = [0.0f64; B];
+        let mut out = [T::Compute::ZERO; B];
         for l in 0..B {
-            out[l] = raw[l].to_f64();
+            out[l] = raw[l].to_compute();
         }
         out
     }
 
     /// `store` without the bounds check, for blocks inside a range checked by `check_range`.
     #[inline(always)]
-    fn store_checked_before<const B: usize>(self, start: usize, v: &[f64; B]) {
+    fn store_checked_before<const B: usize>(self, start: usize, v: &[T::Compute; B]) {
         debug_assert!(start + B <= self.len);
         let mut raw = [T::default(); B];
         for l in 0..B {
-            raw[l] = T::from_f64(v[l]);
+            raw[l] = T::from_compute(v[l]);
         }
         // SAFETY: as in `load_checked_before`.
         unsafe { self.ptr.add(start).cast::<[T; B]>().write_unaligned(raw) };
@@ -178,11 +180,11 @@ impl<T: Real> Shared<T> {
 
     /// Stores `B` consecutive populations starting at `start`, rounded to `T`.
     #[inline(always)]
-    fn store<const B: usize>(self, start: usize, v: &[f64; B]) {
+    fn store<const B: usize>(self, start: usize, v: &[T::Compute; B]) {
         assert!(start + B <= self.len, "population index out of range");
         for (l, x) in v.iter().enumerate() {
             // SAFETY: in bounds by the assert; race freedom by the type's argument.
-            unsafe { self.ptr.add(start + l).write(T::from_f64(*x)) };
+            unsafe { self.ptr.add(start + l).write(T::from_compute(*x)) };
         }
     }
 }
@@ -259,7 +261,7 @@ fn block<T: Real, const B: usize, const ODD: bool, const FORCED: bool, const FAS
 ) -> Bad {
     // NOTE: arrays are built with `from_fn`, not zero-filled and overwritten: the fill would
     // be a memset call per block.
-    let mut f: [[f64; B]; Q] = std::array::from_fn(|q| {
+    let mut f: [[T::Compute; B]; Q] = std::array::from_fn(|q| {
         if FAST {
             p.load_checked_before::<B>(bases.rdi[q] + x)
         } else if ODD {
@@ -274,22 +276,28 @@ fn block<T: Real, const B: usize, const ODD: bool, const FORCED: bool, const FAS
             _ => body[a],
         })
     });
-    let mut rho = [1.0f64; B];
+    let mut rho = [T::Compute::from_f64(1.0); B];
     let good = match op {
-        Op::Trt(rates) => trt::collide::<B, FORCED>(&mut f, &force, *rates, &mut rho),
+        Op::Trt(rates) => {
+            // the force is summed in f64 and rounded once to the compute type
+            let force: [[T::Compute; B]; 3] =
+                std::array::from_fn(|a| std::array::from_fn(|l| T::Compute::from_f64(force[a][l])));
+            trt::collide::<T::Compute, B, FORCED>(&mut f, &force, *rates, &mut rho)
+        }
         Op::Mrt(mrt) => {
             for l in 0..B {
                 let mut node = [0.0; Q];
                 for q in 0..Q {
-                    node[q] = f[q][l];
+                    node[q] = f[q][l].to_f64();
                 }
-                rho[l] = mrt.collide(&mut node, [force[0][l], force[1][l], force[2][l]]);
+                let r = mrt.collide(&mut node, [force[0][l], force[1][l], force[2][l]]);
+                rho[l] = T::Compute::from_f64(r);
                 for q in 0..Q {
-                    f[q][l] = node[q];
+                    f[q][l] = T::Compute::from_f64(node[q]);
                 }
             }
             rho.iter()
-                .filter(|r| **r > 0.0 && **r < f64::INFINITY)
+                .filter(|r| **r > T::Compute::ZERO && **r < T::Compute::INFINITY)
                 .count()
         }
     };
@@ -306,8 +314,8 @@ fn block<T: Real, const B: usize, const ODD: bool, const FORCED: bool, const FAS
         None
     } else {
         rho.iter()
-            .position(|r| !(*r > 0.0 && *r < f64::INFINITY))
-            .map(|l| (l, rho[l]))
+            .position(|r| !(*r > T::Compute::ZERO && *r < T::Compute::INFINITY))
+            .map(|l| (l, rho[l].to_f64()))
     }
 }
 

@@ -11,9 +11,13 @@
 //! All lattice units.
 //!
 //! The block layout `f[q][lane]` makes every statement a loop over lanes, which the compiler
-//! turns into SIMD code; `B = 1` is the scalar path used at row ends.
+//! turns into SIMD code; `B = 1` is the scalar path used at row ends. The kernel is generic over
+//! the compute type `S` ([`Scalar`]): `f64` for f64 storage, `f32` for f32 storage. The rates
+//! and the combinations of them are formed in `f64` and rounded once to `S`; with `S = f64`
+//! every operation is the one of the f64-only kernel, in the same order (the same bits).
 
 use super::lattice::W;
+use super::real::Scalar;
 
 /// Relaxation rates and the uniform part of the force, as the kernel uses them.
 #[derive(Debug, Clone, Copy)]
@@ -26,21 +30,25 @@ pub(crate) struct TrtRates {
 /// unless `FORCED`). Writes each node's density into `rho_out` and returns how many of them
 /// are positive and finite (the instability check).
 #[inline(always)]
-pub(crate) fn collide<const B: usize, const FORCED: bool>(
-    f: &mut [[f64; B]; 19],
-    force: &[[f64; B]; 3],
+pub(crate) fn collide<S: Scalar, const B: usize, const FORCED: bool>(
+    f: &mut [[S; B]; 19],
+    force: &[[S; B]; 3],
     rates: TrtRates,
-    rho_out: &mut [f64; B],
+    rho_out: &mut [S; B],
 ) -> usize {
-    let wp = rates.omega_plus;
-    let wm = rates.omega_minus;
-    let cp = 1.0 - 0.5 * wp;
-    let cm = 1.0 - 0.5 * wm;
-    let w0 = W[0];
-    let w1 = W[1];
-    let w2 = W[7];
-    let hp = 0.5 * wp;
-    let hm = 0.5 * wm;
+    let k = S::from_f64;
+    let (wp64, wm64) = (rates.omega_plus, rates.omega_minus);
+    let wp = k(wp64);
+    let wm = k(wm64);
+    let cp = k(1.0 - 0.5 * wp64);
+    let cm = k(1.0 - 0.5 * wm64);
+    let w0 = k(W[0]);
+    let w1 = k(W[1]);
+    let w2 = k(W[7]);
+    let hp = k(0.5 * wp64);
+    let hm = k(0.5 * wm64);
+    let (half, one, three, c1_5, c4_5, nine) = (k(0.5), k(1.0), k(3.0), k(1.5), k(4.5), k(9.0));
+    let zero = S::ZERO;
     let mut good = 0usize;
     for l in 0..B {
         let rho = f[0][l]
@@ -76,14 +84,14 @@ pub(crate) fn collide<const B: usize, const FORCED: bool>(
         let (fx, fy, fz) = if FORCED {
             (force[0][l], force[1][l], force[2][l])
         } else {
-            (0.0, 0.0, 0.0)
+            (zero, zero, zero)
         };
-        let inv = 1.0 / rho;
+        let inv = one / rho;
         let (ux, uy, uz) = if FORCED {
             (
-                (jx + 0.5 * fx) * inv,
-                (jy + 0.5 * fy) * inv,
-                (jz + 0.5 * fz) * inv,
+                (jx + half * fx) * inv,
+                (jy + half * fy) * inv,
+                (jz + half * fz) * inv,
             )
         } else {
             (jx * inv, jy * inv, jz * inv)
@@ -92,22 +100,22 @@ pub(crate) fn collide<const B: usize, const FORCED: bool>(
         let uf = if FORCED {
             ux * fx + uy * fy + uz * fz
         } else {
-            0.0
+            zero
         };
         // rho (1 - 3/2 u^2), shared by every symmetric equilibrium
-        let rb = rho * (1.0 - 1.5 * uu);
+        let rb = rho * (one - c1_5 * uu);
         let f0 = f[0][l];
         let mut d0 = wp * (w0 * rb - f0);
         if FORCED {
-            d0 += cp * w0 * (-3.0 * uf);
+            d0 += cp * w0 * (k(-3.0) * uf);
         }
         f[0][l] = f0 + d0;
 
         // NOTE: the rates are folded into per-node constants, so that each pair costs
         // ~15 flops: omega+ f^{eq,+} = a_w + b_w (c.u)^2, omega- f^{eq,-} = e_w (c.u).
         let (a1, a2) = (wp * w1 * rb, wp * w2 * rb);
-        let (b1, b2) = (wp * 4.5 * w1 * rho, wp * 4.5 * w2 * rho);
-        let (e1, e2) = (wm * 3.0 * w1 * rho, wm * 3.0 * w2 * rho);
+        let (b1, b2) = (wp * c4_5 * w1 * rho, wp * c4_5 * w2 * rho);
+        let (e1, e2) = (wm * three * w1 * rho, wm * three * w2 * rho);
         macro_rules! pair {
             ($i:expr, $j:expr, $w:expr, $a:expr, $b:expr, $e:expr, $cu:expr, $cf:expr) => {{
                 let fi = f[$i][l];
@@ -117,8 +125,8 @@ pub(crate) fn collide<const B: usize, const FORCED: bool>(
                 let mut dm = $e * cu - hm * (fi - fj);
                 if FORCED {
                     let cf = $cf;
-                    dp += cp * $w * (9.0 * cu * cf - 3.0 * uf);
-                    dm += cm * 3.0 * $w * cf;
+                    dp += cp * $w * (nine * cu * cf - three * uf);
+                    dm += cm * three * $w * cf;
                 }
                 f[$i][l] = fi + dp + dm;
                 f[$j][l] = fj + dp - dm;
@@ -134,7 +142,7 @@ pub(crate) fn collide<const B: usize, const FORCED: bool>(
         pair!(15, 16, w2, a2, b2, e2, uy + uz, fy + fz);
         pair!(17, 18, w2, a2, b2, e2, uy - uz, fy - fz);
         rho_out[l] = rho;
-        good += (rho > 0.0 && rho < f64::INFINITY) as usize;
+        good += (rho > zero && rho < S::INFINITY) as usize;
     }
     good
 }
