@@ -205,7 +205,7 @@ impl Simulation {
             ) {
                 continue;
             }
-            let span = tracing::debug_span!("effect", name = effect.name.as_str());
+            let span = tracing::debug_span!(target: "oif", "effect", name = %effect.name);
             let _enter = span.enter();
             let t0 = Instant::now();
             match effect.kind {
@@ -248,7 +248,7 @@ impl Simulation {
     /// Takes one step. On failure the state is reset to the last good step, which the caller
     /// may then write out.
     pub fn step(&mut self) -> Result<(), Unstable> {
-        let _step = tracing::trace_span!("step", n = self.step + 1).entered();
+        let _step = tracing::trace_span!(target: "oif", "step", n = self.step + 1).entered();
         self.last_good
             .positions
             .copy_from_slice(&self.particles.positions);
@@ -288,7 +288,7 @@ impl Simulation {
         if let Some(ii) = self.integrate {
             let name = self.plan.effects[ii].name.clone();
             {
-                let _e = tracing::debug_span!("effect", name = name.as_str()).entered();
+                let _e = tracing::debug_span!(target: "oif", "effect", name = %name).entered();
                 let t0 = Instant::now();
                 self.integrator.drift(&mut self.particles, self.dt);
                 self.effect_seconds[ii] += t0.elapsed().as_secs_f64();
@@ -296,7 +296,7 @@ impl Simulation {
             self.guard_moves()?;
             self.compute_forces()?;
             {
-                let _e = tracing::debug_span!("effect", name = name.as_str()).entered();
+                let _e = tracing::debug_span!(target: "oif", "effect", name = %name).entered();
                 let t0 = Instant::now();
                 self.integrator.kick(&mut self.particles, self.dt);
                 self.effect_seconds[ii] += t0.elapsed().as_secs_f64();
@@ -307,8 +307,9 @@ impl Simulation {
         if let (Some(li), Some(fluid)) = (self.lb, self.fluid.as_mut())
             && next.is_multiple_of(fluid.every)
         {
-            let _e = tracing::debug_span!("effect", name = self.plan.effects[li].name.as_str())
-                .entered();
+            let _e =
+                tracing::debug_span!(target: "oif", "effect", name = %self.plan.effects[li].name)
+                    .entered();
             let t0 = Instant::now();
             let result = fluid.advance(next);
             self.effect_seconds[li] += t0.elapsed().as_secs_f64();

@@ -119,8 +119,12 @@ fn main() -> ExitCode {
 }
 
 fn init_tracing(chrome: Option<&std::path::Path>) -> Option<tracing_chrome::FlushGuard> {
+    // Span closes carry their busy time, so `RUST_LOG=oif=debug` lists every effect that ran
+    // and what it cost.
     let fmt = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_span_events(tracing_subscriber::fmt::format::FmtSpan::CLOSE)
         .with_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
