@@ -166,6 +166,25 @@ pub trait Modulus: Send + Sync + Debug {
     }
 }
 
+/// Checks that the parameter `parameter` of modulus `modulus` is finite and non-negative, the
+/// domain of every stiffness; the error names both and carries a hint.
+pub fn non_negative(
+    modulus: &'static str,
+    parameter: &'static str,
+    value: f64,
+) -> Result<f64, ModulusError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(ModulusError::Parameter {
+            modulus,
+            parameter,
+            value,
+            expected: "must be finite and ≥ 0; hint: moduli are stiffnesses in scene units",
+        })
+    }
+}
+
 /// A modulus's parsed, typed parameters, ready to be built for an object.
 pub trait ModulusSpec: Send + Sync + Debug {
     /// The registered name.

@@ -8,23 +8,7 @@ use oif_core::mesh::Incidence;
 use oif_core::parallel::LaneKernel;
 use oif_core::{ModulusError, Vec3, parallel};
 
-/// A modulus parameter must be finite and non-negative.
-pub(crate) fn non_negative(
-    modulus: &'static str,
-    parameter: &'static str,
-    value: f64,
-) -> Result<f64, ModulusError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(value)
-    } else {
-        Err(ModulusError::Parameter {
-            modulus,
-            parameter,
-            value,
-            expected: "must be finite and ≥ 0; hint: moduli are stiffnesses in scene units",
-        })
-    }
-}
+pub(crate) use oif_core::modulus::non_negative;
 
 /// Fills the lane-layout buffer `contrib` ([`lanes::buffer_len`]) with the contributions of
 /// `n` elements computed by `kernel` ([`parallel::fill_lanes`]), gathers it into `forces` in

@@ -33,6 +33,7 @@
 //! assert_eq!(m.energy(&ctx), 0.25);
 //! ```
 
+use oif_core::modulus::non_negative;
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3};
 use serde::Deserialize;
@@ -62,15 +63,8 @@ impl ModulusSpec for Tether {
     }
 
     fn build(&self, _ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
-        if !(self.k.is_finite() && self.k >= 0.0) {
-            return Err(ModulusError::Parameter {
-                modulus: NAME,
-                parameter: "k",
-                value: self.k,
-                expected: "must be finite and ≥ 0",
-            });
-        }
-        Ok(Box::new(TetherModulus { k: self.k }))
+        let k = non_negative(NAME, "k", self.k)?;
+        Ok(Box::new(TetherModulus { k }))
     }
 }
 
