@@ -139,8 +139,20 @@ pub struct FluidState {
     pub report: LbReport,
     /// Mass at the start of the run.
     pub initial_mass: f64,
+    /// A copy of the lattice taken every [`SNAPSHOT_EVERY`] LB steps, and how many steps the
+    /// lattice has advanced since.
     saved: Option<Lattice>,
+    since_saved: u64,
 }
+
+/// LB steps between two snapshots of the lattice.
+///
+/// NOTE: on an instability the lattice is restored to the snapshot and the steps since are
+/// replayed, which gives exactly the state before the failing step (the solver is
+/// deterministic). That costs one copy of the populations per `SNAPSHOT_EVERY` steps instead of
+/// one per step. Replaying is valid because the fluid's input does not depend on the membranes
+/// (no coupling yet); a coupling must also keep the forces it spreads, or snapshot every step.
+pub const SNAPSHOT_EVERY: u64 = 32;
 
 impl FluidState {
     /// Wraps a built lattice.
@@ -151,6 +163,7 @@ impl FluidState {
             every,
             report,
             saved: None,
+            since_saved: 0,
         }
     }
 
@@ -158,14 +171,30 @@ impl FluidState {
     /// error names scene step `step`, the node and what was found.
     pub fn advance(&mut self, step: u64) -> Result<(), Unstable> {
         match &mut self.saved {
-            Some(s) => s.copy_state_from(&self.lattice),
-            None => self.saved = Some(self.lattice.clone()),
+            Some(_) if self.since_saved < SNAPSHOT_EVERY => {}
+            Some(s) => {
+                s.copy_state_from(&self.lattice);
+                self.since_saved = 0;
+            }
+            None => {
+                self.saved = Some(self.lattice.clone());
+                self.since_saved = 0;
+            }
         }
         match self.lattice.advance() {
-            Ok(()) => Ok(()),
+            Ok(()) => {
+                self.since_saved += 1;
+                Ok(())
+            }
             Err(e) => {
                 if let Some(s) = &self.saved {
                     self.lattice.copy_state_from(s);
+                    for _ in 0..self.since_saved {
+                        // These steps succeeded before, on the same state.
+                        if self.lattice.advance().is_err() {
+                            break;
+                        }
+                    }
                 }
                 let x = self.lattice.node_position(e.node);
                 let [i, j, k] = e.node;
