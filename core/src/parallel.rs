@@ -258,4 +258,32 @@ mod tests {
             }
         }
     }
+
+    /// The element-layout pair that `docs/CUSTOM-MODULUS.md` recommends to modules outside oif
+    /// gives what a plain serial scatter in element order gives, and names a bad element.
+    #[test]
+    fn element_layout_fill_and_gather_equal_a_serial_scatter() {
+        let (mesh, x) = sphere();
+        let tris = mesh.triangles();
+        let element = |t: usize| {
+            let [a, b, c] = tris[t].0;
+            let n = geometry::double_area_vector(&x[a], &x[b], &x[c]);
+            [n * 0.5, n * -0.25, x[c] - x[a]]
+        };
+        let mut contrib = vec![Vec3::zeros(); 3 * tris.len()];
+        fill_elements::<3, _>(&mut contrib, element);
+        let mut gathered = vec![Vec3::zeros(); mesh.nodes()];
+        assert!(gather(mesh.triangle_incidence(), &contrib, &mut gathered));
+        let mut scattered = vec![Vec3::zeros(); mesh.nodes()];
+        for (t, tri) in tris.iter().enumerate() {
+            for (k, &v) in tri.0.iter().enumerate() {
+                scattered[v] += element(t)[k];
+            }
+        }
+        assert_eq!(gathered, scattered);
+        assert_eq!(first_non_finite::<3>(&contrib), None);
+        contrib[3 * 17 + 2].y = f64::NAN;
+        assert_eq!(first_non_finite::<3>(&contrib), Some(17));
+        assert!(!gather(mesh.triangle_incidence(), &contrib, &mut gathered));
+    }
 }
