@@ -205,6 +205,12 @@ impl M4 {
 }
 
 impl V4 {
+    /// Zero in every lane.
+    pub const ZERO: V4 = V4 {
+        x: F4([0.0; LANES]),
+        y: F4([0.0; LANES]),
+        z: F4([0.0; LANES]),
+    };
     /// `positions[idx[l]]` per lane.
     #[inline(always)]
     pub fn gather(positions: &[Vec3], idx: [usize; LANES]) -> V4 {

@@ -10,6 +10,7 @@ use crate::error::ModulusError;
 use crate::geometry;
 use crate::mesh::Mesh;
 use crate::parallel;
+use crate::pass::{ElementKind, LaneChunk};
 use crate::rest::RestShape;
 use std::fmt::Debug;
 
@@ -164,6 +165,20 @@ pub trait Modulus: Send + Sync + Debug {
     fn node_stiffness(&self, _ctx: &BuildContext<'_>) -> f64 {
         0.0
     }
+
+    /// The element kind whose shared pass ([`crate::pass`]) this law joins, if it computes
+    /// its forces element by element through [`Modulus::add_lane_chunk`]. The engine then
+    /// gathers the corner positions and the per-node sums once for all the object's laws of
+    /// that kind, instead of once per law; [`Modulus::add_forces`] must still give the same
+    /// forces on its own.
+    fn element_pass(&self) -> Option<ElementKind> {
+        None
+    }
+
+    /// Adds this law's contributions for the lane groups of `chunk` into `acc` (the same
+    /// layout as `chunk.corners`, see [`crate::pass`]). Called only when
+    /// [`Modulus::element_pass`] is `Some`, concurrently for different chunks.
+    fn add_lane_chunk(&self, _ctx: &ForceContext<'_>, _chunk: &LaneChunk<'_>, _acc: &mut [f64]) {}
 }
 
 /// Checks that the parameter `parameter` of modulus `modulus` is finite and non-negative, the

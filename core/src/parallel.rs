@@ -6,8 +6,9 @@
 //! bits of every result therefore depend on the input alone: 1 thread and 2 threads agree.
 
 use crate::Vec3;
-use crate::lanes::{LANES, V4, group_len};
+use crate::lanes::{self, LANES, V4, group_len};
 use crate::mesh::Incidence;
+use crate::pass::LaneChunk;
 use rayon::prelude::*;
 
 /// Elements per parallel work item.
@@ -32,66 +33,190 @@ where
 /// A force law computed [`LANES`] elements at a time (see [`crate::lanes`]).
 pub trait LaneKernel<const K: usize>: Sync {
     /// The `K` contributions of the elements `LANES g .. LANES g + LANES` (one per lane) of
-    /// lane group `g`. The lanes past the last element are discarded, whatever they hold.
+    /// lane group `g`, whose corner positions are `x` (corner `k` of every lane in `x[k]`).
+    /// The lanes past the last element are discarded, whatever they hold.
     ///
     /// Implementations should be `#[inline(always)]`, so that the kernel is compiled into
     /// each instruction-set variant of the loop that calls it.
-    fn compute(&self, g: usize) -> [V4; K];
+    fn compute(&self, g: usize, x: &[V4; K]) -> [V4; K];
 }
 
-/// [`fill_elements`] for a lane kernel, into a buffer in the lane layout of
-/// [`crate::lanes::lane_offset`] (length [`crate::lanes::buffer_len`]), in parallel over
-/// fixed chunks. Gather it with [`gather_lanes`].
+/// The `K` corner vectors of one lane group stored at `group` (length [`group_len`]`(K)`).
+#[inline(always)]
+pub fn load_group<const K: usize>(group: &[f64]) -> [V4; K] {
+    let group = &group[..group_len(K)];
+    // NOTE: a loop rather than `std::array::from_fn`, whose generic helpers are not always
+    // inlined into the AVX2 variant of a loop.
+    let mut r = [V4::ZERO; K];
+    for (k, v) in r.iter_mut().enumerate() {
+        let o = 3 * k;
+        *v = V4 {
+            x: lanes::load(group, o),
+            y: lanes::load(group, o + 1),
+            z: lanes::load(group, o + 2),
+        };
+    }
+    r
+}
+
+#[inline(always)]
+fn gather_group<const K: usize>(t: &[[u32; LANES]; K], x: &[Vec3]) -> [V4; K] {
+    let mut r = [V4::ZERO; K];
+    for (v, idx) in r.iter_mut().zip(t) {
+        *v = V4::gather_u32(x, *idx);
+    }
+    r
+}
+
+#[inline(always)]
+fn store_group<const K: usize>(group: &mut [f64], r: &[V4; K]) {
+    for (k, v) in r.iter().enumerate() {
+        let o = 3 * LANES * k;
+        group[o..o + LANES].copy_from_slice(&v.x.0);
+        group[o + LANES..o + 2 * LANES].copy_from_slice(&v.y.0);
+        group[o + 2 * LANES..o + 3 * LANES].copy_from_slice(&v.z.0);
+    }
+}
+
+#[inline(always)]
+fn add_group<const K: usize>(group: &mut [f64], r: &[V4; K]) {
+    let group = &mut group[..group_len(K)];
+    for (k, v) in r.iter().enumerate() {
+        let o = 3 * LANES * k;
+        for (c, lane) in [v.x, v.y, v.z].iter().enumerate() {
+            let dst = &mut group[o + c * LANES..o + (c + 1) * LANES];
+            for (d, v) in dst.iter_mut().zip(lane.0) {
+                *d += v;
+            }
+        }
+    }
+}
+
+/// Runs `body` compiled for AVX2 when the CPU has it, else for the baseline (SSE2).
 ///
-/// NOTE: on x86-64 CPUs with AVX2 the loop runs as a 4-wide AVX2 variant, chosen at run
-/// time, otherwise as SSE2. Both execute the same IEEE operations lane by lane (Rust never
-/// contracts `a * b + c` into a fused multiply-add), so the bits do not depend on the CPU
-/// variant, the chunking or the thread count.
-pub fn fill_lanes<const K: usize, L: LaneKernel<K>>(out: &mut [f64], n: usize, kernel: &L) {
+/// NOTE: both variants execute the same IEEE operations lane by lane (Rust never contracts
+/// `a * b + c` into a fused multiply-add), so the bits do not depend on the CPU variant.
+macro_rules! dispatch {
+    ($name:ident / $body_name:ident <$(const $c:ident: usize),* $(; $t:ident: $bound:path)?>($($arg:ident: $ty:ty),*) $body:block) => {
+        #[inline(always)]
+        fn $body_name<$(const $c: usize,)* $($t: $bound)?>($($arg: $ty),*) $body
+
+        #[inline]
+        fn $name<$(const $c: usize,)* $($t: $bound)?>($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unsafe_code)]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                #[target_feature(enable = "avx2")]
+                fn avx2<$(const $c: usize,)* $($t: $bound)?>($($arg: $ty),*) {
+                    $body_name::<$($c,)* $($t)?>($($arg),*)
+                }
+                // SAFETY: only reached after `is_x86_feature_detected!("avx2")` returned
+                // true, so the CPU executes the AVX2 instructions of `avx2`, which is
+                // itself safe code.
+                unsafe { avx2::<$($c,)* $($t)?>($($arg),*) };
+                return;
+            }
+            $body_name::<$($c,)* $($t)?>($($arg),*)
+        }
+    };
+}
+
+dispatch!(gather_corners_chunk / gather_corners_body<const K: usize>(
+    table: &[[[u32; LANES]; K]],
+    x: &[Vec3],
+    first: usize,
+    out: &mut [f64]
+) {
+    for (g, group) in out.chunks_exact_mut(group_len(K)).enumerate() {
+        store_group(group, &gather_group(&table[first + g], x));
+    }
+});
+
+dispatch!(add_chunk / add_chunk_body<const K: usize; L: LaneKernel<K>>(
+    first: usize,
+    corners: &[f64],
+    acc: &mut [f64],
+    overwrite: bool,
+    kernel: &L
+) {
+    let groups = acc
+        .chunks_exact_mut(group_len(K))
+        .zip(corners.chunks_exact(group_len(K)))
+        .enumerate();
+    if overwrite {
+        for (g, (group, x)) in groups {
+            store_group(group, &kernel.compute(first + g, &load_group::<K>(x)));
+        }
+    } else {
+        for (g, (group, x)) in groups {
+            add_group(group, &kernel.compute(first + g, &load_group::<K>(x)));
+        }
+    }
+});
+
+dispatch!(fill_chunk / fill_chunk_body<const K: usize; L: LaneKernel<K>>(
+    table: &[[[u32; LANES]; K]],
+    x: &[Vec3],
+    first: usize,
+    out: &mut [f64],
+    kernel: &L
+) {
+    for (g, group) in out.chunks_exact_mut(group_len(K)).enumerate() {
+        let corners = gather_group(&table[first + g], x);
+        store_group(group, &kernel.compute(first + g, &corners));
+    }
+});
+
+/// Writes the corner positions of lane groups `first ..` (as many as `out` holds, whole
+/// groups) into `out`, in the lane layout of [`crate::lanes::lane_offset`]: the input of
+/// [`add_lane_chunk`].
+pub fn gather_corners<const K: usize>(
+    table: &[[[u32; LANES]; K]],
+    x: &[Vec3],
+    first: usize,
+    out: &mut [f64],
+) {
+    debug_assert_eq!(out.len() % group_len(K), 0);
+    gather_corners_chunk::<K>(table, x, first, out);
+}
+
+/// Adds the contributions `kernel` computes for the lane groups of `chunk` into `acc`, from
+/// the chunk's corner positions ([`gather_corners`]); `acc` holds the same whole groups. The
+/// first law of a pass writes instead of adding ([`LaneChunk::overwrite`]). Runs 4-wide on
+/// AVX2 when the CPU has it (chosen at run time), SSE2 otherwise, with the same bits.
+pub fn add_lane_chunk<const K: usize, L: LaneKernel<K>>(
+    chunk: &LaneChunk<'_>,
+    acc: &mut [f64],
+    kernel: &L,
+) {
+    debug_assert_eq!(chunk.corners.len(), acc.len());
+    add_chunk::<K, L>(
+        chunk.first_group,
+        chunk.corners,
+        acc,
+        chunk.overwrite,
+        kernel,
+    );
+}
+
+/// Fills a lane-layout buffer (length [`crate::lanes::buffer_len`]) with the contributions
+/// of `n` elements whose corners `table` indexes into `x`, in parallel over fixed chunks.
+/// Gather it with [`gather_lanes`]. (The engine's element passes,
+/// [`crate::pass::ForceSet`], do the same for several laws at once.)
+pub fn fill_lanes<const K: usize, L: LaneKernel<K>>(
+    out: &mut [f64],
+    n: usize,
+    table: &[[[u32; LANES]; K]],
+    x: &[Vec3],
+    kernel: &L,
+) {
     assert_eq!(out.len(), crate::lanes::buffer_len::<K>(n));
     if n == 0 {
         return;
     }
     out.par_chunks_mut(group_len(K) * CHUNK / LANES)
         .enumerate()
-        .for_each(|(c, chunk)| fill_chunk(chunk, c * CHUNK / LANES, kernel));
-}
-
-#[inline]
-fn fill_chunk<const K: usize, L: LaneKernel<K>>(chunk: &mut [f64], first: usize, kernel: &L) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        fill_chunk_avx2(chunk, first, kernel);
-        return;
-    }
-    fill_chunk_body(chunk, first, kernel);
-}
-
-/// [`fill_chunk_body`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[allow(unsafe_code)]
-fn fill_chunk_avx2<const K: usize, L: LaneKernel<K>>(chunk: &mut [f64], first: usize, kernel: &L) {
-    #[target_feature(enable = "avx2")]
-    fn avx2<const K: usize, L: LaneKernel<K>>(chunk: &mut [f64], first: usize, kernel: &L) {
-        fill_chunk_body(chunk, first, kernel);
-    }
-    debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
-    // SAFETY: only called after `is_x86_feature_detected!("avx2")` returned true, so the
-    // CPU executes the AVX2 instructions of `avx2`; the function itself is safe code.
-    unsafe { avx2(chunk, first, kernel) }
-}
-
-#[inline(always)]
-fn fill_chunk_body<const K: usize, L: LaneKernel<K>>(chunk: &mut [f64], first: usize, kernel: &L) {
-    for (g, group) in chunk.chunks_exact_mut(group_len(K)).enumerate() {
-        let r = kernel.compute(first + g);
-        for (k, v) in r.iter().enumerate() {
-            let o = 3 * LANES * k;
-            group[o..o + LANES].copy_from_slice(&v.x.0);
-            group[o + LANES..o + 2 * LANES].copy_from_slice(&v.y.0);
-            group[o + 2 * LANES..o + 3 * LANES].copy_from_slice(&v.z.0);
-        }
-    }
+        .for_each(|(c, chunk)| fill_chunk::<K, L>(table, x, c * CHUNK / LANES, chunk, kernel));
 }
 
 /// [`gather`] from a lane-layout buffer filled by [`fill_lanes`]: adds to `forces[i]` the
@@ -219,13 +344,13 @@ mod tests {
         (mesh, x)
     }
 
-    struct Dihedral<'a>(&'a [[[u32; LANES]; 4]], &'a [Vec3]);
+    struct Dihedral;
 
-    impl LaneKernel<4> for Dihedral<'_> {
+    impl LaneKernel<4> for Dihedral {
         #[inline(always)]
-        fn compute(&self, g: usize) -> [V4; 4] {
-            let [a, b, c, d] = self.0[g].map(|k| V4::gather_u32(self.1, k));
-            geometry::dihedral_angle_and_gradient_x4(&a, &b, &c, &d).1
+        fn compute(&self, _g: usize, x: &[V4; 4]) -> [V4; 4] {
+            let [a, b, c, d] = x;
+            geometry::dihedral_angle_and_gradient_x4(a, b, c, d).1
         }
     }
 
@@ -238,17 +363,43 @@ mod tests {
             .map(|h| [h.a, h.b, h.c, h.d])
             .collect();
         let table = crate::lanes::index_table(&corners);
-        let kernel = Dihedral(&table, &x);
+        let kernel = Dihedral;
         let mut dispatched = vec![0.0; buffer_len::<4>(n)];
-        fill_lanes(&mut dispatched, n, &kernel);
+        fill_lanes(&mut dispatched, n, &table, &x, &kernel);
         let mut portable = vec![0.0; buffer_len::<4>(n)];
         for (c, chunk) in portable
             .chunks_mut(group_len(4) * CHUNK / LANES)
             .enumerate()
         {
-            fill_chunk_body(chunk, c * CHUNK / LANES, &kernel);
+            fill_chunk_body(&table, &x, c * CHUNK / LANES, chunk, &kernel);
         }
         assert_eq!(dispatched, portable);
+        // The element-pass route: corners gathered first, contributions added into zeros,
+        // in chunks of another size; dispatched and portable.
+        let mut corners = vec![0.0; buffer_len::<4>(n)];
+        let mut summed = vec![0.0; buffer_len::<4>(n)];
+        let mut summed_portable = vec![0.0; buffer_len::<4>(n)];
+        let step = 7 * group_len(4);
+        for (c, ((xs, acc), acc_p)) in corners
+            .chunks_mut(step)
+            .zip(summed.chunks_mut(step))
+            .zip(summed_portable.chunks_mut(step))
+            .enumerate()
+        {
+            gather_corners(&table, &x, 7 * c, xs);
+            let chunk = LaneChunk {
+                first_group: 7 * c,
+                corners: xs,
+                overwrite: false,
+            };
+            add_lane_chunk(&chunk, acc, &kernel);
+            add_lane_chunk(&chunk, acc, &kernel);
+            add_chunk_body(7 * c, xs, acc_p, true, &kernel);
+            add_chunk_body(7 * c, xs, acc_p, false, &kernel);
+        }
+        let doubled: Vec<f64> = portable.iter().map(|v| v + v).collect();
+        assert_eq!(summed, doubled);
+        assert_eq!(summed_portable, doubled);
         for (i, h) in mesh.hinges()[..n].iter().enumerate() {
             let g = geometry::dihedral_gradient(&x[h.a], &x[h.b], &x[h.c], &x[h.d]);
             for (k, g) in g.iter().enumerate() {

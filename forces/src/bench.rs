@@ -8,7 +8,7 @@ use crate::{
     volume::VolumeUniform,
 };
 use oif_core::{
-    BuildContext, ForceContext, Mesh, MeshError, Modulus, ModulusError, ModulusSpec, Needs,
+    BuildContext, ForceContext, ForceSet, Mesh, MeshError, Modulus, ModulusError, ModulusSpec,
     ObjectQuantities, RestShape, Surface, Vec3, shapes,
 };
 use std::time::Instant;
@@ -75,28 +75,25 @@ impl Workload {
         })
     }
 
-    /// Builds the given moduli for this body.
-    pub fn build(
-        &self,
-        specs: &[Box<dyn ModulusSpec>],
-    ) -> Result<Vec<Box<dyn Modulus>>, ModulusError> {
+    /// Builds the given moduli for this body, grouped into element passes as the engine
+    /// groups them.
+    pub fn build(&self, specs: &[Box<dyn ModulusSpec>]) -> Result<ForceSet, ModulusError> {
         let ctx = BuildContext {
             object: "bench",
             mesh: &self.mesh,
             rest: &self.rest,
         };
-        specs.iter().map(|s| s.build(&ctx)).collect()
+        let moduli = specs
+            .iter()
+            .map(|s| s.build(&ctx))
+            .collect::<Result<Vec<Box<dyn Modulus>>, _>>()?;
+        Ok(ForceSet::new(moduli, &self.mesh))
     }
 
     /// One force evaluation as the engine does it: object quantities for the union of needs,
-    /// then every modulus into `forces` (zeroed first).
-    pub fn step(
-        &self,
-        moduli: &mut [Box<dyn Modulus>],
-        forces: &mut [Vec3],
-    ) -> Result<(), ModulusError> {
-        let needs = moduli.iter().fold(Needs::NONE, |n, m| n.union(m.needs()));
-        let q = ObjectQuantities::compute(&self.mesh, &self.positions, needs);
+    /// then every element pass and every other modulus into `forces` (zeroed first).
+    pub fn step(&self, moduli: &mut ForceSet, forces: &mut [Vec3]) -> Result<(), ModulusError> {
+        let q = ObjectQuantities::compute(&self.mesh, &self.positions, moduli.needs());
         let ctx = ForceContext {
             mesh: &self.mesh,
             rest: &self.rest,
@@ -105,10 +102,7 @@ impl Workload {
             object: &q,
         };
         forces.fill(Vec3::zeros());
-        for m in moduli.iter_mut() {
-            m.add_forces(&ctx, forces)?;
-        }
-        Ok(())
+        moduli.add_forces(&ctx, forces)
     }
 }
 

@@ -29,14 +29,15 @@
 //! assert_eq!(m.energy(&ctx), 0.0); // at rest
 //! ```
 
-use crate::common::{apply_lanes, non_negative};
+use crate::common::{Alone, add_alone, non_negative};
 #[cfg(test)]
 use oif_core::Hinge;
 use oif_core::geometry::{
     dihedral_angle, dihedral_angle_and_gradient_x4, wrap_angle, wrap_angle_x4,
 };
-use oif_core::lanes::{self, F4, LANES, V4};
+use oif_core::lanes::{self, F4, V4};
 use oif_core::parallel::LaneKernel;
+use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
 use serde::Deserialize;
@@ -91,7 +92,7 @@ impl ModulusSpec for Bending {
         Ok(Box::new(BendingModulus {
             kb,
             scale,
-            contrib: vec![0.0; lanes::buffer_len::<4>(ctx.mesh.hinges().len())],
+            scratch: AloneScratch::default(),
         }))
     }
 }
@@ -103,7 +104,7 @@ pub struct BendingModulus {
     /// k_b / θ₀ per hinge when normalized; empty otherwise.
     scale: Vec<f64>,
     /// Per-hinge forces in the lane layout.
-    contrib: Vec<f64>,
+    scratch: AloneScratch,
 }
 
 impl BendingModulus {
@@ -119,9 +120,7 @@ impl BendingModulus {
 
 /// One step's inputs of the hinge force F_X = −k Δθ ∇_X θ.
 struct Kernel<'a> {
-    corners: &'a [[[u32; LANES]; 4]],
     theta0: &'a [f64],
-    x: &'a [Vec3],
     kb: f64,
     scale: &'a [f64],
 }
@@ -129,8 +128,7 @@ struct Kernel<'a> {
 impl Kernel<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for hinge `i`.
     #[cfg(test)]
-    fn scalar(&self, h: Hinge, i: usize) -> [Vec3; 4] {
-        let x = self.x;
+    fn scalar(&self, x: &[Vec3], h: Hinge, i: usize) -> [Vec3; 4] {
         let (theta, g) =
             oif_core::geometry::dihedral_angle_and_gradient(&x[h.a], &x[h.b], &x[h.c], &x[h.d]);
         let delta = wrap_angle(theta - self.theta0[i]);
@@ -146,15 +144,9 @@ impl Kernel<'_> {
 
 impl LaneKernel<4> for Kernel<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize) -> [V4; 4] {
-        let h = &self.corners[g];
-        let (a, b, c, d) = (
-            V4::gather_u32(self.x, h[0]),
-            V4::gather_u32(self.x, h[1]),
-            V4::gather_u32(self.x, h[2]),
-            V4::gather_u32(self.x, h[3]),
-        );
-        let (theta, grad) = dihedral_angle_and_gradient_x4(&a, &b, &c, &d);
+    fn compute(&self, g: usize, x: &[V4; 4]) -> [V4; 4] {
+        let [a, b, c, d] = x;
+        let (theta, grad) = dihedral_angle_and_gradient_x4(a, b, c, d);
         let delta = wrap_angle_x4(theta - lanes::load(self.theta0, g));
         let k = if self.scale.is_empty() {
             F4::splat(self.kb)
@@ -163,6 +155,12 @@ impl LaneKernel<4> for Kernel<'_> {
         };
         let s = -k * delta;
         [grad[0] * s, grad[1] * s, grad[2] * s, grad[3] * s]
+    }
+}
+
+impl Alone for BendingModulus {
+    fn scratch(&mut self) -> &mut AloneScratch {
+        &mut self.scratch
     }
 }
 
@@ -176,22 +174,20 @@ impl Modulus for BendingModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
+        add_alone(self, ctx, forces)
+    }
+
+    fn element_pass(&self) -> Option<ElementKind> {
+        Some(ElementKind::Hinge)
+    }
+
+    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
-            corners: ctx.mesh.hinge_lanes(),
             theta0: &ctx.rest.hinge_angles,
-            x: ctx.positions,
             kb: self.kb,
             scale: &self.scale,
         };
-        apply_lanes(
-            NAME,
-            "hinge",
-            ctx.mesh.hinge_incidence(),
-            &mut self.contrib,
-            forces,
-            ctx.mesh.hinges().len(),
-            &kernel,
-        )
+        parallel::add_lane_chunk(chunk, acc, &kernel);
     }
 
     fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
@@ -242,13 +238,13 @@ mod tests {
         let corners = lanes::index_table(&corners);
         for scale in [&[][..], &scale[..]] {
             let kernel = Kernel {
-                corners: &corners,
                 theta0: &rest.hinge_angles,
-                x: &x,
                 kb: 1.5,
                 scale,
             };
-            crate::common::assert_lanes_match(n, &kernel, |i| kernel.scalar(hinges[i], i));
+            crate::common::assert_lanes_match(n, &corners, &x, &kernel, |i| {
+                kernel.scalar(&x, hinges[i], i)
+            });
         }
     }
 }

@@ -1,58 +1,33 @@
-//! Pieces every law shares: parameter checks, the scatter-free force application, and the
+//! Pieces every law shares: parameter checks, running a law's element pass alone, and the
 //! numerically careful functions of the energies.
 
 #[cfg(test)]
 use oif_core::lanes;
-use oif_core::lanes::{LANES, V4};
-use oif_core::mesh::Incidence;
-use oif_core::parallel::LaneKernel;
-use oif_core::{ModulusError, Vec3, parallel};
+#[cfg(test)]
+use oif_core::lanes::LANES;
+#[cfg(test)]
+use oif_core::parallel::{self, LaneKernel};
+use oif_core::pass::{self, AloneScratch};
+use oif_core::{ForceContext, Modulus, ModulusError, Vec3};
 
 pub(crate) use oif_core::modulus::non_negative;
 
-/// Fills the lane-layout buffer `contrib` ([`lanes::buffer_len`]) with the contributions of
-/// `n` elements computed by `kernel` ([`parallel::fill_lanes`]), gathers it into `forces` in
-/// the fixed incidence order, and names the first degenerate element if a force came out
-/// non-finite.
-#[inline]
-pub(crate) fn apply_lanes<const K: usize, L: LaneKernel<K>>(
-    modulus: &'static str,
-    element: &'static str,
-    incidence: &Incidence,
-    contrib: &mut [f64],
+/// A law that joins element passes and keeps the scratch to run its pass alone.
+pub(crate) trait Alone: Modulus + Sized {
+    /// Its scratch for [`pass::add_alone`].
+    fn scratch(&mut self) -> &mut AloneScratch;
+}
+
+/// [`Modulus::add_forces`] of a law that joins element passes: its pass, run alone.
+pub(crate) fn add_alone<M: Alone>(
+    law: &mut M,
+    ctx: &ForceContext<'_>,
     forces: &mut [Vec3],
-    n: usize,
-    kernel: &L,
 ) -> Result<(), ModulusError> {
-    parallel::fill_lanes::<K, L>(contrib, n, kernel);
-    if parallel::gather_lanes(incidence, contrib, forces) {
-        return Ok(());
-    }
-    let index = parallel::first_non_finite_lanes::<K>(contrib, n).unwrap_or(0);
-    Err(ModulusError::Degenerate {
-        modulus,
-        element,
-        index,
-    })
-}
-
-/// Corners of the triangles of lane group `g` ([`oif_core::Mesh::triangle_lanes`]).
-#[inline(always)]
-pub(crate) fn corners_x4(table: &[[[u32; LANES]; 3]], x: &[Vec3], g: usize) -> [V4; 3] {
-    let t = &table[g];
-    [
-        V4::gather_u32(x, t[0]),
-        V4::gather_u32(x, t[1]),
-        V4::gather_u32(x, t[2]),
-    ]
-}
-
-/// Ends `(a, b)` of the edges of lane group `g` ([`oif_core::Mesh::edge_lanes`]) in `values`
-/// (positions or velocities).
-#[inline(always)]
-pub(crate) fn ends_x4(table: &[[[u32; LANES]; 2]], values: &[Vec3], g: usize) -> [V4; 2] {
-    let t = &table[g];
-    [V4::gather_u32(values, t[0]), V4::gather_u32(values, t[1])]
+    let mut scratch = std::mem::take(law.scratch());
+    let result = pass::add_alone(law, ctx, &mut scratch, forces);
+    *law.scratch() = scratch;
+    result
 }
 
 /// A perturbed level-3 icosphere (642 nodes) with a few nearly degenerate spots, for the
@@ -81,11 +56,13 @@ pub(crate) fn test_body() -> (oif_core::Mesh, oif_core::RestShape, Vec<Vec3>, Ve
 #[cfg(test)]
 pub(crate) fn assert_lanes_match<const K: usize, L: LaneKernel<K>>(
     n: usize,
+    table: &[[[u32; LANES]; K]],
+    x: &[Vec3],
     kernel: &L,
     scalar: impl Fn(usize) -> [Vec3; K],
 ) {
     let mut out = vec![0.0; lanes::buffer_len::<K>(n)];
-    parallel::fill_lanes::<K, L>(&mut out, n, kernel);
+    parallel::fill_lanes::<K, L>(&mut out, n, table, x, kernel);
     for i in 0..n {
         let want = scalar(i);
         for (k, w) in want.iter().enumerate() {

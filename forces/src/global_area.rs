@@ -39,9 +39,12 @@
 //! assert!((m.energy(&ctx) - 2.25 * rest.area).abs() < 1e-12 * rest.area);
 //! ```
 
-use crate::common::{apply_lanes, corners, corners_x4, non_negative};
-use oif_core::lanes::{self, F4, LANES, V4};
+use crate::common::{Alone, add_alone, corners, non_negative};
+#[cfg(test)]
+use oif_core::lanes;
+use oif_core::lanes::{F4, V4};
 use oif_core::parallel::LaneKernel;
+use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, parallel,
@@ -114,29 +117,27 @@ impl ModulusSpec for GlobalAreaProportional {
 pub struct GlobalAreaModulus {
     allocation: Allocation,
     kag: f64,
-    /// Per-triangle forces in the lane layout.
-    contrib: Vec<f64>,
+    /// For [`Modulus::add_forces`] on its own.
+    scratch: AloneScratch,
 }
 
 /// One step's inputs of a global area law; `strain` = k_ag ΔS_g / S_g0.
 #[derive(Clone, Copy)]
-struct Kernel<'a> {
-    corners: &'a [[[u32; LANES]; 3]],
-    x: &'a [Vec3],
+struct Kernel {
     strain: f64,
 }
 
 /// F_X = k_ag ΔS_g / S_g0 · w_X.
-struct Uniform<'a>(Kernel<'a>);
+struct Uniform(Kernel);
 
 /// F_X = k_ag S ΔS_g / S_g0 · m_X / (t_A² + t_B² + t_C²).
-struct Proportional<'a>(Kernel<'a>);
+struct Proportional(Kernel);
 
-impl Uniform<'_> {
+impl Uniform {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
     #[cfg(test)]
-    fn scalar(&self, tri: &Tri) -> [Vec3; 3] {
-        let Kernel { x, strain, .. } = self.0;
+    fn scalar(&self, x: &[Vec3], tri: &Tri) -> [Vec3; 3] {
+        let Kernel { strain } = self.0;
         let [a, b, c] = corners(tri, x);
         let t = (a + b + c) / 3.0;
         let unit = |m: Vec3| m * (strain / m.norm());
@@ -144,22 +145,22 @@ impl Uniform<'_> {
     }
 }
 
-impl LaneKernel<3> for Uniform<'_> {
+impl LaneKernel<3> for Uniform {
     #[inline(always)]
-    fn compute(&self, g: usize) -> [V4; 3] {
-        let Kernel { corners, x, strain } = self.0;
-        let [a, b, c] = corners_x4(corners, x, g);
+    fn compute(&self, _g: usize, x: &[V4; 3]) -> [V4; 3] {
+        let Kernel { strain } = self.0;
+        let [a, b, c] = *x;
         let t = (a + b + c) / F4::splat(3.0);
         let unit = |m: V4| m * (strain / m.norm());
         [unit(t - a), unit(t - b), unit(t - c)]
     }
 }
 
-impl Proportional<'_> {
+impl Proportional {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
     #[cfg(test)]
-    fn scalar(&self, tri: &Tri) -> [Vec3; 3] {
-        let Kernel { x, strain, .. } = self.0;
+    fn scalar(&self, x: &[Vec3], tri: &Tri) -> [Vec3; 3] {
+        let Kernel { strain } = self.0;
         let [a, b, c] = corners(tri, x);
         let s = geometry::area(&a, &b, &c);
         let t = (a + b + c) / 3.0;
@@ -169,11 +170,11 @@ impl Proportional<'_> {
     }
 }
 
-impl LaneKernel<3> for Proportional<'_> {
+impl LaneKernel<3> for Proportional {
     #[inline(always)]
-    fn compute(&self, g: usize) -> [V4; 3] {
-        let Kernel { corners, x, strain } = self.0;
-        let [a, b, c] = corners_x4(corners, x, g);
+    fn compute(&self, _g: usize, x: &[V4; 3]) -> [V4; 3] {
+        let Kernel { strain } = self.0;
+        let [a, b, c] = *x;
         let s = (b - a).cross(&(c - a)).norm() * 0.5;
         let t = (a + b + c) / F4::splat(3.0);
         let (ma, mb, mc) = (t - a, t - b, t - c);
@@ -186,7 +187,7 @@ impl GlobalAreaModulus {
     fn boxed(
         allocation: Allocation,
         kag: f64,
-        ctx: &BuildContext<'_>,
+        _ctx: &BuildContext<'_>,
     ) -> Result<Box<dyn Modulus>, ModulusError> {
         let name = match allocation {
             Allocation::Uniform => UNIFORM,
@@ -195,8 +196,14 @@ impl GlobalAreaModulus {
         Ok(Box::new(GlobalAreaModulus {
             allocation,
             kag: non_negative(name, "kag", kag)?,
-            contrib: vec![0.0; lanes::buffer_len::<3>(ctx.mesh.triangles().len())],
+            scratch: AloneScratch::default(),
         }))
+    }
+}
+
+impl Alone for GlobalAreaModulus {
+    fn scratch(&mut self) -> &mut AloneScratch {
+        &mut self.scratch
     }
 }
 
@@ -220,27 +227,24 @@ impl Modulus for GlobalAreaModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
+        add_alone(self, ctx, forces)
+    }
+
+    fn element_pass(&self) -> Option<ElementKind> {
+        Some(ElementKind::Triangle)
+    }
+
+    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
-            corners: ctx.mesh.triangle_lanes(),
-            x: ctx.positions,
             strain: self.kag * (ctx.object.area() - ctx.rest.area) / ctx.rest.area,
         };
-        let (name, inc) = (self.name(), ctx.mesh.triangle_incidence());
-        let n = ctx.mesh.triangles().len();
-        let contrib = &mut self.contrib;
         match self.allocation {
             Allocation::Uniform => {
-                apply_lanes(name, "triangle", inc, contrib, forces, n, &Uniform(kernel))
+                parallel::add_lane_chunk(chunk, acc, &Uniform(kernel));
             }
-            Allocation::Proportional => apply_lanes(
-                name,
-                "triangle",
-                inc,
-                contrib,
-                forces,
-                n,
-                &Proportional(kernel),
-            ),
+            Allocation::Proportional => {
+                parallel::add_lane_chunk(chunk, acc, &Proportional(kernel));
+            }
         }
     }
 
@@ -288,14 +292,12 @@ mod tests {
         let n = mesh.triangles().len() - 1; // a partial last lane group
         let tris = &mesh.triangles()[..n];
         let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
-        let kernel = Kernel {
-            corners: &corners,
-            x: &x,
-            strain: 0.37,
-        };
+        let kernel = Kernel { strain: 0.37 };
         let uniform = Uniform(kernel);
-        assert_lanes_match(n, &uniform, |i| uniform.scalar(&tris[i]));
+        assert_lanes_match(n, &corners, &x, &uniform, |i| uniform.scalar(&x, &tris[i]));
         let proportional = Proportional(kernel);
-        assert_lanes_match(n, &proportional, |i| proportional.scalar(&tris[i]));
+        assert_lanes_match(n, &corners, &x, &proportional, |i| {
+            proportional.scalar(&x, &tris[i])
+        });
     }
 }

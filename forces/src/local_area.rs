@@ -44,11 +44,12 @@
 //! assert!((f[0].norm() - 0.375).abs() < 1e-12);
 //! ```
 
-use crate::common::{apply_lanes, corners, corners_x4, non_negative, phi};
+use crate::common::{Alone, add_alone, corners, non_negative, phi};
 #[cfg(test)]
 use oif_core::Tri;
-use oif_core::lanes::{self, F4, LANES, V4};
+use oif_core::lanes::{self, F4, V4};
 use oif_core::parallel::LaneKernel;
+use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, geometry, parallel,
@@ -120,16 +121,14 @@ impl ModulusSpec for LocalAreaProportional {
 pub struct LocalAreaModulus {
     allocation: Allocation,
     kal: f64,
-    /// Per-triangle forces in the lane layout.
-    contrib: Vec<f64>,
+    /// For [`Modulus::add_forces`] on its own.
+    scratch: AloneScratch,
 }
 
 /// One step's inputs of a local area law.
 #[derive(Clone, Copy)]
 struct Kernel<'a> {
-    corners: &'a [[[u32; LANES]; 3]],
     s0: &'a [f64],
-    x: &'a [Vec3],
     kal: f64,
 }
 
@@ -142,8 +141,8 @@ struct Proportional<'a>(Kernel<'a>);
 impl Uniform<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
     #[cfg(test)]
-    fn scalar(&self, tri: &Tri, i: usize) -> [Vec3; 3] {
-        let Kernel { s0, x, kal, .. } = self.0;
+    fn scalar(&self, x: &[Vec3], tri: &Tri, i: usize) -> [Vec3; 3] {
+        let Kernel { s0, kal } = self.0;
         let [a, b, c] = corners(tri, x);
         let s = geometry::area(&a, &b, &c);
         let t = (a + b + c) / 3.0;
@@ -155,14 +154,9 @@ impl Uniform<'_> {
 
 impl LaneKernel<3> for Uniform<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize) -> [V4; 3] {
-        let Kernel {
-            corners,
-            s0,
-            x,
-            kal,
-        } = self.0;
-        let [a, b, c] = corners_x4(corners, x, g);
+    fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
+        let Kernel { s0, kal } = self.0;
+        let [a, b, c] = *x;
         let s = (b - a).cross(&(c - a)).norm() * 0.5;
         let t = (a + b + c) / F4::splat(3.0);
         let k = (s - lanes::load(s0, g)) * kal / s.sqrt();
@@ -174,8 +168,8 @@ impl LaneKernel<3> for Uniform<'_> {
 impl Proportional<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
     #[cfg(test)]
-    fn scalar(&self, tri: &Tri, i: usize) -> [Vec3; 3] {
-        let Kernel { s0, x, kal, .. } = self.0;
+    fn scalar(&self, x: &[Vec3], tri: &Tri, i: usize) -> [Vec3; 3] {
+        let Kernel { s0, kal } = self.0;
         let [a, b, c] = corners(tri, x);
         let s = geometry::area(&a, &b, &c);
         let t = (a + b + c) / 3.0;
@@ -187,14 +181,9 @@ impl Proportional<'_> {
 
 impl LaneKernel<3> for Proportional<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize) -> [V4; 3] {
-        let Kernel {
-            corners,
-            s0,
-            x,
-            kal,
-        } = self.0;
-        let [a, b, c] = corners_x4(corners, x, g);
+    fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
+        let Kernel { s0, kal } = self.0;
+        let [a, b, c] = *x;
         let s = (b - a).cross(&(c - a)).norm() * 0.5;
         let t = (a + b + c) / F4::splat(3.0);
         let (ma, mb, mc) = (t - a, t - b, t - c);
@@ -208,7 +197,7 @@ impl LocalAreaModulus {
     fn boxed(
         allocation: Allocation,
         kal: f64,
-        ctx: &BuildContext<'_>,
+        _ctx: &BuildContext<'_>,
     ) -> Result<Box<dyn Modulus>, ModulusError> {
         let name = match allocation {
             Allocation::Uniform => UNIFORM,
@@ -217,8 +206,14 @@ impl LocalAreaModulus {
         Ok(Box::new(LocalAreaModulus {
             allocation,
             kal: non_negative(name, "kal", kal)?,
-            contrib: vec![0.0; lanes::buffer_len::<3>(ctx.mesh.triangles().len())],
+            scratch: AloneScratch::default(),
         }))
+    }
+}
+
+impl Alone for LocalAreaModulus {
+    fn scratch(&mut self) -> &mut AloneScratch {
+        &mut self.scratch
     }
 }
 
@@ -235,29 +230,26 @@ impl Modulus for LocalAreaModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
+        add_alone(self, ctx, forces)
+    }
+
+    fn element_pass(&self) -> Option<ElementKind> {
+        Some(ElementKind::Triangle)
+    }
+
+    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
-            corners: ctx.mesh.triangle_lanes(),
             s0: &ctx.rest.triangle_areas,
-            x: ctx.positions,
             kal: self.kal,
         };
-        let (name, inc) = (self.name(), ctx.mesh.triangle_incidence());
-        let n = ctx.mesh.triangles().len();
-        let contrib = &mut self.contrib;
-        // NOTE: the allocation is matched once per step, outside the element loop.
+        // NOTE: the allocation is matched once per chunk, outside the element loop.
         match self.allocation {
             Allocation::Uniform => {
-                apply_lanes(name, "triangle", inc, contrib, forces, n, &Uniform(kernel))
+                parallel::add_lane_chunk(chunk, acc, &Uniform(kernel));
             }
-            Allocation::Proportional => apply_lanes(
-                name,
-                "triangle",
-                inc,
-                contrib,
-                forces,
-                n,
-                &Proportional(kernel),
-            ),
+            Allocation::Proportional => {
+                parallel::add_lane_chunk(chunk, acc, &Proportional(kernel));
+            }
         }
     }
 
@@ -301,14 +293,16 @@ mod tests {
         let tris = &mesh.triangles()[..n];
         let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
         let kernel = Kernel {
-            corners: &corners,
             s0: &rest.triangle_areas,
-            x: &x,
             kal: 1.3,
         };
         let uniform = Uniform(kernel);
-        assert_lanes_match(n, &uniform, |i| uniform.scalar(&tris[i], i));
+        assert_lanes_match(n, &corners, &x, &uniform, |i| {
+            uniform.scalar(&x, &tris[i], i)
+        });
         let proportional = Proportional(kernel);
-        assert_lanes_match(n, &proportional, |i| proportional.scalar(&tris[i], i));
+        assert_lanes_match(n, &corners, &x, &proportional, |i| {
+            proportional.scalar(&x, &tris[i], i)
+        });
     }
 }

@@ -24,11 +24,14 @@
 //! assert!((f[0].x - 3.0).abs() < 1e-12); // node 0 is dragged along at k_visc · 1
 //! ```
 
-use crate::common::{apply_lanes, ends_x4, non_negative};
+use crate::common::{Alone, add_alone, non_negative};
 #[cfg(test)]
 use oif_core::Edge;
-use oif_core::lanes::{self, LANES, V4};
-use oif_core::parallel::LaneKernel;
+#[cfg(test)]
+use oif_core::lanes;
+use oif_core::lanes::{LANES, V4};
+use oif_core::parallel::{self, LaneKernel};
+use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3};
 use serde::Deserialize;
@@ -55,10 +58,10 @@ impl ModulusSpec for MembraneViscosity {
     fn name(&self) -> &'static str {
         NAME
     }
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+    fn build(&self, _ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
         Ok(Box::new(MembraneViscosityModulus {
             kvisc: non_negative(NAME, "kvisc", self.kvisc)?,
-            contrib: vec![0.0; lanes::buffer_len::<2>(ctx.mesh.edges().len())],
+            scratch: AloneScratch::default(),
         }))
     }
 }
@@ -67,14 +70,13 @@ impl ModulusSpec for MembraneViscosity {
 #[derive(Debug)]
 pub struct MembraneViscosityModulus {
     kvisc: f64,
-    /// Per-edge forces in the lane layout.
-    contrib: Vec<f64>,
+    /// For [`Modulus::add_forces`] on its own.
+    scratch: AloneScratch,
 }
 
 /// One step's inputs of the edge force F_A = k_visc ((v_B − v_A) · e) e.
 struct Kernel<'a> {
     ends: &'a [[[u32; LANES]; 2]],
-    x: &'a [Vec3],
     v: &'a [Vec3],
     k: f64,
 }
@@ -82,8 +84,8 @@ struct Kernel<'a> {
 impl Kernel<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for edge `i`.
     #[cfg(test)]
-    fn scalar(&self, e: Edge) -> [Vec3; 2] {
-        let d = self.x[e.a] - self.x[e.b];
+    fn scalar(&self, x: &[Vec3], e: Edge) -> [Vec3; 2] {
+        let d = x[e.a] - x[e.b];
         // ((v_B − v_A)·e) e = ((v_B − v_A)·d) d / |d|²
         let f = d * (self.k * (self.v[e.b] - self.v[e.a]).dot(&d) / d.norm_squared());
         [f, -f]
@@ -92,12 +94,19 @@ impl Kernel<'_> {
 
 impl LaneKernel<2> for Kernel<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize) -> [V4; 2] {
-        let [a, b] = ends_x4(self.ends, self.x, g);
-        let [va, vb] = ends_x4(self.ends, self.v, g);
+    fn compute(&self, g: usize, x: &[V4; 2]) -> [V4; 2] {
+        let [a, b] = *x;
+        let t = &self.ends[g];
+        let (va, vb) = (V4::gather_u32(self.v, t[0]), V4::gather_u32(self.v, t[1]));
         let d = a - b;
         let f = d * ((vb - va).dot(&d) * self.k / d.norm_squared());
         [f, -f]
+    }
+}
+
+impl Alone for MembraneViscosityModulus {
+    fn scratch(&mut self) -> &mut AloneScratch {
+        &mut self.scratch
     }
 }
 
@@ -116,21 +125,18 @@ impl Modulus for MembraneViscosityModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
+        add_alone(self, ctx, forces)
+    }
+    fn element_pass(&self) -> Option<ElementKind> {
+        Some(ElementKind::Edge)
+    }
+    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
             ends: ctx.mesh.edge_lanes(),
-            x: ctx.positions,
             v: ctx.velocities,
             k: self.kvisc,
         };
-        apply_lanes(
-            NAME,
-            "edge",
-            ctx.mesh.edge_incidence(),
-            &mut self.contrib,
-            forces,
-            ctx.mesh.edges().len(),
-            &kernel,
-        )
+        parallel::add_lane_chunk(chunk, acc, &kernel);
     }
     fn energy(&self, _ctx: &ForceContext<'_>) -> f64 {
         0.0
@@ -150,10 +156,9 @@ mod tests {
         let ends = lanes::index_table(&edges.iter().map(|e| [e.a, e.b]).collect::<Vec<_>>());
         let kernel = Kernel {
             ends: &ends,
-            x: &x,
             v: &v,
             k: 0.8,
         };
-        assert_lanes_match(n, &kernel, |i| kernel.scalar(edges[i]));
+        assert_lanes_match(n, &ends, &x, &kernel, |i| kernel.scalar(&x, edges[i]));
     }
 }

@@ -35,11 +35,12 @@
 //! assert!(m.energy(&ctx) > 0.25);
 //! ```
 
-use crate::common::{apply_lanes, ends_x4, non_negative};
+use crate::common::{Alone, add_alone, non_negative};
 #[cfg(test)]
 use oif_core::Edge;
-use oif_core::lanes::{self, F4, LANES, V4};
+use oif_core::lanes::{self, F4, V4};
 use oif_core::parallel::LaneKernel;
+use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
 use serde::Deserialize;
@@ -69,11 +70,11 @@ impl ModulusSpec for Stretching {
     fn name(&self) -> &'static str {
         NAME
     }
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+    fn build(&self, _ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
         Ok(Box::new(StretchingModulus {
             ks: non_negative(NAME, "ks", self.ks)?,
             kslin: non_negative(NAME, "kslin", self.kslin)?,
-            contrib: vec![0.0; lanes::buffer_len::<2>(ctx.mesh.edges().len())],
+            scratch: AloneScratch::default(),
         }))
     }
 }
@@ -83,8 +84,8 @@ impl ModulusSpec for Stretching {
 pub struct StretchingModulus {
     ks: f64,
     kslin: f64,
-    /// Per-edge forces in the lane layout.
-    contrib: Vec<f64>,
+    /// For [`Modulus::add_forces`] on its own.
+    scratch: AloneScratch,
 }
 
 /// κ(λ) = √λ (λ³ + 1) / (λ⁴ + 1), the neo-Hookean softening factor.
@@ -139,9 +140,7 @@ fn kappa_x4(lambda: F4) -> F4 {
 
 /// One step's inputs of the edge force F_A = −(k_slin + k_s κ(λ)) ΔL e.
 struct Kernel<'a> {
-    ends: &'a [[[u32; LANES]; 2]],
     l0: &'a [f64],
-    x: &'a [Vec3],
     ks: f64,
     kslin: f64,
 }
@@ -149,8 +148,8 @@ struct Kernel<'a> {
 impl Kernel<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for edge `i`.
     #[cfg(test)]
-    fn scalar(&self, e: Edge, i: usize) -> [Vec3; 2] {
-        let d = self.x[e.a] - self.x[e.b];
+    fn scalar(&self, x: &[Vec3], e: Edge, i: usize) -> [Vec3; 2] {
+        let d = x[e.a] - x[e.b];
         let len = d.norm();
         let lambda = len / self.l0[i];
         // −(kslin + ks κ) ΔL e = −(kslin + ks κ) (L − L0)/L · d
@@ -161,14 +160,20 @@ impl Kernel<'_> {
 
 impl LaneKernel<2> for Kernel<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize) -> [V4; 2] {
-        let [a, b] = ends_x4(self.ends, self.x, g);
+    fn compute(&self, g: usize, x: &[V4; 2]) -> [V4; 2] {
+        let [a, b] = *x;
         let l0 = lanes::load(self.l0, g);
         let d = a - b;
         let len = d.norm();
         let lambda = len / l0;
         let f = d * (-(kappa_x4(lambda) * self.ks + self.kslin) * (len - l0) / len);
         [f, -f]
+    }
+}
+
+impl Alone for StretchingModulus {
+    fn scratch(&mut self) -> &mut AloneScratch {
+        &mut self.scratch
     }
 }
 
@@ -182,22 +187,20 @@ impl Modulus for StretchingModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
+        add_alone(self, ctx, forces)
+    }
+
+    fn element_pass(&self) -> Option<ElementKind> {
+        Some(ElementKind::Edge)
+    }
+
+    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
-            ends: ctx.mesh.edge_lanes(),
             l0: &ctx.rest.edge_lengths,
-            x: ctx.positions,
             ks: self.ks,
             kslin: self.kslin,
         };
-        apply_lanes(
-            NAME,
-            "edge",
-            ctx.mesh.edge_incidence(),
-            &mut self.contrib,
-            forces,
-            ctx.mesh.edges().len(),
-            &kernel,
-        )
+        parallel::add_lane_chunk(chunk, acc, &kernel);
     }
 
     fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
@@ -264,13 +267,13 @@ mod tests {
         let ends = lanes::index_table(&edges.iter().map(|e| [e.a, e.b]).collect::<Vec<_>>());
         for (ks, kslin) in [(1.0, 0.5), (0.0, 2.0)] {
             let kernel = Kernel {
-                ends: &ends,
                 l0: &rest.edge_lengths,
-                x: &x,
                 ks,
                 kslin,
             };
-            crate::common::assert_lanes_match(n, &kernel, |i| kernel.scalar(edges[i], i));
+            crate::common::assert_lanes_match(n, &ends, &x, &kernel, |i| {
+                kernel.scalar(&x, edges[i], i)
+            });
         }
     }
 

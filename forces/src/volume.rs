@@ -29,12 +29,13 @@
 //! assert!((m.energy(&ctx) - v0).abs() < 1e-12 * v0); // k_v V0² / (2 V0) = V0
 //! ```
 
+use crate::common::{Alone, add_alone, non_negative, x_minus_ln1p};
 #[cfg(test)]
-use crate::common::corners;
-use crate::common::{apply_lanes, corners_x4, non_negative, x_minus_ln1p};
-use oif_core::lanes::{self, F4, LANES, V4};
+use oif_core::lanes;
+use oif_core::lanes::{F4, V4};
 use oif_core::mesh::Surface;
 use oif_core::parallel::LaneKernel;
+use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, parallel,
@@ -98,7 +99,7 @@ impl ModulusSpec for VolumeUniform {
         Ok(Box::new(VolumeUniformModulus {
             kv: non_negative(UNIFORM, "kv", self.kv)?,
             v0,
-            contrib: vec![0.0; lanes::buffer_len::<3>(ctx.mesh.triangles().len())],
+            scratch: AloneScratch::default(),
         }))
     }
 }
@@ -121,33 +122,37 @@ impl ModulusSpec for VolumeProportional {
 pub struct VolumeUniformModulus {
     kv: f64,
     v0: f64,
-    /// Per-triangle forces in the lane layout.
-    contrib: Vec<f64>,
+    /// For [`Modulus::add_forces`] on its own.
+    scratch: AloneScratch,
 }
 
 /// One step's inputs of F_X = k · (B − A) × (C − A), k = −k_v (V − V₀)/V₀ / 6.
-struct Kernel<'a> {
-    corners: &'a [[[u32; LANES]; 3]],
-    x: &'a [Vec3],
+struct Kernel {
     k: f64,
 }
 
-impl Kernel<'_> {
+impl Kernel {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
     #[cfg(test)]
-    fn scalar(&self, t: &Tri) -> [Vec3; 3] {
-        let [a, b, c] = corners(t, self.x);
+    fn scalar(&self, x: &[Vec3], t: &Tri) -> [Vec3; 3] {
+        let [a, b, c] = crate::common::corners(t, x);
         let f = geometry::double_area_vector(&a, &b, &c) * self.k;
         [f, f, f]
     }
 }
 
-impl LaneKernel<3> for Kernel<'_> {
+impl LaneKernel<3> for Kernel {
     #[inline(always)]
-    fn compute(&self, g: usize) -> [V4; 3] {
-        let [a, b, c] = corners_x4(self.corners, self.x, g);
+    fn compute(&self, _g: usize, x: &[V4; 3]) -> [V4; 3] {
+        let [a, b, c] = *x;
         let f = (b - a).cross(&(c - a)) * F4::splat(self.k);
         [f, f, f]
+    }
+}
+
+impl Alone for VolumeUniformModulus {
+    fn scratch(&mut self) -> &mut AloneScratch {
+        &mut self.scratch
     }
 }
 
@@ -166,21 +171,17 @@ impl Modulus for VolumeUniformModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
+        add_alone(self, ctx, forces)
+    }
+    fn element_pass(&self) -> Option<ElementKind> {
+        Some(ElementKind::Triangle)
+    }
+    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
-            corners: ctx.mesh.triangle_lanes(),
-            x: ctx.positions,
             // S n̂ / 3 = (double-area vector) / 6
             k: -self.kv * (ctx.object.volume() - self.v0) / self.v0 / 6.0,
         };
-        apply_lanes(
-            UNIFORM,
-            "triangle",
-            ctx.mesh.triangle_incidence(),
-            &mut self.contrib,
-            forces,
-            ctx.mesh.triangles().len(),
-            &kernel,
-        )
+        parallel::add_lane_chunk(chunk, acc, &kernel);
     }
     fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
         let dv = ctx.object.volume() - self.v0;
@@ -258,11 +259,7 @@ mod tests {
         let n = mesh.triangles().len() - 3; // a partial last lane group
         let tris = &mesh.triangles()[..n];
         let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
-        let kernel = Kernel {
-            corners: &corners,
-            x: &x,
-            k: -0.21,
-        };
-        assert_lanes_match(n, &kernel, |i| kernel.scalar(&tris[i]));
+        let kernel = Kernel { k: -0.21 };
+        assert_lanes_match(n, &corners, &x, &kernel, |i| kernel.scalar(&x, &tris[i]));
     }
 }

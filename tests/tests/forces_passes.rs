@@ -1,0 +1,148 @@
+//! The engine's element passes ([`oif_core::ForceSet`]): the laws of one element kind share
+//! one corner gather and one per-node sum. The result must equal the laws run one by one (up
+//! to the summation order), stay bit-identical across thread counts, and still name the law
+//! and the element when one comes out non-finite.
+
+use oif_core::pass::ForceStep;
+use oif_core::{
+    ElementKind, ForceContext, ForceSet, Modulus, ModulusError, ObjectQuantities, Vec3,
+};
+use oif_tests::{Body, Rng, perturb};
+
+const ALL: [(&str, &str); 9] = [
+    ("stretching", "(ks: 1.0, kslin: 0.5)"),
+    ("bending", "(kb: 1.0)"),
+    ("local_area_uniform", "(kal: 1.0)"),
+    ("local_area_proportional", "(kal: 1.0)"),
+    ("global_area_uniform", "(kag: 1.0)"),
+    ("global_area_proportional", "(kag: 1.0)"),
+    ("volume_uniform", "(kv: 1.0)"),
+    ("volume_proportional", "(kv: 1.0)"),
+    ("membrane_viscosity", "(kvisc: 1.0)"),
+];
+
+fn set(body: &Body, laws: &[(&str, &str)]) -> ForceSet {
+    let moduli: Vec<Box<dyn Modulus>> = laws.iter().map(|(n, p)| body.modulus(n, p)).collect();
+    ForceSet::new(moduli, &body.mesh)
+}
+
+fn run(body: &Body, set: &mut ForceSet, x: &[Vec3], v: &[Vec3]) -> Result<Vec<Vec3>, ModulusError> {
+    let q = ObjectQuantities::compute(&body.mesh, x, set.needs());
+    let ctx = ForceContext {
+        mesh: &body.mesh,
+        rest: &body.rest,
+        positions: x,
+        velocities: v,
+        object: &q,
+    };
+    let mut f = vec![Vec3::zeros(); x.len()];
+    set.add_forces(&ctx, &mut f)?;
+    Ok(f)
+}
+
+fn configuration(level: u32, seed: u64) -> (Body, Vec<Vec3>, Vec<Vec3>) {
+    let body = Body::icosphere(level);
+    let mut rng = Rng(seed);
+    let x = perturb(&body.x0(), 0.01, &mut rng);
+    let v = (0..x.len()).map(|_| rng.vec(1.0)).collect();
+    (body, x, v)
+}
+
+#[test]
+fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
+    let body = Body::icosphere(1);
+    let s = set(&body, &ALL);
+    let names: Vec<String> = (0..s.steps().len()).map(|i| s.step_name(i)).collect();
+    assert_eq!(
+        names,
+        [
+            "edges[stretching+membrane_viscosity]",
+            "hinges[bending]",
+            "triangles[local_area_uniform+local_area_proportional+global_area_uniform+global_area_proportional+volume_uniform]",
+            "volume_proportional",
+        ]
+    );
+    assert_eq!(
+        s.steps()[0],
+        ForceStep::Pass {
+            kind: ElementKind::Edge,
+            moduli: vec![0, 8]
+        }
+    );
+    assert_eq!(s.steps()[3], ForceStep::Alone(7));
+    assert!(s.needs().area && s.needs().volume && s.needs().centroid && s.needs().velocities);
+}
+
+#[test]
+fn shared_passes_equal_the_laws_one_by_one() {
+    let (body, x, v) = configuration(3, 7);
+    let together = run(&body, &mut set(&body, &ALL), &x, &v).unwrap();
+    let mut alone = vec![Vec3::zeros(); x.len()];
+    let mut scale = 0.0;
+    for (name, params) in ALL {
+        let mut m = body.modulus(name, params);
+        let f = body.forces(m.as_mut(), &x, &v);
+        for (a, f) in alone.iter_mut().zip(&f) {
+            *a += f;
+            scale += f.norm();
+        }
+    }
+    let worst = together
+        .iter()
+        .zip(&alone)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    // The same terms in another order: round-off only.
+    assert!(
+        worst <= 1e-14 * scale,
+        "worst difference {worst:e}, scale {scale:e}"
+    );
+    assert!(together.iter().any(|f| f.norm() > 1e-3));
+}
+
+#[test]
+fn shared_passes_are_bit_identical_with_one_and_two_threads() {
+    let (body, x, v) = configuration(5, 99);
+    let bits = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut s = set(&body, &ALL);
+        let f = pool.install(|| run(&body, &mut s, &x, &v).unwrap());
+        f.iter()
+            .map(|f| [f.x.to_bits(), f.y.to_bits(), f.z.to_bits()])
+            .collect::<Vec<_>>()
+    };
+    assert!(bits(1) == bits(2), "forces differ between 1 and 2 threads");
+}
+
+#[test]
+fn a_degenerate_element_in_a_shared_pass_names_its_law_and_element() {
+    let body = Body::icosphere(1);
+    let mut x = body.x0();
+    let t = body.mesh.triangles()[5].0;
+    x[t[1]] = x[t[0]];
+    x[t[2]] = x[t[0]];
+    let v = vec![Vec3::zeros(); x.len()];
+    // volume_uniform is finite on a collapsed triangle (its force is the zero area vector);
+    // local_area_uniform divides by √S and by the corner distances, so it is the culprit.
+    let laws = [
+        ("volume_uniform", "(kv: 1.0)"),
+        ("local_area_uniform", "(kal: 1.0)"),
+    ];
+    match run(&body, &mut set(&body, &laws), &x, &v) {
+        Err(ModulusError::Degenerate {
+            modulus,
+            element,
+            index,
+        }) => {
+            assert_eq!((modulus, element), ("local_area_uniform", "triangle"));
+            assert!(
+                body.mesh.triangles()[index].0.contains(&t[0]),
+                "triangle {index}"
+            );
+        }
+        other => panic!("expected a degenerate triangle, got {other:?}"),
+    }
+}
