@@ -91,41 +91,33 @@ const ATAN_Q: [f64; 5] = [
 const T3P8: f64 = 2.414_213_562_373_095; // tan(3π/8)
 const MOREBITS: f64 = 6.123_233_995_736_766e-17;
 
-/// atan(x), Cephes' rational approximation (relative error ≈ 1e-16), inlined.
+/// atan2(y, x) ∈ (−π, π], Cephes' rational approximation of atan (relative error ≈ 1e-16),
+/// inlined; agrees with `f64::atan2` to a few ulp.
 ///
-/// NOTE: libm's `atan2` was a fifth of the whole membrane step in profiles; this one is a
-/// handful of multiplications and one division.
-#[inline]
-fn atan(x: f64) -> f64 {
-    const P: [f64; 5] = ATAN_P;
-    const Q: [f64; 5] = ATAN_Q;
-    let negative = x < 0.0;
-    let x = x.abs();
-    let (base, x, extra) = if x > T3P8 {
-        (PI / 2.0, -1.0 / x, MOREBITS)
-    } else if x <= 0.66 {
-        (0.0, x, 0.0)
-    } else {
-        (PI / 4.0, (x - 1.0) / (x + 1.0), 0.5 * MOREBITS)
-    };
-    let z = x * x;
-    let p = (((P[0] * z + P[1]) * z + P[2]) * z + P[3]) * z + P[4];
-    let q = ((((z + Q[0]) * z + Q[1]) * z + Q[2]) * z + Q[3]) * z + Q[4];
-    let r = base + (x * (z * p / q) + x + extra);
-    if negative { -r } else { r }
-}
-
-/// atan2(y, x) ∈ (−π, π], built on [`atan`]; agrees with `f64::atan2` to a few ulp.
+/// NOTE: libm's `atan2` was a fifth of the whole membrane step in profiles. Here the reduced
+/// argument of atan(|y/x|) comes from |y| and |x| in one division (|y|/|x|, (|y| − |x|) /
+/// (|y| + |x|) or −|x|/|y|), and the rational function takes one more: two divisions, the
+/// slowest instructions of the hinge kernel.
 #[inline]
 pub fn fast_atan2(y: f64, x: f64) -> f64 {
+    let (p, q) = (ATAN_P, ATAN_Q);
+    let (ay, ax) = (y.abs(), x.abs());
+    let (num, den, base, extra) = if ay > T3P8 * ax {
+        (-ax, ay, PI / 2.0, MOREBITS)
+    } else if ay <= 0.66 * ax {
+        (ay, ax, 0.0, 0.0)
+    } else {
+        (ay - ax, ay + ax, PI / 4.0, 0.5 * MOREBITS)
+    };
+    let t = num / den;
+    let z = t * t;
+    let pz = (((z * p[0] + p[1]) * z + p[2]) * z + p[3]) * z + p[4];
+    let qz = ((((z + q[0]) * z + q[1]) * z + q[2]) * z + q[3]) * z + q[4];
+    let r = base + (t * (z * pz / qz) + t + extra); // atan(|y| / |x|)
     if x > 0.0 {
-        atan(y / x)
+        if y >= 0.0 { r } else { -r }
     } else if x < 0.0 {
-        if y >= 0.0 {
-            atan(y / x) + PI
-        } else {
-            atan(y / x) - PI
-        }
+        if y >= 0.0 { PI - r } else { r - PI }
     } else if y > 0.0 {
         PI / 2.0
     } else if y < 0.0 {
@@ -137,43 +129,33 @@ pub fn fast_atan2(y: f64, x: f64) -> f64 {
     }
 }
 
-/// [`atan`] on four lanes, branch-free: the three argument ranges become selects, and the
-/// reduced argument is always one division `num / den` (`x / 1` is exact), so each lane has
-/// the bits of the scalar function.
-#[inline(always)]
-fn atan_x4(x: F4) -> F4 {
-    let (p, q) = (ATAN_P, ATAN_Q);
-    let negative = x.lt(F4::splat(0.0));
-    let ax = x.abs();
-    let big = ax.gt(F4::splat(T3P8));
-    let small = (!big).and(ax.le(F4::splat(0.66)));
-    let one = F4::splat(1.0);
-    let num = F4::select(big, -one, F4::select(small, ax, ax - 1.0));
-    let den = F4::select(big, ax, F4::select(small, one, ax + 1.0));
-    let base = F4::select(
-        big,
-        F4::splat(PI / 2.0),
-        F4::select(small, F4::splat(0.0), F4::splat(PI / 4.0)),
-    );
-    let extra = F4::select(
-        big,
-        F4::splat(MOREBITS),
-        F4::select(small, F4::splat(0.0), F4::splat(0.5 * MOREBITS)),
-    );
-    let x = num / den;
-    let z = x * x;
-    let pz = (((z * p[0] + p[1]) * z + p[2]) * z + p[3]) * z + p[4];
-    let qz = ((((z + q[0]) * z + q[1]) * z + q[2]) * z + q[3]) * z + q[4];
-    let r = base + (x * (z * pz / qz) + x + extra);
-    F4::select(negative, -r, r)
-}
-
 /// [`fast_atan2`] on four lanes, branch-free, with the scalar function's bits in each lane
 /// (including its values on the axes, at the origin and for NaN).
 #[inline(always)]
 pub fn fast_atan2_x4(y: F4, x: F4) -> F4 {
+    let (p, q) = (ATAN_P, ATAN_Q);
     let zero = F4::splat(0.0);
-    let r = atan_x4(y / x);
+    let (ay, ax) = (y.abs(), x.abs());
+    let big = ay.gt(ax * T3P8);
+    let small = (!big).and(ay.le(ax * 0.66));
+    let num = F4::select(big, -ax, F4::select(small, ay, ay - ax));
+    let den = F4::select(big, ay, F4::select(small, ax, ay + ax));
+    let base = F4::select(
+        big,
+        F4::splat(PI / 2.0),
+        F4::select(small, zero, F4::splat(PI / 4.0)),
+    );
+    let extra = F4::select(
+        big,
+        F4::splat(MOREBITS),
+        F4::select(small, zero, F4::splat(0.5 * MOREBITS)),
+    );
+    let t = num / den;
+    let z = t * t;
+    let pz = (((z * p[0] + p[1]) * z + p[2]) * z + p[3]) * z + p[4];
+    let qz = ((((z + q[0]) * z + q[1]) * z + q[2]) * z + q[3]) * z + q[4];
+    let r = base + (t * (z * pz / qz) + t + extra);
+    let up = y.ge(zero);
     let on_axis = F4::select(
         y.gt(zero),
         F4::splat(PI / 2.0),
@@ -183,8 +165,9 @@ pub fn fast_atan2_x4(y: F4, x: F4) -> F4 {
             F4::select(x.eq(zero).and(y.eq(zero)), zero, r),
         ),
     );
-    let left = F4::select(y.ge(zero), r + PI, r - PI);
-    F4::select(x.gt(zero), r, F4::select(x.lt(zero), left, on_axis))
+    let right = F4::select(up, r, -r);
+    let left = F4::select(up, PI - r, r - PI);
+    F4::select(x.gt(zero), right, F4::select(x.lt(zero), left, on_axis))
 }
 
 /// [`wrap_angle`] on four lanes (the rare lane with |δ| ≥ 2π or NaN takes the scalar path).
@@ -210,13 +193,13 @@ pub fn dihedral_angle_and_gradient_x4(a: &V4, b: &V4, c: &V4, d: &V4) -> (F4, [V
     let ca = *c - *a;
     let n1 = e.cross(&ca);
     let n2 = (*a - *b).cross(&(*d - *b));
-    let sin_term = n1.cross(&n2).dot(&e) / len;
-    let cos_term = n1.dot(&n2);
-    let theta = PI - fast_atan2_x4(sin_term, cos_term);
+    let theta = PI - fast_atan2_x4(n1.cross(&n2).dot(&e), n1.dot(&n2) * len);
     let theta = F4::select(theta.ge(F4::splat(TAU)), theta - TAU, theta);
-    let gc = n1 * (len / n1.norm_squared());
-    let gd = n2 * (len / n2.norm_squared());
-    let inv_e2 = 1.0 / e2;
+    let (s1, s2) = (n1.norm_squared(), n2.norm_squared());
+    let r = 1.0 / (s1 * s2 * e2);
+    let gc = n1 * (len * s2 * e2 * r);
+    let gd = n2 * (len * s1 * e2 * r);
+    let inv_e2 = s1 * s2 * r;
     let sc = ca.dot(&e) * inv_e2;
     let sd = (*d - *a).dot(&e) * inv_e2;
     let ga = -gc * (1.0 - sc) - gd * (1.0 - sd);
@@ -237,9 +220,10 @@ pub fn dihedral_angle(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> f64 {
 #[inline]
 fn angle_from_normals(n1: &Vec3, n2: &Vec3, e: &Vec3, len: f64) -> f64 {
     // Signed bend ψ of n2 from n1 about the edge; positive when the hinge folds outward
-    // (convex).
-    let sin_term = n1.cross(n2).dot(e) / len;
-    let cos_term = n1.dot(n2);
+    // (convex). atan2 takes |n1||n2| sin ψ and |n1||n2| cos ψ both scaled by |e|, which
+    // spares a division.
+    let sin_term = n1.cross(n2).dot(e);
+    let cos_term = n1.dot(n2) * len;
     let theta = PI - fast_atan2(sin_term, cos_term); // in [0, 2π]
     if theta >= TAU { theta - TAU } else { theta }
 }
@@ -263,10 +247,13 @@ pub fn dihedral_angle_and_gradient(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> (f
     let n1 = double_area_vector(a, b, c); // |n1| = 2 S1
     let n2 = double_area_vector(b, a, d);
     let theta = angle_from_normals(&n1, &n2, &e, len);
-    // n̂ |e| / (2S) = n |e| / (2S)²
-    let gc = n1 * (len / n1.norm_squared());
-    let gd = n2 * (len / n2.norm_squared());
-    let inv_e2 = 1.0 / e2;
+    // n̂ |e| / (2S) = n |e| / (2S)²; the three reciprocals (2S₁)⁻², (2S₂)⁻², |e|⁻² come from
+    // one division.
+    let (s1, s2) = (n1.norm_squared(), n2.norm_squared());
+    let r = 1.0 / (s1 * s2 * e2);
+    let gc = n1 * (len * s2 * e2 * r);
+    let gd = n2 * (len * s1 * e2 * r);
+    let inv_e2 = s1 * s2 * r;
     let sc = (c - a).dot(&e) * inv_e2;
     let sd = (d - a).dot(&e) * inv_e2;
     let ga = -gc * (1.0 - sc) - gd * (1.0 - sd);

@@ -114,7 +114,8 @@ pub enum ForceStep {
     Alone(usize),
 }
 
-/// Per-kind scratch of a pass: corner positions and summed contributions, lane layout.
+/// Per-kind scratch of a pass: the summed contributions (lane layout), and the corner
+/// positions of the whole mesh, filled only on the error path.
 #[derive(Debug, Default)]
 struct Scratch {
     corners: Vec<f64>,
@@ -160,7 +161,7 @@ impl ForceSet {
                 ForceStep::Pass { kind, .. } => {
                     let len = pass_len(*kind, mesh);
                     Scratch {
-                        corners: vec![0.0; len],
+                        corners: Vec::new(),
                         acc: vec![0.0; len],
                     }
                 }
@@ -264,7 +265,6 @@ pub fn add_alone(
     let s = &mut scratch.0;
     if s.acc.len() != len {
         s.acc = vec![0.0; len];
-        s.corners = vec![0.0; len];
     }
     run_pass(kind, std::iter::once(law), ctx, s, forces)
 }
@@ -300,11 +300,15 @@ fn pass<'m, const K: usize>(
     let Scratch { corners, acc } = scratch;
     debug_assert_eq!(acc.len(), buffer_len::<K>(n));
     let step = group_len(K) * PASS_CHUNK / LANES;
-    acc.par_chunks_mut(step)
-        .zip(corners.par_chunks_mut(step))
-        .enumerate()
-        .for_each(|(c, (acc, xs))| {
-            let first_group = c * PASS_CHUNK / LANES;
+    acc.par_chunks_mut(step).enumerate().for_each(|(c, acc)| {
+        let first_group = c * PASS_CHUNK / LANES;
+        CORNERS.with_borrow_mut(|xs| {
+            // NOTE: one buffer per worker thread, reused chunk after chunk, so the corner
+            // positions stay in the cache and are never written back to memory.
+            if xs.len() < step {
+                xs.resize(step, 0.0);
+            }
+            let xs = &mut xs[..acc.len()];
             parallel::gather_corners::<K>(table, ctx.positions, first_group, xs);
             let mut chunk = LaneChunk {
                 first_group,
@@ -316,10 +320,18 @@ fn pass<'m, const K: usize>(
                 chunk.overwrite = false;
             }
         });
+    });
     if parallel::gather_lanes(kind.incidence(ctx.mesh), acc, forces) {
         return Ok(());
     }
+    corners.resize(acc.len(), 0.0);
+    parallel::gather_corners::<K>(table, ctx.positions, 0, corners);
     Err(diagnose::<K>(kind, laws, ctx, corners, acc, n))
+}
+
+thread_local! {
+    /// The corner positions of the chunk a worker thread is on ([`pass`]).
+    static CORNERS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Names the first law of a failed pass whose own contributions are not finite, and its

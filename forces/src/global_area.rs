@@ -121,6 +121,9 @@ pub struct GlobalAreaModulus {
     scratch: AloneScratch,
 }
 
+/// ⅓, so that a centroid costs a multiplication rather than a division.
+const THIRD: f64 = 1.0 / 3.0;
+
 /// One step's inputs of a global area law; `strain` = k_ag ΔS_g / S_g0.
 #[derive(Clone, Copy)]
 struct Kernel {
@@ -139,9 +142,11 @@ impl Uniform {
     fn scalar(&self, x: &[Vec3], tri: &Tri) -> [Vec3; 3] {
         let Kernel { strain } = self.0;
         let [a, b, c] = corners(tri, x);
-        let t = (a + b + c) / 3.0;
-        let unit = |m: Vec3| m * (strain / m.norm());
-        [unit(t - a), unit(t - b), unit(t - c)]
+        let t = (a + b + c) * THIRD;
+        let (ma, mb, mc) = (t - a, t - b, t - c);
+        let (la, lb, lc) = (ma.norm(), mb.norm(), mc.norm());
+        let q = strain / (la * lb * lc);
+        [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
     }
 }
 
@@ -150,9 +155,12 @@ impl LaneKernel<3> for Uniform {
     fn compute(&self, _g: usize, x: &[V4; 3]) -> [V4; 3] {
         let Kernel { strain } = self.0;
         let [a, b, c] = *x;
-        let t = (a + b + c) / F4::splat(3.0);
-        let unit = |m: V4| m * (strain / m.norm());
-        [unit(t - a), unit(t - b), unit(t - c)]
+        let t = (a + b + c) * F4::splat(THIRD);
+        let (ma, mb, mc) = (t - a, t - b, t - c);
+        let (la, lb, lc) = (ma.norm(), mb.norm(), mc.norm());
+        // NOTE: one division for the three reciprocals t_A⁻¹, t_B⁻¹, t_C⁻¹.
+        let q = strain / (la * lb * lc);
+        [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
     }
 }
 
@@ -163,7 +171,7 @@ impl Proportional {
         let Kernel { strain } = self.0;
         let [a, b, c] = corners(tri, x);
         let s = geometry::area(&a, &b, &c);
-        let t = (a + b + c) / 3.0;
+        let t = (a + b + c) * THIRD;
         let (ma, mb, mc) = (t - a, t - b, t - c);
         let k = strain * s / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
         [ma * k, mb * k, mc * k]
@@ -176,7 +184,7 @@ impl LaneKernel<3> for Proportional {
         let Kernel { strain } = self.0;
         let [a, b, c] = *x;
         let s = (b - a).cross(&(c - a)).norm() * 0.5;
-        let t = (a + b + c) / F4::splat(3.0);
+        let t = (a + b + c) * F4::splat(THIRD);
         let (ma, mb, mc) = (t - a, t - b, t - c);
         let k = s * strain / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
         [ma * k, mb * k, mc * k]

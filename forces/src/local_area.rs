@@ -91,6 +91,9 @@ inventory::submit! {
     }
 }
 
+/// ⅓, so that a centroid costs a multiplication rather than a division.
+const THIRD: f64 = 1.0 / 3.0;
+
 /// Which allocation a local area law uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Allocation {
@@ -145,10 +148,11 @@ impl Uniform<'_> {
         let Kernel { s0, kal } = self.0;
         let [a, b, c] = corners(tri, x);
         let s = geometry::area(&a, &b, &c);
-        let t = (a + b + c) / 3.0;
-        let k = kal * (s - s0[i]) / s.sqrt();
-        let unit = |m: Vec3| m * (k / m.norm());
-        [unit(t - a), unit(t - b), unit(t - c)]
+        let t = (a + b + c) * THIRD;
+        let (ma, mb, mc) = (t - a, t - b, t - c);
+        let (la, lb, lc) = (ma.norm(), mb.norm(), mc.norm());
+        let q = (s - s0[i]) * kal / (s.sqrt() * la * lb * lc);
+        [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
     }
 }
 
@@ -158,10 +162,12 @@ impl LaneKernel<3> for Uniform<'_> {
         let Kernel { s0, kal } = self.0;
         let [a, b, c] = *x;
         let s = (b - a).cross(&(c - a)).norm() * 0.5;
-        let t = (a + b + c) / F4::splat(3.0);
-        let k = (s - lanes::load(s0, g)) * kal / s.sqrt();
-        let unit = |m: V4| m * (k / m.norm());
-        [unit(t - a), unit(t - b), unit(t - c)]
+        let t = (a + b + c) * F4::splat(THIRD);
+        let (ma, mb, mc) = (t - a, t - b, t - c);
+        let (la, lb, lc) = (ma.norm(), mb.norm(), mc.norm());
+        // NOTE: one division for the four reciprocals √S⁻¹, t_A⁻¹, t_B⁻¹, t_C⁻¹.
+        let q = (s - lanes::load(s0, g)) * kal / (s.sqrt() * la * lb * lc);
+        [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
     }
 }
 
@@ -172,7 +178,7 @@ impl Proportional<'_> {
         let Kernel { s0, kal } = self.0;
         let [a, b, c] = corners(tri, x);
         let s = geometry::area(&a, &b, &c);
-        let t = (a + b + c) / 3.0;
+        let t = (a + b + c) * THIRD;
         let (ma, mb, mc) = (t - a, t - b, t - c);
         let k = kal * (s - s0[i]) / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
         [ma * k, mb * k, mc * k]
@@ -185,7 +191,7 @@ impl LaneKernel<3> for Proportional<'_> {
         let Kernel { s0, kal } = self.0;
         let [a, b, c] = *x;
         let s = (b - a).cross(&(c - a)).norm() * 0.5;
-        let t = (a + b + c) / F4::splat(3.0);
+        let t = (a + b + c) * F4::splat(THIRD);
         let (ma, mb, mc) = (t - a, t - b, t - c);
         let k = (s - lanes::load(s0, g)) * kal
             / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());

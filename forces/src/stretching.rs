@@ -38,7 +38,7 @@
 use crate::common::{Alone, add_alone, non_negative};
 #[cfg(test)]
 use oif_core::Edge;
-use oif_core::lanes::{self, F4, V4};
+use oif_core::lanes::{self, V4};
 use oif_core::parallel::LaneKernel;
 use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
@@ -70,10 +70,11 @@ impl ModulusSpec for Stretching {
     fn name(&self) -> &'static str {
         NAME
     }
-    fn build(&self, _ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
         Ok(Box::new(StretchingModulus {
             ks: non_negative(NAME, "ks", self.ks)?,
             kslin: non_negative(NAME, "kslin", self.kslin)?,
+            inv_l0: ctx.rest.edge_lengths.iter().map(|l| 1.0 / l).collect(),
             scratch: AloneScratch::default(),
         }))
     }
@@ -84,6 +85,8 @@ impl ModulusSpec for Stretching {
 pub struct StretchingModulus {
     ks: f64,
     kslin: f64,
+    /// 1 / L₀ per edge, so that λ costs a multiplication.
+    inv_l0: Vec<f64>,
     /// For [`Modulus::add_forces`] on its own.
     scratch: AloneScratch,
 }
@@ -131,16 +134,10 @@ pub fn neo_hookean_integral(lambda: f64) -> f64 {
     total
 }
 
-/// [`kappa`] on four lanes (same operations, same bits).
-#[inline(always)]
-fn kappa_x4(lambda: F4) -> F4 {
-    let l2 = lambda * lambda;
-    lambda.sqrt() * (l2 * lambda + 1.0) / (l2 * l2 + 1.0)
-}
-
 /// One step's inputs of the edge force F_A = −(k_slin + k_s κ(λ)) ΔL e.
 struct Kernel<'a> {
     l0: &'a [f64],
+    inv_l0: &'a [f64],
     ks: f64,
     kslin: f64,
 }
@@ -151,9 +148,12 @@ impl Kernel<'_> {
     fn scalar(&self, x: &[Vec3], e: Edge, i: usize) -> [Vec3; 2] {
         let d = x[e.a] - x[e.b];
         let len = d.norm();
-        let lambda = len / self.l0[i];
-        // −(kslin + ks κ) ΔL e = −(kslin + ks κ) (L − L0)/L · d
-        let f = d * (-(self.kslin + self.ks * kappa(lambda)) * (len - self.l0[i]) / len);
+        let lambda = len * self.inv_l0[i];
+        // −(kslin + ks κ) ΔL e = −(kslin Q + ks √λ P) (L − L0) / (Q L) · d, with κ = √λ P / Q
+        let l2 = lambda * lambda;
+        let (p, q) = (l2 * lambda + 1.0, l2 * l2 + 1.0);
+        let k = self.kslin * q + self.ks * (lambda.sqrt() * p);
+        let f = d * (-k * (len - self.l0[i]) / (q * len));
         [f, -f]
     }
 }
@@ -165,8 +165,12 @@ impl LaneKernel<2> for Kernel<'_> {
         let l0 = lanes::load(self.l0, g);
         let d = a - b;
         let len = d.norm();
-        let lambda = len / l0;
-        let f = d * (-(kappa_x4(lambda) * self.ks + self.kslin) * (len - l0) / len);
+        let lambda = len * lanes::load(self.inv_l0, g);
+        // NOTE: κ's division and 1/L share one division (see the scalar reference).
+        let l2 = lambda * lambda;
+        let (p, q) = (l2 * lambda + 1.0, l2 * l2 + 1.0);
+        let k = q * self.kslin + (lambda.sqrt() * p) * self.ks;
+        let f = d * (-k * (len - l0) / (q * len));
         [f, -f]
     }
 }
@@ -197,6 +201,7 @@ impl Modulus for StretchingModulus {
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
             l0: &ctx.rest.edge_lengths,
+            inv_l0: &self.inv_l0,
             ks: self.ks,
             kslin: self.kslin,
         };
@@ -266,8 +271,10 @@ mod tests {
         let edges = &mesh.edges()[..n];
         let ends = lanes::index_table(&edges.iter().map(|e| [e.a, e.b]).collect::<Vec<_>>());
         for (ks, kslin) in [(1.0, 0.5), (0.0, 2.0)] {
+            let inv_l0: Vec<f64> = rest.edge_lengths.iter().map(|l| 1.0 / l).collect();
             let kernel = Kernel {
                 l0: &rest.edge_lengths,
+                inv_l0: &inv_l0,
                 ks,
                 kslin,
             };
