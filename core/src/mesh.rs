@@ -123,6 +123,10 @@ pub struct Mesh {
     edge_lanes: Vec<[[u32; LANES]; 2]>,
     triangle_lanes: Vec<[[u32; LANES]; 3]>,
     hinge_lanes: Vec<[[u32; LANES]; 4]>,
+    /// Chunks of each element kind grouped in colors ([`crate::pass::ChunkColors`]).
+    edge_colors: crate::pass::ChunkColors,
+    triangle_colors: crate::pass::ChunkColors,
+    hinge_colors: crate::pass::ChunkColors,
 }
 
 /// Relative area below which a triangle counts as degenerate: S < ε · h_max².
@@ -326,6 +330,9 @@ impl Mesh {
                 edge_incidence,
                 triangle_incidence,
                 hinge_incidence,
+                edge_colors: crate::pass::ChunkColors::new(&edge_lanes, nodes),
+                triangle_colors: crate::pass::ChunkColors::new(&triangle_lanes, nodes),
+                hinge_colors: crate::pass::ChunkColors::new(&hinge_lanes, nodes),
                 edge_lanes,
                 triangle_lanes,
                 hinge_lanes,
@@ -377,6 +384,14 @@ impl Mesh {
     /// Hinge corners `a, b, c, d` in lane order ([`lanes::index_table`]), for lane kernels.
     pub fn hinge_lanes(&self) -> &[[[u32; LANES]; 4]] {
         &self.hinge_lanes
+    }
+    /// The chunks of an element pass over `kind`, grouped in colors.
+    pub fn pass_colors(&self, kind: crate::pass::ElementKind) -> &crate::pass::ChunkColors {
+        match kind {
+            crate::pass::ElementKind::Edge => &self.edge_colors,
+            crate::pass::ElementKind::Triangle => &self.triangle_colors,
+            crate::pass::ElementKind::Hinge => &self.hinge_colors,
+        }
     }
 }
 

@@ -177,7 +177,8 @@ pub trait Modulus: Send + Sync + Debug {
 
     /// Adds this law's contributions for the lane groups of `chunk` into `acc` (the same
     /// layout as `chunk.corners`, see [`crate::pass`]). Called only when
-    /// [`Modulus::element_pass`] is `Some`, concurrently for different chunks.
+    /// [`Modulus::element_pass`] is `Some`, concurrently for different chunks, from inside
+    /// the engine's parallel loop: it must run serially (no rayon inside).
     fn add_lane_chunk(&self, _ctx: &ForceContext<'_>, _chunk: &LaneChunk<'_>, _acc: &mut [f64]) {}
 }
 

@@ -17,7 +17,7 @@
 
 use crate::error::ModulusError;
 use crate::lanes::{LANES, buffer_len, group_len};
-use crate::mesh::{Incidence, Mesh};
+use crate::mesh::Mesh;
 use crate::modulus::{ForceContext, Modulus, Needs};
 use crate::{Vec3, parallel};
 use rayon::prelude::*;
@@ -65,13 +65,6 @@ impl ElementKind {
             ElementKind::Hinge => mesh.hinges().len(),
         }
     }
-    fn incidence(self, mesh: &Mesh) -> &Incidence {
-        match self {
-            ElementKind::Edge => mesh.edge_incidence(),
-            ElementKind::Triangle => mesh.triangle_incidence(),
-            ElementKind::Hinge => mesh.hinge_incidence(),
-        }
-    }
 }
 
 /// One chunk of an element pass, as a law sees it.
@@ -114,21 +107,13 @@ pub enum ForceStep {
     Alone(usize),
 }
 
-/// Per-kind scratch of a pass: the summed contributions (lane layout), and the corner
-/// positions of the whole mesh, filled only on the error path.
-#[derive(Debug, Default)]
-struct Scratch {
-    corners: Vec<f64>,
-    acc: Vec<f64>,
-}
-
 /// The moduli of one object, grouped into element passes (see the module documentation).
 #[derive(Debug)]
 pub struct ForceSet {
     moduli: Vec<Box<dyn Modulus>>,
     steps: Vec<ForceStep>,
-    scratch: Vec<Scratch>,
     needs: Needs,
+    nodes: usize,
 }
 
 impl ForceSet {
@@ -155,25 +140,12 @@ impl ForceSet {
                 None => steps.push(ForceStep::Alone(i)),
             }
         }
-        let scratch = steps
-            .iter()
-            .map(|s| match s {
-                ForceStep::Pass { kind, .. } => {
-                    let len = pass_len(*kind, mesh);
-                    Scratch {
-                        corners: Vec::new(),
-                        acc: vec![0.0; len],
-                    }
-                }
-                ForceStep::Alone(_) => Scratch::default(),
-            })
-            .collect();
         let needs = moduli.iter().fold(Needs::NONE, |n, m| n.union(m.needs()));
         ForceSet {
             moduli,
             steps,
-            scratch,
             needs,
+            nodes: mesh.nodes(),
         }
     }
 
@@ -212,15 +184,12 @@ impl ForceSet {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
+        assert_eq!(forces.len(), self.nodes, "forces of another object's size");
         match &self.steps[i] {
             ForceStep::Alone(m) => self.moduli[*m].add_forces(ctx, forces),
-            ForceStep::Pass { kind, moduli } => run_pass(
-                *kind,
-                moduli.iter().map(|&m| &*self.moduli[m]),
-                ctx,
-                &mut self.scratch[i],
-                forces,
-            ),
+            ForceStep::Pass { kind, moduli } => {
+                run_pass(*kind, moduli.iter().map(|&m| &*self.moduli[m]), ctx, forces)
+            }
         }
     }
 
@@ -237,51 +206,29 @@ impl ForceSet {
     }
 }
 
-fn pass_len(kind: ElementKind, mesh: &Mesh) -> usize {
-    let n = kind.count(mesh);
-    match kind {
-        ElementKind::Edge => buffer_len::<2>(n),
-        ElementKind::Triangle => buffer_len::<3>(n),
-        ElementKind::Hinge => buffer_len::<4>(n),
-    }
-}
-
-/// Scratch for [`add_alone`]: what one law needs to run its pass by itself.
-#[derive(Debug, Default)]
-pub struct AloneScratch(Scratch);
-
 /// [`Modulus::add_forces`] for a law that joins element passes: runs the pass of its kind
-/// with this law alone. `scratch` is resized on first use (allocation-free afterwards).
+/// with this law alone.
 pub fn add_alone(
     law: &dyn Modulus,
     ctx: &ForceContext<'_>,
-    scratch: &mut AloneScratch,
     forces: &mut [Vec3],
 ) -> Result<(), ModulusError> {
     let kind = law
         .element_pass()
         .expect("add_alone is for laws that declare an element pass");
-    let len = pass_len(kind, ctx.mesh);
-    let s = &mut scratch.0;
-    if s.acc.len() != len {
-        s.acc = vec![0.0; len];
-    }
-    run_pass(kind, std::iter::once(law), ctx, s, forces)
+    run_pass(kind, std::iter::once(law), ctx, forces)
 }
 
 fn run_pass<'m>(
     kind: ElementKind,
     laws: impl Iterator<Item = &'m dyn Modulus> + Clone + Send + Sync,
     ctx: &ForceContext<'_>,
-    scratch: &mut Scratch,
     forces: &mut [Vec3],
 ) -> Result<(), ModulusError> {
     match kind {
-        ElementKind::Edge => pass::<2>(kind, ctx.mesh.edge_lanes(), laws, ctx, scratch, forces),
-        ElementKind::Triangle => {
-            pass::<3>(kind, ctx.mesh.triangle_lanes(), laws, ctx, scratch, forces)
-        }
-        ElementKind::Hinge => pass::<4>(kind, ctx.mesh.hinge_lanes(), laws, ctx, scratch, forces),
+        ElementKind::Edge => pass::<2>(kind, ctx.mesh.edge_lanes(), laws, ctx, forces),
+        ElementKind::Triangle => pass::<3>(kind, ctx.mesh.triangle_lanes(), laws, ctx, forces),
+        ElementKind::Hinge => pass::<4>(kind, ctx.mesh.hinge_lanes(), laws, ctx, forces),
     }
 }
 
@@ -290,50 +237,52 @@ fn pass<'m, const K: usize>(
     table: &[[[u32; LANES]; K]],
     laws: impl Iterator<Item = &'m dyn Modulus> + Clone + Send + Sync,
     ctx: &ForceContext<'_>,
-    scratch: &mut Scratch,
     forces: &mut [Vec3],
 ) -> Result<(), ModulusError> {
     let n = kind.count(ctx.mesh);
     if n == 0 {
         return Ok(());
     }
-    let Scratch { corners, acc } = scratch;
-    debug_assert_eq!(acc.len(), buffer_len::<K>(n));
-    let step = group_len(K) * PASS_CHUNK / LANES;
-    acc.par_chunks_mut(step).enumerate().for_each(|(c, acc)| {
-        let first_group = c * PASS_CHUNK / LANES;
-        CORNERS.with_borrow_mut(|xs| {
-            // NOTE: one buffer per worker thread, reused chunk after chunk, so the corner
-            // positions stay in the cache and are never written back to memory.
-            if xs.len() < step {
-                xs.resize(step, 0.0);
-            }
-            let xs = &mut xs[..acc.len()];
-            parallel::gather_corners::<K>(table, ctx.positions, first_group, xs);
-            let mut chunk = LaneChunk {
-                first_group,
-                corners: xs,
-                overwrite: true,
-            };
-            for law in laws.clone() {
-                law.add_lane_chunk(ctx, &chunk, acc);
-                chunk.overwrite = false;
-            }
+    assert_eq!(forces.len(), ctx.mesh.nodes());
+    let per_chunk = PASS_CHUNK / LANES;
+    let out = SharedForces {
+        ptr: forces.as_mut_ptr(),
+        len: forces.len(),
+    };
+    for chunks in ctx.mesh.pass_colors(kind).colors() {
+        chunks.par_iter().for_each(|&c| {
+            let first_group = c as usize * per_chunk;
+            let groups = &table[first_group..(first_group + per_chunk).min(table.len())];
+            let len = groups.len() * group_len(K);
+            SCRATCH.with_borrow_mut(|(xs, acc)| {
+                // NOTE: one pair of buffers per worker thread, reused chunk after chunk, so the
+                // corner positions and contributions stay in the level-1 cache.
+                if xs.len() < len {
+                    xs.resize(len, 0.0);
+                    acc.resize(len, 0.0);
+                }
+                let (xs, acc) = (&mut xs[..len], &mut acc[..len]);
+                parallel::gather_corners::<K>(table, ctx.positions, first_group, xs);
+                let mut chunk = LaneChunk {
+                    first_group,
+                    corners: xs,
+                    overwrite: true,
+                };
+                for law in laws.clone() {
+                    law.add_lane_chunk(ctx, &chunk, acc);
+                    chunk.overwrite = false;
+                }
+                scatter(groups, acc, n - first_group * LANES, &out);
+            });
         });
-    });
-    if parallel::gather_lanes(kind.incidence(ctx.mesh), acc, forces) {
+    }
+    if forces.iter().all(|f| f.iter().all(|c| c.is_finite())) {
         return Ok(());
     }
-    corners.resize(acc.len(), 0.0);
-    parallel::gather_corners::<K>(table, ctx.positions, 0, corners);
-    Err(diagnose::<K>(kind, laws, ctx, corners, acc, n))
+    let mut corners = vec![0.0; buffer_len::<K>(n)];
+    parallel::gather_corners::<K>(table, ctx.positions, 0, &mut corners);
+    Err(diagnose::<K>(kind, laws, ctx, &corners, n))
 }
-
-thread_local! {
-    /// The corner positions of the chunk a worker thread is on ([`pass`]).
-    static CORNERS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
-}
-
 /// Names the first law of a failed pass whose own contributions are not finite, and its
 /// first such element (the error path: recomputes law by law).
 fn diagnose<'m, const K: usize>(
@@ -341,21 +290,24 @@ fn diagnose<'m, const K: usize>(
     laws: impl Iterator<Item = &'m dyn Modulus> + Clone,
     ctx: &ForceContext<'_>,
     corners: &[f64],
-    acc: &[f64],
     n: usize,
 ) -> ModulusError {
+    let mut sum = vec![0.0; corners.len()];
     let mut first_name = "";
     for law in laws {
         if first_name.is_empty() {
             first_name = law.name();
         }
-        let mut own = vec![0.0; acc.len()];
+        let mut own = vec![0.0; corners.len()];
         let chunk = LaneChunk {
             first_group: 0,
             corners,
             overwrite: true,
         };
         law.add_lane_chunk(ctx, &chunk, &mut own);
+        for (s, o) in sum.iter_mut().zip(&own) {
+            *s += o;
+        }
         if let Some(index) = parallel::first_non_finite_lanes::<K>(&own, n) {
             return ModulusError::Degenerate {
                 modulus: law.name(),
@@ -367,6 +319,183 @@ fn diagnose<'m, const K: usize>(
     ModulusError::Degenerate {
         modulus: first_name,
         element: kind.name(),
-        index: parallel::first_non_finite_lanes::<K>(acc, n).unwrap_or(0),
+        index: parallel::first_non_finite_lanes::<K>(&sum, n).unwrap_or(0),
+    }
+}
+
+thread_local! {
+    /// The corner positions and the contributions of the chunk a worker thread is on.
+    static SCRATCH: std::cell::RefCell<(Vec<f64>, Vec<f64>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+}
+
+/// The chunks of [`PASS_CHUNK`] elements of one kind, grouped in colors so that no two chunks
+/// of one color share a node. A pass runs the colors one after the other and the chunks of a
+/// color in parallel, each adding its contributions straight into the node forces.
+///
+/// NOTE: a node thus receives its contributions color by color, and within a chunk in
+/// element and corner order: an order fixed by the mesh alone, so the forces have the same
+/// bits for any number of threads. Colors are assigned greedily in chunk order; element
+/// orders with spatial locality (such as subdivided meshes) need a handful.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct ChunkColors {
+    colors: Vec<Vec<u32>>,
+}
+
+impl ChunkColors {
+    /// Colors the chunks of the lane table `table` of a mesh with `nodes` nodes.
+    pub fn new<const K: usize>(table: &[[[u32; LANES]; K]], nodes: usize) -> ChunkColors {
+        let per_chunk = PASS_CHUNK / LANES;
+        let mut used = vec![0u64; nodes];
+        let mut colors: Vec<Vec<u32>> = Vec::new();
+        for (c, groups) in table.chunks(per_chunk).enumerate() {
+            let corners = || groups.iter().flatten().flatten().map(|&v| v as usize);
+            let forbidden = corners().fold(0u64, |m, v| m | used[v]);
+            let color = if forbidden == u64::MAX {
+                // More than 64 colors (an element order without locality): a color of its own.
+                colors.len().max(64)
+            } else {
+                let color = forbidden.trailing_ones() as usize;
+                for v in corners() {
+                    used[v] |= 1 << color;
+                }
+                color
+            };
+            if color >= colors.len() {
+                colors.resize(color + 1, Vec::new());
+            }
+            colors[color].push(c as u32);
+        }
+        colors.retain(|c| !c.is_empty());
+        ChunkColors { colors }
+    }
+
+    /// The chunk indices of each color, in the order the pass runs them.
+    pub fn colors(&self) -> &[Vec<u32>] {
+        &self.colors
+    }
+}
+
+/// The node forces of an object, written by the chunks of one color at once.
+struct SharedForces {
+    ptr: *mut Vec3,
+    len: usize,
+}
+
+// SAFETY: `SharedForces` is only used by `pass`, where the chunks running at the same time
+// belong to one color and so write disjoint sets of nodes ([`ChunkColors`]); `scatter`
+// checks every index against `len`.
+#[allow(unsafe_code)]
+unsafe impl Sync for SharedForces {}
+
+/// Adds the contributions of a chunk (`groups` of its lane table, `acc` in the lane layout)
+/// to the node forces; `valid` elements from the chunk's first one are real (the last group
+/// may be padded).
+#[inline]
+fn scatter<const K: usize>(
+    groups: &[[[u32; LANES]; K]],
+    acc: &[f64],
+    valid: usize,
+    out: &SharedForces,
+) {
+    for (g, (t, group)) in groups
+        .iter()
+        .zip(acc.chunks_exact(group_len(K)))
+        .enumerate()
+    {
+        let lanes = valid.saturating_sub(g * LANES).min(LANES);
+        for (k, nodes) in t.iter().enumerate() {
+            let o = 3 * LANES * k;
+            for (l, &node) in nodes.iter().enumerate().take(lanes) {
+                let node = node as usize;
+                assert!(node < out.len);
+                let v = Vec3::new(group[o + l], group[o + LANES + l], group[o + 2 * LANES + l]);
+                // SAFETY: `node < len`, and no other thread writes `node` meanwhile: the
+                // chunks running concurrently share no node (see `SharedForces`).
+                #[allow(unsafe_code)]
+                unsafe {
+                    *out.ptr.add(node) += v;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Surface, shapes};
+
+    fn check<const K: usize>(table: &[[[u32; LANES]; K]], colors: &ChunkColors, nodes: usize) {
+        let per_chunk = PASS_CHUNK / LANES;
+        let mut seen = vec![false; table.len().div_ceil(per_chunk)];
+        for color in colors.colors() {
+            let mut owner = vec![u32::MAX; nodes];
+            for &c in color {
+                assert!(
+                    !std::mem::replace(&mut seen[c as usize], true),
+                    "chunk {c} twice"
+                );
+                for &v in table
+                    .chunks(per_chunk)
+                    .nth(c as usize)
+                    .unwrap()
+                    .iter()
+                    .flatten()
+                    .flatten()
+                {
+                    let o = &mut owner[v as usize];
+                    assert!(
+                        *o == u32::MAX || *o == c,
+                        "chunks {o} and {c} share node {v}"
+                    );
+                    *o = c;
+                }
+            }
+        }
+        assert!(seen.iter().all(|&s| s), "a chunk has no color");
+    }
+
+    #[test]
+    fn chunks_of_one_color_share_no_node_and_every_chunk_has_one_color() {
+        let (p, t) = shapes::icosphere(5);
+        let (mesh, _) = Mesh::new(&p, &t, Surface::Closed).unwrap();
+        let n = mesh.nodes();
+        check(mesh.edge_lanes(), mesh.pass_colors(ElementKind::Edge), n);
+        check(
+            mesh.triangle_lanes(),
+            mesh.pass_colors(ElementKind::Triangle),
+            n,
+        );
+        check(mesh.hinge_lanes(), mesh.pass_colors(ElementKind::Hinge), n);
+        for kind in [ElementKind::Edge, ElementKind::Triangle, ElementKind::Hinge] {
+            let sizes: Vec<usize> = mesh
+                .pass_colors(kind)
+                .colors()
+                .iter()
+                .map(Vec::len)
+                .collect();
+            eprintln!(
+                "{kind:?}: {} colors, chunks per color {sizes:?}",
+                sizes.len()
+            );
+            // A subdivided sphere's element order has locality: few colors, many chunks each.
+            assert!(sizes.len() <= 16, "{kind:?}: {} colors", sizes.len());
+        }
+        // An element order without locality still gets valid (if many) colors.
+        let mut shuffled = t.clone();
+        let mut z = 12345u64;
+        for i in (1..shuffled.len()).rev() {
+            z = z
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            shuffled.swap(i, (z >> 33) as usize % (i + 1));
+        }
+        let (mesh, _) = Mesh::new(&p, &shuffled, Surface::Closed).unwrap();
+        check(
+            mesh.triangle_lanes(),
+            mesh.pass_colors(ElementKind::Triangle),
+            n,
+        );
     }
 }

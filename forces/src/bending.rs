@@ -29,7 +29,7 @@
 //! assert_eq!(m.energy(&ctx), 0.0); // at rest
 //! ```
 
-use crate::common::{Alone, add_alone, non_negative};
+use crate::common::non_negative;
 #[cfg(test)]
 use oif_core::Hinge;
 use oif_core::geometry::{
@@ -37,7 +37,7 @@ use oif_core::geometry::{
 };
 use oif_core::lanes::{self, F4, V4};
 use oif_core::parallel::LaneKernel;
-use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
+use oif_core::pass::{self, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
 use serde::Deserialize;
@@ -89,11 +89,7 @@ impl ModulusSpec for Bending {
         } else {
             Vec::new()
         };
-        Ok(Box::new(BendingModulus {
-            kb,
-            scale,
-            scratch: AloneScratch::default(),
-        }))
+        Ok(Box::new(BendingModulus { kb, scale }))
     }
 }
 
@@ -103,8 +99,6 @@ pub struct BendingModulus {
     kb: f64,
     /// k_b / θ₀ per hinge when normalized; empty otherwise.
     scale: Vec<f64>,
-    /// Per-hinge forces in the lane layout.
-    scratch: AloneScratch,
 }
 
 impl BendingModulus {
@@ -158,12 +152,6 @@ impl LaneKernel<4> for Kernel<'_> {
     }
 }
 
-impl Alone for BendingModulus {
-    fn scratch(&mut self) -> &mut AloneScratch {
-        &mut self.scratch
-    }
-}
-
 impl Modulus for BendingModulus {
     fn name(&self) -> &'static str {
         NAME
@@ -174,7 +162,7 @@ impl Modulus for BendingModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        add_alone(self, ctx, forces)
+        pass::add_alone(self, ctx, forces)
     }
 
     fn element_pass(&self) -> Option<ElementKind> {

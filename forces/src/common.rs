@@ -1,34 +1,15 @@
-//! Pieces every law shares: parameter checks, running a law's element pass alone, and the
+//! Pieces every law shares: parameter checks, the lane-kernel test helpers, and the
 //! numerically careful functions of the energies.
 
+use oif_core::Vec3;
 #[cfg(test)]
 use oif_core::lanes;
 #[cfg(test)]
 use oif_core::lanes::LANES;
 #[cfg(test)]
 use oif_core::parallel::{self, LaneKernel};
-use oif_core::pass::{self, AloneScratch};
-use oif_core::{ForceContext, Modulus, ModulusError, Vec3};
 
 pub(crate) use oif_core::modulus::non_negative;
-
-/// A law that joins element passes and keeps the scratch to run its pass alone.
-pub(crate) trait Alone: Modulus + Sized {
-    /// Its scratch for [`pass::add_alone`].
-    fn scratch(&mut self) -> &mut AloneScratch;
-}
-
-/// [`Modulus::add_forces`] of a law that joins element passes: its pass, run alone.
-pub(crate) fn add_alone<M: Alone>(
-    law: &mut M,
-    ctx: &ForceContext<'_>,
-    forces: &mut [Vec3],
-) -> Result<(), ModulusError> {
-    let mut scratch = std::mem::take(law.scratch());
-    let result = pass::add_alone(law, ctx, &mut scratch, forces);
-    *law.scratch() = scratch;
-    result
-}
 
 /// A perturbed level-3 icosphere (642 nodes) with a few nearly degenerate spots, for the
 /// lane-kernel tests.

@@ -39,12 +39,12 @@
 //! assert!((m.energy(&ctx) - 2.25 * rest.area).abs() < 1e-12 * rest.area);
 //! ```
 
-use crate::common::{Alone, add_alone, corners, non_negative};
+use crate::common::{corners, non_negative};
 #[cfg(test)]
 use oif_core::lanes;
 use oif_core::lanes::{F4, V4};
 use oif_core::parallel::LaneKernel;
-use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
+use oif_core::pass::{self, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, parallel,
@@ -117,8 +117,6 @@ impl ModulusSpec for GlobalAreaProportional {
 pub struct GlobalAreaModulus {
     allocation: Allocation,
     kag: f64,
-    /// For [`Modulus::add_forces`] on its own.
-    scratch: AloneScratch,
 }
 
 /// ⅓, so that a centroid costs a multiplication rather than a division.
@@ -204,14 +202,7 @@ impl GlobalAreaModulus {
         Ok(Box::new(GlobalAreaModulus {
             allocation,
             kag: non_negative(name, "kag", kag)?,
-            scratch: AloneScratch::default(),
         }))
-    }
-}
-
-impl Alone for GlobalAreaModulus {
-    fn scratch(&mut self) -> &mut AloneScratch {
-        &mut self.scratch
     }
 }
 
@@ -235,7 +226,7 @@ impl Modulus for GlobalAreaModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        add_alone(self, ctx, forces)
+        pass::add_alone(self, ctx, forces)
     }
 
     fn element_pass(&self) -> Option<ElementKind> {

@@ -44,12 +44,12 @@
 //! assert!((f[0].norm() - 0.375).abs() < 1e-12);
 //! ```
 
-use crate::common::{Alone, add_alone, corners, non_negative, phi};
+use crate::common::{corners, non_negative, phi};
 #[cfg(test)]
 use oif_core::Tri;
 use oif_core::lanes::{self, F4, V4};
 use oif_core::parallel::LaneKernel;
-use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
+use oif_core::pass::{self, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, geometry, parallel,
@@ -124,8 +124,6 @@ impl ModulusSpec for LocalAreaProportional {
 pub struct LocalAreaModulus {
     allocation: Allocation,
     kal: f64,
-    /// For [`Modulus::add_forces`] on its own.
-    scratch: AloneScratch,
 }
 
 /// One step's inputs of a local area law.
@@ -212,14 +210,7 @@ impl LocalAreaModulus {
         Ok(Box::new(LocalAreaModulus {
             allocation,
             kal: non_negative(name, "kal", kal)?,
-            scratch: AloneScratch::default(),
         }))
-    }
-}
-
-impl Alone for LocalAreaModulus {
-    fn scratch(&mut self) -> &mut AloneScratch {
-        &mut self.scratch
     }
 }
 
@@ -236,7 +227,7 @@ impl Modulus for LocalAreaModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        add_alone(self, ctx, forces)
+        pass::add_alone(self, ctx, forces)
     }
 
     fn element_pass(&self) -> Option<ElementKind> {

@@ -24,14 +24,14 @@
 //! assert!((f[0].x - 3.0).abs() < 1e-12); // node 0 is dragged along at k_visc · 1
 //! ```
 
-use crate::common::{Alone, add_alone, non_negative};
+use crate::common::non_negative;
 #[cfg(test)]
 use oif_core::Edge;
 #[cfg(test)]
 use oif_core::lanes;
 use oif_core::lanes::{LANES, V4};
 use oif_core::parallel::{self, LaneKernel};
-use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
+use oif_core::pass::{self, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3};
 use serde::Deserialize;
@@ -61,7 +61,6 @@ impl ModulusSpec for MembraneViscosity {
     fn build(&self, _ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
         Ok(Box::new(MembraneViscosityModulus {
             kvisc: non_negative(NAME, "kvisc", self.kvisc)?,
-            scratch: AloneScratch::default(),
         }))
     }
 }
@@ -70,8 +69,6 @@ impl ModulusSpec for MembraneViscosity {
 #[derive(Debug)]
 pub struct MembraneViscosityModulus {
     kvisc: f64,
-    /// For [`Modulus::add_forces`] on its own.
-    scratch: AloneScratch,
 }
 
 /// One step's inputs of the edge force F_A = k_visc ((v_B − v_A) · e) e.
@@ -104,12 +101,6 @@ impl LaneKernel<2> for Kernel<'_> {
     }
 }
 
-impl Alone for MembraneViscosityModulus {
-    fn scratch(&mut self) -> &mut AloneScratch {
-        &mut self.scratch
-    }
-}
-
 impl Modulus for MembraneViscosityModulus {
     fn name(&self) -> &'static str {
         NAME
@@ -125,7 +116,7 @@ impl Modulus for MembraneViscosityModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        add_alone(self, ctx, forces)
+        pass::add_alone(self, ctx, forces)
     }
     fn element_pass(&self) -> Option<ElementKind> {
         Some(ElementKind::Edge)

@@ -35,12 +35,12 @@
 //! assert!(m.energy(&ctx) > 0.25);
 //! ```
 
-use crate::common::{Alone, add_alone, non_negative};
+use crate::common::non_negative;
 #[cfg(test)]
 use oif_core::Edge;
 use oif_core::lanes::{self, V4};
 use oif_core::parallel::LaneKernel;
-use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
+use oif_core::pass::{self, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
 use serde::Deserialize;
@@ -75,7 +75,6 @@ impl ModulusSpec for Stretching {
             ks: non_negative(NAME, "ks", self.ks)?,
             kslin: non_negative(NAME, "kslin", self.kslin)?,
             inv_l0: ctx.rest.edge_lengths.iter().map(|l| 1.0 / l).collect(),
-            scratch: AloneScratch::default(),
         }))
     }
 }
@@ -87,8 +86,6 @@ pub struct StretchingModulus {
     kslin: f64,
     /// 1 / L₀ per edge, so that λ costs a multiplication.
     inv_l0: Vec<f64>,
-    /// For [`Modulus::add_forces`] on its own.
-    scratch: AloneScratch,
 }
 
 /// κ(λ) = √λ (λ³ + 1) / (λ⁴ + 1), the neo-Hookean softening factor.
@@ -175,12 +172,6 @@ impl LaneKernel<2> for Kernel<'_> {
     }
 }
 
-impl Alone for StretchingModulus {
-    fn scratch(&mut self) -> &mut AloneScratch {
-        &mut self.scratch
-    }
-}
-
 impl Modulus for StretchingModulus {
     fn name(&self) -> &'static str {
         NAME
@@ -191,7 +182,7 @@ impl Modulus for StretchingModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        add_alone(self, ctx, forces)
+        pass::add_alone(self, ctx, forces)
     }
 
     fn element_pass(&self) -> Option<ElementKind> {

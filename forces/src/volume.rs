@@ -29,13 +29,13 @@
 //! assert!((m.energy(&ctx) - v0).abs() < 1e-12 * v0); // k_v V0² / (2 V0) = V0
 //! ```
 
-use crate::common::{Alone, add_alone, non_negative, x_minus_ln1p};
+use crate::common::{non_negative, x_minus_ln1p};
 #[cfg(test)]
 use oif_core::lanes;
 use oif_core::lanes::{F4, V4};
 use oif_core::mesh::Surface;
 use oif_core::parallel::LaneKernel;
-use oif_core::pass::{AloneScratch, ElementKind, LaneChunk};
+use oif_core::pass::{self, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, parallel,
@@ -99,7 +99,6 @@ impl ModulusSpec for VolumeUniform {
         Ok(Box::new(VolumeUniformModulus {
             kv: non_negative(UNIFORM, "kv", self.kv)?,
             v0,
-            scratch: AloneScratch::default(),
         }))
     }
 }
@@ -122,8 +121,6 @@ impl ModulusSpec for VolumeProportional {
 pub struct VolumeUniformModulus {
     kv: f64,
     v0: f64,
-    /// For [`Modulus::add_forces`] on its own.
-    scratch: AloneScratch,
 }
 
 /// One step's inputs of F_X = k · (B − A) × (C − A), k = −k_v (V − V₀)/V₀ / 6.
@@ -150,12 +147,6 @@ impl LaneKernel<3> for Kernel {
     }
 }
 
-impl Alone for VolumeUniformModulus {
-    fn scratch(&mut self) -> &mut AloneScratch {
-        &mut self.scratch
-    }
-}
-
 impl Modulus for VolumeUniformModulus {
     fn name(&self) -> &'static str {
         UNIFORM
@@ -171,7 +162,7 @@ impl Modulus for VolumeUniformModulus {
         ctx: &ForceContext<'_>,
         forces: &mut [Vec3],
     ) -> Result<(), ModulusError> {
-        add_alone(self, ctx, forces)
+        pass::add_alone(self, ctx, forces)
     }
     fn element_pass(&self) -> Option<ElementKind> {
         Some(ElementKind::Triangle)
