@@ -8,12 +8,14 @@
 //! element kind: per chunk of elements it gathers the corner positions once
 //! ([`parallel::gather_corners`]), lets each law of that kind add its contributions into one
 //! per-corner buffer ([`Modulus::add_lane_chunk`], one dynamic call per law per chunk), and
-//! finally sums that buffer per node once ([`parallel::gather_lanes`]).
+//! adds that buffer into the node forces. Both buffers belong to the worker thread and stay
+//! in the level-1 cache.
 //!
-//! NOTE: per node, the pass adds the kind's corner slots in incidence order, and each slot
-//! holds the laws' contributions added in the object's modulus order. Neither depends on the
-//! chunking or the thread count, so forces stay bit-identical for any number of threads.
-//! The bits differ from running the same laws one by one (another summation order).
+//! NOTE: chunks run in parallel only when they share no node ([`ChunkColors`]), so a node
+//! receives its contributions in an order fixed by the mesh: color by color, then in element
+//! and corner order, each slot holding the laws' contributions added in the object's modulus
+//! order. Neither depends on the thread count, so forces stay bit-identical for any number of
+//! threads. The bits differ from running the same laws one by one (another summation order).
 
 use crate::error::ModulusError;
 use crate::lanes::{LANES, buffer_len, group_len};
