@@ -65,19 +65,38 @@ impl ObjectQuantities {
             let [a, b, c] = tris[t].0;
             (&positions[a], &positions[b], &positions[c])
         };
+        // NOTE: area and volume, when both are needed, come from one sweep over the triangles
+        // (one corner load each); each sum keeps its own fixed chunk order, so the bits are
+        // those of two separate sums.
+        let (area, volume) = match (needs.area, needs.volume) {
+            (true, true) => {
+                let (s, v) = parallel::sum_pair(tris.len(), |t| {
+                    let (a, b, c) = corners(t);
+                    (
+                        geometry::area(a, b, c),
+                        geometry::signed_volume_term(a, b, c),
+                    )
+                });
+                (Some(s), Some(v))
+            }
+            (area, volume) => (
+                area.then(|| {
+                    parallel::sum(tris.len(), |t| {
+                        let (a, b, c) = corners(t);
+                        geometry::area(a, b, c)
+                    })
+                }),
+                volume.then(|| {
+                    parallel::sum(tris.len(), |t| {
+                        let (a, b, c) = corners(t);
+                        geometry::signed_volume_term(a, b, c)
+                    })
+                }),
+            ),
+        };
         ObjectQuantities {
-            area: needs.area.then(|| {
-                parallel::sum(tris.len(), |t| {
-                    let (a, b, c) = corners(t);
-                    geometry::area(a, b, c)
-                })
-            }),
-            volume: needs.volume.then(|| {
-                parallel::sum(tris.len(), |t| {
-                    let (a, b, c) = corners(t);
-                    geometry::signed_volume_term(a, b, c)
-                })
-            }),
+            area,
+            volume,
             centroid: needs.centroid.then(|| {
                 parallel::sum_vec3(positions.len(), |i| positions[i]) / positions.len() as f64
             }),

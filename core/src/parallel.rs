@@ -311,6 +311,25 @@ where
     partial.iter().sum()
 }
 
+/// Two sums at once, Σ_{i < n} term(i).0 and Σ_{i < n} term(i).1, each in the fixed chunks
+/// and order of [`sum`] (so each has the bits [`sum`] would give).
+pub fn sum_pair<F>(n: usize, term: F) -> (f64, f64)
+where
+    F: Fn(usize) -> (f64, f64) + Sync,
+{
+    let partial: Vec<(f64, f64)> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            (c * CHUNK..((c + 1) * CHUNK).min(n))
+                .map(&term)
+                .fold((-0.0, -0.0), |(s, v), (a, b)| (s + a, v + b))
+        })
+        .collect();
+    partial
+        .iter()
+        .fold((-0.0, -0.0), |(s, v), (a, b)| (s + a, v + b))
+}
+
 /// Σ_{i < n} term(i) for vectors, summed in fixed chunks combined in order.
 pub fn sum_vec3<F>(n: usize, term: F) -> Vec3
 where
