@@ -6,7 +6,7 @@ use crate::meshes::{self, Paths};
 use crate::scene::SceneSource;
 use crate::simulation::{Object, Simulation};
 use crate::spec::{IntegratorSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec};
-use oif_core::{BuildContext, Mesh, Needs, ObjectQuantities, Particles, RestShape, Vec3};
+use oif_core::{BuildContext, ForceSet, Mesh, ObjectQuantities, Particles, RestShape, Vec3};
 use oif_integrators::{Integrator, Langevin, Overdamped, Verlet};
 use std::path::PathBuf;
 
@@ -266,15 +266,14 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
             rest: &rest,
         };
         let mut moduli = Vec::new();
-        let mut needs = Needs::NONE;
         for entry in &o.moduli {
             let m = entry
                 .0
                 .build(&ctx)
                 .map_err(|source| invalid(src, &near, format!("object `{}`: {source}", o.name)))?;
-            needs = needs.union(m.needs());
             moduli.push(m);
         }
+        let forces = ForceSet::new(moduli, &mesh);
         let range = particles.extend(&positions, mass);
         for i in pinned {
             particles.pinned[range.start + i] = true;
@@ -291,8 +290,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
             mesh,
             rest,
             range,
-            moduli,
-            needs,
+            forces,
             quantities: ObjectQuantities::default(),
             initial_centroid,
             rest_radius,

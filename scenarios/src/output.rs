@@ -134,7 +134,7 @@ impl Series {
                 ",{n}.area,{n}.volume,{n}.centroid_x,{n}.centroid_y,{n}.centroid_z,{n}.mean_quality,{n}.min_quality"
             )
             .ok();
-            for m in &o.moduli {
+            for m in o.forces.moduli() {
                 write!(h, ",{n}.energy.{}", m.name()).ok();
             }
         }

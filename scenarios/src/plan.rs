@@ -13,12 +13,13 @@ pub enum EffectKind {
         /// What is computed.
         needs: Needs,
     },
-    /// One modulus of one object adds its forces.
-    Modulus {
+    /// One step of one object's [`oif_core::ForceSet`] adds its forces: the shared pass of
+    /// the moduli of one element kind, or one modulus that is not element-wise.
+    Forces {
         /// Object index.
         object: usize,
-        /// Index into the object's moduli.
-        modulus: usize,
+        /// Index into the object's force steps ([`oif_core::ForceSet::steps`]).
+        step: usize,
     },
     /// The particle integrator (both halves of the step).
     Integrate,
@@ -32,7 +33,9 @@ pub enum EffectKind {
 /// A named effect.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Effect {
-    /// Unique name: `OBJECT/quantities`, `OBJECT/MODULUS`, `integrate/NAME`, `fluid/lb`.
+    /// Unique name: `OBJECT/quantities`, `OBJECT/KIND[MODULUS+..]` (a shared element pass,
+    /// e.g. `cell/triangles[local_area_uniform+volume_uniform]`), `OBJECT/MODULUS` (a modulus
+    /// alone, `#2`, `#3`.. appended when it repeats), `integrate/NAME`, `fluid/lb`.
     pub name: String,
     /// What it does.
     pub kind: EffectKind,

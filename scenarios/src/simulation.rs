@@ -2,15 +2,16 @@
 //!
 //! A step: the integrator's first half (drift) moves particles with the current forces; the
 //! blow-up guard checks the move; forces are zeroed; each object's reductions are computed
-//! exactly as its moduli declared; each modulus adds its forces; the integrator's second half
+//! exactly as its moduli declared; each step of its [`ForceSet`] adds forces (one shared pass per
+//! element kind, then the moduli that are not element-wise); the integrator's second half
 //! (kick) finishes the step. Each effect runs inside a `tracing` span named after it.
 
 use crate::error::{MEMBRANE_HINT, Unstable};
 use crate::fluid::FluidState;
 use crate::plan::{Effect, EffectKind, Plan};
 use oif_core::{
-    BuildContext, ForceContext, Mesh, Modulus, Needs, ObjectQuantities, Particles, RestShape, Vec3,
-    geometry,
+    BuildContext, ForceContext, ForceSet, Mesh, Needs, ObjectQuantities, Particles, RestShape,
+    Vec3, geometry,
 };
 use oif_integrators::Integrator;
 use std::ops::Range;
@@ -27,10 +28,9 @@ pub struct Object {
     pub rest: RestShape,
     /// Its particles in the store.
     pub range: Range<usize>,
-    /// Its moduli, in scene order.
-    pub moduli: Vec<Box<dyn Modulus>>,
-    /// The union of its moduli's needs.
-    pub needs: Needs,
+    /// Its moduli, in scene order ([`ForceSet::moduli`]), grouped into the steps that add
+    /// their forces.
+    pub forces: ForceSet,
     /// Reductions of the current step (only what `needs` asks for).
     pub quantities: ObjectQuantities,
     /// Node centroid at the start of the run.
@@ -44,6 +44,11 @@ pub struct Object {
 }
 
 impl Object {
+    /// The union of its moduli's needs.
+    pub fn needs(&self) -> Needs {
+        self.forces.needs()
+    }
+
     /// Sum of the moduli's node stiffness estimates (force / length).
     pub fn node_stiffness(&self) -> f64 {
         let ctx = BuildContext {
@@ -51,7 +56,11 @@ impl Object {
             mesh: &self.mesh,
             rest: &self.rest,
         };
-        self.moduli.iter().map(|m| m.node_stiffness(&ctx)).sum()
+        self.forces
+            .moduli()
+            .iter()
+            .map(|m| m.node_stiffness(&ctx))
+            .sum()
     }
 }
 
@@ -115,7 +124,7 @@ impl Simulation {
         for (o, obj) in objects.iter().enumerate() {
             let reductions = Needs {
                 velocities: false,
-                ..obj.needs
+                ..obj.needs()
             };
             if reductions != Needs::NONE {
                 effects.push(Effect {
@@ -126,8 +135,8 @@ impl Simulation {
                     },
                 });
             }
-            for (m, modulus) in obj.moduli.iter().enumerate() {
-                let base = format!("{}/{}", obj.name, modulus.name());
+            for step in 0..obj.forces.steps().len() {
+                let base = format!("{}/{}", obj.name, obj.forces.step_name(step));
                 let mut name = base.clone();
                 let mut k = 2;
                 while effects.iter().any(|e: &Effect| e.name == name) {
@@ -136,10 +145,7 @@ impl Simulation {
                 }
                 effects.push(Effect {
                     name,
-                    kind: EffectKind::Modulus {
-                        object: o,
-                        modulus: m,
-                    },
+                    kind: EffectKind::Forces { object: o, step },
                 });
             }
         }
@@ -194,10 +200,10 @@ impl Simulation {
         &self.effect_runs
     }
 
-    /// Zeroes forces, computes the planned reductions and adds every planned modulus's forces.
+    /// Zeroes forces, computes the planned reductions and runs every planned force step.
     fn compute_forces(&mut self) -> Result<(), Unstable> {
         self.particles.zero_forces();
-        let step = self.step + 1;
+        let n = self.step + 1;
         for (i, effect) in self.plan.effects.iter().enumerate() {
             if matches!(
                 effect.kind,
@@ -217,7 +223,7 @@ impl Simulation {
                         needs,
                     );
                 }
-                EffectKind::Modulus { object, modulus } => {
+                EffectKind::Forces { object, step } => {
                     let obj = &mut self.objects[object];
                     let r = obj.range.clone();
                     let ctx = ForceContext {
@@ -227,10 +233,10 @@ impl Simulation {
                         velocities: &self.particles.velocities[r.clone()],
                         object: &obj.quantities,
                     };
-                    obj.moduli[modulus]
-                        .add_forces(&ctx, &mut self.particles.forces[r])
+                    obj.forces
+                        .run_step(step, &ctx, &mut self.particles.forces[r])
                         .map_err(|e| Unstable {
-                            step,
+                            step: n,
                             object: obj.name.clone(),
                             fluid: false,
                             detail: e.to_string(),
@@ -276,7 +282,7 @@ impl Simulation {
                     &self.particles.positions[obj.range.clone()],
                     Needs {
                         velocities: false,
-                        ..obj.needs
+                        ..obj.needs()
                     },
                 );
             }
@@ -388,7 +394,7 @@ impl Simulation {
                 .sum::<f64>()
                 / n
         });
-        let q = ObjectQuantities::compute(&obj.mesh, x, obj.needs);
+        let q = ObjectQuantities::compute(&obj.mesh, x, obj.needs());
         let ctx = ForceContext {
             mesh: &obj.mesh,
             rest: &obj.rest,
@@ -397,7 +403,8 @@ impl Simulation {
             object: &q,
         };
         let energies = obj
-            .moduli
+            .forces
+            .moduli()
             .iter()
             .map(|m| (m.name(), m.energy(&ctx)))
             .collect();

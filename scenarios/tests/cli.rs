@@ -45,8 +45,8 @@ fn readme_main_command_runs_the_default_scene_end_to_end() {
     assert_eq!(
         summary["effects"],
         serde_json::json!([
-            "uniform/local_area_uniform",
-            "proportional/local_area_proportional",
+            "uniform/triangles[local_area_uniform]",
+            "proportional/triangles[local_area_proportional]",
             "integrate/overdamped"
         ])
     );
@@ -67,7 +67,10 @@ fn check_plan_and_list_describe_scenes() {
 
     let o = oif(&["plan", "paper/tetrahedron-uniform"], dir.path());
     let t = text(&o);
-    assert!(t.contains("tetrahedron/local_area_uniform") && t.contains("integrate/overdamped"));
+    assert!(
+        t.contains("tetrahedron/triangles[local_area_uniform]  forces")
+            && t.contains("integrate/overdamped")
+    );
     assert!(!t.contains("quantities"), "{t}");
 
     let o = oif(&["list", "moduli"], dir.path());
@@ -80,6 +83,21 @@ fn check_plan_and_list_describe_scenes() {
     for name in oif_scenarios::scene::builtin_names() {
         assert!(t.contains(name));
     }
+}
+
+#[test]
+fn scenes_md_shows_the_plan_that_oif_plan_prints() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = oif(&["plan", "espresso/sphere393-ks"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let printed = String::from_utf8_lossy(&o.stdout);
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/SCENES.md"))
+            .unwrap();
+    assert!(
+        doc.contains(&format!("```text\n{printed}```")),
+        "docs/SCENES.md shows another plan than `oif plan espresso/sphere393-ks`:\n{printed}"
+    );
 }
 
 #[test]

@@ -107,9 +107,8 @@ fn a_run_writes_the_output_contract() {
         effects,
         [
             "a/quantities",
-            "a/local_area_proportional",
-            "a/volume_uniform",
-            "b/stretching",
+            "a/triangles[local_area_proportional+volume_uniform]",
+            "b/edges[stretching]",
             "integrate/verlet"
         ]
     );

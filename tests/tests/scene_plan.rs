@@ -75,14 +75,17 @@ fn a_local_area_scene_computes_nothing_else() {
     });
     assert_eq!(
         s.sim.plan().names(),
-        ["cell/local_area_uniform", "integrate/overdamped"]
+        ["cell/triangles[local_area_uniform]", "integrate/overdamped"]
     );
     // Initial forces once, then one force pass per step; the integrator once per step.
     assert_eq!(s.sim.effect_runs(), [6, 5]);
     let seen = spans.0.lock().unwrap().clone();
     let names: Vec<&str> = seen.keys().map(String::as_str).collect();
-    assert_eq!(names, ["cell/local_area_uniform", "integrate/overdamped"]);
-    assert_eq!(seen["cell/local_area_uniform"], 6);
+    assert_eq!(
+        names,
+        ["cell/triangles[local_area_uniform]", "integrate/overdamped"]
+    );
+    assert_eq!(seen["cell/triangles[local_area_uniform]"], 6);
     // Drift and kick each open the integrator's span.
     assert_eq!(seen["integrate/overdamped"], 10);
     // And the object's reductions were never computed.
@@ -102,11 +105,10 @@ fn reductions_are_the_union_of_the_declared_needs_per_object() {
     assert_eq!(
         plan.names(),
         [
-            "a/local_area_proportional",
-            "a/stretching",
+            "a/triangles[local_area_proportional]",
+            "a/edges[stretching]",
             "b/quantities",
-            "b/global_area_proportional",
-            "b/volume_uniform",
+            "b/triangles[global_area_proportional+volume_uniform]",
             "c/quantities",
             "c/volume_proportional",
             "integrate/overdamped",
@@ -134,18 +136,58 @@ fn reductions_are_the_union_of_the_declared_needs_per_object() {
     assert_eq!(s.sim.objects[1].quantities.present(), needs[0]);
 }
 
+/// The initial forces of a scene of one object (computed when the scene is built).
+fn initial_forces(moduli: &str) -> Vec<oif_core::Vec3> {
+    let s = scene(&format!(
+        "(name: \"a\", mesh: icosphere(level: 1), deform: [scale(factors: (1.2, 1.0, 0.9))], moduli: [{moduli}])"
+    ));
+    s.sim.particles.forces.clone()
+}
+
+fn assert_same_forces(a: &[oif_core::Vec3], b: &[oif_core::Vec3]) {
+    let scale = b.iter().map(|f| f.norm()).fold(0.0, f64::max);
+    assert!(scale > 1e-3, "the deformation makes forces ({scale})");
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!((x - y).norm() <= 1e-12 * scale, "node {i}: {x:?} vs {y:?}");
+    }
+}
+
 #[test]
-fn the_same_modulus_twice_gets_distinct_effect_names() {
+fn the_same_element_law_twice_shares_one_pass_and_both_act() {
     let s = scene(
         "(name: \"a\", mesh: tetrahedron, moduli: [local_area_uniform(kal: 1.0), local_area_uniform(kal: 2.0)])",
     );
     assert_eq!(
         s.sim.plan().names(),
         [
-            "a/local_area_uniform",
-            "a/local_area_uniform#2",
+            "a/triangles[local_area_uniform+local_area_uniform]",
             "integrate/overdamped"
         ]
+    );
+    // Both laws of the pass add their forces: the pair acts as one law of the summed stiffness.
+    assert_same_forces(
+        &initial_forces("local_area_uniform(kal: 1.0), local_area_uniform(kal: 1.0)"),
+        &initial_forces("local_area_uniform(kal: 2.0)"),
+    );
+}
+
+#[test]
+fn the_same_alone_modulus_twice_gets_distinct_effect_names_and_both_act() {
+    let s = scene(
+        "(name: \"a\", mesh: tetrahedron, moduli: [volume_proportional(kv: 1.0), volume_proportional(kv: 2.0)])",
+    );
+    assert_eq!(
+        s.sim.plan().names(),
+        [
+            "a/quantities",
+            "a/volume_proportional",
+            "a/volume_proportional#2",
+            "integrate/overdamped"
+        ]
+    );
+    assert_same_forces(
+        &initial_forces("volume_proportional(kv: 1.0), volume_proportional(kv: 1.0)"),
+        &initial_forces("volume_proportional(kv: 2.0)"),
     );
 }
 
@@ -191,7 +233,7 @@ fn objects_and_a_fluid_step_side_by_side_at_their_own_rates() {
     assert_eq!(
         s.sim.plan().names(),
         [
-            "cell/local_area_uniform",
+            "cell/triangles[local_area_uniform]",
             "integrate/overdamped",
             "fluid/lb"
         ]

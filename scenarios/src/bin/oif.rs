@@ -351,27 +351,29 @@ fn print_plan(scene: &Scene) {
     if !scene.sim.objects.is_empty() {
         println!("  zero forces");
     }
-    for e in &scene.sim.plan().effects {
-        match &e.kind {
+    let effects = &scene.sim.plan().effects;
+    // Pass names list their moduli and can be long: align the descriptions past the longest.
+    let w = effects
+        .iter()
+        .map(|e| e.name.chars().count() + 2)
+        .fold(40, usize::max);
+    for e in effects {
+        let what = match &e.kind {
             plan::EffectKind::Quantities { needs, .. } => {
-                println!(
-                    "  {:<40} reductions: {}",
-                    e.name,
-                    plan::describe_needs(*needs)
-                )
+                format!("reductions: {}", plan::describe_needs(*needs))
             }
-            plan::EffectKind::Modulus { .. } => println!("  {:<40} forces", e.name),
-            plan::EffectKind::Integrate => println!("  {:<40} move particles", e.name),
-            plan::EffectKind::Fluid { every } => println!(
-                "  {:<40} collide and stream the fluid{}",
-                e.name,
+            plan::EffectKind::Forces { .. } => "forces".to_string(),
+            plan::EffectKind::Integrate => "move particles".to_string(),
+            plan::EffectKind::Fluid { every } => format!(
+                "collide and stream the fluid{}",
                 if *every == 1 {
                     String::new()
                 } else {
                     format!(" (every {every} steps)")
                 }
             ),
-        }
+        };
+        println!("  {:<w$}{what}", e.name);
     }
     let s = &scene.stop;
     match (s.max_force, s.max_velocity) {
