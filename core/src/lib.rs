@@ -1,7 +1,7 @@
 //! # oif-core
 //!
 //! The vocabulary every other oif crate speaks: the particle store, membrane meshes and their
-//! rest shapes, the geometry kernels of `MODEL.md` §1, the [`Modulus`](modulus::Modulus) trait
+//! rest shapes, the geometry kernels of `MODEL.md` §1, the [`Modulus`] trait
 //! that every elastic law implements, and the [`registry`] through which moduli announce
 //! themselves with `inventory`.
 //!

@@ -47,9 +47,6 @@ impl std::fmt::Display for MeshNotice {
 pub struct Incidence {
     offsets: Vec<u32>,
     slots: Vec<u32>,
-    /// The same slots in the lane layout of [`crate::parallel::fill_lanes`]: the offset of
-    /// the x component of `element * K + corner` in a buffer of `f64`.
-    lane_slots: Vec<u32>,
 }
 
 impl Incidence {
@@ -73,15 +70,7 @@ impl Incidence {
                 fill[v] += 1;
             }
         }
-        let lane_slots = slots
-            .iter()
-            .map(|&s| crate::lanes::lane_offset::<K>(s as usize) as u32)
-            .collect();
-        Self {
-            offsets,
-            slots,
-            lane_slots,
-        }
+        Self { offsets, slots }
     }
 
     /// The element slots of node `node`.
@@ -99,12 +88,6 @@ impl Incidence {
     #[inline]
     pub fn raw(&self) -> (&[u32], &[u32]) {
         (&self.offsets, &self.slots)
-    }
-
-    /// The compressed rows with the slots in the lane layout: `(offsets, lane offsets)`.
-    #[inline]
-    pub fn raw_lanes(&self) -> (&[u32], &[u32]) {
-        (&self.offsets, &self.lane_slots)
     }
 }
 

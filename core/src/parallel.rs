@@ -200,9 +200,10 @@ pub fn add_lane_chunk<const K: usize, L: LaneKernel<K>>(
 }
 
 /// Fills a lane-layout buffer (length [`crate::lanes::buffer_len`]) with the contributions
-/// of `n` elements whose corners `table` indexes into `x`, in parallel over fixed chunks.
-/// Gather it with [`gather_lanes`]. (The engine's element passes,
-/// [`crate::pass::ForceSet`], do the same for several laws at once.)
+/// of `n` elements whose corners `table` indexes into `x`, in parallel over fixed chunks: the
+/// reference the lane kernels are tested against, element by element. (The engine's element
+/// passes, [`crate::pass::ForceSet`], run the same kernels chunk by chunk for several laws at
+/// once and add into the node forces.)
 pub fn fill_lanes<const K: usize, L: LaneKernel<K>>(
     out: &mut [f64],
     n: usize,
@@ -217,33 +218,6 @@ pub fn fill_lanes<const K: usize, L: LaneKernel<K>>(
     out.par_chunks_mut(group_len(K) * CHUNK / LANES)
         .enumerate()
         .for_each(|(c, chunk)| fill_chunk::<K, L>(table, x, c * CHUNK / LANES, chunk, kernel));
-}
-
-/// [`gather`] from a lane-layout buffer filled by [`fill_lanes`]: adds to `forces[i]` the
-/// contributions of node `i` in incidence order (the same order, so the same bits, as
-/// [`gather`] from the element layout). Returns whether every resulting force is finite.
-#[inline]
-pub fn gather_lanes(incidence: &Incidence, contrib: &[f64], forces: &mut [Vec3]) -> bool {
-    debug_assert_eq!(incidence.nodes(), forces.len());
-    let (offsets, slots) = incidence.raw_lanes();
-    forces
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .map(|(c, chunk)| {
-            let mut probe = Vec3::zeros();
-            let rows = offsets[c * CHUNK..=c * CHUNK + chunk.len()].windows(2);
-            for (f, row) in chunk.iter_mut().zip(rows) {
-                let mut sum = Vec3::zeros();
-                for &o in &slots[row[0] as usize..row[1] as usize] {
-                    let v = &contrib[o as usize..o as usize + 2 * LANES + 1];
-                    sum += Vec3::new(v[0], v[LANES], v[2 * LANES]);
-                }
-                *f += sum;
-                probe += *f * 0.0;
-            }
-            probe == Vec3::zeros()
-        })
-        .reduce(|| true, |a, b| a && b)
 }
 
 /// The first of `n` elements whose `K` contributions in a lane-layout buffer are not all
