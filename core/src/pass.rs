@@ -89,10 +89,11 @@ impl LaneChunk<'_> {
     }
 }
 
-/// Elements per chunk of a pass: the chunk's corner and contribution buffers (≤ 24 KiB
-/// each, for hinges) stay in the level-1/level-2 cache while every law of the pass reads
-/// and adds to them.
-pub const PASS_CHUNK: usize = 256;
+/// Elements per chunk of a pass: the chunk's corner and contribution buffers (≤ 12 KiB
+/// each, for hinges) stay in the level-1 cache while every law of the pass reads and adds to
+/// them, and a color holds enough chunks to keep two threads busy (on 10,242 nodes, 128 gave
+/// two threads ≈ 122 ns per vertex where 256 gave ≈ 148, with one thread unchanged).
+pub const PASS_CHUNK: usize = 128;
 
 /// One step of an object's force evaluation.
 #[derive(Debug, Clone, PartialEq, Eq)]
