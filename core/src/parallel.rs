@@ -274,15 +274,39 @@ pub fn sum<F>(n: usize, term: F) -> f64
 where
     F: Fn(usize) -> f64 + Sync,
 {
-    let partial: Vec<f64> = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| {
-            (c * CHUNK..((c + 1) * CHUNK).min(n))
-                .map(&term)
-                .sum::<f64>()
-        })
-        .collect();
+    let partial = per_chunk(n, |c| {
+        (c * CHUNK..((c + 1) * CHUNK).min(n))
+            .map(&term)
+            .sum::<f64>()
+    });
     partial.iter().sum()
+}
+
+/// `f(c)` for every chunk `c` of `n` items, in chunk order: in parallel when there are several
+/// chunks and threads, otherwise on the calling thread (a parallel region costs more than one
+/// chunk of work, and much more when the caller is not a rayon worker). The results do not
+/// depend on which.
+fn per_chunk<T: Send, F: Fn(usize) -> T + Sync + Send>(n: usize, f: F) -> Vec<T> {
+    let chunks = n.div_ceil(CHUNK);
+    if chunks <= 1 || rayon::current_num_threads() == 1 {
+        (0..chunks).map(f).collect()
+    } else {
+        (0..chunks).into_par_iter().map(f).collect()
+    }
+}
+
+/// `f(c, chunk)` for every [`CHUNK`]-sized chunk `c` of `data`: in parallel when there are
+/// several chunks and threads, otherwise on the calling thread.
+pub fn for_each_chunk_mut<T: Send, F: Fn(usize, &mut [T]) + Sync>(data: &mut [T], f: F) {
+    if data.len() <= CHUNK || rayon::current_num_threads() == 1 {
+        data.chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, d)| f(c, d));
+    } else {
+        data.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, d)| f(c, d));
+    }
 }
 
 /// Two sums at once, Σ_{i < n} term(i).0 and Σ_{i < n} term(i).1, each in the fixed chunks
@@ -291,14 +315,11 @@ pub fn sum_pair<F>(n: usize, term: F) -> (f64, f64)
 where
     F: Fn(usize) -> (f64, f64) + Sync,
 {
-    let partial: Vec<(f64, f64)> = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| {
-            (c * CHUNK..((c + 1) * CHUNK).min(n))
-                .map(&term)
-                .fold((-0.0, -0.0), |(s, v), (a, b)| (s + a, v + b))
-        })
-        .collect();
+    let partial = per_chunk(n, |c| {
+        (c * CHUNK..((c + 1) * CHUNK).min(n))
+            .map(&term)
+            .fold((-0.0, -0.0), |(s, v), (a, b)| (s + a, v + b))
+    });
     partial
         .iter()
         .fold((-0.0, -0.0), |(s, v), (a, b)| (s + a, v + b))
@@ -309,14 +330,11 @@ pub fn sum_vec3<F>(n: usize, term: F) -> Vec3
 where
     F: Fn(usize) -> Vec3 + Sync,
 {
-    let partial: Vec<Vec3> = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| {
-            (c * CHUNK..((c + 1) * CHUNK).min(n))
-                .map(&term)
-                .sum::<Vec3>()
-        })
-        .collect();
+    let partial = per_chunk(n, |c| {
+        (c * CHUNK..((c + 1) * CHUNK).min(n))
+            .map(&term)
+            .sum::<Vec3>()
+    });
     partial.iter().sum()
 }
 

@@ -95,6 +95,9 @@ impl LaneChunk<'_> {
 /// two threads ≈ 122 ns per vertex where 256 gave ≈ 148, with one thread unchanged).
 pub const PASS_CHUNK: usize = 128;
 
+/// Elements below which a pass runs on the calling thread (a few tens of µs of work).
+pub const PARALLEL_MIN_ELEMENTS: usize = 4096;
+
 /// One step of an object's force evaluation.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ForceStep {
@@ -252,32 +255,42 @@ fn pass<'m, const K: usize>(
         ptr: forces.as_mut_ptr(),
         len: forces.len(),
     };
-    for chunks in ctx.mesh.pass_colors(kind).colors() {
-        chunks.par_iter().for_each(|&c| {
-            let first_group = c as usize * per_chunk;
-            let groups = &table[first_group..(first_group + per_chunk).min(table.len())];
-            let len = groups.len() * group_len(K);
-            SCRATCH.with_borrow_mut(|(xs, acc)| {
-                // NOTE: one pair of buffers per worker thread, reused chunk after chunk, so the
-                // corner positions and contributions stay in the level-1 cache.
-                if xs.len() < len {
-                    xs.resize(len, 0.0);
-                    acc.resize(len, 0.0);
-                }
-                let (xs, acc) = (&mut xs[..len], &mut acc[..len]);
-                parallel::gather_corners::<K>(table, ctx.positions, first_group, xs);
-                let mut chunk = LaneChunk {
-                    first_group,
-                    corners: xs,
-                    overwrite: true,
-                };
-                for law in laws.clone() {
-                    law.add_lane_chunk(ctx, &chunk, acc);
-                    chunk.overwrite = false;
-                }
-                scatter(groups, acc, n - first_group * LANES, &out);
-            });
+    let run = |c: u32| {
+        let first_group = c as usize * per_chunk;
+        let groups = &table[first_group..(first_group + per_chunk).min(table.len())];
+        let len = groups.len() * group_len(K);
+        SCRATCH.with_borrow_mut(|(xs, acc)| {
+            // NOTE: one pair of buffers per worker thread, reused chunk after chunk, so the
+            // corner positions and contributions stay in the level-1 cache.
+            if xs.len() < len {
+                xs.resize(len, 0.0);
+                acc.resize(len, 0.0);
+            }
+            let (xs, acc) = (&mut xs[..len], &mut acc[..len]);
+            parallel::gather_corners::<K>(table, ctx.positions, first_group, xs);
+            let mut chunk = LaneChunk {
+                first_group,
+                corners: xs,
+                overwrite: true,
+            };
+            for law in laws.clone() {
+                law.add_lane_chunk(ctx, &chunk, acc);
+                chunk.overwrite = false;
+            }
+            scatter(groups, acc, n - first_group * LANES, &out);
         });
+    };
+    // NOTE: the chunks of a color share no node, so whether they run in parallel or one after
+    // the other does not change a bit. A small pass runs on the calling thread: a parallel
+    // region costs more than a few chunks of work, and much more when the caller is not a
+    // rayon worker (the work is then handed to the pool and back).
+    let parallel = n >= PARALLEL_MIN_ELEMENTS && rayon::current_num_threads() > 1;
+    for chunks in ctx.mesh.pass_colors(kind).colors() {
+        if !parallel || chunks.len() < 2 {
+            chunks.iter().for_each(|&c| run(c));
+            continue;
+        }
+        chunks.par_iter().for_each(|&c| run(c));
     }
     if forces.iter().all(|f| f.iter().all(|c| c.is_finite())) {
         return Ok(());

@@ -42,7 +42,6 @@ use oif_core::{
 };
 #[cfg(test)]
 use oif_core::{Tri, geometry};
-use rayon::prelude::*;
 use serde::Deserialize;
 
 /// Parameters of `volume_uniform`.
@@ -219,14 +218,11 @@ impl Modulus for VolumeProportionalModulus {
                 index: 0,
             });
         }
-        forces
-            .par_chunks_mut(parallel::CHUNK)
-            .enumerate()
-            .for_each(|(c, chunk)| {
-                for (j, f) in chunk.iter_mut().enumerate() {
-                    *f += (w - x[c * parallel::CHUNK + j]) * k;
-                }
-            });
+        parallel::for_each_chunk_mut(forces, |c, chunk| {
+            for (j, f) in chunk.iter_mut().enumerate() {
+                *f += (w - x[c * parallel::CHUNK + j]) * k;
+            }
+        });
         Ok(())
     }
     fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
