@@ -108,6 +108,8 @@ pub struct Simulation {
     effect_seconds: Vec<f64>,
     effect_runs: Vec<u64>,
     last_good: Particles,
+    /// Whether a step has enough parallel work to run on a rayon worker ([`Simulation::step`]).
+    worth_a_worker: bool,
 }
 
 impl Simulation {
@@ -164,6 +166,14 @@ impl Simulation {
             effects.len() - 1
         });
         let n = effects.len();
+        // Element passes go parallel from `PARALLEL_MIN_ELEMENTS` elements of a kind; the
+        // lattice from a few 10⁴ cells.
+        let worth_a_worker = objects
+            .iter()
+            .any(|o| o.mesh.edges().len() >= oif_core::pass::PARALLEL_MIN_ELEMENTS)
+            || fluid
+                .as_ref()
+                .is_some_and(|f| f.lattice.grid().iter().product::<usize>() >= 1 << 15);
         let mut sim = Simulation {
             last_good: particles.clone(),
             particles,
@@ -178,6 +188,7 @@ impl Simulation {
             lb,
             effect_seconds: vec![0.0; n],
             effect_runs: vec![0; n],
+            worth_a_worker,
         };
         sim.compute_forces()?;
         sim.last_good = sim.particles.clone();
@@ -254,6 +265,24 @@ impl Simulation {
     /// Takes one step. On failure the state is reset to the last good step, which the caller
     /// may then write out.
     pub fn step(&mut self) -> Result<(), Unstable> {
+        // NOTE: a step with parallel work runs on a rayon worker thread, so that its parallel
+        // regions (an element pass runs one per color) are taken up by the pool directly
+        // instead of being handed from this thread to the pool and back, once per region. The
+        // hop itself costs about as much as one such hand-over, so a step without parallel
+        // work stays here. The caller's tracing dispatcher goes along.
+        if self.worth_a_worker
+            && rayon::current_thread_index().is_none()
+            && rayon::current_num_threads() > 1
+        {
+            let dispatch = tracing::dispatcher::get_default(|d| d.clone());
+            return rayon::scope(|_| {
+                tracing::dispatcher::with_default(&dispatch, || self.step_on_this_thread())
+            });
+        }
+        self.step_on_this_thread()
+    }
+
+    fn step_on_this_thread(&mut self) -> Result<(), Unstable> {
         let _step = tracing::trace_span!(target: "oif", "step", n = self.step + 1).entered();
         self.last_good
             .positions

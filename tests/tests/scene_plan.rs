@@ -94,6 +94,42 @@ fn a_local_area_scene_computes_nothing_else() {
     assert_eq!(s.sim.objects[0].quantities.present(), Needs::NONE);
 }
 
+/// A step with parallel work runs on a rayon worker thread (`Simulation::step`): its effect
+/// spans must still reach the caller's subscriber, and forces must not depend on where the
+/// step ran.
+#[test]
+fn a_large_object_steps_on_a_worker_and_its_spans_still_reach_the_caller() {
+    let big = "(name: \"cell\", mesh: icosphere(level: 5), deform: [scale(factors: (1.1, 1.0, 0.95))], moduli: [local_area_proportional(kal: 1.0), stretching(ks: 1.0)])";
+    let spans = Spans::default();
+    let subscriber = tracing_subscriber::registry().with(spans.clone());
+    let mut s = tracing::subscriber::with_default(subscriber, || {
+        // This test thread is not a rayon worker, so the steps hop to the global pool.
+        let mut s = scene(big);
+        for _ in 0..3 {
+            s.sim.step().unwrap();
+        }
+        s
+    });
+    let seen = spans.0.lock().unwrap().clone();
+    assert_eq!(seen["cell/triangles[local_area_proportional]"], 4);
+    assert_eq!(seen["cell/edges[stretching]"], 4);
+    // The same steps on this thread inside a one-thread pool give the same bits.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let mut t = scene(big);
+    one.install(|| {
+        for _ in 0..3 {
+            t.sim.step().unwrap();
+        }
+    });
+    s.sim.step().unwrap();
+    one.install(|| t.sim.step().unwrap());
+    assert!(s.sim.particles.positions == t.sim.particles.positions);
+    assert!(s.sim.particles.forces == t.sim.particles.forces);
+}
+
 #[test]
 fn reductions_are_the_union_of_the_declared_needs_per_object() {
     let s = scene(
