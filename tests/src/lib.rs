@@ -143,3 +143,16 @@ pub const BALANCED: [(&str, &str); 7] = [
     ("volume_proportional", "(kv: 1.4)"),
     ("membrane_viscosity", "(kvisc: 0.6)"),
 ];
+
+/// All nine built-in laws, each once, in the benchmark's order (name, RON parameters).
+pub const ALL: [(&str, &str); 9] = [
+    ("stretching", "(ks: 1.0, kslin: 0.5)"),
+    ("bending", "(kb: 1.0)"),
+    ("local_area_uniform", "(kal: 1.0)"),
+    ("local_area_proportional", "(kal: 1.0)"),
+    ("global_area_uniform", "(kag: 1.0)"),
+    ("global_area_proportional", "(kag: 1.0)"),
+    ("volume_uniform", "(kv: 1.0)"),
+    ("volume_proportional", "(kv: 1.0)"),
+    ("membrane_viscosity", "(kvisc: 1.0)"),
+];

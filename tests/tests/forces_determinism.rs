@@ -2,19 +2,7 @@
 //! and gather runs in a fixed order (STYLE §7).
 
 use oif_core::Vec3;
-use oif_tests::{Body, Rng, perturb};
-
-const ALL: [(&str, &str); 9] = [
-    ("stretching", "(ks: 1.0, kslin: 0.5)"),
-    ("bending", "(kb: 1.0)"),
-    ("local_area_uniform", "(kal: 1.0)"),
-    ("local_area_proportional", "(kal: 1.0)"),
-    ("global_area_uniform", "(kag: 1.0)"),
-    ("global_area_proportional", "(kag: 1.0)"),
-    ("volume_uniform", "(kv: 1.0)"),
-    ("volume_proportional", "(kv: 1.0)"),
-    ("membrane_viscosity", "(kvisc: 1.0)"),
-];
+use oif_tests::{ALL, Body, Rng, perturb};
 
 fn all_forces(body: &Body, x: &[Vec3], v: &[Vec3], threads: usize) -> Vec<(Vec<[u64; 3]>, u64)> {
     let pool = rayon::ThreadPoolBuilder::new()

@@ -7,19 +7,7 @@ use oif_core::pass::ForceStep;
 use oif_core::{
     ElementKind, ForceContext, ForceSet, Modulus, ModulusError, ObjectQuantities, Vec3,
 };
-use oif_tests::{Body, Rng, perturb};
-
-const ALL: [(&str, &str); 9] = [
-    ("stretching", "(ks: 1.0, kslin: 0.5)"),
-    ("bending", "(kb: 1.0)"),
-    ("local_area_uniform", "(kal: 1.0)"),
-    ("local_area_proportional", "(kal: 1.0)"),
-    ("global_area_uniform", "(kag: 1.0)"),
-    ("global_area_proportional", "(kag: 1.0)"),
-    ("volume_uniform", "(kv: 1.0)"),
-    ("volume_proportional", "(kv: 1.0)"),
-    ("membrane_viscosity", "(kvisc: 1.0)"),
-];
+use oif_tests::{ALL, Body, Rng, perturb};
 
 fn set(body: &Body, laws: &[(&str, &str)]) -> ForceSet {
     let moduli: Vec<Box<dyn Modulus>> = laws.iter().map(|(n, p)| body.modulus(n, p)).collect();
