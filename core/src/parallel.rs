@@ -14,6 +14,18 @@ use rayon::prelude::*;
 /// Elements per parallel work item.
 pub const CHUNK: usize = 1024;
 
+/// Items of work (elements, nodes, terms) below which a loop runs on the calling thread.
+pub const PARALLEL_MIN_ITEMS: usize = 4096;
+
+/// Whether `items` of work are worth a parallel region: enough of them, and more than one
+/// thread. A region costs more than a few thousand cheap items, and much more when the caller
+/// is not a rayon worker (the work is then handed to the pool and back). Every loop of this
+/// crate cuts its work into fixed chunks either way, so the answer never changes a bit.
+#[inline]
+pub fn worth_parallel(items: usize) -> bool {
+    items >= PARALLEL_MIN_ITEMS && rayon::current_num_threads() > 1
+}
+
 /// Fills `out[i * K .. (i + 1) * K]` with `element(i)` for every element `i`, in parallel.
 #[inline]
 pub fn fill_elements<const K: usize, F>(out: &mut [Vec3], element: F)
@@ -21,13 +33,16 @@ where
     F: Fn(usize) -> [Vec3; K] + Sync,
 {
     debug_assert_eq!(out.len() % K, 0);
-    out.par_chunks_mut(K * CHUNK)
-        .enumerate()
-        .for_each(|(c, chunk)| {
-            for (j, slot) in chunk.chunks_exact_mut(K).enumerate() {
-                slot.copy_from_slice(&element(c * CHUNK + j));
-            }
-        });
+    let fill = |(c, chunk): (usize, &mut [Vec3])| {
+        for (j, slot) in chunk.chunks_exact_mut(K).enumerate() {
+            slot.copy_from_slice(&element(c * CHUNK + j));
+        }
+    };
+    if worth_parallel(out.len() / K) {
+        out.par_chunks_mut(K * CHUNK).enumerate().for_each(fill);
+    } else {
+        out.chunks_mut(K * CHUNK).enumerate().for_each(fill);
+    }
 }
 
 /// A force law computed [`LANES`] elements at a time (see [`crate::lanes`]).
@@ -240,26 +255,36 @@ pub fn first_non_finite_lanes<const K: usize>(contrib: &[f64], n: usize) -> Opti
 pub fn gather(incidence: &Incidence, contrib: &[Vec3], forces: &mut [Vec3]) -> bool {
     debug_assert_eq!(incidence.nodes(), forces.len());
     let (offsets, slots) = incidence.raw();
-    forces
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .map(|(c, chunk)| {
-            // NOTE: 0 · x is ±0 for every finite x and NaN otherwise, so one running sum of
-            // those products tells whether any force of the chunk is non-finite, without a
-            // branch per node.
-            let mut probe = Vec3::zeros();
-            let rows = offsets[c * CHUNK..=c * CHUNK + chunk.len()].windows(2);
-            for (f, row) in chunk.iter_mut().zip(rows) {
-                let mut sum = Vec3::zeros();
-                for &s in &slots[row[0] as usize..row[1] as usize] {
-                    sum += contrib[s as usize];
-                }
-                *f += sum;
-                probe += *f * 0.0;
+    let gather_chunk = |(c, chunk): (usize, &mut [Vec3])| {
+        // NOTE: 0 · x is ±0 for every finite x and NaN otherwise, so one running sum of
+        // those products tells whether any force of the chunk is non-finite, without a
+        // branch per node.
+        let mut probe = Vec3::zeros();
+        let rows = offsets[c * CHUNK..=c * CHUNK + chunk.len()].windows(2);
+        for (f, row) in chunk.iter_mut().zip(rows) {
+            let mut sum = Vec3::zeros();
+            for &s in &slots[row[0] as usize..row[1] as usize] {
+                sum += contrib[s as usize];
             }
-            probe == Vec3::zeros()
-        })
-        .reduce(|| true, |a, b| a && b)
+            *f += sum;
+            probe += *f * 0.0;
+        }
+        probe == Vec3::zeros()
+    };
+    if worth_parallel(forces.len()) {
+        forces
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(gather_chunk)
+            .reduce(|| true, |a, b| a && b)
+    } else {
+        // Every chunk must be gathered, so no short-circuit here.
+        forces
+            .chunks_mut(CHUNK)
+            .enumerate()
+            .map(gather_chunk)
+            .fold(true, |a, b| a & b)
+    }
 }
 
 /// The first element whose `K` contributions are not all finite.
@@ -282,23 +307,21 @@ where
     partial.iter().sum()
 }
 
-/// `f(c)` for every chunk `c` of `n` items, in chunk order: in parallel when there are several
-/// chunks and threads, otherwise on the calling thread (a parallel region costs more than one
-/// chunk of work, and much more when the caller is not a rayon worker). The results do not
-/// depend on which.
+/// `f(c)` for every chunk `c` of `n` items, in chunk order, in parallel when
+/// [`worth_parallel`]. The results do not depend on which.
 fn per_chunk<T: Send, F: Fn(usize) -> T + Sync + Send>(n: usize, f: F) -> Vec<T> {
     let chunks = n.div_ceil(CHUNK);
-    if chunks <= 1 || rayon::current_num_threads() == 1 {
+    if !worth_parallel(n) {
         (0..chunks).map(f).collect()
     } else {
         (0..chunks).into_par_iter().map(f).collect()
     }
 }
 
-/// `f(c, chunk)` for every [`CHUNK`]-sized chunk `c` of `data`: in parallel when there are
-/// several chunks and threads, otherwise on the calling thread.
+/// `f(c, chunk)` for every [`CHUNK`]-sized chunk `c` of `data`, in parallel when
+/// [`worth_parallel`].
 pub fn for_each_chunk_mut<T: Send, F: Fn(usize, &mut [T]) + Sync>(data: &mut [T], f: F) {
-    if data.len() <= CHUNK || rayon::current_num_threads() == 1 {
+    if !worth_parallel(data.len()) {
         data.chunks_mut(CHUNK)
             .enumerate()
             .for_each(|(c, d)| f(c, d));

@@ -36,14 +36,6 @@ pub enum ElementKind {
 }
 
 impl ElementKind {
-    /// Corners per element.
-    pub const fn corners(self) -> usize {
-        match self {
-            ElementKind::Edge => 2,
-            ElementKind::Triangle => 3,
-            ElementKind::Hinge => 4,
-        }
-    }
     /// The element's name in messages ("edge", "triangle", "hinge").
     pub const fn name(self) -> &'static str {
         match self {
@@ -82,21 +74,11 @@ pub struct LaneChunk<'a> {
     pub overwrite: bool,
 }
 
-impl LaneChunk<'_> {
-    /// Number of lane groups in the chunk, for `K`-corner elements.
-    pub fn groups<const K: usize>(&self) -> usize {
-        self.corners.len() / group_len(K)
-    }
-}
-
 /// Elements per chunk of a pass: the chunk's corner and contribution buffers (≤ 12 KiB
 /// each, for hinges) stay in the level-1 cache while every law of the pass reads and adds to
 /// them, and a color holds enough chunks to keep two threads busy (on 10,242 nodes, 128 gave
 /// two threads ≈ 122 ns per vertex where 256 gave ≈ 148, with one thread unchanged).
 pub const PASS_CHUNK: usize = 128;
-
-/// Elements below which a pass runs on the calling thread (a few tens of µs of work).
-pub const PARALLEL_MIN_ELEMENTS: usize = 4096;
 
 /// One step of an object's force evaluation.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -281,10 +263,9 @@ fn pass<'m, const K: usize>(
         });
     };
     // NOTE: the chunks of a color share no node, so whether they run in parallel or one after
-    // the other does not change a bit. A small pass runs on the calling thread: a parallel
-    // region costs more than a few chunks of work, and much more when the caller is not a
-    // rayon worker (the work is then handed to the pool and back).
-    let parallel = n >= PARALLEL_MIN_ELEMENTS && rayon::current_num_threads() > 1;
+    // the other does not change a bit; a small pass runs on the calling thread
+    // ([`parallel::worth_parallel`]).
+    let parallel = parallel::worth_parallel(n);
     for chunks in ctx.mesh.pass_colors(kind).colors() {
         if !parallel || chunks.len() < 2 {
             chunks.iter().for_each(|&c| run(c));

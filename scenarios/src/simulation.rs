@@ -166,11 +166,11 @@ impl Simulation {
             effects.len() - 1
         });
         let n = effects.len();
-        // Element passes go parallel from `PARALLEL_MIN_ELEMENTS` elements of a kind; the
-        // lattice from a few 10⁴ cells.
+        // Element passes go parallel from `PARALLEL_MIN_ITEMS` elements of a kind (edges are
+        // the most numerous); the lattice from a few 10⁴ cells.
         let worth_a_worker = objects
             .iter()
-            .any(|o| o.mesh.edges().len() >= oif_core::pass::PARALLEL_MIN_ELEMENTS)
+            .any(|o| o.mesh.edges().len() >= oif_core::parallel::PARALLEL_MIN_ITEMS)
             || fluid
                 .as_ref()
                 .is_some_and(|f| f.lattice.grid().iter().product::<usize>() >= 1 << 15);
