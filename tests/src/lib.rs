@@ -1,8 +1,8 @@
 //! Shared helpers for oif's cross-crate integration tests (the tests live in `tests/tests/`).
 
 use oif_core::{
-    BuildContext, ForceContext, Mesh, Modulus, ObjectQuantities, RestShape, Surface, Vec3,
-    registry, shapes,
+    BuildContext, ForceContext, ForceSet, Mesh, Modulus, ModulusError, ObjectQuantities, RestShape,
+    Surface, Vec3, registry, shapes,
 };
 
 // The crates whose moduli the tests look up by name must be linked.
@@ -38,7 +38,30 @@ impl Body {
 
     /// Forces of `m` at `x` with velocities `v`.
     pub fn forces(&self, m: &mut dyn Modulus, x: &[Vec3], v: &[Vec3]) -> Vec<Vec3> {
-        let q = ObjectQuantities::compute(&self.mesh, x, m.needs());
+        self.with_context(x, v, m.needs(), |ctx, f| m.add_forces(ctx, f))
+            .expect("finite forces")
+    }
+
+    /// Forces of a whole [`ForceSet`] at `x` with velocities `v`, as the engine computes them.
+    pub fn set_forces(
+        &self,
+        set: &mut ForceSet,
+        x: &[Vec3],
+        v: &[Vec3],
+    ) -> Result<Vec<Vec3>, ModulusError> {
+        self.with_context(x, v, set.needs(), |ctx, f| set.add_forces(ctx, f))
+    }
+
+    /// Runs `add` on zeroed forces with the context of this body at `x`, `v` and the object
+    /// quantities `needs` asks for.
+    fn with_context(
+        &self,
+        x: &[Vec3],
+        v: &[Vec3],
+        needs: oif_core::Needs,
+        add: impl FnOnce(&ForceContext<'_>, &mut [Vec3]) -> Result<(), ModulusError>,
+    ) -> Result<Vec<Vec3>, ModulusError> {
+        let q = ObjectQuantities::compute(&self.mesh, x, needs);
         let ctx = ForceContext {
             mesh: &self.mesh,
             rest: &self.rest,
@@ -47,8 +70,8 @@ impl Body {
             object: &q,
         };
         let mut f = vec![Vec3::zeros(); x.len()];
-        m.add_forces(&ctx, &mut f).expect("finite forces");
-        f
+        add(&ctx, &mut f)?;
+        Ok(f)
     }
 
     /// Energy of `m` at `x`.

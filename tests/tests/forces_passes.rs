@@ -4,28 +4,12 @@
 //! and the element when one comes out non-finite.
 
 use oif_core::pass::ForceStep;
-use oif_core::{
-    ElementKind, ForceContext, ForceSet, Modulus, ModulusError, ObjectQuantities, Vec3,
-};
+use oif_core::{ElementKind, ForceSet, Modulus, ModulusError, Vec3};
 use oif_tests::{ALL, Body, Rng, perturb};
 
 fn set(body: &Body, laws: &[(&str, &str)]) -> ForceSet {
     let moduli: Vec<Box<dyn Modulus>> = laws.iter().map(|(n, p)| body.modulus(n, p)).collect();
     ForceSet::new(moduli, &body.mesh)
-}
-
-fn run(body: &Body, set: &mut ForceSet, x: &[Vec3], v: &[Vec3]) -> Result<Vec<Vec3>, ModulusError> {
-    let q = ObjectQuantities::compute(&body.mesh, x, set.needs());
-    let ctx = ForceContext {
-        mesh: &body.mesh,
-        rest: &body.rest,
-        positions: x,
-        velocities: v,
-        object: &q,
-    };
-    let mut f = vec![Vec3::zeros(); x.len()];
-    set.add_forces(&ctx, &mut f)?;
-    Ok(f)
 }
 
 fn configuration(level: u32, seed: u64) -> (Body, Vec<Vec3>, Vec<Vec3>) {
@@ -64,7 +48,7 @@ fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
 #[test]
 fn shared_passes_equal_the_laws_one_by_one() {
     let (body, x, v) = configuration(3, 7);
-    let together = run(&body, &mut set(&body, &ALL), &x, &v).unwrap();
+    let together = body.set_forces(&mut set(&body, &ALL), &x, &v).unwrap();
     let mut alone = vec![Vec3::zeros(); x.len()];
     let mut scale = 0.0;
     for (name, params) in ALL {
@@ -97,7 +81,7 @@ fn shared_passes_are_bit_identical_with_one_and_two_threads() {
             .build()
             .unwrap();
         let mut s = set(&body, &ALL);
-        let f = pool.install(|| run(&body, &mut s, &x, &v).unwrap());
+        let f = pool.install(|| body.set_forces(&mut s, &x, &v).unwrap());
         f.iter()
             .map(|f| [f.x.to_bits(), f.y.to_bits(), f.z.to_bits()])
             .collect::<Vec<_>>()
@@ -119,7 +103,7 @@ fn a_degenerate_element_in_a_shared_pass_names_its_law_and_element() {
         ("volume_uniform", "(kv: 1.0)"),
         ("local_area_uniform", "(kal: 1.0)"),
     ];
-    match run(&body, &mut set(&body, &laws), &x, &v) {
+    match body.set_forces(&mut set(&body, &laws), &x, &v) {
         Err(ModulusError::Degenerate {
             modulus,
             element,
