@@ -13,6 +13,7 @@
 
 pub mod error;
 pub mod fluid;
+pub mod frame;
 pub mod geometry;
 pub mod lanes;
 pub mod mesh;

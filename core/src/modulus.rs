@@ -7,6 +7,7 @@
 
 use crate::Vec3;
 use crate::error::ModulusError;
+use crate::frame::FrameNeeds;
 use crate::geometry;
 use crate::mesh::Mesh;
 use crate::parallel;
@@ -199,6 +200,14 @@ pub trait Modulus: Send + Sync + Debug {
     /// [`Modulus::element_pass`] is `Some`, concurrently for different chunks, from inside
     /// the engine's parallel loop: it must run serially (no rayon inside).
     fn add_lane_chunk(&self, _ctx: &ForceContext<'_>, _chunk: &LaneChunk<'_>, _acc: &mut [f64]) {}
+
+    /// For a law of the triangle pass ([`ElementKind::Triangle`]): the per-triangle
+    /// quantities it reads from [`LaneChunk::frames`] ([`crate::frame`]), computed once per
+    /// chunk for all the laws of the pass. Reading a quantity not declared here gives
+    /// unspecified values.
+    fn triangle_frame(&self) -> FrameNeeds {
+        FrameNeeds::NONE
+    }
 }
 
 /// Checks that the parameter `parameter` of modulus `modulus` is finite and non-negative, the

@@ -136,6 +136,8 @@ macro_rules! dispatch {
     };
 }
 
+pub(crate) use dispatch;
+
 dispatch!(gather_corners_chunk / gather_corners_body<const K: usize>(
     table: &[[[u32; LANES]; K]],
     x: &[Vec3],
@@ -487,6 +489,7 @@ mod tests {
                 first_group: 7 * c,
                 corners: xs,
                 overwrite: false,
+                frames: &[],
             };
             add_lane_chunk(&chunk, acc, &kernel);
             add_lane_chunk(&chunk, acc, &kernel);

@@ -18,6 +18,7 @@
 //! threads. The bits differ from running the same laws one by one (another summation order).
 
 use crate::error::ModulusError;
+use crate::frame::{self, FrameNeeds};
 use crate::lanes::{LANES, buffer_len, group_len};
 use crate::mesh::Mesh;
 use crate::modulus::{ForceContext, Modulus, Needs};
@@ -72,6 +73,10 @@ pub struct LaneChunk<'a> {
     /// Whether the contribution buffer holds nothing yet (the first law of the pass): then
     /// [`parallel::add_lane_chunk`] writes instead of adding, which spares zeroing it.
     pub overwrite: bool,
+    /// In a triangle pass whose laws declared [`Modulus::triangle_frame`], the frames of the
+    /// chunk's lane groups ([`crate::frame`]; group `g` of the mesh at `g − first_group`),
+    /// holding the union of the declarations; empty otherwise.
+    pub frames: &'a [f64],
 }
 
 /// Elements per chunk of a pass: the chunk's corner and contribution buffers (≤ 12 KiB
@@ -232,6 +237,12 @@ fn pass<'m, const K: usize>(
         return Ok(());
     }
     assert_eq!(forces.len(), ctx.mesh.nodes());
+    let frame_needs = match kind {
+        ElementKind::Triangle => laws
+            .clone()
+            .fold(FrameNeeds::NONE, |f, law| f.union(law.triangle_frame())),
+        _ => FrameNeeds::NONE,
+    };
     let per_chunk = PASS_CHUNK / LANES;
     let out = SharedForces {
         ptr: forces.as_mut_ptr(),
@@ -241,19 +252,30 @@ fn pass<'m, const K: usize>(
         let first_group = c as usize * per_chunk;
         let groups = &table[first_group..(first_group + per_chunk).min(table.len())];
         let len = groups.len() * group_len(K);
-        SCRATCH.with_borrow_mut(|(xs, acc)| {
-            // NOTE: one pair of buffers per worker thread, reused chunk after chunk, so the
-            // corner positions and contributions stay in the level-1 cache.
+        SCRATCH.with_borrow_mut(|(xs, acc, frames)| {
+            // NOTE: one set of buffers per worker thread, reused chunk after chunk, so the
+            // corner positions, frames and contributions stay in the level-1 cache.
             if xs.len() < len {
                 xs.resize(len, 0.0);
                 acc.resize(len, 0.0);
             }
             let (xs, acc) = (&mut xs[..len], &mut acc[..len]);
             parallel::gather_corners::<K>(table, ctx.positions, first_group, xs);
+            let frames = if frame_needs.any() {
+                let flen = frame::frames_len(len);
+                if frames.len() < flen {
+                    frames.resize(flen, 0.0);
+                }
+                frame::fill_frames(xs, frame_needs, &mut frames[..flen]);
+                &frames[..flen]
+            } else {
+                &[][..]
+            };
             let mut chunk = LaneChunk {
                 first_group,
                 corners: xs,
                 overwrite: true,
+                frames,
             };
             for law in laws.clone() {
                 law.add_lane_chunk(ctx, &chunk, acc);
@@ -278,7 +300,12 @@ fn pass<'m, const K: usize>(
     }
     let mut corners = vec![0.0; buffer_len::<K>(n)];
     parallel::gather_corners::<K>(table, ctx.positions, 0, &mut corners);
-    Err(diagnose::<K>(kind, laws, ctx, &corners, n))
+    let mut frames = Vec::new();
+    if frame_needs.any() {
+        frames = vec![0.0; frame::frames_len(corners.len())];
+        frame::fill_frames(&corners, frame_needs, &mut frames);
+    }
+    Err(diagnose::<K>(kind, laws, ctx, &corners, &frames, n))
 }
 /// Names the first law of a failed pass whose own contributions are not finite, and its
 /// first such element (the error path: recomputes law by law).
@@ -287,6 +314,7 @@ fn diagnose<'m, const K: usize>(
     laws: impl Iterator<Item = &'m dyn Modulus> + Clone,
     ctx: &ForceContext<'_>,
     corners: &[f64],
+    frames: &[f64],
     n: usize,
 ) -> ModulusError {
     let mut sum = vec![0.0; corners.len()];
@@ -300,6 +328,7 @@ fn diagnose<'m, const K: usize>(
             first_group: 0,
             corners,
             overwrite: true,
+            frames,
         };
         law.add_lane_chunk(ctx, &chunk, &mut own);
         for (s, o) in sum.iter_mut().zip(&own) {
@@ -321,9 +350,10 @@ fn diagnose<'m, const K: usize>(
 }
 
 thread_local! {
-    /// The corner positions and the contributions of the chunk a worker thread is on.
-    static SCRATCH: std::cell::RefCell<(Vec<f64>, Vec<f64>)> =
-        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+    /// The corner positions, the contributions and the triangle frames of the chunk a
+    /// worker thread is on.
+    static SCRATCH: std::cell::RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new(), Vec::new())) };
 }
 
 /// The chunks of [`PASS_CHUNK`] elements of one kind, grouped in colors so that no two chunks

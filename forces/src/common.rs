@@ -57,6 +57,21 @@ pub(crate) fn assert_lanes_match<const K: usize, L: LaneKernel<K>>(
     }
 }
 
+/// The triangle frames ([`oif_core::frame`]) of every lane group of `table`, for a lane
+/// kernel run over the whole table (its `first` group 0).
+#[cfg(test)]
+pub(crate) fn test_frames(
+    table: &[[[u32; LANES]; 3]],
+    x: &[Vec3],
+    needs: oif_core::frame::FrameNeeds,
+) -> Vec<f64> {
+    let mut corners = vec![0.0; table.len() * lanes::group_len(3)];
+    parallel::gather_corners::<3>(table, x, 0, &mut corners);
+    let mut frames = vec![0.0; oif_core::frame::frames_len(corners.len())];
+    oif_core::frame::fill_frames(&corners, needs, &mut frames);
+    frames
+}
+
 /// u − ln(1 + u), accurate also for small |u| (where the difference cancels).
 pub(crate) fn x_minus_ln1p(u: f64) -> f64 {
     if u.abs() < 0.05 {

@@ -40,9 +40,10 @@
 //! ```
 
 use crate::common::{corners, non_negative};
+use oif_core::frame::{FrameNeeds, FrameX4};
 #[cfg(test)]
 use oif_core::lanes;
-use oif_core::lanes::{F4, V4};
+use oif_core::lanes::V4;
 use oif_core::parallel::LaneKernel;
 use oif_core::pass::{self, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
@@ -50,7 +51,7 @@ use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, parallel,
 };
 #[cfg(test)]
-use oif_core::{Tri, geometry};
+use oif_core::{Tri, frame::TriangleFrame};
 use serde::Deserialize;
 
 /// Parameters of `global_area_uniform`.
@@ -119,72 +120,92 @@ pub struct GlobalAreaModulus {
     kag: f64,
 }
 
-/// ⅓, so that a centroid costs a multiplication rather than a division.
-const THIRD: f64 = 1.0 / 3.0;
-
-/// One step's inputs of a global area law; `strain` = k_ag ΔS_g / S_g0.
+/// One step's inputs of a global area law, `strain` = k_ag ΔS_g / S_g0, and the chunk's
+/// triangle frames ([`oif_core::frame`]; group `g` at `g − first`).
 #[derive(Clone, Copy)]
-struct Kernel {
+struct Kernel<'a> {
     strain: f64,
+    frames: &'a [f64],
+    first: usize,
 }
 
+/// The frame quantities of `global_area_uniform`.
+const UNIFORM_FRAME: FrameNeeds = FrameNeeds {
+    lengths: true,
+    ..FrameNeeds::NORMAL
+};
+
+/// The frame quantities of `global_area_proportional`.
+const PROPORTIONAL_FRAME: FrameNeeds = FrameNeeds {
+    area: true,
+    spread: true,
+    ..FrameNeeds::NORMAL
+};
+
 /// F_X = k_ag ΔS_g / S_g0 · w_X.
-struct Uniform(Kernel);
+struct Uniform<'a>(Kernel<'a>);
 
 /// F_X = k_ag S ΔS_g / S_g0 · m_X / (t_A² + t_B² + t_C²).
-struct Proportional(Kernel);
+struct Proportional<'a>(Kernel<'a>);
 
-impl Uniform {
+/// The frame of triangle `tri`, for the scalar references.
+#[cfg(test)]
+fn frame_of(x: &[Vec3], tri: &Tri) -> TriangleFrame {
+    let [a, b, c] = corners(tri, x);
+    TriangleFrame::new(&a, &b, &c)
+}
+
+impl Uniform<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
     #[cfg(test)]
     fn scalar(&self, x: &[Vec3], tri: &Tri) -> [Vec3; 3] {
-        let Kernel { strain } = self.0;
-        let [a, b, c] = corners(tri, x);
-        let t = (a + b + c) * THIRD;
-        let (ma, mb, mc) = (t - a, t - b, t - c);
-        let (la, lb, lc) = (ma.norm(), mb.norm(), mc.norm());
+        let strain = self.0.strain;
+        let f = frame_of(x, tri);
+        let ([ma, mb, mc], [la, lb, lc]) = (f.m, f.t);
         let q = strain / (la * lb * lc);
         [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
     }
 }
 
-impl LaneKernel<3> for Uniform {
+impl LaneKernel<3> for Uniform<'_> {
     #[inline(always)]
-    fn compute(&self, _g: usize, x: &[V4; 3]) -> [V4; 3] {
-        let Kernel { strain } = self.0;
-        let [a, b, c] = *x;
-        let t = (a + b + c) * F4::splat(THIRD);
-        let (ma, mb, mc) = (t - a, t - b, t - c);
-        let (la, lb, lc) = (ma.norm(), mb.norm(), mc.norm());
+    fn compute(&self, g: usize, _x: &[V4; 3]) -> [V4; 3] {
+        let Kernel {
+            strain,
+            frames,
+            first,
+        } = self.0;
+        let f = FrameX4::load(frames, g - first);
+        let ([ma, mb, mc], [la, lb, lc]) = (f.m, f.t);
         // NOTE: one division for the three reciprocals t_A⁻¹, t_B⁻¹, t_C⁻¹.
         let q = strain / (la * lb * lc);
         [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
     }
 }
 
-impl Proportional {
+impl Proportional<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
     #[cfg(test)]
     fn scalar(&self, x: &[Vec3], tri: &Tri) -> [Vec3; 3] {
-        let Kernel { strain } = self.0;
-        let [a, b, c] = corners(tri, x);
-        let s = geometry::area(&a, &b, &c);
-        let t = (a + b + c) * THIRD;
-        let (ma, mb, mc) = (t - a, t - b, t - c);
-        let k = strain * s / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
+        let strain = self.0.strain;
+        let f = frame_of(x, tri);
+        let [ma, mb, mc] = f.m;
+        let k = f.s * strain * f.inv_spread;
         [ma * k, mb * k, mc * k]
     }
 }
 
-impl LaneKernel<3> for Proportional {
+impl LaneKernel<3> for Proportional<'_> {
     #[inline(always)]
-    fn compute(&self, _g: usize, x: &[V4; 3]) -> [V4; 3] {
-        let Kernel { strain } = self.0;
-        let [a, b, c] = *x;
-        let s = (b - a).cross(&(c - a)).norm() * 0.5;
-        let t = (a + b + c) * F4::splat(THIRD);
-        let (ma, mb, mc) = (t - a, t - b, t - c);
-        let k = s * strain / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
+    fn compute(&self, g: usize, _x: &[V4; 3]) -> [V4; 3] {
+        let Kernel {
+            strain,
+            frames,
+            first,
+        } = self.0;
+        let f = FrameX4::load(frames, g - first);
+        let [ma, mb, mc] = f.m;
+        let k = f.s * strain * f.inv_spread;
         [ma * k, mb * k, mc * k]
     }
 }
@@ -233,9 +254,18 @@ impl Modulus for GlobalAreaModulus {
         Some(ElementKind::Triangle)
     }
 
+    fn triangle_frame(&self) -> FrameNeeds {
+        match self.allocation {
+            Allocation::Uniform => UNIFORM_FRAME,
+            Allocation::Proportional => PROPORTIONAL_FRAME,
+        }
+    }
+
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
             strain: self.kag * (ctx.object.area() - ctx.rest.area) / ctx.rest.area,
+            frames: chunk.frames,
+            first: chunk.first_group,
         };
         match self.allocation {
             Allocation::Uniform => {
@@ -283,7 +313,7 @@ impl Modulus for GlobalAreaModulus {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::common::{assert_lanes_match, test_body};
+    use crate::common::{assert_lanes_match, test_body, test_frames};
 
     #[test]
     fn lane_kernels_give_the_scalar_bits() {
@@ -291,10 +321,19 @@ mod tests {
         let n = mesh.triangles().len() - 1; // a partial last lane group
         let tris = &mesh.triangles()[..n];
         let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
-        let kernel = Kernel { strain: 0.37 };
+        let frames = test_frames(&corners, &x, UNIFORM_FRAME);
+        let kernel = Kernel {
+            strain: 0.37,
+            frames: &frames,
+            first: 0,
+        };
         let uniform = Uniform(kernel);
         assert_lanes_match(n, &corners, &x, &uniform, |i| uniform.scalar(&x, &tris[i]));
-        let proportional = Proportional(kernel);
+        let frames = test_frames(&corners, &x, PROPORTIONAL_FRAME);
+        let proportional = Proportional(Kernel {
+            frames: &frames,
+            ..kernel
+        });
         assert_lanes_match(n, &corners, &x, &proportional, |i| {
             proportional.scalar(&x, &tris[i])
         });

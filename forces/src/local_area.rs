@@ -45,15 +45,16 @@
 //! ```
 
 use crate::common::{corners, non_negative, phi};
-#[cfg(test)]
-use oif_core::Tri;
-use oif_core::lanes::{self, F4, V4};
+use oif_core::frame::{FrameNeeds, FrameX4};
+use oif_core::lanes::{self, V4};
 use oif_core::parallel::LaneKernel;
 use oif_core::pass::{self, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, geometry, parallel,
 };
+#[cfg(test)]
+use oif_core::{Tri, frame::TriangleFrame};
 use serde::Deserialize;
 
 /// Parameters of `local_area_uniform`.
@@ -91,9 +92,6 @@ inventory::submit! {
     }
 }
 
-/// ⅓, so that a centroid costs a multiplication rather than a division.
-const THIRD: f64 = 1.0 / 3.0;
-
 /// Which allocation a local area law uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Allocation {
@@ -126,12 +124,29 @@ pub struct LocalAreaModulus {
     kal: f64,
 }
 
-/// One step's inputs of a local area law.
+/// One step's inputs of a local area law, and the chunk's triangle frames
+/// ([`oif_core::frame`]; group `g` at `g − first`).
 #[derive(Clone, Copy)]
 struct Kernel<'a> {
     s0: &'a [f64],
     kal: f64,
+    frames: &'a [f64],
+    first: usize,
 }
+
+/// The frame quantities of `local_area_uniform`.
+const UNIFORM_FRAME: FrameNeeds = FrameNeeds {
+    area: true,
+    lengths: true,
+    ..FrameNeeds::NORMAL
+};
+
+/// The frame quantities of `local_area_proportional`.
+const PROPORTIONAL_FRAME: FrameNeeds = FrameNeeds {
+    area: true,
+    spread: true,
+    ..FrameNeeds::NORMAL
+};
 
 /// F_X = k_al (S − S₀)/√S · w_X.
 struct Uniform<'a>(Kernel<'a>);
@@ -139,16 +154,20 @@ struct Uniform<'a>(Kernel<'a>);
 /// F_X = k_al (S − S₀) · m_X / (t_A² + t_B² + t_C²).
 struct Proportional<'a>(Kernel<'a>);
 
+/// The frame of triangle `tri`, for the scalar references.
+#[cfg(test)]
+fn frame_of(x: &[Vec3], tri: &Tri) -> TriangleFrame {
+    let [a, b, c] = corners(tri, x);
+    TriangleFrame::new(&a, &b, &c)
+}
+
 impl Uniform<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
     #[cfg(test)]
     fn scalar(&self, x: &[Vec3], tri: &Tri, i: usize) -> [Vec3; 3] {
-        let Kernel { s0, kal } = self.0;
-        let [a, b, c] = corners(tri, x);
-        let s = geometry::area(&a, &b, &c);
-        let t = (a + b + c) * THIRD;
-        let (ma, mb, mc) = (t - a, t - b, t - c);
-        let (la, lb, lc) = (ma.norm(), mb.norm(), mc.norm());
+        let Kernel { s0, kal, .. } = self.0;
+        let f = frame_of(x, tri);
+        let (s, [ma, mb, mc], [la, lb, lc]) = (f.s, f.m, f.t);
         let q = (s - s0[i]) * kal / (s.sqrt() * la * lb * lc);
         [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
     }
@@ -156,13 +175,15 @@ impl Uniform<'_> {
 
 impl LaneKernel<3> for Uniform<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
-        let Kernel { s0, kal } = self.0;
-        let [a, b, c] = *x;
-        let s = (b - a).cross(&(c - a)).norm() * 0.5;
-        let t = (a + b + c) * F4::splat(THIRD);
-        let (ma, mb, mc) = (t - a, t - b, t - c);
-        let (la, lb, lc) = (ma.norm(), mb.norm(), mc.norm());
+    fn compute(&self, g: usize, _x: &[V4; 3]) -> [V4; 3] {
+        let Kernel {
+            s0,
+            kal,
+            frames,
+            first,
+        } = self.0;
+        let f = FrameX4::load(frames, g - first);
+        let (s, [ma, mb, mc], [la, lb, lc]) = (f.s, f.m, f.t);
         // NOTE: one division for the four reciprocals √S⁻¹, t_A⁻¹, t_B⁻¹, t_C⁻¹.
         let q = (s - lanes::load(s0, g)) * kal / (s.sqrt() * la * lb * lc);
         [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
@@ -173,26 +194,26 @@ impl Proportional<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
     #[cfg(test)]
     fn scalar(&self, x: &[Vec3], tri: &Tri, i: usize) -> [Vec3; 3] {
-        let Kernel { s0, kal } = self.0;
-        let [a, b, c] = corners(tri, x);
-        let s = geometry::area(&a, &b, &c);
-        let t = (a + b + c) * THIRD;
-        let (ma, mb, mc) = (t - a, t - b, t - c);
-        let k = kal * (s - s0[i]) / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
+        let Kernel { s0, kal, .. } = self.0;
+        let f = frame_of(x, tri);
+        let [ma, mb, mc] = f.m;
+        let k = (f.s - s0[i]) * kal * f.inv_spread;
         [ma * k, mb * k, mc * k]
     }
 }
 
 impl LaneKernel<3> for Proportional<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
-        let Kernel { s0, kal } = self.0;
-        let [a, b, c] = *x;
-        let s = (b - a).cross(&(c - a)).norm() * 0.5;
-        let t = (a + b + c) * F4::splat(THIRD);
-        let (ma, mb, mc) = (t - a, t - b, t - c);
-        let k = (s - lanes::load(s0, g)) * kal
-            / (ma.norm_squared() + mb.norm_squared() + mc.norm_squared());
+    fn compute(&self, g: usize, _x: &[V4; 3]) -> [V4; 3] {
+        let Kernel {
+            s0,
+            kal,
+            frames,
+            first,
+        } = self.0;
+        let f = FrameX4::load(frames, g - first);
+        let [ma, mb, mc] = f.m;
+        let k = (f.s - lanes::load(s0, g)) * kal * f.inv_spread;
         [ma * k, mb * k, mc * k]
     }
 }
@@ -234,10 +255,19 @@ impl Modulus for LocalAreaModulus {
         Some(ElementKind::Triangle)
     }
 
+    fn triangle_frame(&self) -> FrameNeeds {
+        match self.allocation {
+            Allocation::Uniform => UNIFORM_FRAME,
+            Allocation::Proportional => PROPORTIONAL_FRAME,
+        }
+    }
+
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
             s0: &ctx.rest.triangle_areas,
             kal: self.kal,
+            frames: chunk.frames,
+            first: chunk.first_group,
         };
         // NOTE: the allocation is matched once per chunk, outside the element loop.
         match self.allocation {
@@ -281,7 +311,7 @@ impl Modulus for LocalAreaModulus {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::common::{assert_lanes_match, test_body};
+    use crate::common::{assert_lanes_match, test_body, test_frames};
 
     #[test]
     fn lane_kernels_give_the_scalar_bits() {
@@ -289,15 +319,22 @@ mod tests {
         let n = mesh.triangles().len() - 2; // a partial last lane group
         let tris = &mesh.triangles()[..n];
         let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
+        let frames = test_frames(&corners, &x, UNIFORM_FRAME);
         let kernel = Kernel {
             s0: &rest.triangle_areas,
             kal: 1.3,
+            frames: &frames,
+            first: 0,
         };
         let uniform = Uniform(kernel);
         assert_lanes_match(n, &corners, &x, &uniform, |i| {
             uniform.scalar(&x, &tris[i], i)
         });
-        let proportional = Proportional(kernel);
+        let frames = test_frames(&corners, &x, PROPORTIONAL_FRAME);
+        let proportional = Proportional(Kernel {
+            frames: &frames,
+            ..kernel
+        });
         assert_lanes_match(n, &corners, &x, &proportional, |i| {
             proportional.scalar(&x, &tris[i], i)
         });

@@ -30,6 +30,7 @@
 //! ```
 
 use crate::common::{non_negative, x_minus_ln1p};
+use oif_core::frame::FrameX4;
 #[cfg(test)]
 use oif_core::lanes;
 use oif_core::lanes::{F4, V4};
@@ -146,6 +147,22 @@ impl LaneKernel<3> for Kernel {
     }
 }
 
+/// [`Kernel`] reading the double-area vector from the triangle frames that the other laws
+/// of its pass asked for ([`oif_core::frame`]; group `g` at `g − first`): the same bits.
+struct FromFrames<'a> {
+    k: f64,
+    frames: &'a [f64],
+    first: usize,
+}
+
+impl LaneKernel<3> for FromFrames<'_> {
+    #[inline(always)]
+    fn compute(&self, g: usize, _x: &[V4; 3]) -> [V4; 3] {
+        let f = FrameX4::load(self.frames, g - self.first).n * F4::splat(self.k);
+        [f, f, f]
+    }
+}
+
 impl Modulus for VolumeUniformModulus {
     fn name(&self) -> &'static str {
         UNIFORM
@@ -167,11 +184,20 @@ impl Modulus for VolumeUniformModulus {
         Some(ElementKind::Triangle)
     }
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
-        let kernel = Kernel {
-            // S n̂ / 3 = (double-area vector) / 6
-            k: -self.kv * (ctx.object.volume() - self.v0) / self.v0 / 6.0,
-        };
-        parallel::add_lane_chunk(chunk, acc, &kernel);
+        // S n̂ / 3 = (double-area vector) / 6
+        let k = -self.kv * (ctx.object.volume() - self.v0) / self.v0 / 6.0;
+        // NOTE: this law asks for no frame; when another law of the pass did, the frame's
+        // double-area vector spares computing it again.
+        if chunk.frames.is_empty() {
+            parallel::add_lane_chunk(chunk, acc, &Kernel { k });
+        } else {
+            let kernel = FromFrames {
+                k,
+                frames: chunk.frames,
+                first: chunk.first_group,
+            };
+            parallel::add_lane_chunk(chunk, acc, &kernel);
+        }
     }
     fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
         let dv = ctx.object.volume() - self.v0;
@@ -248,5 +274,14 @@ mod tests {
         let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
         let kernel = Kernel { k: -0.21 };
         assert_lanes_match(n, &corners, &x, &kernel, |i| kernel.scalar(&x, &tris[i]));
+        let frames = crate::common::test_frames(&corners, &x, oif_core::frame::FrameNeeds::NORMAL);
+        let from_frames = FromFrames {
+            k: -0.21,
+            frames: &frames,
+            first: 0,
+        };
+        assert_lanes_match(n, &corners, &x, &from_frames, |i| {
+            kernel.scalar(&x, &tris[i])
+        });
     }
 }
