@@ -154,15 +154,20 @@ dispatch!(add_chunk / add_chunk_body<const K: usize; L: LaneKernel<K>>(
     corners: &[f64],
     acc: &mut [f64],
     overwrite: bool,
+    stride: usize,
     kernel: &L
 ) {
+    // NOTE: `stride` is the group length of the buffers, which may hold more corners than the
+    // kernel's `K` (an edge law in a pass over hinges, whose first two corners are the edge):
+    // the kernel reads and adds to the first `K`, and overwriting clears the others.
     let groups = acc
-        .chunks_exact_mut(group_len(K))
-        .zip(corners.chunks_exact(group_len(K)))
+        .chunks_exact_mut(stride)
+        .zip(corners.chunks_exact(stride))
         .enumerate();
     if overwrite {
         for (g, (group, x)) in groups {
             store_group(group, &kernel.compute(first + g, &load_group::<K>(x)));
+            group[group_len(K)..].fill(0.0);
         }
     } else {
         for (g, (group, x)) in groups {
@@ -269,11 +274,17 @@ pub fn add_lane_chunk<const K: usize, L: LaneKernel<K>>(
     kernel: &L,
 ) {
     debug_assert_eq!(chunk.corners.len(), acc.len());
+    assert!(
+        chunk.group_corners >= K,
+        "a {K}-corner kernel in a pass of {}-corner elements",
+        chunk.group_corners
+    );
     add_chunk::<K, L>(
         chunk.first_group,
         chunk.corners,
         acc,
         chunk.overwrite,
+        group_len(chunk.group_corners),
         kernel,
     );
 }
@@ -490,11 +501,12 @@ mod tests {
                 corners: xs,
                 overwrite: false,
                 frames: &[],
+                group_corners: 4,
             };
             add_lane_chunk(&chunk, acc, &kernel);
             add_lane_chunk(&chunk, acc, &kernel);
-            add_chunk_body(7 * c, xs, acc_p, true, &kernel);
-            add_chunk_body(7 * c, xs, acc_p, false, &kernel);
+            add_chunk_body(7 * c, xs, acc_p, true, group_len(4), &kernel);
+            add_chunk_body(7 * c, xs, acc_p, false, group_len(4), &kernel);
         }
         // The shuffle gather (AVX2) moves the same bits as the portable one.
         let mut corners_portable = vec![0.0; buffer_len::<4>(n)];

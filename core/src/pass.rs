@@ -73,6 +73,11 @@ pub struct LaneChunk<'a> {
     /// Whether the contribution buffer holds nothing yet (the first law of the pass): then
     /// [`parallel::add_lane_chunk`] writes instead of adding, which spares zeroing it.
     pub overwrite: bool,
+    /// Corners per element of the pass, `K` of the lane layout of `corners` and of the
+    /// contribution buffer: at least the law's own (an edge law runs in the hinge pass of a
+    /// closed mesh, whose hinge `i` has edge `i` as corners `a, b`; the law then reads and adds
+    /// to the first two corners only).
+    pub group_corners: usize,
     /// In a triangle pass whose laws declared [`Modulus::triangle_frame`], the frames of the
     /// chunk's lane groups ([`crate::frame`]; group `g` of the mesh at `g − first_group`),
     /// holding the union of the declarations; empty otherwise.
@@ -112,12 +117,22 @@ pub struct ForceSet {
 impl ForceSet {
     /// Groups `moduli` of an object with topology `mesh`: one [`ForceStep::Pass`] per
     /// element kind, at the place of the first modulus of that kind, and every other
-    /// modulus alone in its place.
+    /// modulus alone in its place. On a mesh whose every edge is a hinge (a closed mesh:
+    /// hinge `i` has edge `i` as its corners `a, b`), the edge laws join the hinge pass when
+    /// there is one, which spares a corner gather and a scatter per edge.
     pub fn new(moduli: Vec<Box<dyn Modulus>>, mesh: &Mesh) -> ForceSet {
+        let has = |kind| moduli.iter().any(|m| m.element_pass() == Some(kind));
+        let edges_in_hinges = mesh.hinges().len() == mesh.edges().len()
+            && has(ElementKind::Edge)
+            && has(ElementKind::Hinge);
         let mut steps: Vec<ForceStep> = Vec::new();
         for (i, m) in moduli.iter().enumerate() {
             match m.element_pass() {
                 Some(kind) => {
+                    let kind = match kind {
+                        ElementKind::Edge if edges_in_hinges => ElementKind::Hinge,
+                        kind => kind,
+                    };
                     let existing = steps.iter_mut().find_map(|s| match s {
                         ForceStep::Pass { kind: k, moduli } if *k == kind => Some(moduli),
                         _ => None,
@@ -157,13 +172,23 @@ impl ForceSet {
         &self.steps
     }
 
-    /// A name for step `i`: `triangles[local_area_uniform+volume_uniform]` for a pass, the
-    /// modulus name for a modulus alone.
+    /// A name for step `i`: `triangles[local_area_uniform+volume_uniform]` for a pass
+    /// (`edges+hinges[..]` when edge laws share the hinge pass), the modulus name for a
+    /// modulus alone.
     pub fn step_name(&self, i: usize) -> String {
         match &self.steps[i] {
-            ForceStep::Pass { kind, moduli } => {
+            ForceStep::Pass { moduli, .. } => {
                 let names: Vec<&str> = moduli.iter().map(|&m| self.moduli[m].name()).collect();
-                format!("{}[{}]", kind.plural(), names.join("+"))
+                let mut kinds: Vec<&str> = Vec::new();
+                for k in [ElementKind::Edge, ElementKind::Triangle, ElementKind::Hinge] {
+                    if moduli
+                        .iter()
+                        .any(|&m| self.moduli[m].element_pass() == Some(k))
+                    {
+                        kinds.push(k.plural());
+                    }
+                }
+                format!("{}[{}]", kinds.join("+"), names.join("+"))
             }
             ForceStep::Alone(m) => self.moduli[*m].name().to_string(),
         }
@@ -276,6 +301,7 @@ fn pass<'m, const K: usize>(
                 corners: xs,
                 overwrite: true,
                 frames,
+                group_corners: K,
             };
             for law in laws.clone() {
                 law.add_lane_chunk(ctx, &chunk, acc);
@@ -329,15 +355,17 @@ fn diagnose<'m, const K: usize>(
             corners,
             overwrite: true,
             frames,
+            group_corners: K,
         };
         law.add_lane_chunk(ctx, &chunk, &mut own);
         for (s, o) in sum.iter_mut().zip(&own) {
             *s += o;
         }
         if let Some(index) = parallel::first_non_finite_lanes::<K>(&own, n) {
+            // NOTE: an edge law in a hinge pass: hinge `index` is edge `index`.
             return ModulusError::Degenerate {
                 modulus: law.name(),
-                element: kind.name(),
+                element: law.element_pass().unwrap_or(kind).name(),
                 index,
             };
         }

@@ -28,8 +28,8 @@ fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
     assert_eq!(
         names,
         [
-            "edges[stretching+membrane_viscosity]",
-            "hinges[bending]",
+            // A closed mesh: every edge is a hinge, so the edge laws share the hinge pass.
+            "edges+hinges[stretching+bending+membrane_viscosity]",
             "triangles[local_area_uniform+local_area_proportional+global_area_uniform+global_area_proportional+volume_uniform]",
             "volume_proportional",
         ]
@@ -37,12 +37,81 @@ fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
     assert_eq!(
         s.steps()[0],
         ForceStep::Pass {
-            kind: ElementKind::Edge,
-            moduli: vec![0, 8]
+            kind: ElementKind::Hinge,
+            moduli: vec![0, 1, 8]
         }
     );
-    assert_eq!(s.steps()[3], ForceStep::Alone(7));
+    assert_eq!(s.steps()[2], ForceStep::Alone(7));
     assert!(s.needs().area && s.needs().volume && s.needs().centroid && s.needs().velocities);
+    // Without a hinge law, the edge laws keep their own pass.
+    let s = set(
+        &body,
+        &[
+            ("membrane_viscosity", "(kvisc: 1.0)"),
+            ("stretching", "(ks: 1.0)"),
+        ],
+    );
+    assert_eq!(s.step_name(0), "edges[membrane_viscosity+stretching]");
+}
+
+/// On an open patch some edges (the boundary) are no hinge: edge and hinge laws keep separate
+/// passes, and their forces still equal the laws run one by one.
+#[test]
+fn on_an_open_mesh_edge_laws_keep_their_own_pass() {
+    let (p, mut t) = oif_core::shapes::icosphere(2);
+    t.truncate(t.len() - 1);
+    let used: std::collections::BTreeSet<usize> = t.iter().flatten().copied().collect();
+    assert_eq!(used.len(), p.len(), "the patch keeps every node");
+    let body = Body::new(&p, &t, oif_core::Surface::Open);
+    assert!(body.mesh.hinges().len() < body.mesh.edges().len());
+    let laws = [("stretching", "(ks: 1.0)"), ("bending", "(kb: 1.0)")];
+    let mut s = set(&body, &laws);
+    let names: Vec<String> = (0..s.steps().len()).map(|i| s.step_name(i)).collect();
+    assert_eq!(names, ["edges[stretching]", "hinges[bending]"]);
+    let mut rng = Rng(3);
+    let x = perturb(&body.x0(), 0.02, &mut rng);
+    let v = vec![Vec3::zeros(); x.len()];
+    let together = body.set_forces(&mut s, &x, &v).unwrap();
+    let mut alone = vec![Vec3::zeros(); x.len()];
+    let mut scale = 0.0;
+    for (name, params) in laws {
+        let f = body.forces(body.modulus(name, params).as_mut(), &x, &v);
+        for (a, f) in alone.iter_mut().zip(&f) {
+            *a += f;
+            scale += f.norm();
+        }
+    }
+    let worst = together
+        .iter()
+        .zip(&alone)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-14 * scale, "worst {worst:e}, scale {scale:e}");
+}
+
+/// An edge law in the hinge pass is still named with its own element when it fails: a
+/// zero-length edge, edge `index` of the mesh.
+#[test]
+fn a_degenerate_edge_in_the_hinge_pass_names_the_edge() {
+    let body = Body::icosphere(1);
+    let mut x = body.x0();
+    let e = body.mesh.edges()[11];
+    x[e.b] = x[e.a];
+    let v = vec![Vec3::zeros(); x.len()];
+    let laws = [("stretching", "(ks: 1.0)"), ("bending", "(kb: 1.0)")];
+    let mut s = set(&body, &laws);
+    assert_eq!(s.step_name(0), "edges+hinges[stretching+bending]");
+    match body.set_forces(&mut s, &x, &v) {
+        Err(ModulusError::Degenerate {
+            modulus,
+            element,
+            index,
+        }) => {
+            assert_eq!((modulus, element), ("stretching", "edge"));
+            assert_eq!(body.mesh.edges()[index], e, "edge {index}");
+        }
+        other => panic!("expected a degenerate edge, got {other:?}"),
+    }
 }
 
 #[test]
