@@ -8,7 +8,7 @@
 use crate::Vec3;
 use crate::error::ModulusError;
 use crate::frame::FrameNeeds;
-use crate::geometry;
+use crate::lanes::{F4, V4};
 use crate::mesh::Mesh;
 use crate::parallel;
 use crate::pass::{ElementKind, LaneChunk};
@@ -58,42 +58,56 @@ pub struct ObjectQuantities {
     centroid: Option<Vec3>,
 }
 
+/// The total area S_g = Σ S_T and the signed volume V = Σ A · (B × C) / 6 of the triangles of
+/// `mesh` at `positions` (each 0 when not asked for), in a fixed order: four triangles at a
+/// time, per chunk one partial sum per lane ([`parallel::sum_lanes_pair`]). The rest shape
+/// uses the same sums, so an object at rest has exactly its rest area and volume.
+pub fn area_and_volume(mesh: &Mesh, positions: &[Vec3], area: bool, volume: bool) -> (f64, f64) {
+    let terms = AreaVolume { area, volume };
+    let (s, v) = parallel::sum_lanes_pair(
+        mesh.triangle_lanes(),
+        positions,
+        mesh.triangles().len(),
+        &terms,
+    );
+    (s, v / 6.0)
+}
+
+/// The area S_T = |(B − A) × (C − A)| / 2 and the volume term A · (B × C) of a triangle.
+struct AreaVolume {
+    area: bool,
+    volume: bool,
+}
+
+impl parallel::LaneSum<3> for AreaVolume {
+    #[inline(always)]
+    fn terms(&self, x: &[V4; 3]) -> (F4, F4) {
+        let [a, b, c] = x;
+        let zero = F4::splat(0.0);
+        let s = if self.area {
+            (*b - *a).cross(&(*c - *a)).norm() * 0.5
+        } else {
+            zero
+        };
+        let v = if self.volume {
+            a.dot(&b.cross(c))
+        } else {
+            zero
+        };
+        (s, v)
+    }
+}
+
 impl ObjectQuantities {
     /// Computes exactly the quantities `needs` asks for (deterministic reductions).
     pub fn compute(mesh: &Mesh, positions: &[Vec3], needs: Needs) -> ObjectQuantities {
-        let tris = mesh.triangles();
-        let corners = |t: usize| {
-            let [a, b, c] = tris[t].0;
-            (&positions[a], &positions[b], &positions[c])
-        };
         // NOTE: area and volume, when both are needed, come from one sweep over the triangles
-        // (one corner load each); each sum keeps its own fixed chunk order, so the bits are
-        // those of two separate sums.
-        let (area, volume) = match (needs.area, needs.volume) {
-            (true, true) => {
-                let (s, v) = parallel::sum_pair(tris.len(), |t| {
-                    let (a, b, c) = corners(t);
-                    (
-                        geometry::area(a, b, c),
-                        geometry::signed_volume_term(a, b, c),
-                    )
-                });
-                (Some(s), Some(v))
-            }
-            (area, volume) => (
-                area.then(|| {
-                    parallel::sum(tris.len(), |t| {
-                        let (a, b, c) = corners(t);
-                        geometry::area(a, b, c)
-                    })
-                }),
-                volume.then(|| {
-                    parallel::sum(tris.len(), |t| {
-                        let (a, b, c) = corners(t);
-                        geometry::signed_volume_term(a, b, c)
-                    })
-                }),
-            ),
+        // (one corner gather each), four triangles at a time.
+        let (area, volume) = if needs.area || needs.volume {
+            let (s, v) = area_and_volume(mesh, positions, needs.area, needs.volume);
+            (needs.area.then_some(s), needs.volume.then_some(v))
+        } else {
+            (None, None)
         };
         ObjectQuantities {
             area,

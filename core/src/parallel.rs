@@ -6,7 +6,7 @@
 //! bits of every result therefore depend on the input alone: 1 thread and 2 threads agree.
 
 use crate::Vec3;
-use crate::lanes::{self, LANES, V4, group_len};
+use crate::lanes::{self, F4, LANES, V4, group_len};
 use crate::mesh::Incidence;
 use crate::pass::LaneChunk;
 use rayon::prelude::*;
@@ -407,21 +407,70 @@ pub fn for_each_chunk_mut<T: Send, F: Fn(usize, &mut [T]) + Sync>(data: &mut [T]
     }
 }
 
-/// Two sums at once, Σ_{i < n} term(i).0 and Σ_{i < n} term(i).1, each in the fixed chunks
-/// and order of [`sum`] (so each has the bits [`sum`] would give).
-pub fn sum_pair<F>(n: usize, term: F) -> (f64, f64)
-where
-    F: Fn(usize) -> (f64, f64) + Sync,
-{
+/// Two sums over the elements of a lane table, computed [`LANES`] elements at a time
+/// ([`sum_lanes_pair`]).
+pub trait LaneSum<const K: usize>: Sync {
+    /// The two terms of each lane's element, from its corner positions `x`.
+    fn terms(&self, x: &[V4; K]) -> (F4, F4);
+}
+
+/// Lane groups gathered at a time by [`sum_lanes_pair`]: their corners (≤ 12 KiB) stay in
+/// the level-1 cache.
+const SUM_BLOCK: usize = 32;
+
+/// (Σ terms.0, Σ terms.1) over the `n` elements of `table` at positions `x`, four lanes at a
+/// time (AVX2 when the CPU has it, with the same bits): per [`CHUNK`] elements one partial sum
+/// per lane, the lanes added in lane order, the chunks in chunk order. The padding lanes of
+/// the last group add nothing.
+pub fn sum_lanes_pair<const K: usize, L: LaneSum<K>>(
+    table: &[[[u32; LANES]; K]],
+    x: &[Vec3],
+    n: usize,
+    term: &L,
+) -> (f64, f64) {
+    assert!(n <= table.len() * LANES);
+    let per_chunk_groups = CHUNK / LANES;
     let partial = per_chunk(n, |c| {
-        (c * CHUNK..((c + 1) * CHUNK).min(n))
-            .map(&term)
-            .fold((-0.0, -0.0), |(s, v), (a, b)| (s + a, v + b))
+        let groups = c * per_chunk_groups..((c + 1) * per_chunk_groups).min(n.div_ceil(LANES));
+        let mut corners = [0.0; SUM_BLOCK * group_len(4)];
+        let (mut s0, mut s1) = (F4::splat(-0.0), F4::splat(-0.0));
+        for first in groups.clone().step_by(SUM_BLOCK) {
+            let count = SUM_BLOCK.min(groups.end - first);
+            let xs = &mut corners[..count * group_len(K)];
+            gather_corners::<K>(table, x, first, xs);
+            sum_block::<K, L>(xs, first, n, term, &mut s0, &mut s1);
+        }
+        let lanes = |s: F4| ((s.0[0] + s.0[1]) + s.0[2]) + s.0[3];
+        (lanes(s0), lanes(s1))
     });
     partial
         .iter()
         .fold((-0.0, -0.0), |(s, v), (a, b)| (s + a, v + b))
 }
+
+dispatch!(sum_block / sum_block_body<const K: usize; L: LaneSum<K>>(
+    corners: &[f64],
+    first: usize,
+    n: usize,
+    term: &L,
+    s0: &mut F4,
+    s1: &mut F4
+) {
+    for (j, group) in corners.chunks_exact(group_len(K)).enumerate() {
+        let (t0, t1) = term.terms(&load_group::<K>(group));
+        let g = first + j;
+        if LANES * (g + 1) <= n {
+            *s0 = *s0 + t0;
+            *s1 = *s1 + t1;
+        } else {
+            // The last, partial group: only its real lanes count.
+            let real = F4(crate::lanes::each(|l| (LANES * g + l) as f64)).lt(F4::splat(n as f64));
+            let zero = F4::splat(-0.0);
+            *s0 = *s0 + F4::select(real, t0, zero);
+            *s1 = *s1 + F4::select(real, t1, zero);
+        }
+    }
+});
 
 /// Σ_{i < n} term(i) for vectors, summed in fixed chunks combined in order.
 pub fn sum_vec3<F>(n: usize, term: F) -> Vec3
@@ -523,6 +572,44 @@ mod tests {
                 assert_eq!(lane, [g.x, g.y, g.z], "hinge {i} corner {k}");
             }
         }
+    }
+
+    struct AreaAndOne;
+
+    impl LaneSum<3> for AreaAndOne {
+        fn terms(&self, x: &[V4; 3]) -> (F4, F4) {
+            let [a, b, c] = x;
+            ((*b - *a).cross(&(*c - *a)).norm(), F4::splat(1.0))
+        }
+    }
+
+    /// Lane sums count every element once (not the padding lanes of the last group) and
+    /// agree with a serial sum to round-off, across several chunks.
+    #[test]
+    fn lane_sums_count_each_element_once() {
+        let (mesh, x) = sphere();
+        let tris = mesh.triangles();
+        for n in [tris.len(), tris.len() - 3, 5, 1] {
+            let (area, count) = sum_lanes_pair(mesh.triangle_lanes(), &x, n, &AreaAndOne);
+            assert_eq!(count, n as f64);
+            let serial: f64 = tris[..n]
+                .iter()
+                .map(|t| 2.0 * geometry::area(&x[t.0[0]], &x[t.0[1]], &x[t.0[2]]))
+                .sum();
+            assert!(
+                (area - serial).abs() <= 1e-13 * serial,
+                "{n}: {area} vs {serial}"
+            );
+        }
+        // At rest an object has exactly its rest area and volume: the same sums.
+        let rest = crate::RestShape::new(&mesh, &x).unwrap();
+        let needs = crate::Needs {
+            area: true,
+            volume: true,
+            ..crate::Needs::NONE
+        };
+        let q = crate::ObjectQuantities::compute(&mesh, &x, needs);
+        assert_eq!((q.area(), q.volume()), (rest.area, rest.volume.unwrap()));
     }
 
     /// The element-layout pair that `docs/CUSTOM-MODULUS.md` recommends to modules outside oif

@@ -119,7 +119,8 @@ impl ForceSet {
     /// element kind, at the place of the first modulus of that kind, and every other
     /// modulus alone in its place. On a mesh whose every edge is a hinge (a closed mesh:
     /// hinge `i` has edge `i` as its corners `a, b`), the edge laws join the hinge pass when
-    /// there is one, which spares a corner gather and a scatter per edge.
+    /// there is one, after its hinge laws, which spares a corner gather and a scatter per
+    /// edge.
     pub fn new(moduli: Vec<Box<dyn Modulus>>, mesh: &Mesh) -> ForceSet {
         let has = |kind| moduli.iter().any(|m| m.element_pass() == Some(kind));
         let edges_in_hinges = mesh.hinges().len() == mesh.edges().len()
@@ -146,6 +147,13 @@ impl ForceSet {
                     }
                 }
                 None => steps.push(ForceStep::Alone(i)),
+            }
+        }
+        // NOTE: in a shared edge and hinge pass the hinge laws go first, so that the first law
+        // (which writes rather than adds) fills every corner of the contribution buffer.
+        for step in &mut steps {
+            if let ForceStep::Pass { moduli: list, .. } = step {
+                list.sort_by_key(|&m| moduli[m].element_pass() != Some(ElementKind::Hinge));
             }
         }
         let needs = moduli.iter().fold(Needs::NONE, |n, m| n.union(m.needs()));

@@ -56,22 +56,9 @@ impl RestShape {
                 )
             })
             .collect();
-        let area = triangle_areas.iter().sum();
-        let volume = match mesh.surface() {
-            Surface::Closed => Some(
-                mesh.triangles()
-                    .iter()
-                    .map(|t| {
-                        geometry::signed_volume_term(
-                            &positions[t.0[0]],
-                            &positions[t.0[1]],
-                            &positions[t.0[2]],
-                        )
-                    })
-                    .sum(),
-            ),
-            Surface::Open => None,
-        };
+        let closed = mesh.surface() == Surface::Closed;
+        let (area, volume) = crate::modulus::area_and_volume(mesh, positions, true, closed);
+        let volume = closed.then_some(volume);
         let centroid = positions.iter().sum::<Vec3>() / positions.len() as f64;
         Ok(RestShape {
             positions: positions.to_vec(),

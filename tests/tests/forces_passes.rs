@@ -28,8 +28,9 @@ fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
     assert_eq!(
         names,
         [
-            // A closed mesh: every edge is a hinge, so the edge laws share the hinge pass.
-            "edges+hinges[stretching+bending+membrane_viscosity]",
+            // A closed mesh: every edge is a hinge, so the edge laws share the hinge pass
+            // (after the hinge laws).
+            "edges+hinges[bending+stretching+membrane_viscosity]",
             "triangles[local_area_uniform+local_area_proportional+global_area_uniform+global_area_proportional+volume_uniform]",
             "volume_proportional",
         ]
@@ -38,7 +39,7 @@ fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
         s.steps()[0],
         ForceStep::Pass {
             kind: ElementKind::Hinge,
-            moduli: vec![0, 1, 8]
+            moduli: vec![1, 0, 8]
         }
     );
     assert_eq!(s.steps()[2], ForceStep::Alone(7));
@@ -89,26 +90,31 @@ fn on_an_open_mesh_edge_laws_keep_their_own_pass() {
     assert!(worst <= 1e-14 * scale, "worst {worst:e}, scale {scale:e}");
 }
 
-/// An edge law in the hinge pass is still named with its own element when it fails: a
-/// zero-length edge, edge `index` of the mesh.
+/// An edge law in the hinge pass is still named with its own element when it fails: an
+/// overflowing viscous force (bending, which ignores velocities, stays finite) is reported at
+/// an edge of the node that overflows, edge `index` of the mesh.
 #[test]
 fn a_degenerate_edge_in_the_hinge_pass_names_the_edge() {
     let body = Body::icosphere(1);
-    let mut x = body.x0();
-    let e = body.mesh.edges()[11];
-    x[e.b] = x[e.a];
-    let v = vec![Vec3::zeros(); x.len()];
-    let laws = [("stretching", "(ks: 1.0)"), ("bending", "(kb: 1.0)")];
+    let x = body.x0();
+    let node = body.mesh.edges()[11].b;
+    let mut v = vec![Vec3::zeros(); x.len()];
+    v[node] = Vec3::new(1e308, -1e308, 1e308);
+    let laws = [
+        ("membrane_viscosity", "(kvisc: 1.0)"),
+        ("bending", "(kb: 1.0)"),
+    ];
     let mut s = set(&body, &laws);
-    assert_eq!(s.step_name(0), "edges+hinges[stretching+bending]");
+    assert_eq!(s.step_name(0), "edges+hinges[bending+membrane_viscosity]");
     match body.set_forces(&mut s, &x, &v) {
         Err(ModulusError::Degenerate {
             modulus,
             element,
             index,
         }) => {
-            assert_eq!((modulus, element), ("stretching", "edge"));
-            assert_eq!(body.mesh.edges()[index], e, "edge {index}");
+            assert_eq!((modulus, element), ("membrane_viscosity", "edge"));
+            let e = body.mesh.edges()[index];
+            assert!(e.a == node || e.b == node, "edge {index}: {e:?}");
         }
         other => panic!("expected a degenerate edge, got {other:?}"),
     }
