@@ -111,15 +111,16 @@ pub struct TriangleFrame {
 impl TriangleFrame {
     /// The frame of triangle `a b c`.
     pub fn new(a: &Vec3, b: &Vec3, c: &Vec3) -> TriangleFrame {
-        let n = (b - a).cross(&(c - a));
+        use crate::geometry::{cross, norm, norm_squared};
+        let n = cross(&(b - a), &(c - a));
         let centroid = (a + b + c) * THIRD;
         let m = [centroid - a, centroid - b, centroid - c];
         TriangleFrame {
             n,
-            s: n.norm() * 0.5,
+            s: norm(&n) * 0.5,
             m,
-            t: [m[0].norm(), m[1].norm(), m[2].norm()],
-            inv_spread: 1.0 / (m[0].norm_squared() + m[1].norm_squared() + m[2].norm_squared()),
+            t: [norm(&m[0]), norm(&m[1]), norm(&m[2])],
+            inv_spread: 1.0 / (norm_squared(&m[0]) + norm_squared(&m[1]) + norm_squared(&m[2])),
         }
     }
 }

@@ -8,24 +8,54 @@ use crate::Vec3;
 use crate::lanes::{F4, V4};
 use std::f64::consts::{PI, TAU};
 
+/// `u · v` as the lane kernels compute it ([`V4::dot`]): `x x' + (y y' + z z')` with two
+/// fused multiply-adds, so that scalar references and rest shapes have the kernels' bits.
+#[inline]
+pub fn dot(u: &Vec3, v: &Vec3) -> f64 {
+    u.x.mul_add(v.x, u.y.mul_add(v.y, u.z * v.z))
+}
+
+/// `|u|²` as the lane kernels compute it ([`dot`]).
+#[inline]
+pub fn norm_squared(u: &Vec3) -> f64 {
+    dot(u, u)
+}
+
+/// `|u|` as the lane kernels compute it ([`dot`]).
+#[inline]
+pub fn norm(u: &Vec3) -> f64 {
+    norm_squared(u).sqrt()
+}
+
+/// `u × v` as the lane kernels compute it ([`V4::cross`]): each component one fused
+/// multiply-subtract, `y z' − (z y')`, ….
+#[inline]
+pub fn cross(u: &Vec3, v: &Vec3) -> Vec3 {
+    Vec3::new(
+        u.y.mul_add(v.z, -(u.z * v.y)),
+        u.z.mul_add(v.x, -(u.x * v.z)),
+        u.x.mul_add(v.y, -(u.y * v.x)),
+    )
+}
+
 /// Twice the vector area of triangle `abc`: `(b − a) × (c − a)` (outward for an outward
 /// triangle; its length is twice the area).
 #[inline]
 pub fn double_area_vector(a: &Vec3, b: &Vec3, c: &Vec3) -> Vec3 {
-    (b - a).cross(&(c - a))
+    cross(&(b - a), &(c - a))
 }
 
 /// Area S = ½ |(b − a) × (c − a)|.
 #[inline]
 pub fn area(a: &Vec3, b: &Vec3, c: &Vec3) -> f64 {
-    0.5 * double_area_vector(a, b, c).norm()
+    norm(&double_area_vector(a, b, c)) * 0.5
 }
 
 /// Unit outward normal of triangle `abc` (NaN components for a zero-area triangle).
 #[inline]
 pub fn unit_normal(a: &Vec3, b: &Vec3, c: &Vec3) -> Vec3 {
     let n = double_area_vector(a, b, c);
-    n / n.norm()
+    n / norm(&n)
 }
 
 /// Centroid T = (a + b + c) / 3.
@@ -37,7 +67,7 @@ pub fn centroid(a: &Vec3, b: &Vec3, c: &Vec3) -> Vec3 {
 /// Contribution of triangle `abc` to the signed volume: a · (b × c) / 6.
 #[inline]
 pub fn signed_volume_term(a: &Vec3, b: &Vec3, c: &Vec3) -> f64 {
-    a.dot(&b.cross(c)) / 6.0
+    dot(a, &cross(b, c)) / 6.0
 }
 
 /// Shape quality Q_T = 2√3 ρ / h_max, with ρ = 2S / perimeter the inradius and h_max the
@@ -111,9 +141,17 @@ pub fn fast_atan2(y: f64, x: f64) -> f64 {
     };
     let t = num / den;
     let z = t * t;
-    let pz = (((z * p[0] + p[1]) * z + p[2]) * z + p[3]) * z + p[4];
-    let qz = ((((z + q[0]) * z + q[1]) * z + q[2]) * z + q[3]) * z + q[4];
-    let r = base + (t * (z * pz / qz) + t + extra); // atan(|y| / |x|)
+    let pz = z
+        .mul_add(p[0], p[1])
+        .mul_add(z, p[2])
+        .mul_add(z, p[3])
+        .mul_add(z, p[4]);
+    let qz = (z + q[0])
+        .mul_add(z, q[1])
+        .mul_add(z, q[2])
+        .mul_add(z, q[3])
+        .mul_add(z, q[4]);
+    let r = base + (t.mul_add(z * pz / qz, t) + extra); // atan(|y| / |x|)
     if x > 0.0 {
         if y >= 0.0 { r } else { -r }
     } else if x < 0.0 {
@@ -152,9 +190,18 @@ pub fn fast_atan2_x4(y: F4, x: F4) -> F4 {
     );
     let t = num / den;
     let z = t * t;
-    let pz = (((z * p[0] + p[1]) * z + p[2]) * z + p[3]) * z + p[4];
-    let qz = ((((z + q[0]) * z + q[1]) * z + q[2]) * z + q[3]) * z + q[4];
-    let r = base + (t * (z * pz / qz) + t + extra);
+    let c = F4::splat;
+    let pz = z
+        .mul_add(c(p[0]), c(p[1]))
+        .mul_add(z, c(p[2]))
+        .mul_add(z, c(p[3]))
+        .mul_add(z, c(p[4]));
+    let qz = (z + q[0])
+        .mul_add(z, c(q[1]))
+        .mul_add(z, c(q[2]))
+        .mul_add(z, c(q[3]))
+        .mul_add(z, c(q[4]));
+    let r = base + (t.mul_add(z * pz / qz, t) + extra);
     let up = y.ge(zero);
     let on_axis = F4::select(
         y.gt(zero),
@@ -214,7 +261,7 @@ pub fn dihedral_angle(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> f64 {
     let n1 = double_area_vector(a, b, c);
     let n2 = double_area_vector(b, a, d);
     let e = b - a;
-    angle_from_normals(&n1, &n2, &e, e.norm())
+    angle_from_normals(&n1, &n2, &e, norm(&e))
 }
 
 #[inline]
@@ -222,8 +269,8 @@ fn angle_from_normals(n1: &Vec3, n2: &Vec3, e: &Vec3, len: f64) -> f64 {
     // Signed bend ψ of n2 from n1 about the edge; positive when the hinge folds outward
     // (convex). atan2 takes |n1||n2| sin ψ and |n1||n2| cos ψ both scaled by |e|, which
     // spares a division.
-    let sin_term = n1.cross(n2).dot(e);
-    let cos_term = n1.dot(n2) * len;
+    let sin_term = dot(&cross(n1, n2), e);
+    let cos_term = dot(n1, n2) * len;
     let theta = PI - fast_atan2(sin_term, cos_term); // in [0, 2π]
     if theta >= TAU { theta - TAU } else { theta }
 }
@@ -242,20 +289,20 @@ pub fn dihedral_gradient(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> [Vec3; 4] {
 #[inline]
 pub fn dihedral_angle_and_gradient(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> (f64, [Vec3; 4]) {
     let e = b - a;
-    let e2 = e.norm_squared();
+    let e2 = norm_squared(&e);
     let len = e2.sqrt();
     let n1 = double_area_vector(a, b, c); // |n1| = 2 S1
     let n2 = double_area_vector(b, a, d);
     let theta = angle_from_normals(&n1, &n2, &e, len);
     // n̂ |e| / (2S) = n |e| / (2S)²; the three reciprocals (2S₁)⁻², (2S₂)⁻², |e|⁻² come from
     // one division.
-    let (s1, s2) = (n1.norm_squared(), n2.norm_squared());
+    let (s1, s2) = (norm_squared(&n1), norm_squared(&n2));
     let r = 1.0 / (s1 * s2 * e2);
     let gc = n1 * (len * s2 * e2 * r);
     let gd = n2 * (len * s1 * e2 * r);
     let inv_e2 = s1 * s2 * r;
-    let sc = (c - a).dot(&e) * inv_e2;
-    let sd = (d - a).dot(&e) * inv_e2;
+    let sc = dot(&(c - a), &e) * inv_e2;
+    let sd = dot(&(d - a), &e) * inv_e2;
     let ga = -gc * (1.0 - sc) - gd * (1.0 - sd);
     let gb = -gc * sc - gd * sd;
     (theta, [ga, gb, gc, gd])

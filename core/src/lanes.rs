@@ -2,9 +2,10 @@
 //!
 //! A force kernel loads the corners of [`LANES`] elements into structure-of-arrays vectors
 //! ([`F4`], [`V4`]), computes all four in lock-step and stores them back per element. Every
-//! operation is lane-wise and in the same order as the scalar `Vec3` code it replaces (nalgebra's
-//! `dot` is `(x x' + y y') + z z'`, `cross` is `(y z' − z y', z x' − x z', x y' − y x')`), so a
-//! lane kernel gives the same bits as the scalar formula. Branches become [`F4::select`].
+//! operation is lane-wise and in the same order as the scalar `Vec3` code it replaces; `dot`
+//! and `cross` use fused multiply-adds, as their scalar twins [`crate::geometry::dot`] and
+//! [`crate::geometry::cross`] do, so a lane kernel gives the same bits as the scalar formula.
+//! Branches become [`F4::select`].
 //!
 //! NOTE: there is no cross-lane operation, so which lane an element lands in (and hence the
 //! thread count or chunking) cannot change its result.
@@ -137,6 +138,11 @@ impl F4 {
     pub fn splat(v: f64) -> F4 {
         F4([v; LANES])
     }
+    /// `self · a + b` per lane, rounded once.
+    #[inline(always)]
+    pub fn mul_add(self, a: F4, b: F4) -> F4 {
+        F4(each(|l| self.0[l].mul_add(a.0[l], b.0[l])))
+    }
     /// Lane-wise √.
     #[inline(always)]
     pub fn sqrt(self) -> F4 {
@@ -234,7 +240,7 @@ impl V4 {
     /// `(x x' + y y') + z z'`, as nalgebra's `dot`.
     #[inline(always)]
     pub fn dot(&self, o: &V4) -> F4 {
-        self.x * o.x + self.y * o.y + self.z * o.z
+        self.x.mul_add(o.x, self.y.mul_add(o.y, self.z * o.z))
     }
     /// `|v|²`, as nalgebra's `norm_squared`.
     #[inline(always)]
@@ -250,9 +256,9 @@ impl V4 {
     #[inline(always)]
     pub fn cross(&self, o: &V4) -> V4 {
         V4 {
-            x: self.y * o.z - self.z * o.y,
-            y: self.z * o.x - self.x * o.z,
-            z: self.x * o.y - self.y * o.x,
+            x: self.y.mul_add(o.z, -(self.z * o.y)),
+            y: self.z.mul_add(o.x, -(self.x * o.z)),
+            z: self.x.mul_add(o.y, -(self.y * o.x)),
         }
     }
 }
@@ -331,7 +337,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn lane_ops_match_nalgebra_bit_for_bit() {
+    fn lane_ops_match_their_scalar_twins_bit_for_bit() {
         let p = [
             Vec3::new(0.1, -0.2, 0.3),
             Vec3::new(1.7, 0.4, -0.9),
@@ -340,10 +346,13 @@ mod tests {
         ];
         let q = [p[3], p[0], p[2] * 1.3, p[1]];
         let (a, b) = (V4::gather(&p, [0, 1, 2, 3]), V4::gather(&q, [0, 1, 2, 3]));
+        use crate::geometry::{cross, dot, norm};
         for l in 0..LANES {
-            assert_eq!(a.cross(&b).lane(l), p[l].cross(&q[l]));
-            assert_eq!(a.dot(&b).0[l], p[l].dot(&q[l]));
-            assert_eq!(a.norm().0[l], p[l].norm());
+            assert_eq!(a.cross(&b).lane(l), cross(&p[l], &q[l]));
+            assert_eq!(a.dot(&b).0[l], dot(&p[l], &q[l]));
+            assert_eq!(a.norm().0[l], norm(&p[l]));
+            // The fused forms agree with nalgebra's to round-off.
+            assert!((a.dot(&b).0[l] - p[l].dot(&q[l])).abs() <= 1e-15 * p[l].norm() * q[l].norm());
         }
         let m = a.x.lt(b.x);
         let s = F4::select(m, a.x, b.x);

@@ -107,10 +107,14 @@ fn add_group<const K: usize>(group: &mut [f64], r: &[V4; K]) {
     }
 }
 
-/// Runs `body` compiled for AVX2 when the CPU has it, else for the baseline (SSE2).
+/// Runs `body` compiled for AVX2 and FMA when the CPU has both (every x86-64 CPU with AVX2
+/// since 2013), else for the baseline (SSE2).
 ///
-/// NOTE: both variants execute the same IEEE operations lane by lane (Rust never contracts
-/// `a * b + c` into a fused multiply-add), so the bits do not depend on the CPU variant.
+/// NOTE: both variants execute the same IEEE operations lane by lane: Rust never contracts
+/// `a * b + c` into a fused multiply-add, and the explicit ones (`f64::mul_add`, which
+/// [`crate::lanes::V4::dot`] and `cross` use) round once in both, as an FMA instruction or
+/// as libm's exact `fma`. So the bits do not depend on the CPU variant; the baseline variant
+/// is only slower.
 macro_rules! dispatch {
     ($name:ident / $body_name:ident <$(const $c:ident: usize),* $(; $t:ident: $bound:path)?>($($arg:ident: $ty:ty),*) $body:block) => {
         #[inline(always)]
@@ -120,13 +124,15 @@ macro_rules! dispatch {
         fn $name<$(const $c: usize,)* $($t: $bound)?>($($arg: $ty),*) {
             #[cfg(target_arch = "x86_64")]
             #[allow(unsafe_code)]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                #[target_feature(enable = "avx2")]
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                #[target_feature(enable = "avx2,fma")]
                 fn avx2<$(const $c: usize,)* $($t: $bound)?>($($arg: $ty),*) {
                     $body_name::<$($c,)* $($t)?>($($arg),*)
                 }
-                // SAFETY: only reached after `is_x86_feature_detected!("avx2")` returned
-                // true, so the CPU executes the AVX2 instructions of `avx2`, which is
+                // SAFETY: only reached after `is_x86_feature_detected!` returned true for
+                // AVX2 and FMA, so the CPU executes the instructions of `avx2`, which is
                 // itself safe code.
                 unsafe { avx2::<$($c,)* $($t)?>($($arg),*) };
                 return;

@@ -461,6 +461,27 @@ fn scatter<const K: usize>(
     valid: usize,
     out: &SharedForces,
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above); the other conditions are those of
+        // this function.
+        #[allow(unsafe_code)]
+        unsafe {
+            scatter_avx2(groups, acc, valid, out)
+        };
+        return;
+    }
+    scatter_portable(groups, acc, valid, out);
+}
+
+/// [`scatter`] for any CPU.
+#[inline]
+fn scatter_portable<const K: usize>(
+    groups: &[[[u32; LANES]; K]],
+    acc: &[f64],
+    valid: usize,
+    out: &SharedForces,
+) {
     for (g, (t, group)) in groups
         .iter()
         .zip(acc.chunks_exact(group_len(K)))
@@ -481,6 +502,70 @@ fn scatter<const K: usize>(
                 }
             }
         }
+    }
+}
+
+/// [`scatter`] with AVX2: the x, y and z vectors of a lane group's corner become four
+/// (x, y) pairs and four z with a few shuffles, each added to its node with two vector
+/// additions. The additions, and their order, are those of [`scatter_portable`]: same bits.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+#[target_feature(enable = "avx2")]
+unsafe fn scatter_avx2<const K: usize>(
+    groups: &[[[u32; LANES]; K]],
+    acc: &[f64],
+    valid: usize,
+    out: &SharedForces,
+) {
+    use std::arch::x86_64::*;
+    let whole = (valid / LANES).min(groups.len());
+    for (t, group) in groups[..whole].iter().zip(acc.chunks_exact(group_len(K))) {
+        for (k, nodes) in t.iter().enumerate() {
+            let src = &group[3 * LANES * k..3 * LANES * (k + 1)];
+            let add = |node: u32, xy: __m128d, z: __m128d| {
+                let node = node as usize;
+                assert!(node < out.len);
+                // SAFETY: `node < len`, and no other thread writes `node` meanwhile (see
+                // `SharedForces`); a `Vec3` is three contiguous `f64`: the loads and stores
+                // touch elements 0–1 and 2 of it.
+                unsafe {
+                    let p = (*out.ptr.add(node)).as_mut_ptr();
+                    _mm_storeu_pd(p, _mm_add_pd(_mm_loadu_pd(p), xy));
+                    _mm_store_sd(p.add(2), _mm_add_sd(_mm_load_sd(p.add(2)), z));
+                }
+            };
+            // SAFETY: AVX2 is enabled; `src` holds 12 `f64`, read as 0–3, 4–7 and 8–11.
+            let (xs, ys, zs) = unsafe {
+                let s = src.as_ptr();
+                (
+                    _mm256_loadu_pd(s),
+                    _mm256_loadu_pd(s.add(LANES)),
+                    _mm256_loadu_pd(s.add(2 * LANES)),
+                )
+            };
+            let lo = _mm256_unpacklo_pd(xs, ys); // x0 y0 x2 y2
+            let hi = _mm256_unpackhi_pd(xs, ys); // x1 y1 x3 y3
+            let (z01, z23) = (_mm256_castpd256_pd128(zs), _mm256_extractf128_pd(zs, 1));
+            add(nodes[0], _mm256_castpd256_pd128(lo), z01);
+            add(
+                nodes[1],
+                _mm256_castpd256_pd128(hi),
+                _mm_unpackhi_pd(z01, z01),
+            );
+            add(nodes[2], _mm256_extractf128_pd(lo, 1), z23);
+            add(
+                nodes[3],
+                _mm256_extractf128_pd(hi, 1),
+                _mm_unpackhi_pd(z23, z23),
+            );
+        }
+    }
+    if whole < groups.len() {
+        let rest = &acc[whole * group_len(K)..];
+        scatter_portable(&groups[whole..], rest, valid - whole * LANES, out);
     }
 }
 
@@ -517,6 +602,41 @@ mod tests {
             }
         }
         assert!(seen.iter().all(|&s| s), "a chunk has no color");
+    }
+
+    /// The shuffle scatter (AVX2, when the CPU has it) adds the same bits in the same order
+    /// as the portable one, including a partial last group and nodes repeated within it.
+    #[test]
+    fn every_cpu_variant_of_the_scatter_adds_the_same_bits() {
+        let (p, t) = shapes::icosphere(2);
+        let (mesh, _) = Mesh::new(&p, &t, Surface::Closed).unwrap();
+        let table = mesh.hinge_lanes();
+        let groups = &table[..9];
+        let valid = 9 * LANES - 3;
+        let acc: Vec<f64> = (0..groups.len() * group_len(4))
+            .map(|i| ((i * 7919) % 1013) as f64 / 97.0 - 5.0)
+            .collect();
+        let start: Vec<Vec3> = (0..mesh.nodes())
+            .map(|i| Vec3::new(i as f64, 1.0 / (i + 1) as f64, -0.3 * i as f64))
+            .collect();
+        type Scatter = fn(&[[[u32; LANES]; 4]], &[f64], usize, &SharedForces);
+        let run = |f: Scatter| {
+            let mut forces = start.clone();
+            let out = SharedForces {
+                ptr: forces.as_mut_ptr(),
+                len: forces.len(),
+            };
+            f(groups, &acc, valid, &out);
+            forces
+        };
+        let dispatched = run(scatter::<4>);
+        let portable = run(scatter_portable::<4>);
+        assert!(dispatched.iter().zip(&portable).all(|(a, b)| {
+            a.iter()
+                .zip(b.iter())
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        }));
+        assert_ne!(portable, start, "the scatter added nothing");
     }
 
     #[test]

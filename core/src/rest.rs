@@ -37,7 +37,7 @@ impl RestShape {
         let edge_lengths = mesh
             .edges()
             .iter()
-            .map(|e| (positions[e.a] - positions[e.b]).norm())
+            .map(|e| geometry::norm(&(positions[e.a] - positions[e.b])))
             .collect();
         let triangle_areas: Vec<f64> = mesh
             .triangles()

@@ -84,7 +84,8 @@ impl Kernel<'_> {
     fn scalar(&self, x: &[Vec3], e: Edge) -> [Vec3; 2] {
         let d = x[e.a] - x[e.b];
         // ((v_B − v_A)·e) e = ((v_B − v_A)·d) d / |d|²
-        let f = d * (self.k * (self.v[e.b] - self.v[e.a]).dot(&d) / d.norm_squared());
+        use oif_core::geometry::{dot, norm_squared};
+        let f = d * (dot(&(self.v[e.b] - self.v[e.a]), &d) * self.k / norm_squared(&d));
         [f, -f]
     }
 }

@@ -144,7 +144,7 @@ impl Kernel<'_> {
     #[cfg(test)]
     fn scalar(&self, x: &[Vec3], e: Edge, i: usize) -> [Vec3; 2] {
         let d = x[e.a] - x[e.b];
-        let len = d.norm();
+        let len = oif_core::geometry::norm(&d);
         let lambda = len * self.inv_l0[i];
         // −(kslin + ks κ) ΔL e = −(kslin Q + ks √λ P) (L − L0) / (Q L) · d, with κ = √λ P / Q
         let l2 = lambda * lambda;
