@@ -173,7 +173,9 @@ dispatch!(add_chunk / add_chunk_body<const K: usize; L: LaneKernel<K>>(
     if overwrite {
         for (g, (group, x)) in groups {
             store_group(group, &kernel.compute(first + g, &load_group::<K>(x)));
-            group[group_len(K)..].fill(0.0);
+            if stride > group_len(K) {
+                group[group_len(K)..].fill(0.0);
+            }
         }
     } else {
         for (g, (group, x)) in groups {
