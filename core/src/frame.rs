@@ -1,5 +1,6 @@
 //! The triangle frame: per-triangle quantities that several triangle laws read, computed
-//! once per chunk of a triangle pass instead of once per law.
+//! once per chunk of the pass that runs them (a triangle pass, or the hinge pass whose first
+//! hinges carry the triangles) instead of once per law.
 //!
 //! For triangle ABC with centroid T the frame holds
 //!
@@ -233,27 +234,31 @@ impl FrameX4 {
     }
 }
 
-/// Length of the frame buffer of the lane groups whose corners `corners` holds.
-pub const fn frames_len(corners: usize) -> usize {
-    corners / group_len(3) * FRAME_LEN
+/// Length of the frame buffer of `groups` lane groups.
+pub const fn frames_len(groups: usize) -> usize {
+    groups * FRAME_LEN
 }
 
-/// Writes into `out` the frames (what `needs` asks for) of the triangles whose corner
-/// positions `corners` holds in the lane layout ([`crate::parallel::gather_corners`]), lane
-/// group by lane group; `out` has [`frames_len`]`(corners.len())` `f64`s.
-pub fn fill_frames(corners: &[f64], needs: FrameNeeds, out: &mut [f64]) {
+/// Writes into `out` the frames (what `needs` asks for) of the first
+/// `out.len() / `[`FRAME_LEN`] lane groups of triangles whose corner positions `corners`
+/// holds in the lane layout ([`crate::parallel::gather_corners`]) of elements with
+/// `group_corners` corners, the triangle's being the first three (3 for triangles; 4 for the
+/// hinges that carry them, [`crate::Mesh::triangles_lead_hinges`]).
+pub fn fill_frames(corners: &[f64], group_corners: usize, needs: FrameNeeds, out: &mut [f64]) {
     let needs = needs.union(FrameNeeds::NONE);
-    assert_eq!(out.len(), frames_len(corners.len()));
-    fill_frames_chunk(corners, needs, out);
+    assert!(group_corners >= 3 && out.len().is_multiple_of(FRAME_LEN));
+    assert!(out.len() / FRAME_LEN * group_len(group_corners) <= corners.len());
+    fill_frames_chunk(corners, group_len(group_corners), needs, out);
 }
 
 crate::parallel::dispatch!(fill_frames_chunk / fill_frames_body<>(
     corners: &[f64],
+    stride: usize,
     needs: FrameNeeds,
     out: &mut [f64]
 ) {
     for (x, f) in corners
-        .chunks_exact(group_len(3))
+        .chunks_exact(stride)
         .zip(out.chunks_exact_mut(FRAME_LEN))
     {
         FrameX4::compute(&load_group::<3>(x), needs).store(f, needs);
@@ -287,7 +292,7 @@ mod tests {
             spread: true,
         };
         let mut frames = vec![0.0; FRAME_LEN];
-        fill_frames(&xs, all, &mut frames);
+        fill_frames(&xs, 3, all, &mut frames);
         let f = FrameX4::load(&frames, 0);
         for (l, t) in tris.iter().enumerate() {
             let r = TriangleFrame::new(&p[t[0]], &p[t[1]], &p[t[2]]);
@@ -301,7 +306,7 @@ mod tests {
             assert_eq!(bits(f.inv_spread.0[l]), bits(r.inv_spread));
         }
         // Only the normal: the rest is NaN in a debug build (left alone in a release build).
-        fill_frames(&xs, FrameNeeds::NORMAL, &mut frames);
+        fill_frames(&xs, 3, FrameNeeds::NORMAL, &mut frames);
         let f = FrameX4::load(&frames, 0);
         assert_eq!(f.n.lane(0), TriangleFrame::new(&p[0], &p[1], &p[2]).n);
         if cfg!(debug_assertions) {

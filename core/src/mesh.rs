@@ -110,6 +110,7 @@ pub struct Mesh {
     edge_colors: crate::pass::ChunkColors,
     triangle_colors: crate::pass::ChunkColors,
     hinge_colors: crate::pass::ChunkColors,
+    triangles_lead_hinges: bool,
 }
 
 /// Relative area below which a triangle counts as degenerate: S < ε · h_max².
@@ -292,6 +293,36 @@ impl Mesh {
             }
         }
 
+        // NOTE: on a closed mesh, hinge (and edge) `j < T` is laid out to carry triangle `j`:
+        // the triangle is rotated to start at the edge where it runs from the lower node to
+        // the higher, whose hinge has it as wing `c`, and that edge is moved to place `j`. The
+        // element passes then run the triangle laws on the first three corners of the first
+        // `T` hinges ([`Mesh::triangles_lead_hinges`]), without a gather and a scatter of
+        // their own. The other edges follow, sorted.
+        let triangles_lead_hinges = surface == Surface::Closed && hinges.len() == edges.len();
+        if triangles_lead_hinges {
+            let index: HashMap<(usize, usize), usize> = edges
+                .iter()
+                .enumerate()
+                .map(|(i, e)| ((e.a, e.b), i))
+                .collect();
+            let mut order = Vec::with_capacity(edges.len());
+            let mut taken = vec![false; edges.len()];
+            for t in &mut tris {
+                let k = (0..3)
+                    .find(|&k| t.0[k] < t.0[(k + 1) % 3])
+                    .expect("a triangle's corners are distinct");
+                t.0.rotate_left(k);
+                let i = index[&(t.0[0], t.0[1])];
+                debug_assert!(hinges[i].c == t.0[2] && !taken[i]);
+                taken[i] = true;
+                order.push(i);
+            }
+            order.extend((0..edges.len()).filter(|&i| !taken[i]));
+            edges = order.iter().map(|&i| edges[i]).collect();
+            hinges = order.iter().map(|&i| hinges[i]).collect();
+        }
+
         let edge_incidence = Incidence::build(nodes, edges.iter().map(|e| [e.a, e.b]));
         let triangle_incidence = Incidence::build(nodes, tris.iter().map(|t| t.0));
         let hinge_incidence = Incidence::build(nodes, hinges.iter().map(|h| [h.a, h.b, h.c, h.d]));
@@ -319,6 +350,7 @@ impl Mesh {
                 edge_lanes,
                 triangle_lanes,
                 hinge_lanes,
+                triangles_lead_hinges,
             },
             notices,
         ))
@@ -336,9 +368,18 @@ impl Mesh {
     pub fn triangles(&self) -> &[Tri] {
         &self.triangles
     }
-    /// Unique edges, sorted, with `a < b`.
+    /// Unique edges, with `a < b`: sorted, except on a closed mesh, where edge `j` is that of
+    /// hinge `j` and the first ones carry the triangles ([`Mesh::triangles_lead_hinges`]).
     pub fn edges(&self) -> &[Edge] {
         &self.edges
+    }
+
+    /// Whether hinge `j` has triangle `j` as its wing `c`, with the triangle's corners
+    /// `(a, b, c)` of the hinge in order, for every triangle `j` (and edge `j` is hinge `j`'s
+    /// edge for every edge): true on a closed mesh. The element passes then run the laws of
+    /// all three kinds in one pass over the hinges.
+    pub fn triangles_lead_hinges(&self) -> bool {
+        self.triangles_lead_hinges
     }
     /// Hinges (one per interior edge), in the order of [`Mesh::edges`].
     pub fn hinges(&self) -> &[Hinge] {

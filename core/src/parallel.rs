@@ -161,25 +161,38 @@ dispatch!(add_chunk / add_chunk_body<const K: usize; L: LaneKernel<K>>(
     acc: &mut [f64],
     overwrite: bool,
     stride: usize,
+    limit: usize,
     kernel: &L
 ) {
     // NOTE: `stride` is the group length of the buffers, which may hold more corners than the
-    // kernel's `K` (an edge law in a pass over hinges, whose first two corners are the edge):
-    // the kernel reads and adds to the first `K`, and overwriting clears the others.
-    let groups = acc
+    // kernel's `K` (an edge or triangle law in a pass over hinges, whose first corners are
+    // the edge or the triangle): the kernel reads and adds to the first `K`, and overwriting
+    // clears the others. Elements from `limit` on are not the law's (the hinges past the
+    // triangles): their groups are skipped and, in the group of `limit`, their lanes add 0.
+    let count = (acc.len() / stride).min(limit.div_ceil(LANES).saturating_sub(first));
+    let groups = acc[..count * stride]
         .chunks_exact_mut(stride)
         .zip(corners.chunks_exact(stride))
         .enumerate();
-    if overwrite {
-        for (g, (group, x)) in groups {
-            store_group(group, &kernel.compute(first + g, &load_group::<K>(x)));
+    for (g, (group, x)) in groups {
+        let mut r = kernel.compute(first + g, &load_group::<K>(x));
+        if LANES * (first + g + 1) > limit {
+            let lane = F4(lanes::each(|l| (LANES * (first + g) + l) as f64));
+            let real = lane.lt(F4::splat(limit as f64));
+            let zero = F4::splat(0.0);
+            for v in &mut r {
+                v.x = F4::select(real, v.x, zero);
+                v.y = F4::select(real, v.y, zero);
+                v.z = F4::select(real, v.z, zero);
+            }
+        }
+        if overwrite {
+            store_group(group, &r);
             if stride > group_len(K) {
                 group[group_len(K)..].fill(0.0);
             }
-        }
-    } else {
-        for (g, (group, x)) in groups {
-            add_group(group, &kernel.compute(first + g, &load_group::<K>(x)));
+        } else {
+            add_group(group, &r);
         }
     }
 });
@@ -287,12 +300,15 @@ pub fn add_lane_chunk<const K: usize, L: LaneKernel<K>>(
         "a {K}-corner kernel in a pass of {}-corner elements",
         chunk.group_corners
     );
+    // A triangle law covers the pass's first `chunk.triangles` elements; the others, all.
+    let limit = if K == 3 { chunk.triangles } else { usize::MAX };
     add_chunk::<K, L>(
         chunk.first_group,
         chunk.corners,
         acc,
         chunk.overwrite,
         group_len(chunk.group_corners),
+        limit,
         kernel,
     );
 }
@@ -558,12 +574,13 @@ mod tests {
                 corners: xs,
                 overwrite: false,
                 frames: &[],
+                triangles: 0,
                 group_corners: 4,
             };
             add_lane_chunk(&chunk, acc, &kernel);
             add_lane_chunk(&chunk, acc, &kernel);
-            add_chunk_body(7 * c, xs, acc_p, true, group_len(4), &kernel);
-            add_chunk_body(7 * c, xs, acc_p, false, group_len(4), &kernel);
+            add_chunk_body(7 * c, xs, acc_p, true, group_len(4), usize::MAX, &kernel);
+            add_chunk_body(7 * c, xs, acc_p, false, group_len(4), usize::MAX, &kernel);
         }
         // The shuffle gather (AVX2) moves the same bits as the portable one.
         let mut corners_portable = vec![0.0; buffer_len::<4>(n)];

@@ -73,14 +73,20 @@ pub struct LaneChunk<'a> {
     /// Whether the contribution buffer holds nothing yet (the first law of the pass): then
     /// [`parallel::add_lane_chunk`] writes instead of adding, which spares zeroing it.
     pub overwrite: bool,
+    /// How many of the pass's elements are (or carry) triangles: elements `0 .. triangles`.
+    /// All of them in a triangle pass; in a hinge pass on a mesh whose triangles lead its
+    /// hinges ([`Mesh::triangles_lead_hinges`]), the number of triangles, hinge `j` carrying
+    /// triangle `j` as its corners `a, b, c` (a triangle law adds nothing past them); 0
+    /// otherwise.
+    pub triangles: usize,
     /// Corners per element of the pass, `K` of the lane layout of `corners` and of the
     /// contribution buffer: at least the law's own (an edge law runs in the hinge pass of a
     /// closed mesh, whose hinge `i` has edge `i` as corners `a, b`; the law then reads and adds
     /// to the first two corners only).
     pub group_corners: usize,
-    /// In a triangle pass whose laws declared [`Modulus::triangle_frame`], the frames of the
-    /// chunk's lane groups ([`crate::frame`]; group `g` of the mesh at `g − first_group`),
-    /// holding the union of the declarations; empty otherwise.
+    /// In a pass whose triangle laws declared [`Modulus::triangle_frame`], the frames of the
+    /// chunk's lane groups that hold triangles ([`crate::frame`]; group `g` of the mesh at
+    /// `g − first_group`), holding the union of the declarations; empty otherwise.
     pub frames: &'a [f64],
 }
 
@@ -117,21 +123,25 @@ pub struct ForceSet {
 impl ForceSet {
     /// Groups `moduli` of an object with topology `mesh`: one [`ForceStep::Pass`] per
     /// element kind, at the place of the first modulus of that kind, and every other
-    /// modulus alone in its place. On a mesh whose every edge is a hinge (a closed mesh:
-    /// hinge `i` has edge `i` as its corners `a, b`), the edge laws join the hinge pass when
-    /// there is one, after its hinge laws, which spares a corner gather and a scatter per
-    /// edge.
+    /// modulus alone in its place. On a closed mesh, whose hinge `i` has edge `i` as its
+    /// corners `a, b` and whose first hinges carry the triangles
+    /// ([`Mesh::triangles_lead_hinges`]), the edge and triangle laws join the hinge pass when
+    /// there is one, after its hinge laws: that spares a corner gather and a scatter per edge
+    /// and per triangle.
     pub fn new(moduli: Vec<Box<dyn Modulus>>, mesh: &Mesh) -> ForceSet {
         let has = |kind| moduli.iter().any(|m| m.element_pass() == Some(kind));
         let edges_in_hinges = mesh.hinges().len() == mesh.edges().len()
             && has(ElementKind::Edge)
             && has(ElementKind::Hinge);
+        let triangles_in_hinges =
+            mesh.triangles_lead_hinges() && has(ElementKind::Triangle) && has(ElementKind::Hinge);
         let mut steps: Vec<ForceStep> = Vec::new();
         for (i, m) in moduli.iter().enumerate() {
             match m.element_pass() {
                 Some(kind) => {
                     let kind = match kind {
                         ElementKind::Edge if edges_in_hinges => ElementKind::Hinge,
+                        ElementKind::Triangle if triangles_in_hinges => ElementKind::Hinge,
                         kind => kind,
                     };
                     let existing = steps.iter_mut().find_map(|s| match s {
@@ -149,11 +159,16 @@ impl ForceSet {
                 None => steps.push(ForceStep::Alone(i)),
             }
         }
-        // NOTE: in a shared edge and hinge pass the hinge laws go first, so that the first law
-        // (which writes rather than adds) fills every corner of the contribution buffer.
+        // NOTE: in a shared pass over hinges the hinge laws go first, so that the first law
+        // (which writes rather than adds) fills every corner of the contribution buffer; then
+        // the edge laws, then the triangle laws.
         for step in &mut steps {
             if let ForceStep::Pass { moduli: list, .. } = step {
-                list.sort_by_key(|&m| moduli[m].element_pass() != Some(ElementKind::Hinge));
+                list.sort_by_key(|&m| match moduli[m].element_pass() {
+                    Some(ElementKind::Hinge) => 0,
+                    Some(ElementKind::Edge) => 1,
+                    _ => 2,
+                });
             }
         }
         let needs = moduli.iter().fold(Needs::NONE, |n, m| n.union(m.needs()));
@@ -270,12 +285,17 @@ fn pass<'m, const K: usize>(
         return Ok(());
     }
     assert_eq!(forces.len(), ctx.mesh.nodes());
-    let frame_needs = match kind {
-        ElementKind::Triangle => laws
-            .clone()
-            .fold(FrameNeeds::NONE, |f, law| f.union(law.triangle_frame())),
-        _ => FrameNeeds::NONE,
+    let frame_needs = laws
+        .clone()
+        .filter(|law| law.element_pass() == Some(ElementKind::Triangle))
+        .fold(FrameNeeds::NONE, |f, law| f.union(law.triangle_frame()));
+    let triangles = match kind {
+        ElementKind::Triangle => n,
+        ElementKind::Hinge if ctx.mesh.triangles_lead_hinges() => ctx.mesh.triangles().len(),
+        _ => 0,
     };
+    // Lane groups `.. triangle_groups` hold triangles: only these need frames.
+    let triangle_groups = triangles.div_ceil(LANES);
     let per_chunk = PASS_CHUNK / LANES;
     let out = SharedForces {
         ptr: forces.as_mut_ptr(),
@@ -294,12 +314,15 @@ fn pass<'m, const K: usize>(
             }
             let (xs, acc) = (&mut xs[..len], &mut acc[..len]);
             parallel::gather_corners::<K>(table, ctx.positions, first_group, xs);
-            let frames = if frame_needs.any() {
-                let flen = frame::frames_len(len);
+            let framed = triangle_groups
+                .saturating_sub(first_group)
+                .min(groups.len());
+            let frames = if frame_needs.any() && framed > 0 {
+                let flen = frame::frames_len(framed);
                 if frames.len() < flen {
                     frames.resize(flen, 0.0);
                 }
-                frame::fill_frames(xs, frame_needs, &mut frames[..flen]);
+                frame::fill_frames(xs, K, frame_needs, &mut frames[..flen]);
                 &frames[..flen]
             } else {
                 &[][..]
@@ -309,6 +332,7 @@ fn pass<'m, const K: usize>(
                 corners: xs,
                 overwrite: true,
                 frames,
+                triangles,
                 group_corners: K,
             };
             for law in laws.clone() {
@@ -336,10 +360,12 @@ fn pass<'m, const K: usize>(
     parallel::gather_corners::<K>(table, ctx.positions, 0, &mut corners);
     let mut frames = Vec::new();
     if frame_needs.any() {
-        frames = vec![0.0; frame::frames_len(corners.len())];
-        frame::fill_frames(&corners, frame_needs, &mut frames);
+        frames = vec![0.0; frame::frames_len(triangle_groups)];
+        frame::fill_frames(&corners, K, frame_needs, &mut frames);
     }
-    Err(diagnose::<K>(kind, laws, ctx, &corners, &frames, n))
+    Err(diagnose::<K>(
+        kind, laws, ctx, &corners, &frames, triangles, n,
+    ))
 }
 /// Names the first law of a failed pass whose own contributions are not finite, and its
 /// first such element (the error path: recomputes law by law).
@@ -349,6 +375,7 @@ fn diagnose<'m, const K: usize>(
     ctx: &ForceContext<'_>,
     corners: &[f64],
     frames: &[f64],
+    triangles: usize,
     n: usize,
 ) -> ModulusError {
     let mut sum = vec![0.0; corners.len()];
@@ -363,6 +390,7 @@ fn diagnose<'m, const K: usize>(
             corners,
             overwrite: true,
             frames,
+            triangles,
             group_corners: K,
         };
         law.add_lane_chunk(ctx, &chunk, &mut own);

@@ -67,8 +67,8 @@ pub(crate) fn test_frames(
 ) -> Vec<f64> {
     let mut corners = vec![0.0; table.len() * lanes::group_len(3)];
     parallel::gather_corners::<3>(table, x, 0, &mut corners);
-    let mut frames = vec![0.0; oif_core::frame::frames_len(corners.len())];
-    oif_core::frame::fill_frames(&corners, needs, &mut frames);
+    let mut frames = vec![0.0; oif_core::frame::frames_len(table.len())];
+    oif_core::frame::fill_frames(&corners, 3, needs, &mut frames);
     frames
 }
 

@@ -28,10 +28,9 @@ fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
     assert_eq!(
         names,
         [
-            // A closed mesh: every edge is a hinge, so the edge laws share the hinge pass
-            // (after the hinge laws).
-            "edges+hinges[bending+stretching+membrane_viscosity]",
-            "triangles[local_area_uniform+local_area_proportional+global_area_uniform+global_area_proportional+volume_uniform]",
+            // A closed mesh: every edge is a hinge and the first hinges carry the triangles,
+            // so the edge and triangle laws share the hinge pass (after the hinge laws).
+            "edges+triangles+hinges[bending+stretching+membrane_viscosity+local_area_uniform+local_area_proportional+global_area_uniform+global_area_proportional+volume_uniform]",
             "volume_proportional",
         ]
     );
@@ -39,10 +38,10 @@ fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
         s.steps()[0],
         ForceStep::Pass {
             kind: ElementKind::Hinge,
-            moduli: vec![1, 0, 8]
+            moduli: vec![1, 0, 8, 2, 3, 4, 5, 6]
         }
     );
-    assert_eq!(s.steps()[2], ForceStep::Alone(7));
+    assert_eq!(s.steps()[1], ForceStep::Alone(7));
     assert!(s.needs().area && s.needs().volume && s.needs().centroid && s.needs().velocities);
     // Without a hinge law, the edge laws keep their own pass.
     let s = set(
@@ -53,6 +52,114 @@ fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
         ],
     );
     assert_eq!(s.step_name(0), "edges[membrane_viscosity+stretching]");
+    // Nor do the triangle laws without a hinge law.
+    let s = set(
+        &body,
+        &[
+            ("volume_uniform", "(kv: 1.0)"),
+            ("stretching", "(ks: 1.0)"),
+            ("local_area_uniform", "(kal: 1.0)"),
+        ],
+    );
+    let names: Vec<String> = (0..s.steps().len()).map(|i| s.step_name(i)).collect();
+    assert_eq!(
+        names,
+        [
+            "triangles[volume_uniform+local_area_uniform]",
+            "edges[stretching]"
+        ]
+    );
+}
+
+/// A closed mesh lays out its first hinges to carry the triangles: hinge `j` is triangle
+/// `j`'s corners `a, b, c` (its wing `c`), edge `j` is hinge `j`'s edge, every edge once.
+#[test]
+fn the_first_hinges_of_a_closed_mesh_carry_its_triangles() {
+    for body in [Body::icosphere(2), Body::icosphere(0)] {
+        let m = &body.mesh;
+        assert!(m.triangles_lead_hinges());
+        assert_eq!(m.edges().len(), m.hinges().len());
+        for (j, t) in m.triangles().iter().enumerate() {
+            let h = m.hinges()[j];
+            assert_eq!([h.a, h.b, h.c], t.0, "triangle {j}");
+        }
+        for (e, h) in m.edges().iter().zip(m.hinges()) {
+            assert_eq!((e.a, e.b), (h.a, h.b));
+            assert!(e.a < e.b);
+        }
+        let unique: std::collections::BTreeSet<_> = m.edges().iter().map(|e| (e.a, e.b)).collect();
+        assert_eq!(unique.len(), m.edges().len());
+    }
+    let (p, mut t) = oif_core::shapes::icosphere(2);
+    t.truncate(t.len() - 1);
+    assert!(
+        !Body::new(&p, &t, oif_core::Surface::Open)
+            .mesh
+            .triangles_lead_hinges()
+    );
+}
+
+/// Each triangle law in the shared hinge pass gives the forces it gives alone (to round-off:
+/// another summation order), including a triangle count that leaves a partial lane group.
+#[test]
+fn triangle_laws_in_the_hinge_pass_equal_the_laws_alone() {
+    // A triangular bipyramid: 6 triangles (a partial lane group) and 9 hinges.
+    let p = [
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(-0.5, 0.866, 0.0),
+        Vec3::new(-0.5, -0.866, 0.0),
+        Vec3::new(0.0, 0.0, 1.2),
+        Vec3::new(0.0, 0.0, -0.9),
+    ];
+    let t = [
+        [0, 1, 3],
+        [1, 2, 3],
+        [2, 0, 3],
+        [1, 0, 4],
+        [2, 1, 4],
+        [0, 2, 4],
+    ];
+    let bipyramid = Body::new(&p, &t, oif_core::Surface::Closed);
+    let mut rng = Rng(11);
+    let xb = perturb(&bipyramid.x0(), 0.05, &mut rng);
+    let vb = vec![Vec3::zeros(); xb.len()];
+    let (sphere, xs, vs) = configuration(2, 5);
+    for (body, x, v) in [(&bipyramid, &xb, &vb), (&sphere, &xs, &vs)] {
+        triangle_laws_in_the_hinge_pass_on(body, x, v);
+    }
+}
+
+fn triangle_laws_in_the_hinge_pass_on(body: &Body, x: &[Vec3], v: &[Vec3]) {
+    for law in [
+        ("local_area_uniform", "(kal: 1.0)"),
+        ("local_area_proportional", "(kal: 1.3)"),
+        ("global_area_uniform", "(kag: 0.7)"),
+        ("global_area_proportional", "(kag: 0.9)"),
+        ("volume_uniform", "(kv: 2.0)"),
+    ] {
+        let laws = [("bending", "(kb: 1.0)"), law];
+        let mut s = set(body, &laws);
+        assert_eq!(s.steps().len(), 1, "{law:?} shares the hinge pass");
+        let together = body.set_forces(&mut s, x, v).unwrap();
+        let mut alone = vec![Vec3::zeros(); x.len()];
+        let mut scale = 0.0;
+        for (name, params) in laws {
+            let f = body.forces(body.modulus(name, params).as_mut(), x, v);
+            for (a, f) in alone.iter_mut().zip(&f) {
+                *a += f;
+                scale += f.norm();
+            }
+        }
+        let worst = together
+            .iter()
+            .zip(&alone)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= 1e-14 * scale,
+            "{law:?}: worst {worst:e}, scale {scale:e}"
+        );
+    }
 }
 
 /// On an open patch some edges (the boundary) are no hinge: edge and hinge laws keep separate
