@@ -65,9 +65,19 @@ pub fn index_table<const K: usize>(elements: &[[usize; K]]) -> Vec<[[u32; LANES]
 #[inline(always)]
 pub fn load(values: &[f64], g: usize) -> F4 {
     match values.get(LANES * g..LANES * g + LANES) {
-        Some(v) => F4([v[0], v[1], v[2], v[3]]),
-        None => F4(each(|l| values[(LANES * g + l).min(values.len() - 1)])),
+        Some(&[a, b, c, d]) => F4([a, b, c, d]),
+        _ => load_tail(values, g),
     }
+}
+
+/// [`load`] of the last, partial lane group.
+///
+/// NOTE: out of line and cold, so that the common case stays one vector load: inlined, LLVM
+/// merges both cases into four clamped scalar loads.
+#[cold]
+#[inline(never)]
+fn load_tail(values: &[f64], g: usize) -> F4 {
+    F4(each(|l| values[(LANES * g + l).min(values.len() - 1)]))
 }
 
 /// Four `f64`, one per element.
