@@ -393,15 +393,27 @@ pub fn first_non_finite<const K: usize>(contrib: &[Vec3]) -> Option<usize> {
         .position(|c| c.iter().any(|v| !v.iter().all(|x| x.is_finite())))
 }
 
-/// Σ_{i < n} term(i), summed in fixed chunks combined in order.
+/// Σ_{i < n} term(i), summed in fixed chunks (four running sums each) combined in order.
 pub fn sum<F>(n: usize, term: F) -> f64
 where
     F: Fn(usize) -> f64 + Sync,
 {
     let partial = per_chunk(n, |c| {
-        (c * CHUNK..((c + 1) * CHUNK).min(n))
-            .map(&term)
-            .sum::<f64>()
+        // NOTE: four running sums (item i into sum i mod 4), added in lane order at the end
+        // of the chunk: a fixed order the compiler can keep in one vector register.
+        let (start, end) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+        let mut acc = [-0.0f64; LANES];
+        let mut i = start;
+        while i + LANES <= end {
+            for (l, a) in acc.iter_mut().enumerate() {
+                *a += term(i + l);
+            }
+            i += LANES;
+        }
+        for (a, j) in acc.iter_mut().zip(i..end) {
+            *a += term(j);
+        }
+        ((acc[0] + acc[1]) + acc[2]) + acc[3]
     });
     partial.iter().sum()
 }
@@ -502,9 +514,20 @@ where
     F: Fn(usize) -> Vec3 + Sync,
 {
     let partial = per_chunk(n, |c| {
-        (c * CHUNK..((c + 1) * CHUNK).min(n))
-            .map(&term)
-            .sum::<Vec3>()
+        // NOTE: four running sums, as in [`sum`].
+        let (start, end) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+        let mut acc = [Vec3::zeros(); LANES];
+        let mut i = start;
+        while i + LANES <= end {
+            for (l, a) in acc.iter_mut().enumerate() {
+                *a += term(i + l);
+            }
+            i += LANES;
+        }
+        for (a, j) in acc.iter_mut().zip(i..end) {
+            *a += term(j);
+        }
+        ((acc[0] + acc[1]) + acc[2]) + acc[3]
     });
     partial.iter().sum()
 }

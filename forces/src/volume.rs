@@ -245,8 +245,9 @@ impl Modulus for VolumeProportionalModulus {
             });
         }
         parallel::for_each_chunk_mut(forces, |c, chunk| {
-            for (j, f) in chunk.iter_mut().enumerate() {
-                *f += (w - x[c * parallel::CHUNK + j]) * k;
+            let xs = &x[c * parallel::CHUNK..][..chunk.len()];
+            for (f, x) in chunk.iter_mut().zip(xs) {
+                *f += (w - x) * k;
             }
         });
         Ok(())
