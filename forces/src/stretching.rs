@@ -38,7 +38,7 @@
 use crate::common::non_negative;
 #[cfg(test)]
 use oif_core::Edge;
-use oif_core::lanes::{self, V4};
+use oif_core::lanes::{self, F4, V4};
 use oif_core::parallel::LaneKernel;
 use oif_core::pass::{self, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
@@ -148,8 +148,8 @@ impl Kernel<'_> {
         let lambda = len * self.inv_l0[i];
         // −(kslin + ks κ) ΔL e = −(kslin Q + ks √λ P) (L − L0) / (Q L) · d, with κ = √λ P / Q
         let l2 = lambda * lambda;
-        let (p, q) = (l2 * lambda + 1.0, l2 * l2 + 1.0);
-        let k = self.kslin * q + self.ks * (lambda.sqrt() * p);
+        let (p, q) = (l2.mul_add(lambda, 1.0), l2.mul_add(l2, 1.0));
+        let k = (lambda.sqrt() * p).mul_add(self.ks, q * self.kslin);
         let f = d * (-k * (len - self.l0[i]) / (q * len));
         [f, -f]
     }
@@ -165,8 +165,9 @@ impl LaneKernel<2> for Kernel<'_> {
         let lambda = len * lanes::load(self.inv_l0, g);
         // NOTE: κ's division and 1/L share one division (see the scalar reference).
         let l2 = lambda * lambda;
-        let (p, q) = (l2 * lambda + 1.0, l2 * l2 + 1.0);
-        let k = q * self.kslin + (lambda.sqrt() * p) * self.ks;
+        let one = F4::splat(1.0);
+        let (p, q) = (l2.mul_add(lambda, one), l2.mul_add(l2, one));
+        let k = (lambda.sqrt() * p).mul_add(F4::splat(self.ks), q * self.kslin);
         let f = d * (-k * (len - l0) / (q * len));
         [f, -f]
     }
