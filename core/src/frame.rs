@@ -12,10 +12,11 @@
 //! 1 / (t_A² + t_B² + t_C²)           the inverse spread           [FrameNeeds::spread]
 //! ```
 //!
-//! A law of a triangle pass declares what it reads ([`crate::Modulus::triangle_frame`]); the
-//! pass computes the union of the declarations, once per chunk, from the chunk's corner
-//! positions ([`fill_frames`]), and hands the frames to every law in
-//! [`crate::LaneChunk::frames`]. The double-area vector is always there; a field that no law
+//! A law of a triangle pass declares what it reads ([`crate::Modulus::triangle_frame`]); when
+//! two or more laws of a pass do, the pass computes the union of the declarations, once per
+//! chunk, from the chunk's corner positions ([`fill_frames`]), and hands the frames to every
+//! law in [`crate::LaneChunk::frames`]; a single such law computes its own in registers
+//! ([`FrameX4::get`]). The double-area vector is always there; a field that no law
 //! of the pass declared holds unspecified values (NaN in debug builds, so a law that reads
 //! what it did not declare fails its tests).
 //!
@@ -176,6 +177,19 @@ impl FrameX4 {
             f.inv_spread = 1.0 / sum;
         }
         f
+    }
+
+    /// The frames of lane group `g` for a law of a pass: from the chunk's frame buffer when
+    /// the pass filled one (`frames` not empty, group `g` at `g − first`), else computed
+    /// here from the corners `x` with what `needs` asks for (a pass with a single framed law
+    /// keeps its frames in registers). The same values either way.
+    #[inline(always)]
+    pub fn get(frames: &[f64], first: usize, g: usize, x: &[V4; 3], needs: FrameNeeds) -> FrameX4 {
+        if frames.is_empty() {
+            FrameX4::compute(x, needs)
+        } else {
+            FrameX4::load(frames, g - first)
+        }
     }
 
     /// The frames of lane group `g` of a frame buffer ([`fill_frames`]).

@@ -84,9 +84,10 @@ pub struct LaneChunk<'a> {
     /// closed mesh, whose hinge `i` has edge `i` as corners `a, b`; the law then reads and adds
     /// to the first two corners only).
     pub group_corners: usize,
-    /// In a pass whose triangle laws declared [`Modulus::triangle_frame`], the frames of the
-    /// chunk's lane groups that hold triangles ([`crate::frame`]; group `g` of the mesh at
-    /// `g − first_group`), holding the union of the declarations; empty otherwise.
+    /// In a pass where two or more triangle laws declared [`Modulus::triangle_frame`], the
+    /// frames of the chunk's lane groups that hold triangles ([`crate::frame`]; group `g` of
+    /// the mesh at `g − first_group`), holding the union of the declarations; empty
+    /// otherwise (a law then computes its own, [`crate::frame::FrameX4::get`]).
     pub frames: &'a [f64],
 }
 
@@ -285,10 +286,17 @@ fn pass<'m, const K: usize>(
         return Ok(());
     }
     assert_eq!(forces.len(), ctx.mesh.nodes());
-    let frame_needs = laws
+    // NOTE: frames are shared through memory only when two laws or more read them; a single
+    // one computes its own ([`frame::FrameX4::get`]).
+    let framed = laws
         .clone()
         .filter(|law| law.element_pass() == Some(ElementKind::Triangle))
-        .fold(FrameNeeds::NONE, |f, law| f.union(law.triangle_frame()));
+        .filter(|law| law.triangle_frame().any());
+    let frame_needs = if framed.clone().count() >= 2 {
+        framed.fold(FrameNeeds::NONE, |f, law| f.union(law.triangle_frame()))
+    } else {
+        FrameNeeds::NONE
+    };
     let triangles = match kind {
         ElementKind::Triangle => n,
         ElementKind::Hinge if ctx.mesh.triangles_lead_hinges() => ctx.mesh.triangles().len(),

@@ -169,13 +169,13 @@ impl Uniform<'_> {
 
 impl LaneKernel<3> for Uniform<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize, _x: &[V4; 3]) -> [V4; 3] {
+    fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
         let Kernel {
             strain,
             frames,
             first,
         } = self.0;
-        let f = FrameX4::load(frames, g - first);
+        let f = FrameX4::get(frames, first, g, x, UNIFORM_FRAME);
         let ([ma, mb, mc], [la, lb, lc]) = (f.m, f.t);
         // NOTE: one division for the three reciprocals t_A⁻¹, t_B⁻¹, t_C⁻¹.
         let q = strain / (la * lb * lc);
@@ -197,13 +197,13 @@ impl Proportional<'_> {
 
 impl LaneKernel<3> for Proportional<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize, _x: &[V4; 3]) -> [V4; 3] {
+    fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
         let Kernel {
             strain,
             frames,
             first,
         } = self.0;
-        let f = FrameX4::load(frames, g - first);
+        let f = FrameX4::get(frames, first, g, x, PROPORTIONAL_FRAME);
         let [ma, mb, mc] = f.m;
         let k = f.s * strain * f.inv_spread;
         [ma * k, mb * k, mc * k]
@@ -332,6 +332,19 @@ mod tests {
         let frames = test_frames(&corners, &x, PROPORTIONAL_FRAME);
         let proportional = Proportional(Kernel {
             frames: &frames,
+            ..kernel
+        });
+        assert_lanes_match(n, &corners, &x, &proportional, |i| {
+            proportional.scalar(&x, &tris[i])
+        });
+        // Without a frame buffer (a single framed law in its pass) each computes its own.
+        let uniform = Uniform(Kernel {
+            frames: &[],
+            ..kernel
+        });
+        assert_lanes_match(n, &corners, &x, &uniform, |i| uniform.scalar(&x, &tris[i]));
+        let proportional = Proportional(Kernel {
+            frames: &[],
             ..kernel
         });
         assert_lanes_match(n, &corners, &x, &proportional, |i| {

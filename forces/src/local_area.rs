@@ -175,14 +175,14 @@ impl Uniform<'_> {
 
 impl LaneKernel<3> for Uniform<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize, _x: &[V4; 3]) -> [V4; 3] {
+    fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
         let Kernel {
             s0,
             kal,
             frames,
             first,
         } = self.0;
-        let f = FrameX4::load(frames, g - first);
+        let f = FrameX4::get(frames, first, g, x, UNIFORM_FRAME);
         let (s, [ma, mb, mc], [la, lb, lc]) = (f.s, f.m, f.t);
         // NOTE: one division for the four reciprocals √S⁻¹, t_A⁻¹, t_B⁻¹, t_C⁻¹.
         let q = (s - lanes::load(s0, g)) * kal / (s.sqrt() * la * lb * lc);
@@ -204,14 +204,14 @@ impl Proportional<'_> {
 
 impl LaneKernel<3> for Proportional<'_> {
     #[inline(always)]
-    fn compute(&self, g: usize, _x: &[V4; 3]) -> [V4; 3] {
+    fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
         let Kernel {
             s0,
             kal,
             frames,
             first,
         } = self.0;
-        let f = FrameX4::load(frames, g - first);
+        let f = FrameX4::get(frames, first, g, x, PROPORTIONAL_FRAME);
         let [ma, mb, mc] = f.m;
         let k = (f.s - lanes::load(s0, g)) * kal * f.inv_spread;
         [ma * k, mb * k, mc * k]
@@ -333,6 +333,21 @@ mod tests {
         let frames = test_frames(&corners, &x, PROPORTIONAL_FRAME);
         let proportional = Proportional(Kernel {
             frames: &frames,
+            ..kernel
+        });
+        assert_lanes_match(n, &corners, &x, &proportional, |i| {
+            proportional.scalar(&x, &tris[i], i)
+        });
+        // Without a frame buffer (a single framed law in its pass) each computes its own.
+        let uniform = Uniform(Kernel {
+            frames: &[],
+            ..kernel
+        });
+        assert_lanes_match(n, &corners, &x, &uniform, |i| {
+            uniform.scalar(&x, &tris[i], i)
+        });
+        let proportional = Proportional(Kernel {
+            frames: &[],
             ..kernel
         });
         assert_lanes_match(n, &corners, &x, &proportional, |i| {
