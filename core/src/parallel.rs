@@ -399,23 +399,32 @@ where
     F: Fn(usize) -> f64 + Sync,
 {
     let partial = per_chunk(n, |c| {
-        // NOTE: four running sums (item i into sum i mod 4), added in lane order at the end
-        // of the chunk: a fixed order the compiler can keep in one vector register.
-        let (start, end) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
-        let mut acc = [-0.0f64; LANES];
-        let mut i = start;
-        while i + LANES <= end {
-            for (l, a) in acc.iter_mut().enumerate() {
-                *a += term(i + l);
-            }
-            i += LANES;
-        }
-        for (a, j) in acc.iter_mut().zip(i..end) {
-            *a += term(j);
-        }
-        ((acc[0] + acc[1]) + acc[2]) + acc[3]
+        four_sums(c * CHUNK, ((c + 1) * CHUNK).min(n), -0.0, &term)
     });
     partial.iter().sum()
+}
+
+/// Σ_{start ≤ i < end} term(i) in four running sums (item i into sum i mod 4 of its run),
+/// added in lane order at the end: a fixed order that the compiler can keep in one vector
+/// register, where a single running sum is a chain of dependent additions.
+#[inline(always)]
+fn four_sums<T, F>(start: usize, end: usize, zero: T, term: &F) -> T
+where
+    T: Copy + std::ops::AddAssign + std::ops::Add<Output = T>,
+    F: Fn(usize) -> T,
+{
+    let mut acc = [zero; LANES];
+    let mut i = start;
+    while i + LANES <= end {
+        for (l, a) in acc.iter_mut().enumerate() {
+            *a += term(i + l);
+        }
+        i += LANES;
+    }
+    for (a, j) in acc.iter_mut().zip(i..end) {
+        *a += term(j);
+    }
+    ((acc[0] + acc[1]) + acc[2]) + acc[3]
 }
 
 /// `f(c)` for every chunk `c` of `n` items, in chunk order, in parallel when
@@ -514,20 +523,7 @@ where
     F: Fn(usize) -> Vec3 + Sync,
 {
     let partial = per_chunk(n, |c| {
-        // NOTE: four running sums, as in [`sum`].
-        let (start, end) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
-        let mut acc = [Vec3::zeros(); LANES];
-        let mut i = start;
-        while i + LANES <= end {
-            for (l, a) in acc.iter_mut().enumerate() {
-                *a += term(i + l);
-            }
-            i += LANES;
-        }
-        for (a, j) in acc.iter_mut().zip(i..end) {
-            *a += term(j);
-        }
-        ((acc[0] + acc[1]) + acc[2]) + acc[3]
+        four_sums(c * CHUNK, ((c + 1) * CHUNK).min(n), Vec3::zeros(), &term)
     });
     partial.iter().sum()
 }

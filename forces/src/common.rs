@@ -72,6 +72,21 @@ pub(crate) fn test_frames(
     frames
 }
 
+/// The frame quantities of both proportional area laws: the area and the inverse spread.
+pub(crate) const PROPORTIONAL_FRAME: oif_core::frame::FrameNeeds = oif_core::frame::FrameNeeds {
+    area: true,
+    spread: true,
+    ..oif_core::frame::FrameNeeds::NORMAL
+};
+
+/// The triangle frame ([`oif_core::frame::TriangleFrame`]) of triangle `tri` at `x`, for the
+/// scalar references of the triangle laws.
+#[cfg(test)]
+pub(crate) fn frame_of(x: &[Vec3], tri: &oif_core::Tri) -> oif_core::frame::TriangleFrame {
+    let [a, b, c] = corners(tri, x);
+    oif_core::frame::TriangleFrame::new(&a, &b, &c)
+}
+
 /// u − ln(1 + u), accurate also for small |u| (where the difference cancels).
 pub(crate) fn x_minus_ln1p(u: f64) -> f64 {
     if u.abs() < 0.05 {

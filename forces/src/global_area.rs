@@ -39,7 +39,11 @@
 //! assert!((m.energy(&ctx) - 2.25 * rest.area).abs() < 1e-12 * rest.area);
 //! ```
 
-use crate::common::{corners, non_negative};
+#[cfg(test)]
+use crate::common::frame_of;
+use crate::common::{PROPORTIONAL_FRAME, corners, non_negative};
+#[cfg(test)]
+use oif_core::Tri;
 use oif_core::frame::{FrameNeeds, FrameX4};
 #[cfg(test)]
 use oif_core::lanes;
@@ -50,8 +54,6 @@ use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, parallel,
 };
-#[cfg(test)]
-use oif_core::{Tri, frame::TriangleFrame};
 use serde::Deserialize;
 
 /// Parameters of `global_area_uniform`.
@@ -135,25 +137,11 @@ const UNIFORM_FRAME: FrameNeeds = FrameNeeds {
     ..FrameNeeds::NORMAL
 };
 
-/// The frame quantities of `global_area_proportional`.
-const PROPORTIONAL_FRAME: FrameNeeds = FrameNeeds {
-    area: true,
-    spread: true,
-    ..FrameNeeds::NORMAL
-};
-
 /// F_X = k_ag ΔS_g / S_g0 · w_X.
 struct Uniform<'a>(Kernel<'a>);
 
 /// F_X = k_ag S ΔS_g / S_g0 · m_X / (t_A² + t_B² + t_C²).
 struct Proportional<'a>(Kernel<'a>);
-
-/// The frame of triangle `tri`, for the scalar references.
-#[cfg(test)]
-fn frame_of(x: &[Vec3], tri: &Tri) -> TriangleFrame {
-    let [a, b, c] = corners(tri, x);
-    TriangleFrame::new(&a, &b, &c)
-}
 
 impl Uniform<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.

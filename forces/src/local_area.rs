@@ -44,7 +44,11 @@
 //! assert!((f[0].norm() - 0.375).abs() < 1e-12);
 //! ```
 
-use crate::common::{corners, non_negative, phi};
+#[cfg(test)]
+use crate::common::frame_of;
+use crate::common::{PROPORTIONAL_FRAME, corners, non_negative, phi};
+#[cfg(test)]
+use oif_core::Tri;
 use oif_core::frame::{FrameNeeds, FrameX4};
 use oif_core::lanes::{self, V4};
 use oif_core::parallel::LaneKernel;
@@ -53,8 +57,6 @@ use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, geometry, parallel,
 };
-#[cfg(test)]
-use oif_core::{Tri, frame::TriangleFrame};
 use serde::Deserialize;
 
 /// Parameters of `local_area_uniform`.
@@ -141,25 +143,11 @@ const UNIFORM_FRAME: FrameNeeds = FrameNeeds {
     ..FrameNeeds::NORMAL
 };
 
-/// The frame quantities of `local_area_proportional`.
-const PROPORTIONAL_FRAME: FrameNeeds = FrameNeeds {
-    area: true,
-    spread: true,
-    ..FrameNeeds::NORMAL
-};
-
 /// F_X = k_al (S − S₀)/√S · w_X.
 struct Uniform<'a>(Kernel<'a>);
 
 /// F_X = k_al (S − S₀) · m_X / (t_A² + t_B² + t_C²).
 struct Proportional<'a>(Kernel<'a>);
-
-/// The frame of triangle `tri`, for the scalar references.
-#[cfg(test)]
-fn frame_of(x: &[Vec3], tri: &Tri) -> TriangleFrame {
-    let [a, b, c] = corners(tri, x);
-    TriangleFrame::new(&a, &b, &c)
-}
 
 impl Uniform<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.

@@ -20,6 +20,34 @@ fn configuration(level: u32, seed: u64) -> (Body, Vec<Vec3>, Vec<Vec3>) {
     (body, x, v)
 }
 
+/// Asserts that the forces of `laws` in one `ForceSet` equal the laws run one by one, to
+/// round-off (the same terms in another order): 1e-14 of Σ|F|.
+fn assert_set_equals_laws_alone(body: &Body, laws: &[(&str, &str)], x: &[Vec3], v: &[Vec3]) {
+    let together = body.set_forces(&mut set(body, laws), x, v).unwrap();
+    let mut alone = vec![Vec3::zeros(); x.len()];
+    let mut scale = 0.0;
+    for (name, params) in laws {
+        let f = body.forces(body.modulus(name, params).as_mut(), x, v);
+        for (a, f) in alone.iter_mut().zip(&f) {
+            *a += f;
+            scale += f.norm();
+        }
+    }
+    let worst = together
+        .iter()
+        .zip(&alone)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    assert!(
+        worst <= 1e-14 * scale,
+        "{laws:?}: worst difference {worst:e}, scale {scale:e}"
+    );
+    assert!(
+        together.iter().any(|f| f.norm() > 1e-3),
+        "{laws:?}: no force"
+    );
+}
+
 #[test]
 fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
     let body = Body::icosphere(1);
@@ -138,27 +166,12 @@ fn triangle_laws_in_the_hinge_pass_on(body: &Body, x: &[Vec3], v: &[Vec3]) {
         ("volume_uniform", "(kv: 2.0)"),
     ] {
         let laws = [("bending", "(kb: 1.0)"), law];
-        let mut s = set(body, &laws);
-        assert_eq!(s.steps().len(), 1, "{law:?} shares the hinge pass");
-        let together = body.set_forces(&mut s, x, v).unwrap();
-        let mut alone = vec![Vec3::zeros(); x.len()];
-        let mut scale = 0.0;
-        for (name, params) in laws {
-            let f = body.forces(body.modulus(name, params).as_mut(), x, v);
-            for (a, f) in alone.iter_mut().zip(&f) {
-                *a += f;
-                scale += f.norm();
-            }
-        }
-        let worst = together
-            .iter()
-            .zip(&alone)
-            .map(|(a, b)| (a - b).norm())
-            .fold(0.0, f64::max);
-        assert!(
-            worst <= 1e-14 * scale,
-            "{law:?}: worst {worst:e}, scale {scale:e}"
+        assert_eq!(
+            set(body, &laws).steps().len(),
+            1,
+            "{law:?} shares the hinge pass"
         );
+        assert_set_equals_laws_alone(body, &laws, x, v);
     }
 }
 
@@ -173,28 +186,13 @@ fn on_an_open_mesh_edge_laws_keep_their_own_pass() {
     let body = Body::new(&p, &t, oif_core::Surface::Open);
     assert!(body.mesh.hinges().len() < body.mesh.edges().len());
     let laws = [("stretching", "(ks: 1.0)"), ("bending", "(kb: 1.0)")];
-    let mut s = set(&body, &laws);
+    let s = set(&body, &laws);
     let names: Vec<String> = (0..s.steps().len()).map(|i| s.step_name(i)).collect();
     assert_eq!(names, ["edges[stretching]", "hinges[bending]"]);
     let mut rng = Rng(3);
     let x = perturb(&body.x0(), 0.02, &mut rng);
     let v = vec![Vec3::zeros(); x.len()];
-    let together = body.set_forces(&mut s, &x, &v).unwrap();
-    let mut alone = vec![Vec3::zeros(); x.len()];
-    let mut scale = 0.0;
-    for (name, params) in laws {
-        let f = body.forces(body.modulus(name, params).as_mut(), &x, &v);
-        for (a, f) in alone.iter_mut().zip(&f) {
-            *a += f;
-            scale += f.norm();
-        }
-    }
-    let worst = together
-        .iter()
-        .zip(&alone)
-        .map(|(a, b)| (a - b).norm())
-        .fold(0.0, f64::max);
-    assert!(worst <= 1e-14 * scale, "worst {worst:e}, scale {scale:e}");
+    assert_set_equals_laws_alone(&body, &laws, &x, &v);
 }
 
 /// An edge law in the hinge pass is still named with its own element when it fails: an
@@ -230,28 +228,7 @@ fn a_degenerate_edge_in_the_hinge_pass_names_the_edge() {
 #[test]
 fn shared_passes_equal_the_laws_one_by_one() {
     let (body, x, v) = configuration(3, 7);
-    let together = body.set_forces(&mut set(&body, &ALL), &x, &v).unwrap();
-    let mut alone = vec![Vec3::zeros(); x.len()];
-    let mut scale = 0.0;
-    for (name, params) in ALL {
-        let mut m = body.modulus(name, params);
-        let f = body.forces(m.as_mut(), &x, &v);
-        for (a, f) in alone.iter_mut().zip(&f) {
-            *a += f;
-            scale += f.norm();
-        }
-    }
-    let worst = together
-        .iter()
-        .zip(&alone)
-        .map(|(a, b)| (a - b).norm())
-        .fold(0.0, f64::max);
-    // The same terms in another order: round-off only.
-    assert!(
-        worst <= 1e-14 * scale,
-        "worst difference {worst:e}, scale {scale:e}"
-    );
-    assert!(together.iter().any(|f| f.norm() > 1e-3));
+    assert_set_equals_laws_alone(&body, &ALL, &x, &v);
 }
 
 #[test]
