@@ -5,16 +5,17 @@
 //! Run law by law, every law gathers the corner positions of every element and then sums its
 //! per-corner forces per node: for the nine laws of this crate that is 54 incidence slots per
 //! node and six triangle-corner gathers per triangle. A [`ForceSet`] instead runs one pass per
-//! element kind: per chunk of elements it gathers the corner positions once
-//! ([`parallel::gather_corners`]), lets each law of that kind add its contributions into one
+//! element kind (on a closed mesh one pass over the hinges for all three kinds, see
+//! [`ForceSet::new`]): per chunk of elements it gathers the corner positions once
+//! ([`parallel::gather_corners`]), lets each law of the pass add its contributions into one
 //! per-corner buffer ([`Modulus::add_lane_chunk`], one dynamic call per law per chunk), and
-//! adds that buffer into the node forces. Both buffers belong to the worker thread and stay
+//! adds that buffer into the node forces. The buffers belong to the worker thread and stay
 //! in the level-1 cache.
 //!
 //! NOTE: chunks run in parallel only when they share no node ([`ChunkColors`]), so a node
 //! receives its contributions in an order fixed by the mesh: color by color, then in element
-//! and corner order, each slot holding the laws' contributions added in the object's modulus
-//! order. Neither depends on the thread count, so forces stay bit-identical for any number of
+//! and corner order, each slot holding the laws' contributions added in the pass's law order
+//! ([`ForceStep::Pass`]). Neither depends on the thread count, so forces stay bit-identical for any number of
 //! threads. The bits differ from running the same laws one by one (another summation order).
 
 use crate::error::ModulusError;
@@ -91,21 +92,23 @@ pub struct LaneChunk<'a> {
     pub frames: &'a [f64],
 }
 
-/// Elements per chunk of a pass: the chunk's corner and contribution buffers (≤ 12 KiB
-/// each, for hinges) stay in the level-1 cache while every law of the pass reads and adds to
-/// them, and a color holds enough chunks to keep two threads busy (on 10,242 nodes, 128 gave
+/// Elements per chunk of a pass: the chunk's corner and contribution buffers (12 KiB each
+/// for hinges) and triangle frames (17 KiB) stay in the level-1 cache while every law of the
+/// pass reads and adds to them (64 and 256 were no faster on one thread, measured again after
+/// the passes merged), and a color holds enough chunks to keep two threads busy (on 10,242 nodes, 128 gave
 /// two threads ≈ 122 ns per vertex where 256 gave ≈ 148, with one thread unchanged).
 pub const PASS_CHUNK: usize = 128;
 
 /// One step of an object's force evaluation.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ForceStep {
-    /// A shared pass over one element kind, for these moduli (indices in the object's
-    /// modulus order).
+    /// A shared pass over the elements of one kind, for these moduli (indices in the
+    /// object's modulus order).
     Pass {
-        /// The element kind.
+        /// The element kind the pass runs over (hinges, when edge or triangle laws join it).
         kind: ElementKind,
-        /// The moduli of that kind, in the object's order.
+        /// The moduli of the pass, in the order they run: hinge laws, edge laws, triangle
+        /// laws, each in the object's order.
         moduli: Vec<usize>,
     },
     /// A modulus that adds its forces on its own ([`Modulus::add_forces`]).
@@ -197,8 +200,8 @@ impl ForceSet {
     }
 
     /// A name for step `i`: `triangles[local_area_uniform+volume_uniform]` for a pass
-    /// (`edges+hinges[..]` when edge laws share the hinge pass), the modulus name for a
-    /// modulus alone.
+    /// (`edges+triangles+hinges[..]` when edge and triangle laws share the hinge pass), the
+    /// modulus name for a modulus alone.
     pub fn step_name(&self, i: usize) -> String {
         match &self.steps[i] {
             ForceStep::Pass { moduli, .. } => {
