@@ -1,5 +1,6 @@
-//! The engine's element passes ([`oif_core::ForceSet`]): the laws of one element kind share
-//! one corner gather and one per-node sum. The result must equal the laws run one by one (up
+//! The engine's element passes ([`oif_core::ForceSet`]): the laws of one element kind (on a
+//! closed mesh, of all three kinds, in the pass over the hinges) share one corner gather and
+//! one per-node sum. The result must equal the laws run one by one (up
 //! to the summation order), stay bit-identical across thread counts, and still name the law
 //! and the element when one comes out non-finite.
 
