@@ -301,11 +301,6 @@ impl Mesh {
         // their own. The other edges follow, sorted.
         let triangles_lead_hinges = surface == Surface::Closed && hinges.len() == edges.len();
         if triangles_lead_hinges {
-            let index: HashMap<(usize, usize), usize> = edges
-                .iter()
-                .enumerate()
-                .map(|(i, e)| ((e.a, e.b), i))
-                .collect();
             let mut order = Vec::with_capacity(edges.len());
             let mut taken = vec![false; edges.len()];
             for t in &mut tris {
@@ -313,7 +308,11 @@ impl Mesh {
                     .find(|&k| t.0[k] < t.0[(k + 1) % 3])
                     .expect("a triangle's corners are distinct");
                 t.0.rotate_left(k);
-                let i = index[&(t.0[0], t.0[1])];
+                // `edges` are still sorted by `(a, b)` here, so the edge is a binary search
+                // away.
+                let i = edges
+                    .binary_search_by_key(&(t.0[0], t.0[1]), |e| (e.a, e.b))
+                    .expect("every directed triangle side is an edge");
                 debug_assert!(hinges[i].c == t.0[2] && !taken[i]);
                 taken[i] = true;
                 order.push(i);
