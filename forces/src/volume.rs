@@ -30,7 +30,7 @@
 //! ```
 
 use crate::common::{non_negative, x_minus_ln1p};
-use oif_core::frame::FrameX4;
+use oif_core::frame::{FrameNeeds, FrameX4};
 #[cfg(test)]
 use oif_core::lanes;
 use oif_core::lanes::{F4, V4};
@@ -123,12 +123,16 @@ pub struct VolumeUniformModulus {
     v0: f64,
 }
 
-/// One step's inputs of F_X = k · (B − A) × (C − A), k = −k_v (V − V₀)/V₀ / 6.
-struct Kernel {
+/// One step's inputs of F_X = k · (B − A) × (C − A), k = −k_v (V − V₀)/V₀ / 6, and the
+/// chunk's triangle frames, whose double-area vector it reads when other laws of its pass had
+/// them computed ([`FrameX4::get`]; it asks for none itself).
+struct Kernel<'a> {
     k: f64,
+    frames: &'a [f64],
+    first: usize,
 }
 
-impl Kernel {
+impl Kernel<'_> {
     /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
     #[cfg(test)]
     fn scalar(&self, x: &[Vec3], t: &Tri) -> [Vec3; 3] {
@@ -138,27 +142,11 @@ impl Kernel {
     }
 }
 
-impl LaneKernel<3> for Kernel {
+impl LaneKernel<3> for Kernel<'_> {
     #[inline(always)]
-    fn compute(&self, _g: usize, x: &[V4; 3]) -> [V4; 3] {
-        let [a, b, c] = *x;
-        let f = (b - a).cross(&(c - a)) * F4::splat(self.k);
-        [f, f, f]
-    }
-}
-
-/// [`Kernel`] reading the double-area vector from the triangle frames that the other laws
-/// of its pass asked for ([`oif_core::frame`]; group `g` at `g − first`): the same bits.
-struct FromFrames<'a> {
-    k: f64,
-    frames: &'a [f64],
-    first: usize,
-}
-
-impl LaneKernel<3> for FromFrames<'_> {
-    #[inline(always)]
-    fn compute(&self, g: usize, _x: &[V4; 3]) -> [V4; 3] {
-        let f = FrameX4::load(self.frames, g - self.first).n * F4::splat(self.k);
+    fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
+        let n = FrameX4::get(self.frames, self.first, g, x, FrameNeeds::NORMAL).n;
+        let f = n * F4::splat(self.k);
         [f, f, f]
     }
 }
@@ -184,20 +172,13 @@ impl Modulus for VolumeUniformModulus {
         Some(ElementKind::Triangle)
     }
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
-        // S n̂ / 3 = (double-area vector) / 6
-        let k = -self.kv * (ctx.object.volume() - self.v0) / self.v0 / 6.0;
-        // NOTE: this law asks for no frame; when another law of the pass did, the frame's
-        // double-area vector spares computing it again.
-        if chunk.frames.is_empty() {
-            parallel::add_lane_chunk(chunk, acc, &Kernel { k });
-        } else {
-            let kernel = FromFrames {
-                k,
-                frames: chunk.frames,
-                first: chunk.first_group,
-            };
-            parallel::add_lane_chunk(chunk, acc, &kernel);
-        }
+        let kernel = Kernel {
+            // S n̂ / 3 = (double-area vector) / 6
+            k: -self.kv * (ctx.object.volume() - self.v0) / self.v0 / 6.0,
+            frames: chunk.frames,
+            first: chunk.first_group,
+        };
+        parallel::add_lane_chunk(chunk, acc, &kernel);
     }
     fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
         let dv = ctx.object.volume() - self.v0;
@@ -273,13 +254,17 @@ mod tests {
         let n = mesh.triangles().len() - 3; // a partial last lane group
         let tris = &mesh.triangles()[..n];
         let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
-        let kernel = Kernel { k: -0.21 };
-        assert_lanes_match(n, &corners, &x, &kernel, |i| kernel.scalar(&x, &tris[i]));
-        let frames = crate::common::test_frames(&corners, &x, oif_core::frame::FrameNeeds::NORMAL);
-        let from_frames = FromFrames {
+        // Without a frame buffer (computing the double-area vector) and with one.
+        let kernel = Kernel {
             k: -0.21,
-            frames: &frames,
+            frames: &[],
             first: 0,
+        };
+        assert_lanes_match(n, &corners, &x, &kernel, |i| kernel.scalar(&x, &tris[i]));
+        let frames = crate::common::test_frames(&corners, &x, FrameNeeds::NORMAL);
+        let from_frames = Kernel {
+            frames: &frames,
+            ..kernel
         };
         assert_lanes_match(n, &corners, &x, &from_frames, |i| {
             kernel.scalar(&x, &tris[i])
