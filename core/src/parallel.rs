@@ -2,8 +2,9 @@
 //!
 //! NOTE: work is cut into chunks of a fixed size ([`CHUNK`]) that does not depend on the
 //! number of threads, partial results are combined in chunk order, and per-element force
-//! contributions are gathered per node through the mesh's incidence in a fixed order. The
-//! bits of every result therefore depend on the input alone: 1 thread and 2 threads agree.
+//! contributions reach each node in a fixed order (the element passes' colored chunks,
+//! [`crate::pass`], or the mesh's incidence for laws outside them, [`gather`]). The bits of
+//! every result therefore depend on the input alone: 1 thread and 2 threads agree.
 
 use crate::Vec3;
 use crate::lanes::{self, F4, LANES, V4, group_len};
@@ -144,16 +145,17 @@ macro_rules! dispatch {
 
 pub(crate) use dispatch;
 
-dispatch!(gather_corners_chunk / gather_corners_body<const K: usize>(
+/// [`gather_corners`] without AVX2 (a copy: no variant of it would be faster).
+fn gather_corners_body<const K: usize>(
     table: &[[[u32; LANES]; K]],
     x: &[Vec3],
     first: usize,
-    out: &mut [f64]
+    out: &mut [f64],
 ) {
     for (g, group) in out.chunks_exact_mut(group_len(K)).enumerate() {
         store_group(group, &gather_group(&table[first + g], x));
     }
-});
+}
 
 dispatch!(add_chunk / add_chunk_body<const K: usize; L: LaneKernel<K>>(
     first: usize,
@@ -229,7 +231,7 @@ pub fn gather_corners<const K: usize>(
         };
         return;
     }
-    gather_corners_chunk::<K>(table, x, first, out);
+    gather_corners_body::<K>(table, x, first, out);
 }
 
 /// The corner gather and the force scatter of the element passes with AVX2 shuffles: four
