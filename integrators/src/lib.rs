@@ -3,6 +3,7 @@
 //! Particle integrators, the lattice-Boltzmann fluid and the fluid couplings. Depends on
 //! `oif-core` only, never on `oif-forces`.
 
+pub mod coupling;
 pub mod integrator;
 pub mod langevin;
 pub mod lb;

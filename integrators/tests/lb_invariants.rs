@@ -6,6 +6,13 @@ use oif_core::Vec3;
 use oif_core::fluid::Fluid;
 use oif_integrators::lb::{Boundary, Collision, FluidParams, LbError, LbFluid, Shape};
 
+/// The fluid velocity at one point.
+fn velocity_at(fluid: &dyn Fluid, x: &Vec3) -> Vec3 {
+    let mut u = [Vec3::zeros()];
+    fluid.interpolate(std::slice::from_ref(x), &mut u);
+    u[0]
+}
+
 /// A small closed-and-periodic box with a moving wall, a sphere, a body force and a swirl.
 fn busy_box(collision: Collision) -> LbFluid<f64> {
     let params = FluidParams::new([10, 10, 8], 1.0, 1.0, 1.0, 0.05)
@@ -45,7 +52,7 @@ fn mass_is_conserved_over_ten_thousand_steps() {
     let mut fluid = busy_box(Collision::default());
     let m0 = fluid.total_mass();
     for _ in 0..100 {
-        fluid.spread_force(&Vec3::new(3.3, 6.1, 2.2), &Vec3::new(1e-4, -2e-4, 5e-5));
+        fluid.spread(&[Vec3::new(3.3, 6.1, 2.2)], &[Vec3::new(1e-4, -2e-4, 5e-5)]);
         fluid.run(100).unwrap();
     }
     let m1 = fluid.total_mass();
@@ -115,9 +122,9 @@ fn run_in_pool(threads: usize, collision: Collision) -> Vec<u64> {
             }));
         let mut fluid = LbFluid::new(params).unwrap();
         for s in 0..41 {
-            fluid.spread_force(
-                &Vec3::new(5.0 + 0.3 * s as f64, 6.2, 3.3),
-                &Vec3::new(1e-4, 3e-5, -2e-5),
+            fluid.spread(
+                &[Vec3::new(5.0 + 0.3 * s as f64, 6.2, 3.3)],
+                &[Vec3::new(1e-4, 3e-5, -2e-5)],
             );
             fluid.step().unwrap();
         }
@@ -199,7 +206,7 @@ fn spreading_then_summing_returns_the_applied_force() {
         );
         let f = Vec3::new(1.0 + 0.1 * t, -0.3 * t, 2e-3);
         let mut fresh = fluid.clone();
-        fresh.spread_force(&x, &f);
+        fresh.spread(&[x], &[f]);
         let mut sum = [0.0f64; 3];
         for v in fresh.pending_force_field() {
             for a in 0..3 {
@@ -221,7 +228,7 @@ fn spreading_then_summing_returns_the_applied_force() {
     assert!(worst < 1e-15, "relative {worst:e}");
     // and the fluid momentum gains exactly the spread force in one step (periodic box)
     let p0 = fluid.total_momentum();
-    fluid.spread_force(&Vec3::new(1.1, 0.7, 1.9), &Vec3::new(3e-3, -1e-3, 2e-3));
+    fluid.spread(&[Vec3::new(1.1, 0.7, 1.9)], &[Vec3::new(3e-3, -1e-3, 2e-3)]);
     fluid.step().unwrap();
     let dp = fluid.total_momentum() - p0;
     // momentum per step: force * tau
@@ -243,7 +250,7 @@ fn trilinear_interpolation_reproduces_a_linear_field() {
             0.25 + 3.5 * (0.71 * t).fract(),
             0.25 + 3.5 * (0.13 * t).fract(),
         );
-        let u = fluid.velocity_at(&x);
+        let u = velocity_at(&fluid, &x);
         assert!(
             (u - field(&x)).norm() < 1e-15,
             "{x:?}: {u:?} vs {:?}",
@@ -264,7 +271,10 @@ fn is_solid_follows_the_shapes() {
     assert!(fluid.is_solid(&Vec3::new(4.0, 5.9, 4.0)));
     assert!(!fluid.is_solid(&Vec3::new(4.0, 6.1, 4.0)));
     // boundary nodes report the wall velocity (zero) to the interpolation
-    assert_eq!(fluid.velocity_at(&Vec3::new(4.5, 4.5, 4.5)), Vec3::zeros());
+    assert_eq!(
+        velocity_at(&fluid, &Vec3::new(4.5, 4.5, 4.5)),
+        Vec3::zeros()
+    );
 }
 
 #[test]

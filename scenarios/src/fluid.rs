@@ -1,147 +1,34 @@
 //! The scene's lattice-Boltzmann fluid: its `fluid` and `boundaries` sections validated into
-//! [`FluidParams`], and the running lattice in either storage precision.
+//! [`FluidParams`], and the running lattice in either storage precision, held as a
+//! `Box<dyn LatticeFluid>` (a coupling borrows it as `&mut dyn Fluid`).
 //!
-//! The fluid advances once every `every` scene steps (`tau = every · dt`). Before each LB step
-//! its state is copied, so that when a step finds a NaN or a non-positive density the fluid is
+//! The fluid advances once every `every` scene steps (`tau = every · dt`). Its state is
+//! saved regularly ([`FluidSnapshot`]), so that when a step finds a NaN or a non-positive density the fluid is
 //! put back to the last good state, which the runner then writes out (exit status 3), as the
 //! membranes' blow-up guard does.
 
 use crate::error::Unstable;
 use crate::spec::{CollisionSpec, FluidSpec, InitialSpec, PrecisionSpec, ShapeSpec};
 use oif_core::Vec3;
-use oif_core::fluid::FluidError;
+use oif_core::fluid::FluidSnapshot;
 use oif_integrators::lb::{
-    Boundary, Collision, FluidParams, LbError, LbFluid, LbReport, Precision, ProfilePoint, Shape,
+    Boundary, Collision, FluidParams, LatticeFluid, LbError, LbReport, Precision, Shape, new_fluid,
 };
-
-/// The lattice in its storage precision.
-#[derive(Debug, Clone)]
-pub enum Lattice {
-    /// Populations stored as f64.
-    F64(LbFluid<f64>),
-    /// Populations stored as f32.
-    F32(LbFluid<f32>),
-}
-
-macro_rules! each {
-    ($lattice:expr, $f:ident => $body:expr) => {
-        match $lattice {
-            Lattice::F64($f) => $body,
-            Lattice::F32($f) => $body,
-        }
-    };
-}
-
-impl Lattice {
-    /// Builds the lattice at rest.
-    pub fn new(params: FluidParams, precision: Precision) -> Result<Self, LbError> {
-        Ok(match precision {
-            Precision::F64 => Lattice::F64(LbFluid::new(params)?),
-            Precision::F32 => Lattice::F32(LbFluid::new(params)?),
-        })
-    }
-
-    /// The storage precision.
-    pub fn precision(&self) -> Precision {
-        match self {
-            Lattice::F64(_) => Precision::F64,
-            Lattice::F32(_) => Precision::F32,
-        }
-    }
-
-    /// One LB step.
-    pub fn advance(&mut self) -> Result<(), FluidError> {
-        each!(self, f => f.advance())
-    }
-
-    /// The parameters (physical units).
-    pub fn params(&self) -> &FluidParams {
-        each!(self, f => f.params())
-    }
-
-    /// Nodes along x, y, z.
-    pub fn grid(&self) -> [usize; 3] {
-        each!(self, f => f.grid())
-    }
-
-    /// LB steps taken.
-    pub fn steps(&self) -> u64 {
-        each!(self, f => f.steps())
-    }
-
-    /// The conversion and stability report.
-    pub fn report(&self) -> LbReport {
-        each!(self, f => f.report())
-    }
-
-    /// Total fluid mass.
-    pub fn total_mass(&self) -> f64 {
-        each!(self, f => f.total_mass())
-    }
-
-    /// Largest fluid speed.
-    pub fn max_velocity(&self) -> f64 {
-        each!(self, f => f.max_velocity())
-    }
-
-    /// Layer-averaged velocity profile.
-    pub fn velocity_profile(&self, axis: usize, component: usize) -> Vec<ProfilePoint> {
-        each!(self, f => f.velocity_profile(axis, component))
-    }
-
-    /// Density of every node, x fastest.
-    pub fn density_field(&self) -> Vec<f64> {
-        each!(self, f => f.density_field())
-    }
-
-    /// Velocity of every node, x fastest.
-    pub fn velocity_field(&self) -> Vec<[f64; 3]> {
-        each!(self, f => f.velocity_field())
-    }
-
-    /// Boundary flag of every node (0 fluid, 1 + b boundary b), x fastest.
-    pub fn flags(&self) -> &[u8] {
-        each!(self, f => f.flags())
-    }
-
-    /// Origin (centre of node (0,0,0)) and spacing.
-    pub fn image_geometry(&self) -> (Vec3, f64) {
-        each!(self, f => f.image_geometry())
-    }
-
-    /// Centre of node (i, j, k).
-    pub fn node_position(&self, ijk: [usize; 3]) -> Vec3 {
-        each!(self, f => f.node_position(ijk))
-    }
-
-    /// Sets every fluid node to the equilibrium of `init(x) = (density, velocity)`.
-    pub fn initialize_with(&mut self, init: impl Fn(&Vec3) -> (f64, Vec3)) {
-        each!(self, f => f.initialize_with(init))
-    }
-
-    fn copy_state_from(&mut self, other: &Lattice) {
-        match (self, other) {
-            (Lattice::F64(a), Lattice::F64(b)) => a.copy_state_from(b),
-            (Lattice::F32(a), Lattice::F32(b)) => a.copy_state_from(b),
-            (a, b) => *a = b.clone(),
-        }
-    }
-}
 
 /// The fluid of a running scene.
 #[derive(Debug)]
 pub struct FluidState {
-    /// The lattice.
-    pub lattice: Lattice,
+    /// The lattice, in its storage precision.
+    pub lattice: Box<dyn LatticeFluid>,
     /// Scene steps per LB step (`tau / dt`).
     pub every: u64,
     /// The report of the set-up (what `oif check` prints), with the scene layer's warnings.
     pub report: LbReport,
     /// Mass at the start of the run.
     pub initial_mass: f64,
-    /// A copy of the lattice taken every [`SNAPSHOT_EVERY`] LB steps, and how many steps the
-    /// lattice has advanced since.
-    saved: Option<Lattice>,
+    /// A snapshot of the lattice's state taken every [`SNAPSHOT_EVERY`] LB steps, and how many
+    /// steps the lattice has advanced since.
+    saved: Option<FluidSnapshot>,
     since_saved: u64,
 }
 
@@ -156,7 +43,7 @@ pub const SNAPSHOT_EVERY: u64 = 32;
 
 impl FluidState {
     /// Wraps a built lattice.
-    pub fn new(lattice: Lattice, every: u64, report: LbReport) -> Self {
+    pub fn new(lattice: Box<dyn LatticeFluid>, every: u64, report: LbReport) -> Self {
         Self {
             initial_mass: lattice.total_mass(),
             lattice,
@@ -173,25 +60,29 @@ impl FluidState {
         match &mut self.saved {
             Some(_) if self.since_saved < SNAPSHOT_EVERY => {}
             Some(s) => {
-                s.copy_state_from(&self.lattice);
+                self.lattice.save_state(s);
                 self.since_saved = 0;
             }
             None => {
-                self.saved = Some(self.lattice.clone());
+                let mut s = FluidSnapshot::default();
+                self.lattice.save_state(&mut s);
+                self.saved = Some(s);
                 self.since_saved = 0;
             }
         }
-        match self.lattice.advance() {
+        match self.lattice.step() {
             Ok(()) => {
                 self.since_saved += 1;
                 Ok(())
             }
             Err(e) => {
                 if let Some(s) = &self.saved {
-                    self.lattice.copy_state_from(s);
+                    self.lattice
+                        .restore_state(s)
+                        .expect("the snapshot was saved from this lattice");
                     for _ in 0..self.since_saved {
                         // These steps succeeded before, on the same state.
-                        if self.lattice.advance().is_err() {
+                        if self.lattice.step().is_err() {
                             break;
                         }
                     }
@@ -364,7 +255,7 @@ pub fn build(
         PrecisionSpec::F64 => Precision::F64,
         PrecisionSpec::F32 => Precision::F32,
     };
-    let mut lattice = Lattice::new(params, precision).map_err(lb_error)?;
+    let mut lattice = new_fluid(params, precision).map_err(lb_error)?;
     let mut report = lattice.report();
     let every = match dt {
         None => 1,
@@ -401,7 +292,7 @@ pub fn build(
                     u.norm() * u_lb_scale
                 ));
             }
-            lattice.initialize_with(|_| (rho, u));
+            lattice.initialize_with(&|_| (rho, u));
         }
         InitialSpec::TaylorGreen { u0 } => {
             let [nx, ny, _] = spec.grid;
@@ -427,7 +318,7 @@ pub fn build(
                 ));
             }
             let k = 2.0 * std::f64::consts::PI / (nx as f64 * spec.agrid);
-            lattice.initialize_with(|x| {
+            lattice.initialize_with(&|x| {
                 (
                     rho,
                     Vec3::new(

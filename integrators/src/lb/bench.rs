@@ -18,8 +18,9 @@ use std::time::Instant;
 
 use super::collision::Collision;
 use super::lattice::Q;
+use super::params::FluidParams;
 use super::real::{Precision, Real};
-use super::solver::{FluidParams, LbFluid};
+use super::solver::LbFluid;
 use super::units::LbError;
 
 /// What one benchmark run measured.

@@ -11,7 +11,11 @@
 //! | [`forcing`] | Guo forcing |
 //! | [`stream`] | AA-pattern fused stream–collide (the only `unsafe`) |
 //! | [`boundary`] | boundary flags, halfway bounce-back with moving walls |
-//! | [`solver`] | [`LbFluid`]: set-up, step, core's `Fluid` trait |
+//! | [`params`] | [`FluidParams`], [`Boundary`] and their validation |
+//! | [`report`] | [`LbReport`]: the conversion and stability figures (`oif check`) |
+//! | [`force_field`] | the force field that spreading fills between steps |
+//! | [`solver`] | [`LbFluid`]: set-up, step, core's `Fluid` trait, state snapshots |
+//! | [`lattice_fluid`] | [`LatticeFluid`]: either precision behind one object-safe trait |
 //! | [`observables`] | mass, momentum, velocity, profiles, fields for output |
 //! | [`bench`] | the throughput benchmark behind `oif bench lb` |
 //!
@@ -24,11 +28,15 @@
 pub mod bench;
 pub mod boundary;
 pub mod collision;
+pub mod force_field;
 pub mod forcing;
 pub mod lattice;
+pub mod lattice_fluid;
 pub mod mrt;
 pub mod observables;
+pub mod params;
 pub mod real;
+pub mod report;
 pub mod shapes;
 pub mod solver;
 pub mod stream;
@@ -37,8 +45,11 @@ pub mod units;
 
 pub use boundary::WallPlane;
 pub use collision::{Collision, Rates};
+pub use lattice_fluid::{LatticeFluid, new_fluid};
 pub use observables::ProfilePoint;
+pub use params::{Boundary, FluidParams};
 pub use real::{Precision, Real, Scalar};
+pub use report::LbReport;
 pub use shapes::Shape;
-pub use solver::{Boundary, FluidParams, LbFluid, LbReport};
+pub use solver::LbFluid;
 pub use units::{LbError, LbUnits};

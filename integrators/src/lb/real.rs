@@ -7,6 +7,7 @@
 //! the compute type. The storage type sets the memory traffic per node update,
 //! $2 \cdot 19 \cdot$ `size_of::<T>()` bytes, 304 B in `f64` and 152 B in `f32`.
 
+use oif_core::fluid::Populations;
 use std::ops::{Add, AddAssign, Div, Mul, Sub};
 
 /// A floating-point type the collision kernel computes in (`f32` or `f64`): IEEE arithmetic
@@ -64,6 +65,8 @@ impl Scalar for f32 {
 pub trait Real: Copy + Default + PartialEq + Send + Sync + std::fmt::Debug + 'static {
     /// Name used in reports ("f32", "f64").
     const NAME: &'static str;
+    /// The run-time tag of this precision.
+    const PRECISION: Precision;
     /// The type the collision of populations stored as `Self` is computed in (`Self` for both
     /// `f32` and `f64`).
     type Compute: Scalar;
@@ -75,10 +78,16 @@ pub trait Real: Copy + Default + PartialEq + Send + Sync + std::fmt::Debug + 'st
     fn to_compute(self) -> Self::Compute;
     /// Rounds a computed population to the storage type.
     fn from_compute(x: Self::Compute) -> Self;
+    /// The buffer of this precision in a snapshot's populations, switching them to this
+    /// precision (empty) if they hold the other.
+    fn snapshot_buffer(p: &mut Populations) -> &mut Vec<Self>;
+    /// A snapshot's populations if they are of this precision.
+    fn snapshot_slice(p: &Populations) -> Option<&[Self]>;
 }
 
 impl Real for f64 {
     const NAME: &'static str = "f64";
+    const PRECISION: Precision = Precision::F64;
     type Compute = f64;
     #[inline(always)]
     fn from_f64(x: f64) -> Self {
@@ -96,10 +105,26 @@ impl Real for f64 {
     fn from_compute(x: f64) -> Self {
         x
     }
+    fn snapshot_buffer(p: &mut Populations) -> &mut Vec<Self> {
+        if !matches!(p, Populations::F64(_)) {
+            *p = Populations::F64(Vec::new());
+        }
+        match p {
+            Populations::F64(v) => v,
+            _ => unreachable!("switched above"),
+        }
+    }
+    fn snapshot_slice(p: &Populations) -> Option<&[Self]> {
+        match p {
+            Populations::F64(v) => Some(v),
+            _ => None,
+        }
+    }
 }
 
 impl Real for f32 {
     const NAME: &'static str = "f32";
+    const PRECISION: Precision = Precision::F32;
     type Compute = f32;
     #[inline(always)]
     fn from_f64(x: f64) -> Self {
@@ -116,6 +141,21 @@ impl Real for f32 {
     #[inline(always)]
     fn from_compute(x: f32) -> Self {
         x
+    }
+    fn snapshot_buffer(p: &mut Populations) -> &mut Vec<Self> {
+        if !matches!(p, Populations::F32(_)) {
+            *p = Populations::F32(Vec::new());
+        }
+        match p {
+            Populations::F32(v) => v,
+            _ => unreachable!("switched above"),
+        }
+    }
+    fn snapshot_slice(p: &Populations) -> Option<&[Self]> {
+        match p {
+            Populations::F32(v) => Some(v),
+            _ => None,
+        }
     }
 }
 

@@ -1,11 +1,14 @@
-//! The D3Q19 lattice-Boltzmann fluid: set-up, the step, and core's [`Fluid`] trait.
+//! The D3Q19 lattice-Boltzmann fluid [`LbFluid`]: set-up, the step, and core's [`Fluid`] trait
+//! (batched interpolation and spreading, state snapshots).
 //!
 //! One step is, in lattice units: the collision of every fluid node with the force density
 //! $F(x) = f_{body} + F_{field}(x)$ ([`trt`](super::trt) or [`mrt`](super::mrt) with
 //! [`forcing`](super::forcing)), streaming fused with it ([`stream`](super::stream)), then
 //! bounce-back on every wall link ([`boundary`](super::boundary)). The field $F_{field}$ is what
-//! [`Fluid::spread_force`] accumulated since the previous step; it is cleared by the step and
-//! kept for the velocity output, $u = (\sum_q f_q c_q + F/2)/\rho$.
+//! [`Fluid::spread`] accumulated since the previous step ([`force_field`](super::force_field));
+//! it is cleared by the step and kept for the velocity output, $u = (\sum_q f_q c_q + F/2)/\rho$.
+//! Interpolation and spreading use the [`Trilinear`] kernel over node velocities and the force
+//! field.
 //!
 //! Nodes sit at cell centres, node $(i, j, k)$ at $((i+\tfrac12)a, (j+\tfrac12)a, (k+\tfrac12)a)$;
 //! the box $[0, n_x a) \times [0, n_y a) \times [0, n_z a)$ is periodic where no boundary closes
@@ -18,7 +21,7 @@
 //! let params = FluidParams::new([8, 8, 8], 1.0, 1.0, 1.0, 1.0 / 6.0);
 //! let mut fluid = LbFluid::<f64>::new(params).unwrap();
 //! let mass = fluid.total_mass();
-//! fluid.spread_force(&Vec3::new(4.0, 4.0, 4.0), &Vec3::new(1e-3, 0.0, 0.0));
+//! fluid.spread(&[Vec3::new(4.0, 4.0, 4.0)], &[Vec3::new(1e-3, 0.0, 0.0)]);
 //! fluid.step().unwrap();
 //! assert!((fluid.total_mass() - mass).abs() < 1e-12 * mass);
 //! // the spread force went into the fluid's momentum
@@ -26,445 +29,20 @@
 //! ```
 
 use oif_core::Vec3;
-use oif_core::fluid::{Fluid, FluidError};
+use oif_core::fluid::{Fluid, FluidError, FluidSnapshot, SnapshotError};
 
-use super::boundary::{self, FLUID, Link, WallPlane};
+use super::boundary::{self, FLUID, Link};
 use super::collision::{Collision, Rates};
+use super::force_field::ForceField;
 use super::lattice::{Q, W, equilibrium};
 use super::mrt::MrtOperator;
+use super::params::{FluidParams, Setup};
 use super::real::Real;
-use super::shapes::Shape;
+use super::report::LbReport;
 use super::stream::{self, Dims, ForceInput, Op, Run};
 use super::trt::TrtRates;
 use super::units::{LbError, LbUnits};
-
-/// A solid boundary: a shape and the velocity of its surface (physical units).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Boundary {
-    /// The region the boundary occupies.
-    pub shape: Shape,
-    /// Velocity of the wall (enters the moving-wall term of the bounce-back).
-    pub velocity: Vec3,
-}
-
-impl Boundary {
-    /// A boundary at rest.
-    pub fn fixed(shape: Shape) -> Self {
-        Self {
-            shape,
-            velocity: Vec3::zeros(),
-        }
-    }
-
-    /// A boundary moving with `velocity`.
-    pub fn moving(shape: Shape, velocity: Vec3) -> Self {
-        Self { shape, velocity }
-    }
-}
-
-/// Everything the fluid needs, in physical units.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FluidParams {
-    /// Nodes along x, y and z.
-    pub grid: [usize; 3],
-    /// Node spacing $a$.
-    pub agrid: f64,
-    /// LB time step $\tau$.
-    pub tau: f64,
-    /// Mass density $\rho$.
-    pub density: f64,
-    /// Kinematic viscosity $\nu$.
-    pub kinematic_viscosity: f64,
-    /// Uniform body force density $f$ (force per volume).
-    pub body_force_density: Vec3,
-    /// Collision operator.
-    pub collision: Collision,
-    /// Solid boundaries (at most 254); nodes inside none of them are fluid.
-    pub boundaries: Vec<Boundary>,
-}
-
-impl FluidParams {
-    /// A periodic box with the default collision (TRT, $\Lambda = 3/16$), no force, no walls.
-    pub fn new(
-        grid: [usize; 3],
-        agrid: f64,
-        tau: f64,
-        density: f64,
-        kinematic_viscosity: f64,
-    ) -> Self {
-        Self {
-            grid,
-            agrid,
-            tau,
-            density,
-            kinematic_viscosity,
-            body_force_density: Vec3::zeros(),
-            collision: Collision::default(),
-            boundaries: Vec::new(),
-        }
-    }
-
-    /// Sets the body force density.
-    pub fn with_body_force_density(mut self, f: Vec3) -> Self {
-        self.body_force_density = f;
-        self
-    }
-
-    /// Sets the collision operator.
-    pub fn with_collision(mut self, c: Collision) -> Self {
-        self.collision = c;
-        self
-    }
-
-    /// Adds a boundary.
-    pub fn with_boundary(mut self, b: Boundary) -> Self {
-        self.boundaries.push(b);
-        self
-    }
-
-    /// The unit system.
-    pub fn units(&self) -> Result<LbUnits, LbError> {
-        LbUnits::new(self.agrid, self.tau)
-    }
-
-    /// Validates the parameters and reports the conversion (what `oif check` prints). Builds
-    /// the boundary flags, so it costs one pass over the grid.
-    pub fn check(&self) -> Result<LbReport, LbError> {
-        let setup = Setup::new(self)?;
-        Ok(setup.report(self))
-    }
-}
-
-/// Validated lattice quantities shared by `check` and `LbFluid::new`.
-struct Setup {
-    units: LbUnits,
-    dims: Dims,
-    rates: Rates,
-    rho0: f64,
-    body: [f64; 3],
-    wall_velocity: Vec<[f64; 3]>,
-    flags: Vec<u8>,
-}
-
-impl Setup {
-    fn new(p: &FluidParams) -> Result<Self, LbError> {
-        let units = p.units()?;
-        let [nx, ny, nz] = p.grid;
-        if nx == 0 || ny == 0 || nz == 0 {
-            return Err(LbError::InvalidGrid {
-                grid: p.grid,
-                why: "every direction needs at least one node".into(),
-            });
-        }
-        let n = nx
-            .checked_mul(ny)
-            .and_then(|v| v.checked_mul(nz))
-            .filter(|v| v.checked_mul(Q * 8).is_some() && *v < u32::MAX as usize)
-            .ok_or_else(|| LbError::InvalidGrid {
-                grid: p.grid,
-                why: "too many nodes".into(),
-            })?;
-        if p.boundaries.len() > 254 {
-            return Err(LbError::InvalidGrid {
-                grid: p.grid,
-                why: format!(
-                    "{} boundaries; at most 254 are supported",
-                    p.boundaries.len()
-                ),
-            });
-        }
-        if !(p.density > 0.0 && p.density.is_finite()) {
-            return Err(LbError::InvalidParameter {
-                name: "density",
-                value: p.density,
-                expected: "a positive mass density",
-            });
-        }
-        for a in 0..3 {
-            if !p.body_force_density[a].is_finite() {
-                return Err(LbError::InvalidParameter {
-                    name: "body_force_density",
-                    value: p.body_force_density[a],
-                    expected: "finite components",
-                });
-            }
-        }
-        let tau_plus = units.tau_plus(p.kinematic_viscosity)?;
-        let bulk = match p.collision {
-            Collision::Mrt {
-                bulk_viscosity: Some(nb),
-                ..
-            } => Some(units.viscosity_to_lattice(nb)),
-            _ => None,
-        };
-        let rates = Rates::new(&p.collision, tau_plus, bulk)?;
-        let dims = Dims { nx, ny, nz };
-        let shapes: Vec<&Shape> = p.boundaries.iter().map(|b| &b.shape).collect();
-        let flags = boundary::flags(&dims, p.agrid, &shapes);
-        if flags.iter().all(|f| *f != FLUID) {
-            return Err(LbError::NoFluid { grid: p.grid });
-        }
-        debug_assert_eq!(flags.len(), n);
-        let wall_velocity = p
-            .boundaries
-            .iter()
-            .map(|b| {
-                [
-                    units.velocity_to_lattice(b.velocity[0]),
-                    units.velocity_to_lattice(b.velocity[1]),
-                    units.velocity_to_lattice(b.velocity[2]),
-                ]
-            })
-            .collect();
-        let f = p.body_force_density;
-        Ok(Self {
-            units,
-            dims,
-            rates,
-            rho0: units.density_to_lattice(p.density),
-            body: [
-                units.force_density_to_lattice(f[0]),
-                units.force_density_to_lattice(f[1]),
-                units.force_density_to_lattice(f[2]),
-            ],
-            wall_velocity,
-            flags,
-        })
-    }
-
-    /// Largest fluid gap along `axis` that walls close on both sides, or `None` when some line
-    /// along that axis is fluid all the way round (periodic, unbounded).
-    fn bounded_width(&self, axis: usize) -> Option<usize> {
-        let d = self.dims;
-        let len = [d.nx, d.ny, d.nz][axis];
-        let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
-        let (n1, n2) = ([d.nx, d.ny, d.nz][a1], [d.nx, d.ny, d.nz][a2]);
-        let mut widest = 0;
-        for u in 0..n1 {
-            for v in 0..n2 {
-                let at = |s: usize| {
-                    let mut ijk = [0; 3];
-                    ijk[axis] = s;
-                    ijk[a1] = u;
-                    ijk[a2] = v;
-                    self.flags[d.index(ijk[0], ijk[1], ijk[2])] == FLUID
-                };
-                let fluid = (0..len).filter(|s| at(*s)).count();
-                if fluid == len {
-                    return None;
-                }
-                // longest run, cyclically
-                let mut best = 0;
-                let mut cur = 0;
-                for s in 0..2 * len {
-                    if at(s % len) {
-                        cur += 1;
-                        best = best.max(cur);
-                    } else {
-                        cur = 0;
-                    }
-                }
-                widest = widest.max(best.min(len));
-            }
-        }
-        Some(widest)
-    }
-
-    fn report(&self, p: &FluidParams) -> LbReport {
-        let nu_lb = self.units.viscosity_to_lattice(p.kinematic_viscosity);
-        let mut warnings = Vec::new();
-        let wall_speed = self
-            .wall_velocity
-            .iter()
-            .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
-            .fold(0.0, f64::max);
-        let mut estimate = Some(wall_speed);
-        let fnorm = (self.body[0].powi(2) + self.body[1].powi(2) + self.body[2].powi(2)).sqrt();
-        if fnorm > 0.0 {
-            // the force drives flow along its direction; walls across it confine the flow.
-            let main = (0..3)
-                .max_by(|a, b| self.body[*a].abs().total_cmp(&self.body[*b].abs()))
-                .unwrap_or(0);
-            let h = (0..3)
-                .filter(|a| *a != main)
-                .filter_map(|a| self.bounded_width(a))
-                .min();
-            match h {
-                Some(h) => {
-                    let h = h as f64;
-                    let u = fnorm * h * h / (8.0 * self.rho0 * nu_lb);
-                    estimate = estimate.map(|e| e.max(u));
-                }
-                None => {
-                    warnings.push(
-                        "the body force drives flow that no wall confines, so it accelerates \
-                         without bound; the Mach number cannot be estimated"
-                            .to_string(),
-                    );
-                    estimate = None;
-                }
-            }
-        }
-        let mach = estimate.map(|u| u / super::lattice::CS2.sqrt());
-        if let Some(u) = estimate.filter(|u| *u > 0.1) {
-            warnings.push(format!(
-                "estimated peak velocity {u:.3} in lattice units exceeds 0.1 (Mach {:.3}); \
-                 hint: lower tau, the driving force or the wall velocity",
-                u / super::lattice::CS2.sqrt()
-            ));
-        }
-        let fluid_nodes = self.flags.iter().filter(|f| **f == FLUID).count();
-        LbReport {
-            grid: p.grid,
-            agrid: p.agrid,
-            tau: p.tau,
-            collision: p.collision.name(),
-            tau_plus: self.rates.tau_plus,
-            tau_minus: self.rates.tau_minus,
-            magic: self.rates.magic(),
-            nu_lb,
-            density_lb: self.rho0,
-            body_force_density_lb: self.body,
-            fluid_nodes,
-            boundary_nodes: self.flags.len() - fluid_nodes,
-            velocity_estimate_lb: estimate,
-            mach_estimate: mach,
-            walls: boundary::wall_planes(&self.dims, &self.flags, p.agrid),
-            warnings,
-        }
-    }
-}
-
-/// The unit conversion and stability figures of a fluid set-up (what `oif check` prints).
-#[derive(Debug, Clone, PartialEq)]
-pub struct LbReport {
-    /// Nodes along x, y, z.
-    pub grid: [usize; 3],
-    /// Node spacing (physical).
-    pub agrid: f64,
-    /// LB time step (physical).
-    pub tau: f64,
-    /// Collision operator name.
-    pub collision: &'static str,
-    /// $\tau^+ = 3\nu_{lb} + \tfrac12$.
-    pub tau_plus: f64,
-    /// $\tau^-$.
-    pub tau_minus: f64,
-    /// $\Lambda = (\tau^+-\tfrac12)(\tau^--\tfrac12)$.
-    pub magic: f64,
-    /// Lattice kinematic viscosity.
-    pub nu_lb: f64,
-    /// Lattice density (mass per cell).
-    pub density_lb: f64,
-    /// Lattice body force density (force per cell).
-    pub body_force_density_lb: [f64; 3],
-    /// Number of fluid nodes.
-    pub fluid_nodes: usize,
-    /// Number of boundary nodes.
-    pub boundary_nodes: usize,
-    /// Estimated peak speed in lattice units: the fastest wall, or the slab Poiseuille peak
-    /// $f H^2 / (8\rho\nu)$ over the narrowest confining width $H$; `None` if unbounded.
-    pub velocity_estimate_lb: Option<f64>,
-    /// The estimate divided by $c_s = 1/\sqrt3$.
-    pub mach_estimate: Option<f64>,
-    /// Halfway wall planes found from the axis-aligned links.
-    pub walls: Vec<WallPlane>,
-    /// Warnings (speed above 0.1, unconfined driving).
-    pub warnings: Vec<String>,
-}
-
-impl std::fmt::Display for LbReport {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let [nx, ny, nz] = self.grid;
-        writeln!(
-            f,
-            "fluid: D3Q19 {}, grid {nx} x {ny} x {nz} ({} fluid, {} boundary nodes)",
-            self.collision, self.fluid_nodes, self.boundary_nodes
-        )?;
-        writeln!(f, "  agrid = {}, tau = {}", self.agrid, self.tau)?;
-        writeln!(
-            f,
-            "  lattice: nu = {:.6}, rho = {:.6}, body force density = [{:.3e}, {:.3e}, {:.3e}]",
-            self.nu_lb,
-            self.density_lb,
-            self.body_force_density_lb[0],
-            self.body_force_density_lb[1],
-            self.body_force_density_lb[2]
-        )?;
-        writeln!(
-            f,
-            "  tau+ = {:.6}, tau- = {:.6}, magic = {:.6}",
-            self.tau_plus, self.tau_minus, self.magic
-        )?;
-        match (self.velocity_estimate_lb, self.mach_estimate) {
-            (Some(u), Some(m)) => writeln!(
-                f,
-                "  peak velocity estimate {u:.4e} (lattice), Mach {m:.4e}"
-            )?,
-            _ => writeln!(f, "  peak velocity estimate: unbounded")?,
-        }
-        for w in self.walls.iter().take(12) {
-            writeln!(
-                f,
-                "  wall {} = {} (solid on the {} side, {} links)",
-                ["x", "y", "z"][w.axis],
-                w.position,
-                if w.solid_side > 0 { "+" } else { "-" },
-                w.links
-            )?;
-        }
-        if self.walls.len() > 12 {
-            writeln!(f, "  ... {} more wall planes", self.walls.len() - 12)?;
-        }
-        for w in &self.warnings {
-            writeln!(f, "  warning: {w}")?;
-        }
-        Ok(())
-    }
-}
-
-/// Forces spread onto the lattice between two steps (lattice units), stored densely but
-/// cleared sparsely.
-#[derive(Debug, Clone, Default)]
-struct ForceField {
-    data: Vec<[f64; 3]>,
-    rows: Vec<bool>,
-    touched: Vec<usize>,
-}
-
-impl ForceField {
-    fn add(&mut self, d: &Dims, idx: usize, f: [f64; 3]) {
-        if self.data.is_empty() {
-            self.data = vec![[0.0; 3]; d.n()];
-            self.rows = vec![false; d.ny * d.nz];
-        }
-        for a in 0..3 {
-            self.data[idx][a] += f[a];
-        }
-        self.rows[idx / d.nx] = true;
-        self.touched.push(idx);
-    }
-
-    fn clear(&mut self, d: &Dims) {
-        for &idx in &self.touched {
-            self.data[idx] = [0.0; 3];
-            self.rows[idx / d.nx] = false;
-        }
-        self.touched.clear();
-    }
-
-    fn active(&self) -> bool {
-        !self.touched.is_empty()
-    }
-
-    fn at(&self, idx: usize) -> [f64; 3] {
-        if self.active() {
-            self.data[idx]
-        } else {
-            [0.0; 3]
-        }
-    }
-}
+use crate::coupling::kernels::{Kernel, Trilinear};
 
 /// A D3Q19 lattice-Boltzmann fluid whose populations are stored as `T` (`f64` or `f32`).
 #[derive(Debug, Clone)]
@@ -539,21 +117,6 @@ impl<T: Real> LbFluid<T> {
             flags: self.flags.clone(),
         };
         setup.report(&self.params)
-    }
-
-    /// Makes `self` a copy of `other`'s evolving state (populations, step count, force fields,
-    /// boundary momenta) without reallocating when both were built from the same parameters,
-    /// so a caller can keep the last good state of a run at the cost of one copy per step.
-    pub fn copy_state_from(&mut self, other: &Self) {
-        if self.params != other.params || self.pops.len() != other.pops.len() {
-            *self = other.clone();
-            return;
-        }
-        self.pops.copy_from_slice(&other.pops);
-        self.steps = other.steps;
-        self.boundary_momentum.clone_from(&other.boundary_momentum);
-        self.pending.clone_from(&other.pending);
-        self.last.clone_from(&other.last);
     }
 
     /// The parameters the fluid was built from.
@@ -800,33 +363,49 @@ impl<T: Real> LbFluid<T> {
         &self.pending.data
     }
 
-    /// Trilinear stencil of `x` (physical): the 8 node indices and their weights. The weights
-    /// are split so that they sum to one and every split of a value is exact (Sterbenz).
-    fn stencil(&self, x: &Vec3) -> [[(usize, f64, f64); 2]; 3] {
-        let n = [self.dims.nx, self.dims.ny, self.dims.nz];
-        let mut out = [[(0usize, 0.0f64, 0.0f64); 2]; 3];
-        for a in 0..3 {
-            let s = x[a] / self.units.agrid - 0.5;
-            let fl = s.floor();
-            let t = s - fl;
-            let i0 = (fl as i64).rem_euclid(n[a] as i64) as usize;
-            let i1 = (i0 + 1) % n[a];
-            out[a] = [(i0, 1.0 - t, t), (i1, t, 1.0 - t)];
+    /// Checks that `from` was saved from a fluid of this grid, precision and boundaries.
+    fn check_snapshot(&self, from: &FluidSnapshot) -> Result<(), SnapshotError> {
+        let n = self.dims.n();
+        let mismatch = |what: String| Err(SnapshotError { what });
+        match T::snapshot_slice(&from.populations) {
+            None => {
+                return mismatch(format!(
+                    "populations stored as {}, this fluid stores {}",
+                    from.populations.precision(),
+                    T::NAME
+                ));
+            }
+            Some(p) if p.len() != self.pops.len() => {
+                return mismatch(format!(
+                    "{} populations, this grid has {} ({} nodes x {Q})",
+                    p.len(),
+                    self.pops.len(),
+                    n
+                ));
+            }
+            Some(_) => {}
         }
-        out
-    }
-}
-
-/// Splits `v` into parts with weights (1 - t, t) whose sum is exactly `v`: the larger part is
-/// the rounded product, the smaller the exact remainder (Sterbenz's lemma).
-#[inline]
-fn split(v: f64, t: f64) -> (f64, f64) {
-    if t <= 0.5 {
-        let a = v * (1.0 - t);
-        (a, v - a)
-    } else {
-        let b = v * t;
-        (v - b, b)
+        if from.boundary_momentum.len() != self.boundary_momentum.len() {
+            return mismatch(format!(
+                "{} boundaries, this fluid has {}",
+                from.boundary_momentum.len(),
+                self.boundary_momentum.len()
+            ));
+        }
+        for (name, forces, nodes) in [
+            ("pending", &from.pending_forces, &from.pending_nodes),
+            ("last", &from.last_forces, &from.last_nodes),
+        ] {
+            ForceField::check(forces, nodes, n)
+                .or_else(|why| mismatch(format!("{name} forces: {why}")))?;
+        }
+        if !from.body_force_density.iter().all(|f| f.is_finite()) {
+            return mismatch(format!(
+                "the body force density {:?} is not finite",
+                from.body_force_density
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -835,77 +414,75 @@ impl<T: Real> Fluid for LbFluid<T> {
         self.advance()
     }
 
-    fn velocity_at(&self, x: &Vec3) -> Vec3 {
-        let st = self.stencil(x);
-        let mut u = [0.0; 3];
-        for &(k, wz, _) in &st[2] {
-            for &(j, wy, _) in &st[1] {
-                for &(i, wx, _) in &st[0] {
-                    let w = wx * wy * wz;
-                    if w == 0.0 {
-                        continue;
-                    }
-                    let (_, v) = self.node_state_lb(self.dims.index(i, j, k));
-                    for a in 0..3 {
-                        u[a] += w * v[a];
-                    }
-                }
-            }
+    fn interpolate(&self, points: &[Vec3], out: &mut [Vec3]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        let grid = self.grid();
+        for (x, o) in points.iter().zip(out.iter_mut()) {
+            let st = Trilinear::stencil(x, self.units.agrid, grid);
+            let u = Trilinear::interpolate(&st, |i, j, k| {
+                self.node_state_lb(self.dims.index(i, j, k)).1
+            });
+            *o = Vec3::new(
+                self.units.velocity_from_lattice(u[0]),
+                self.units.velocity_from_lattice(u[1]),
+                self.units.velocity_from_lattice(u[2]),
+            );
         }
-        Vec3::new(
-            self.units.velocity_from_lattice(u[0]),
-            self.units.velocity_from_lattice(u[1]),
-            self.units.velocity_from_lattice(u[2]),
-        )
     }
 
-    fn spread_force(&mut self, x: &Vec3, force: &Vec3) {
-        let st = self.stencil(x);
-        let f = [
-            self.units.force_to_lattice(force[0]),
-            self.units.force_to_lattice(force[1]),
-            self.units.force_to_lattice(force[2]),
-        ];
-        let tz = st[2][1].1;
-        let ty = st[1][1].1;
-        let tx = st[0][1].1;
-        for a in 0..3 {
-            let (z0, z1) = split(f[a], tz);
-            for (k, fz) in [(st[2][0].0, z0), (st[2][1].0, z1)] {
-                let (y0, y1) = split(fz, ty);
-                for (j, fy) in [(st[1][0].0, y0), (st[1][1].0, y1)] {
-                    let (x0, x1) = split(fy, tx);
-                    for (i, fx) in [(st[0][0].0, x0), (st[0][1].0, x1)] {
-                        if fx != 0.0 {
-                            let mut v = [0.0; 3];
-                            v[a] = fx;
-                            let idx = self.dims.index(i, j, k);
-                            self.pending.add(&self.dims, idx, v);
-                        }
-                    }
-                }
-            }
+    fn spread(&mut self, points: &[Vec3], forces: &[Vec3]) {
+        assert_eq!(points.len(), forces.len(), "one force per point");
+        let grid = self.grid();
+        for (x, force) in points.iter().zip(forces) {
+            let st = Trilinear::stencil(x, self.units.agrid, grid);
+            let f = [
+                self.units.force_to_lattice(force[0]),
+                self.units.force_to_lattice(force[1]),
+                self.units.force_to_lattice(force[2]),
+            ];
+            let (dims, pending) = (&self.dims, &mut self.pending);
+            Trilinear::spread(&st, f, |i, j, k, v| {
+                pending.add(dims, dims.index(i, j, k), v);
+            });
         }
     }
 
     fn is_solid(&self, x: &Vec3) -> bool {
         self.params.boundaries.iter().any(|b| b.shape.contains(x))
     }
+
+    fn save_state(&self, into: &mut FluidSnapshot) {
+        into.steps = self.steps;
+        T::snapshot_buffer(&mut into.populations).clone_from(&self.pops);
+        self.pending
+            .save(&mut into.pending_forces, &mut into.pending_nodes);
+        self.last.save(&mut into.last_forces, &mut into.last_nodes);
+        into.boundary_momentum.clone_from(&self.boundary_momentum);
+        let b = self.params.body_force_density;
+        into.body_force_density = [b[0], b[1], b[2]];
+    }
+
+    fn restore_state(&mut self, from: &FluidSnapshot) -> Result<(), SnapshotError> {
+        self.check_snapshot(from)?;
+        let pops = T::snapshot_slice(&from.populations).expect("checked above");
+        self.pops.copy_from_slice(pops);
+        self.steps = from.steps;
+        self.pending
+            .restore(&self.dims, &from.pending_forces, &from.pending_nodes);
+        self.last
+            .restore(&self.dims, &from.last_forces, &from.last_nodes);
+        self.boundary_momentum
+            .copy_from_slice(&from.boundary_momentum);
+        let b = from.body_force_density;
+        self.set_body_force_density(Vec3::new(b[0], b[1], b[2]));
+        Ok(())
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn split_parts_sum_exactly() {
-        for k in 0..1000 {
-            let t = (k as f64 * 0.618034).fract();
-            let v = 1.0 + k as f64 * 0.37;
-            let (a, b) = split(v, t);
-            assert_eq!(a + b, v);
-        }
-    }
+    use crate::lb::{Boundary, Shape};
 
     #[test]
     fn odd_parity_locations_round_trip() {

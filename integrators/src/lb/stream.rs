@@ -422,11 +422,6 @@ fn run_one_avx2<T: Real, const ODD: bool, const FORCED: bool>(
     run_one::<T, ODD, FORCED>(p, d, run, op, force)
 }
 
-/// Which SIMD paths the CPU offers (AVX2, AVX-512F), detected once. `OIF_LB_NO_AVX512` in the
-/// environment disables the AVX-512 path (for comparisons).
-#[cfg(target_arch = "x86_64")]
-static SIMD: std::sync::OnceLock<(bool, bool)> = std::sync::OnceLock::new();
-
 /// `run_one` compiled for AVX-512 (as for AVX2: same operations, same bits).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2")]
@@ -440,6 +435,38 @@ fn run_one_avx512<T: Real, const ODD: bool, const FORCED: bool>(
     run_one::<T, ODD, FORCED>(p, d, run, op, force)
 }
 
+/// The instruction sets the stream kernel can be compiled for; every level gives the same bits
+/// (same IEEE operations, no FMA contraction), only wider registers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Level {
+    /// Plain code for the build target.
+    Portable,
+    /// AVX2 (x86-64).
+    Avx2,
+    /// AVX-512F (x86-64).
+    Avx512,
+}
+
+/// The level the stream kernel runs at: the widest the CPU offers, detected once.
+///
+/// NOTE: the one place that chooses the variant, so that it can follow the engine's
+/// SIMD dispatch.
+pub fn simd_level() -> Level {
+    static LEVEL: std::sync::OnceLock<Level> = std::sync::OnceLock::new();
+    *LEVEL.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Level::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Level::Avx2;
+            }
+        }
+        Level::Portable
+    })
+}
+
 fn dispatch<T: Real, const ODD: bool, const FORCED: bool>(
     p: Shared<T>,
     d: &Dims,
@@ -447,30 +474,20 @@ fn dispatch<T: Real, const ODD: bool, const FORCED: bool>(
     op: &Op<'_>,
     force: &ForceInput<'_>,
 ) -> Option<Failure> {
-    #[cfg(target_arch = "x86_64")]
-    let (avx2, avx512) = *SIMD.get_or_init(|| {
-        (
-            std::arch::is_x86_feature_detected!("avx2"),
-            std::arch::is_x86_feature_detected!("avx512f")
-                && std::env::var_os("OIF_LB_NO_AVX512").is_none(),
-        )
-    });
+    let level = simd_level();
     runs.par_iter()
         .enumerate()
         .with_min_len(8)
         .filter_map(|(i, run)| {
-            #[cfg(target_arch = "x86_64")]
-            let bad = if avx512 {
-                // SAFETY: the CPU supports AVX-512F (checked above).
-                unsafe { run_one_avx512::<T, ODD, FORCED>(p, d, *run, op, force) }
-            } else if avx2 {
-                // SAFETY: the CPU supports AVX2 (checked above).
-                unsafe { run_one_avx2::<T, ODD, FORCED>(p, d, *run, op, force) }
-            } else {
-                run_one::<T, ODD, FORCED>(p, d, *run, op, force)
+            let bad = match level {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: `simd_level` found AVX-512F on this CPU.
+                Level::Avx512 => unsafe { run_one_avx512::<T, ODD, FORCED>(p, d, *run, op, force) },
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: `simd_level` found AVX2 on this CPU.
+                Level::Avx2 => unsafe { run_one_avx2::<T, ODD, FORCED>(p, d, *run, op, force) },
+                _ => run_one::<T, ODD, FORCED>(p, d, *run, op, force),
             };
-            #[cfg(not(target_arch = "x86_64"))]
-            let bad = run_one::<T, ODD, FORCED>(p, d, *run, op, force);
             bad.map(|(x, rho)| Failure {
                 run: i,
                 node: run.row * d.nx + x,

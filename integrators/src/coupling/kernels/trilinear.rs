@@ -1,0 +1,142 @@
+//! The trilinear kernel: 8 nodes, weights linear in each direction.
+//!
+//! With $s_a = x_a / a - \tfrac12$ (position in node units, nodes at cell centres),
+//! $i_a = \lfloor s_a \rfloor$ and $t_a = s_a - i_a \in [0, 1)$, the point touches nodes
+//! $i_a$ and $i_a + 1$ (wrapped periodically) along each axis with weights $1 - t_a$ and $t_a$:
+//! $$ v(x) = \sum_{\text{8 nodes}} (1-t_x|t_x)(1-t_y|t_y)(1-t_z|t_z)\, v_n . $$
+//! Interpolation multiplies the three weights; a weight of exactly zero skips its node.
+//! Spreading splits the force axis by axis, $z$ then $y$ then $x$, each split
+//! $v \to (v - b, b)$ or $(a, v - a)$ with the larger part the rounded product (Sterbenz's
+//! lemma makes the remainder exact), so the 8 parts of each component sum to the force exactly.
+//! Units: positions and `spacing` in the same length unit; values and forces in any unit.
+//!
+//! ```
+//! use oif_integrators::coupling::kernels::{Kernel, Trilinear};
+//! use oif_core::Vec3;
+//! // a point a quarter of the way from node (1,1,1) to node (2,1,1), spacing 1
+//! let st = Trilinear::stencil(&Vec3::new(1.75, 1.5, 1.5), 1.0, [4, 4, 4]);
+//! // the field v = (i, 0, 0) interpolates to 1.25
+//! let v = Trilinear::interpolate(&st, |i, _, _| [i as f64, 0.0, 0.0]);
+//! assert_eq!(v[0], 1.25);
+//! // a unit force goes 3/4 to node 1 and 1/4 to node 2
+//! let mut parts = Vec::new();
+//! Trilinear::spread(&st, [1.0, 0.0, 0.0], |i, _, _, f| parts.push((i, f[0])));
+//! assert_eq!(parts, vec![(1, 0.75), (2, 0.25)]);
+//! ```
+
+use oif_core::Vec3;
+
+use super::Kernel;
+
+/// The trilinear (cloud-in-cell) kernel.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Trilinear;
+
+/// Per axis, the two nodes and their weights, each as `(node, weight, other weight)`: the
+/// lower node with $(1 - t, t)$, the upper with $(t, 1 - t)$.
+pub type Stencil = [[(usize, f64, f64); 2]; 3];
+
+impl Kernel for Trilinear {
+    type Stencil = Stencil;
+
+    #[inline]
+    fn stencil(x: &Vec3, spacing: f64, grid: [usize; 3]) -> Stencil {
+        let mut out = [[(0usize, 0.0f64, 0.0f64); 2]; 3];
+        for a in 0..3 {
+            let s = x[a] / spacing - 0.5;
+            let fl = s.floor();
+            let t = s - fl;
+            let i0 = (fl as i64).rem_euclid(grid[a] as i64) as usize;
+            let i1 = (i0 + 1) % grid[a];
+            out[a] = [(i0, 1.0 - t, t), (i1, t, 1.0 - t)];
+        }
+        out
+    }
+
+    #[inline]
+    fn interpolate(
+        st: &Stencil,
+        mut value: impl FnMut(usize, usize, usize) -> [f64; 3],
+    ) -> [f64; 3] {
+        let mut u = [0.0; 3];
+        for &(k, wz, _) in &st[2] {
+            for &(j, wy, _) in &st[1] {
+                for &(i, wx, _) in &st[0] {
+                    let w = wx * wy * wz;
+                    if w == 0.0 {
+                        continue;
+                    }
+                    let v = value(i, j, k);
+                    for a in 0..3 {
+                        u[a] += w * v[a];
+                    }
+                }
+            }
+        }
+        u
+    }
+
+    #[inline]
+    fn spread(st: &Stencil, f: [f64; 3], mut add: impl FnMut(usize, usize, usize, [f64; 3])) {
+        let tz = st[2][1].1;
+        let ty = st[1][1].1;
+        let tx = st[0][1].1;
+        for a in 0..3 {
+            let (z0, z1) = split(f[a], tz);
+            for (k, fz) in [(st[2][0].0, z0), (st[2][1].0, z1)] {
+                let (y0, y1) = split(fz, ty);
+                for (j, fy) in [(st[1][0].0, y0), (st[1][1].0, y1)] {
+                    let (x0, x1) = split(fy, tx);
+                    for (i, fx) in [(st[0][0].0, x0), (st[0][1].0, x1)] {
+                        if fx != 0.0 {
+                            let mut v = [0.0; 3];
+                            v[a] = fx;
+                            add(i, j, k, v);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Splits `v` into parts with weights (1 - t, t) whose sum is exactly `v`: the larger part is
+/// the rounded product, the smaller the exact remainder (Sterbenz's lemma).
+#[inline]
+fn split(v: f64, t: f64) -> (f64, f64) {
+    if t <= 0.5 {
+        let a = v * (1.0 - t);
+        (a, v - a)
+    } else {
+        let b = v * t;
+        (v - b, b)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_parts_sum_exactly() {
+        for k in 0..1000 {
+            let t = (k as f64 * 0.618034).fract();
+            let v = 1.0 + k as f64 * 0.37;
+            let (a, b) = split(v, t);
+            assert_eq!(a + b, v);
+        }
+    }
+
+    #[test]
+    fn the_weights_sum_to_one_and_wrap_periodically() {
+        let st = Trilinear::stencil(&Vec3::new(-0.2, 3.9, 2.0), 1.0, [4, 4, 4]);
+        assert_eq!(st[0][0].0, 3);
+        assert_eq!(st[0][1].0, 0);
+        assert_eq!(st[1][0].0, 3);
+        assert_eq!(st[1][1].0, 0);
+        let one = Trilinear::interpolate(&st, |_, _, _| [1.0; 3]);
+        for v in one {
+            assert!((v - 1.0).abs() < 1e-15);
+        }
+    }
+}
