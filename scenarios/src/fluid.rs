@@ -2,10 +2,10 @@
 //! [`FluidParams`], and the running lattice in either storage precision, held as a
 //! `Box<dyn LatticeFluid>` (a coupling borrows it as `&mut dyn Fluid`).
 //!
-//! The fluid advances once every `every` scene steps (`tau = every · dt`). Its state is
-//! saved regularly ([`FluidSnapshot`]), so that when a step finds a NaN or a non-positive density the fluid is
-//! put back to the last good state, which the runner then writes out (exit status 3), as the
-//! membranes' blow-up guard does.
+//! The fluid advances once every `every` scene steps (`tau = every · dt`). Its state is saved
+//! regularly ([`FluidSnapshot`]), so that when a step finds a NaN or a non-positive density the
+//! fluid is put back to the last good state, which the runner then writes out (exit status 3),
+//! as the membranes' blow-up guard does.
 
 use crate::error::Unstable;
 use crate::spec::{CollisionSpec, FluidSpec, InitialSpec, PrecisionSpec, ShapeSpec};

@@ -192,3 +192,47 @@ fn membranes_next_to_a_fluid_move_exactly_as_without_it() {
     // And the fluid kept its uniform flow (periodic box, no force): nothing pushed it.
     assert!((f.lattice.max_velocity() - 1.0).abs() < 1e-12);
 }
+
+/// The bits of a lattice's velocity field and mass.
+fn lattice_bits(l: &dyn oif_integrators::lb::LatticeFluid) -> (Vec<[u64; 3]>, u64) {
+    let v = l
+        .velocity_field()
+        .iter()
+        .map(|u| u.map(f64::to_bits))
+        .collect();
+    (v, l.total_mass().to_bits())
+}
+
+#[test]
+fn a_scene_fluid_lends_itself_as_dyn_fluid_and_its_snapshot_continues_bit_for_bit() {
+    use oif_core::Vec3;
+    use oif_core::fluid::{Fluid, FluidSnapshot};
+    for name in ["lb/couette", "lb/taylor-green"] {
+        let mut s = builtin(name);
+        let state = s.sim.fluid.as_mut().unwrap();
+        // what a coupling holds: the scene's lattice as a plain fluid
+        let fluid: &mut dyn Fluid = &mut *state.lattice;
+        let x = [Vec3::new(3.0, 4.0, 1.0), Vec3::new(7.5, 2.5, 0.5)];
+        fluid.spread(&x, &[Vec3::new(1e-3, 0.0, 0.0), Vec3::new(0.0, -2e-3, 0.0)]);
+        fluid.step().unwrap();
+        fluid.spread(&x, &[Vec3::new(0.0, 1e-3, 0.0), Vec3::new(2e-3, 0.0, 0.0)]);
+        let mut snap = FluidSnapshot::default();
+        fluid.save_state(&mut snap);
+        for _ in 0..5 {
+            fluid.step().unwrap();
+        }
+        let mut u = [Vec3::zeros(); 2];
+        fluid.interpolate(&x, &mut u);
+        let expected = lattice_bits(&*state.lattice);
+        let fluid: &mut dyn Fluid = &mut *state.lattice;
+        fluid.restore_state(&snap).unwrap();
+        for _ in 0..5 {
+            fluid.step().unwrap();
+        }
+        let mut again = [Vec3::zeros(); 2];
+        fluid.interpolate(&x, &mut again);
+        assert_eq!(u, again, "{name}");
+        assert_eq!(lattice_bits(&*state.lattice), expected, "{name}");
+        assert_eq!(state.lattice.steps(), 6, "{name}");
+    }
+}
