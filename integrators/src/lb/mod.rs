@@ -14,10 +14,11 @@
 //! | [`params`] | [`FluidParams`], [`Boundary`] and their validation |
 //! | [`report`] | [`LbReport`]: the conversion and stability figures (`oif check`) |
 //! | [`force_field`] | the force field that spreading fills between steps |
-//! | [`solver`] | [`LbFluid`]: set-up, step, core's `Fluid` trait, state snapshots |
+//! | [`solver`] | [`LbFluid`]: set-up, step, core's `Fluid` trait |
+//! | [`snapshot`] | the fluid's state as core's `FluidSnapshot` (save, restore) |
 //! | [`lattice_fluid`] | [`LatticeFluid`]: either precision behind one object-safe trait |
 //! | [`observables`] | mass, momentum, velocity, profiles, fields for output |
-//! | [`bench`] | the throughput benchmark behind `oif bench lb` |
+//! | [`bench`](mod@bench) | the throughput benchmark behind `oif bench lb` |
 //!
 //! Public quantities are in physical units unless a name ends in `_lb`.
 
@@ -38,6 +39,7 @@ pub mod params;
 pub mod real;
 pub mod report;
 pub mod shapes;
+pub mod snapshot;
 pub mod solver;
 pub mod stream;
 pub mod trt;

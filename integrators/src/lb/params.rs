@@ -4,7 +4,18 @@
 //! The conversion (see [`units`](super::units)): $\tau^+ = 3\nu\tau/a^2 + \tfrac12$ must exceed
 //! $\tfrac12$; the density becomes mass per cell $\rho a^3$, the body force density force per
 //! cell $f\,\tau^2 a^2$, a wall velocity $u\,\tau/a$. A grid needs at least one node per
-//! direction, fewer than $2^{32}$ nodes, at most 254 boundaries and at least one fluid node.
+//! direction, fewer than $2^{32} - 1$ nodes, at most 254 boundaries and at least one fluid
+//! node.
+//!
+//! ```
+//! use oif_integrators::lb::{FluidParams, LbError};
+//! // agrid 0.5, tau 0.1, nu 1/6: nu_lb = nu tau / a^2 = 1/15, tau+ = 3 nu_lb + 1/2 = 0.7
+//! let report = FluidParams::new([8, 8, 8], 0.5, 0.1, 1.0, 1.0 / 6.0).check().unwrap();
+//! assert!((report.tau_plus - 0.7).abs() < 1e-12);
+//! // a zero viscosity gives tau+ = 1/2, which is refused
+//! let bad = FluidParams::new([8, 8, 8], 0.5, 0.1, 1.0, 0.0).check();
+//! assert!(matches!(bad, Err(LbError::TauTooSmall { .. })));
+//! ```
 
 use oif_core::Vec3;
 

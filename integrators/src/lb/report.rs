@@ -5,6 +5,20 @@
 //! drives the flow, the slab Poiseuille peak $u = f H^2 / (8\rho\nu)$ over the narrowest
 //! width $H$ that walls confine across the force; the Mach number is $u / c_s$ with
 //! $c_s = 1/\sqrt3$. Above $u = 0.1$ the report warns.
+//!
+//! ```
+//! use oif_integrators::lb::{Boundary, FluidParams, Shape};
+//! use oif_core::Vec3;
+//! // walls at y = 1 and y = 9 leave H = 8 fluid layers; f = 1e-5, rho = 1, nu = 0.1:
+//! // u = f H^2 / (8 rho nu) = 8e-4
+//! let r = FluidParams::new([4, 10, 1], 1.0, 1.0, 1.0, 0.1)
+//!     .with_body_force_density(Vec3::new(1e-5, 0.0, 0.0))
+//!     .with_boundary(Boundary::fixed(Shape::slab(1, 1.0, 9.0)))
+//!     .check()
+//!     .unwrap();
+//! assert!((r.velocity_estimate_lb.unwrap() - 8e-4).abs() < 1e-15);
+//! assert!(r.warnings.is_empty());
+//! ```
 
 use super::boundary::{self, FLUID, WallPlane};
 use super::params::{FluidParams, Setup};

@@ -3,8 +3,8 @@
 //!
 //! One step is, in lattice units: the collision of every fluid node with the force density
 //! $F(x) = f_{body} + F_{field}(x)$ ([`trt`](super::trt) or [`mrt`](super::mrt) with
-//! [`forcing`](super::forcing)), streaming fused with it ([`stream`](super::stream)), then
-//! bounce-back on every wall link ([`boundary`](super::boundary)). The field $F_{field}$ is what
+//! [`forcing`](super::forcing)), streaming fused with it ([`stream`]), then
+//! bounce-back on every wall link ([`boundary`]). The field $F_{field}$ is what
 //! [`Fluid::spread`] accumulated since the previous step ([`force_field`](super::force_field));
 //! it is cleared by the step and kept for the velocity output, $u = (\sum_q f_q c_q + F/2)/\rho$.
 //! Interpolation and spreading use the [`Trilinear`] kernel over node velocities and the force
@@ -47,23 +47,23 @@ use crate::coupling::kernels::{Kernel, Trilinear};
 /// A D3Q19 lattice-Boltzmann fluid whose populations are stored as `T` (`f64` or `f32`).
 #[derive(Debug, Clone)]
 pub struct LbFluid<T: Real = f64> {
-    params: FluidParams,
-    units: LbUnits,
-    dims: Dims,
-    rates: Rates,
-    mrt: Option<MrtOperator>,
-    rho0: f64,
-    body: [f64; 3],
-    pops: Vec<T>,
-    flags: Vec<u8>,
-    runs: Vec<Run>,
-    links: Vec<Link>,
-    wall_velocity: Vec<[f64; 3]>,
-    pending: ForceField,
-    last: ForceField,
-    boundary_momentum: Vec<[f64; 3]>,
-    steps: u64,
-    fluid_nodes: usize,
+    pub(super) params: FluidParams,
+    pub(super) units: LbUnits,
+    pub(super) dims: Dims,
+    pub(super) rates: Rates,
+    pub(super) mrt: Option<MrtOperator>,
+    pub(super) rho0: f64,
+    pub(super) body: [f64; 3],
+    pub(super) pops: Vec<T>,
+    pub(super) flags: Vec<u8>,
+    pub(super) runs: Vec<Run>,
+    pub(super) links: Vec<Link>,
+    pub(super) wall_velocity: Vec<[f64; 3]>,
+    pub(super) pending: ForceField,
+    pub(super) last: ForceField,
+    pub(super) boundary_momentum: Vec<[f64; 3]>,
+    pub(super) steps: u64,
+    pub(super) fluid_nodes: usize,
 }
 
 impl<T: Real> LbFluid<T> {
@@ -362,51 +362,6 @@ impl<T: Real> LbFluid<T> {
     pub fn pending_force_field(&self) -> &[[f64; 3]] {
         &self.pending.data
     }
-
-    /// Checks that `from` was saved from a fluid of this grid, precision and boundaries.
-    fn check_snapshot(&self, from: &FluidSnapshot) -> Result<(), SnapshotError> {
-        let n = self.dims.n();
-        let mismatch = |what: String| Err(SnapshotError { what });
-        match T::snapshot_slice(&from.populations) {
-            None => {
-                return mismatch(format!(
-                    "populations stored as {}, this fluid stores {}",
-                    from.populations.precision(),
-                    T::NAME
-                ));
-            }
-            Some(p) if p.len() != self.pops.len() => {
-                return mismatch(format!(
-                    "{} populations, this grid has {} ({} nodes x {Q})",
-                    p.len(),
-                    self.pops.len(),
-                    n
-                ));
-            }
-            Some(_) => {}
-        }
-        if from.boundary_momentum.len() != self.boundary_momentum.len() {
-            return mismatch(format!(
-                "{} boundaries, this fluid has {}",
-                from.boundary_momentum.len(),
-                self.boundary_momentum.len()
-            ));
-        }
-        for (name, forces, nodes) in [
-            ("pending", &from.pending_forces, &from.pending_nodes),
-            ("last", &from.last_forces, &from.last_nodes),
-        ] {
-            ForceField::check(forces, nodes, n)
-                .or_else(|why| mismatch(format!("{name} forces: {why}")))?;
-        }
-        if !from.body_force_density.iter().all(|f| f.is_finite()) {
-            return mismatch(format!(
-                "the body force density {:?} is not finite",
-                from.body_force_density
-            ));
-        }
-        Ok(())
-    }
 }
 
 impl<T: Real> Fluid for LbFluid<T> {
@@ -452,30 +407,11 @@ impl<T: Real> Fluid for LbFluid<T> {
     }
 
     fn save_state(&self, into: &mut FluidSnapshot) {
-        into.steps = self.steps;
-        T::snapshot_buffer(&mut into.populations).clone_from(&self.pops);
-        self.pending
-            .save(&mut into.pending_forces, &mut into.pending_nodes);
-        self.last.save(&mut into.last_forces, &mut into.last_nodes);
-        into.boundary_momentum.clone_from(&self.boundary_momentum);
-        let b = self.params.body_force_density;
-        into.body_force_density = [b[0], b[1], b[2]];
+        self.save_snapshot(into)
     }
 
     fn restore_state(&mut self, from: &FluidSnapshot) -> Result<(), SnapshotError> {
-        self.check_snapshot(from)?;
-        let pops = T::snapshot_slice(&from.populations).expect("checked above");
-        self.pops.copy_from_slice(pops);
-        self.steps = from.steps;
-        self.pending
-            .restore(&self.dims, &from.pending_forces, &from.pending_nodes);
-        self.last
-            .restore(&self.dims, &from.last_forces, &from.last_nodes);
-        self.boundary_momentum
-            .copy_from_slice(&from.boundary_momentum);
-        let b = from.body_force_density;
-        self.set_body_force_density(Vec3::new(b[0], b[1], b[2]));
-        Ok(())
+        self.restore_snapshot(from)
     }
 }
 
