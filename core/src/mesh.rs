@@ -4,8 +4,7 @@
 use crate::Vec3;
 use crate::error::MeshError;
 use crate::geometry;
-use crate::lanes::{self, LANES};
-use crate::topology::{Edge, Hinge, Tri};
+use crate::topology::{Edge, ElementKind, Hinge, Tri};
 use std::collections::HashMap;
 
 /// Whether a mesh must be closed.
@@ -103,13 +102,6 @@ pub struct Mesh {
     edge_incidence: Incidence,
     triangle_incidence: Incidence,
     hinge_incidence: Incidence,
-    edge_lanes: Vec<[[u32; LANES]; 2]>,
-    triangle_lanes: Vec<[[u32; LANES]; 3]>,
-    hinge_lanes: Vec<[[u32; LANES]; 4]>,
-    /// Chunks of each element kind grouped in colors ([`crate::pass::ChunkColors`]).
-    edge_colors: crate::pass::ChunkColors,
-    triangle_colors: crate::pass::ChunkColors,
-    hinge_colors: crate::pass::ChunkColors,
     triangles_lead_hinges: bool,
 }
 
@@ -325,14 +317,6 @@ impl Mesh {
         let edge_incidence = Incidence::build(nodes, edges.iter().map(|e| [e.a, e.b]));
         let triangle_incidence = Incidence::build(nodes, tris.iter().map(|t| t.0));
         let hinge_incidence = Incidence::build(nodes, hinges.iter().map(|h| [h.a, h.b, h.c, h.d]));
-        let edge_lanes = lanes::index_table(&edges.iter().map(|e| [e.a, e.b]).collect::<Vec<_>>());
-        let triangle_lanes = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
-        let hinge_lanes = lanes::index_table(
-            &hinges
-                .iter()
-                .map(|h| [h.a, h.b, h.c, h.d])
-                .collect::<Vec<_>>(),
-        );
         Ok((
             Mesh {
                 nodes,
@@ -343,12 +327,6 @@ impl Mesh {
                 edge_incidence,
                 triangle_incidence,
                 hinge_incidence,
-                edge_colors: crate::pass::ChunkColors::new(&edge_lanes, nodes),
-                triangle_colors: crate::pass::ChunkColors::new(&triangle_lanes, nodes),
-                hinge_colors: crate::pass::ChunkColors::new(&hinge_lanes, nodes),
-                edge_lanes,
-                triangle_lanes,
-                hinge_lanes,
                 triangles_lead_hinges,
             },
             notices,
@@ -396,24 +374,12 @@ impl Mesh {
     pub fn hinge_incidence(&self) -> &Incidence {
         &self.hinge_incidence
     }
-    /// Edge ends `a, b` in lane order ([`lanes::index_table`]), for lane kernels.
-    pub fn edge_lanes(&self) -> &[[[u32; LANES]; 2]] {
-        &self.edge_lanes
-    }
-    /// Triangle corners in lane order ([`lanes::index_table`]), for lane kernels.
-    pub fn triangle_lanes(&self) -> &[[[u32; LANES]; 3]] {
-        &self.triangle_lanes
-    }
-    /// Hinge corners `a, b, c, d` in lane order ([`lanes::index_table`]), for lane kernels.
-    pub fn hinge_lanes(&self) -> &[[[u32; LANES]; 4]] {
-        &self.hinge_lanes
-    }
-    /// The chunks of an element pass over `kind`, grouped in colors.
-    pub fn pass_colors(&self, kind: crate::pass::ElementKind) -> &crate::pass::ChunkColors {
+    /// Number of elements of `kind`.
+    pub fn count(&self, kind: ElementKind) -> usize {
         match kind {
-            crate::pass::ElementKind::Edge => &self.edge_colors,
-            crate::pass::ElementKind::Triangle => &self.triangle_colors,
-            crate::pass::ElementKind::Hinge => &self.hinge_colors,
+            ElementKind::Edge => self.edges.len(),
+            ElementKind::Triangle => self.triangles.len(),
+            ElementKind::Hinge => self.hinges.len(),
         }
     }
 }

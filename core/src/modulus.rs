@@ -1,17 +1,13 @@
-//! The [`Modulus`] trait every elastic law implements, and the borrowed contexts it works in.
-//!
-//! A modulus is dispatched once per object per step; its inner loops run over the concrete
-//! element slices of the [`Mesh`]. Object-wide quantities (total area, volume, centroid) are
+//! The borrowed contexts every law works in, the object-wide quantities, and the [`Modulus`]
+//! trait of the laws that act on a whole object at once (element laws: [`crate::law`]).
+//! Object-wide quantities (total area, volume, centroid) are
 //! computed once per step by the caller, and only those some modulus declared in
 //! [`Modulus::needs`].
 
 use crate::Vec3;
 use crate::error::ModulusError;
-use crate::frame::FrameNeeds;
-use crate::lanes::{F4, V4};
 use crate::mesh::Mesh;
 use crate::parallel;
-use crate::pass::{ElementKind, LaneChunk};
 use crate::rest::RestShape;
 use std::fmt::Debug;
 
@@ -59,52 +55,54 @@ pub struct ObjectQuantities {
 }
 
 /// The total area S_g = Σ S_T and the signed volume V = Σ A · (B × C) / 6 of the triangles of
-/// `mesh` at `positions` (each 0 when not asked for), in a fixed order: four triangles at a
-/// time, per chunk one partial sum per lane ([`parallel::sum_lanes_pair`]). The rest shape
-/// uses the same sums, so an object at rest has exactly its rest area and volume.
+/// `mesh` at `positions` (each 0 when not asked for), in the fixed order of
+/// [`parallel::sum_pair`]. The engine's four-wide sums over its lane tables give the same bits
+/// (`ForceSet::quantities`), and the rest shape uses these, so an object at rest has exactly
+/// its rest area and volume.
 pub fn area_and_volume(mesh: &Mesh, positions: &[Vec3], area: bool, volume: bool) -> (f64, f64) {
-    let terms = AreaVolume { area, volume };
-    let (s, v) = parallel::sum_lanes_pair(
-        mesh.triangle_lanes(),
-        positions,
-        mesh.triangles().len(),
-        &terms,
-    );
+    let tris = mesh.triangles();
+    let (s, v) = parallel::sum_pair(tris.len(), |i| {
+        let [a, b, c] = tris[i].0;
+        let (a, b, c) = (&positions[a], &positions[b], &positions[c]);
+        area_volume_terms(a, b, c, area, volume)
+    });
     (s, v / 6.0)
 }
 
-/// The area S_T = |(B − A) × (C − A)| / 2 and the volume term A · (B × C) of a triangle.
-struct AreaVolume {
-    area: bool,
-    volume: bool,
-}
-
-impl parallel::LaneSum<3> for AreaVolume {
-    #[inline(always)]
-    fn terms(&self, x: &[V4; 3]) -> (F4, F4) {
-        let [a, b, c] = x;
-        let zero = F4::splat(0.0);
-        let s = if self.area {
-            (*b - *a).cross(&(*c - *a)).norm() * 0.5
-        } else {
-            zero
-        };
-        let v = if self.volume {
-            a.dot(&b.cross(c))
-        } else {
-            zero
-        };
-        (s, v)
-    }
+/// The area S_T = |(B − A) × (C − A)| / 2 and the volume term A · (B × C) of a triangle (each
+/// +0 when not asked for).
+#[inline(always)]
+pub fn area_volume_terms(a: &Vec3, b: &Vec3, c: &Vec3, area: bool, volume: bool) -> (f64, f64) {
+    use crate::geometry::{cross, dot, norm};
+    let s = if area {
+        norm(&cross(&(b - a), &(c - a))) * 0.5
+    } else {
+        0.0
+    };
+    let v = if volume { dot(a, &cross(b, c)) } else { 0.0 };
+    (s, v)
 }
 
 impl ObjectQuantities {
-    /// Computes exactly the quantities `needs` asks for (deterministic reductions).
+    /// Computes exactly the quantities `needs` asks for (deterministic reductions; the
+    /// engine's `ForceSet::quantities` gives the same bits faster).
     pub fn compute(mesh: &Mesh, positions: &[Vec3], needs: Needs) -> ObjectQuantities {
-        // NOTE: area and volume, when both are needed, come from one sweep over the triangles
-        // (one corner gather each), four triangles at a time.
+        ObjectQuantities::with_area_and_volume(positions, needs, |area, volume| {
+            area_and_volume(mesh, positions, area, volume)
+        })
+    }
+
+    /// The quantities `needs` asks for, the area and volume from `area_and_volume(area,
+    /// volume)` (called only when one of them is needed; it returns S_g and V), the centroid
+    /// summed here.
+    pub fn with_area_and_volume(
+        positions: &[Vec3],
+        needs: Needs,
+        area_and_volume: impl FnOnce(bool, bool) -> (f64, f64),
+    ) -> ObjectQuantities {
+        // NOTE: area and volume, when both are needed, come from one sweep over the triangles.
         let (area, volume) = if needs.area || needs.volume {
-            let (s, v) = area_and_volume(mesh, positions, needs.area, needs.volume);
+            let (s, v) = area_and_volume(needs.area, needs.volume);
             (needs.area.then_some(s), needs.volume.then_some(v))
         } else {
             (None, None)
@@ -171,9 +169,10 @@ pub struct BuildContext<'a> {
     pub rest: &'a RestShape,
 }
 
-/// An elastic (or dissipative) law acting on one object.
+/// A law acting on a whole object at once (rather than element by element, [`crate::law`]),
+/// such as `volume_proportional`, whose force on a node depends on every node.
 pub trait Modulus: Send + Sync + Debug {
-    /// The registered name, e.g. `"stretching"`.
+    /// The registered name, e.g. `"volume_proportional"`.
     fn name(&self) -> &'static str;
 
     /// Object-wide quantities this modulus reads.
@@ -199,29 +198,6 @@ pub trait Modulus: Send + Sync + Debug {
     fn node_stiffness(&self, _ctx: &BuildContext<'_>) -> f64 {
         0.0
     }
-
-    /// The element kind whose shared pass ([`crate::pass`]) this law joins, if it computes
-    /// its forces element by element through [`Modulus::add_lane_chunk`]. The engine then
-    /// gathers the corner positions and the per-node sums once for all the object's laws of
-    /// that kind, instead of once per law; [`Modulus::add_forces`] must still give the same
-    /// forces on its own.
-    fn element_pass(&self) -> Option<ElementKind> {
-        None
-    }
-
-    /// Adds this law's contributions for the lane groups of `chunk` into `acc` (the same
-    /// layout as `chunk.corners`, see [`crate::pass`]). Called only when
-    /// [`Modulus::element_pass`] is `Some`, concurrently for different chunks, from inside
-    /// the engine's parallel loop: it must run serially (no rayon inside).
-    fn add_lane_chunk(&self, _ctx: &ForceContext<'_>, _chunk: &LaneChunk<'_>, _acc: &mut [f64]) {}
-
-    /// For a law of the triangle pass ([`ElementKind::Triangle`]): the per-triangle
-    /// quantities it reads from [`LaneChunk::frames`] ([`crate::frame`]), computed once per
-    /// chunk for all the laws of the pass. Reading a quantity not declared here gives
-    /// unspecified values.
-    fn triangle_frame(&self) -> FrameNeeds {
-        FrameNeeds::NONE
-    }
 }
 
 /// Checks that the parameter `parameter` of modulus `modulus` is finite and non-negative, the
@@ -241,12 +217,4 @@ pub fn non_negative(
             expected: "must be finite and ≥ 0; hint: moduli are stiffnesses in scene units",
         })
     }
-}
-
-/// A modulus's parsed, typed parameters, ready to be built for an object.
-pub trait ModulusSpec: Send + Sync + Debug {
-    /// The registered name.
-    fn name(&self) -> &'static str;
-    /// Validates the parameters against the object and builds the modulus.
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError>;
 }

@@ -18,40 +18,6 @@ pub struct Particles {
     pub pinned: Vec<bool>,
 }
 
-/// A read-only view of one particle.
-pub trait Particle {
-    /// Position.
-    fn position(&self) -> Vec3;
-    /// Velocity.
-    fn velocity(&self) -> Vec3;
-    /// Mass.
-    fn mass(&self) -> f64;
-    /// Whether the particle is held in place.
-    fn is_pinned(&self) -> bool;
-}
-
-/// A borrowed view of particle `index` of a [`Particles`] store.
-#[derive(Debug, Clone, Copy)]
-pub struct ParticleRef<'a> {
-    store: &'a Particles,
-    index: usize,
-}
-
-impl Particle for ParticleRef<'_> {
-    fn position(&self) -> Vec3 {
-        self.store.positions[self.index]
-    }
-    fn velocity(&self) -> Vec3 {
-        self.store.velocities[self.index]
-    }
-    fn mass(&self) -> f64 {
-        self.store.masses[self.index]
-    }
-    fn is_pinned(&self) -> bool {
-        self.store.pinned[self.index]
-    }
-}
-
 impl Particles {
     /// An empty store.
     pub fn new() -> Self {
@@ -79,11 +45,6 @@ impl Particles {
         self.masses.resize(start + positions.len(), mass);
         self.pinned.resize(start + positions.len(), false);
         start..self.len()
-    }
-
-    /// A view of particle `index`.
-    pub fn get(&self, index: usize) -> ParticleRef<'_> {
-        ParticleRef { store: self, index }
     }
 
     /// Sets every force to zero (step 1 of the step).

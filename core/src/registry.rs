@@ -6,7 +6,7 @@
 //! registers (`use oif_forces as _;`), or the linker drops it.
 
 use crate::error::RegistryError;
-use crate::modulus::ModulusSpec;
+use crate::spec::ModulusSpec;
 use serde::de::DeserializeOwned;
 
 /// Parses a modulus's parameters from any self-describing format.

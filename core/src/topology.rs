@@ -1,19 +1,34 @@
-//! The elements a modulus is written in: edges, hinges and triangles, as fixed tuples of
-//! particle indices local to one object.
+//! The elements a law is written in: edges, hinges and triangles, as fixed tuples of
+//! particle indices local to one object, and their kinds.
 
-/// A bond: a fixed tuple of `N` particle indices (local to its object).
-///
-/// An [`Edge`] is a 2-particle bond, a [`Hinge`] a 4-particle one.
-pub trait Bond<const N: usize> {
-    /// The particle indices, in the order the bond's law expects them.
-    fn particles(&self) -> [usize; N];
+/// The element kinds of a mesh, each with its own law trait ([`crate::law`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ElementKind {
+    /// Unique edges, corners `a, b` ([`Edge`]).
+    Edge,
+    /// Triangles, corners `a, b, c` ([`Tri`]).
+    Triangle,
+    /// Hinges, corners `a, b, c, d` ([`Hinge`]).
+    Hinge,
 }
 
-/// A triangle of a mesh: three particle indices, oriented so that
-/// `(b − a) × (c − a)` points out of the object.
-pub trait Triangle {
-    /// The three vertex indices, counter-clockwise seen from outside.
-    fn vertices(&self) -> [usize; 3];
+impl ElementKind {
+    /// The element's name in messages ("edge", "triangle", "hinge").
+    pub const fn name(self) -> &'static str {
+        match self {
+            ElementKind::Edge => "edge",
+            ElementKind::Triangle => "triangle",
+            ElementKind::Hinge => "hinge",
+        }
+    }
+    /// The plural, for effect names ("edges", "triangles", "hinges").
+    pub const fn plural(self) -> &'static str {
+        match self {
+            ElementKind::Edge => "edges",
+            ElementKind::Triangle => "triangles",
+            ElementKind::Hinge => "hinges",
+        }
+    }
 }
 
 /// A unique mesh edge between particles `a < b`.
@@ -23,12 +38,6 @@ pub struct Edge {
     pub a: usize,
     /// Second end (the larger index).
     pub b: usize,
-}
-
-impl Bond<2> for Edge {
-    fn particles(&self) -> [usize; 2] {
-        [self.a, self.b]
-    }
 }
 
 /// Two triangles sharing the edge `a b`: triangle `(a, b, c)` and triangle `(b, a, d)`, both
@@ -45,18 +54,6 @@ pub struct Hinge {
     pub d: usize,
 }
 
-impl Bond<4> for Hinge {
-    fn particles(&self) -> [usize; 4] {
-        [self.a, self.b, self.c, self.d]
-    }
-}
-
 /// A mesh triangle `(a, b, c)`, oriented outward.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Tri(pub [usize; 3]);
-
-impl Triangle for Tri {
-    fn vertices(&self) -> [usize; 3] {
-        self.0
-    }
-}

@@ -8,8 +8,8 @@ use crate::{
     volume::VolumeUniform,
 };
 use oif_core::{
-    BuildContext, ForceContext, ForceSet, Mesh, MeshError, Modulus, ModulusError, ModulusSpec,
-    ObjectQuantities, RestShape, Surface, Vec3, shapes,
+    BuildContext, ForceContext, ForceSet, Law, Mesh, MeshError, ModulusError, ModulusSpec,
+    RestShape, Surface, Vec3, shapes,
 };
 use std::time::Instant;
 
@@ -86,14 +86,14 @@ impl Workload {
         let moduli = specs
             .iter()
             .map(|s| s.build(&ctx))
-            .collect::<Result<Vec<Box<dyn Modulus>>, _>>()?;
+            .collect::<Result<Vec<Law>, _>>()?;
         Ok(ForceSet::new(moduli, &self.mesh))
     }
 
     /// One force evaluation as the engine does it: object quantities for the union of needs,
     /// then every element pass and every other modulus into `forces` (zeroed first).
     pub fn step(&self, moduli: &mut ForceSet, forces: &mut [Vec3]) -> Result<(), ModulusError> {
-        let q = ObjectQuantities::compute(&self.mesh, &self.positions, moduli.needs());
+        let q = moduli.quantities(&self.mesh, &self.positions, moduli.needs());
         let ctx = ForceContext {
             mesh: &self.mesh,
             rest: &self.rest,

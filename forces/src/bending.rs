@@ -30,16 +30,13 @@
 //! ```
 
 use crate::common::non_negative;
-#[cfg(test)]
-use oif_core::Hinge;
-use oif_core::geometry::{
-    dihedral_angle, dihedral_angle_and_gradient_x4, wrap_angle, wrap_angle_x4,
-};
-use oif_core::lanes::{self, F4, V4};
-use oif_core::parallel::LaneKernel;
-use oif_core::pass::{self, ElementKind, LaneChunk};
+use oif_core::engine::geometry::{dihedral_angle_and_gradient_x4, wrap_angle_x4};
+use oif_core::engine::kernels::{self, LaneKernel};
+use oif_core::engine::lanes::{self, F4, V4};
+use oif_core::engine::{HingeLanes, LaneChunk, Law};
+use oif_core::geometry::{dihedral_angle, wrap_angle};
 use oif_core::registry::{ModulusFactory, parse_spec};
-use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
+use oif_core::{BuildContext, ForceContext, HingeLaw, ModulusError, ModulusSpec, Vec3};
 use serde::Deserialize;
 
 /// Parameters of `bending`.
@@ -67,7 +64,7 @@ impl ModulusSpec for Bending {
     fn name(&self) -> &'static str {
         NAME
     }
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Law, ModulusError> {
         let kb = non_negative(NAME, "kb", self.kb)?;
         let scale: Vec<f64> = if self.normalize {
             ctx.rest
@@ -89,7 +86,7 @@ impl ModulusSpec for Bending {
         } else {
             Vec::new()
         };
-        Ok(Box::new(BendingModulus { kb, scale }))
+        Ok(Law::hinge_lanes(BendingModulus { kb, scale }))
     }
 }
 
@@ -119,23 +116,6 @@ struct Kernel<'a> {
     scale: &'a [f64],
 }
 
-impl Kernel<'_> {
-    /// The scalar reference of [`LaneKernel::compute`] for hinge `i`.
-    #[cfg(test)]
-    fn scalar(&self, x: &[Vec3], h: Hinge, i: usize) -> [Vec3; 4] {
-        let (theta, g) =
-            oif_core::geometry::dihedral_angle_and_gradient(&x[h.a], &x[h.b], &x[h.c], &x[h.d]);
-        let delta = wrap_angle(theta - self.theta0[i]);
-        let k = if self.scale.is_empty() {
-            self.kb
-        } else {
-            self.scale[i]
-        };
-        let s = -k * delta;
-        [g[0] * s, g[1] * s, g[2] * s, g[3] * s]
-    }
-}
-
 impl LaneKernel<4> for Kernel<'_> {
     #[inline(always)]
     fn compute(&self, g: usize, x: &[V4; 4]) -> [V4; 4] {
@@ -152,42 +132,21 @@ impl LaneKernel<4> for Kernel<'_> {
     }
 }
 
-impl Modulus for BendingModulus {
+impl HingeLaw for BendingModulus {
     fn name(&self) -> &'static str {
         NAME
     }
 
-    fn add_forces(
-        &mut self,
-        ctx: &ForceContext<'_>,
-        forces: &mut [Vec3],
-    ) -> Result<(), ModulusError> {
-        pass::add_alone(self, ctx, forces)
+    fn forces(&self, i: usize, [a, b, c, d]: [Vec3; 4], ctx: &ForceContext<'_>) -> [Vec3; 4] {
+        let (theta, g) = oif_core::geometry::dihedral_angle_and_gradient(&a, &b, &c, &d);
+        let delta = wrap_angle(theta - ctx.rest.hinge_angles[i]);
+        let s = -self.stiffness(i) * delta;
+        [g[0] * s, g[1] * s, g[2] * s, g[3] * s]
     }
 
-    fn element_pass(&self) -> Option<ElementKind> {
-        Some(ElementKind::Hinge)
-    }
-
-    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
-        let kernel = Kernel {
-            theta0: &ctx.rest.hinge_angles,
-            kb: self.kb,
-            scale: &self.scale,
-        };
-        parallel::add_lane_chunk(chunk, acc, &kernel);
-    }
-
-    fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
-        let hinges = ctx.mesh.hinges();
-        let x = ctx.positions;
-        parallel::sum(hinges.len(), |i| {
-            let h = hinges[i];
-            let delta = wrap_angle(
-                dihedral_angle(&x[h.a], &x[h.b], &x[h.c], &x[h.d]) - ctx.rest.hinge_angles[i],
-            );
-            0.5 * self.stiffness(i) * delta * delta
-        })
+    fn element_energy(&self, i: usize, [a, b, c, d]: [Vec3; 4], ctx: &ForceContext<'_>) -> f64 {
+        let delta = wrap_angle(dihedral_angle(&a, &b, &c, &d) - ctx.rest.hinge_angles[i]);
+        0.5 * self.stiffness(i) * delta * delta
     }
 
     fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
@@ -212,6 +171,17 @@ impl Modulus for BendingModulus {
     }
 }
 
+impl HingeLanes for BendingModulus {
+    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
+        let kernel = Kernel {
+            theta0: &ctx.rest.hinge_angles,
+            kb: self.kb,
+            scale: &self.scale,
+        };
+        kernels::add_lane_chunk(chunk, acc, &kernel);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -230,8 +200,15 @@ mod tests {
                 kb: 1.5,
                 scale,
             };
-            crate::common::assert_lanes_match(n, &corners, &x, &kernel, |i| {
-                kernel.scalar(&x, hinges[i], i)
+            let law = BendingModulus {
+                kb: 1.5,
+                scale: scale.to_vec(),
+            };
+            crate::common::with_context(&mesh, &rest, &x, &x, |ctx| {
+                crate::common::assert_lanes_match(n, &corners, &x, &kernel, |i| {
+                    let h = hinges[i];
+                    law.forces(i, [x[h.a], x[h.b], x[h.c], x[h.d]], ctx)
+                })
             });
         }
     }

@@ -3,11 +3,9 @@
 
 use oif_core::Vec3;
 #[cfg(test)]
-use oif_core::lanes;
+use oif_core::engine::kernels::{self, LaneKernel};
 #[cfg(test)]
-use oif_core::lanes::LANES;
-#[cfg(test)]
-use oif_core::parallel::{self, LaneKernel};
+use oif_core::engine::lanes::{self, LANES};
 
 pub(crate) use oif_core::modulus::non_negative;
 
@@ -43,7 +41,7 @@ pub(crate) fn assert_lanes_match<const K: usize, L: LaneKernel<K>>(
     scalar: impl Fn(usize) -> [Vec3; K],
 ) {
     let mut out = vec![0.0; lanes::buffer_len::<K>(n)];
-    parallel::fill_lanes::<K, L>(&mut out, n, table, x, kernel);
+    kernels::fill_lanes::<K, L>(&mut out, n, table, x, kernel);
     for i in 0..n {
         let want = scalar(i);
         for (k, w) in want.iter().enumerate() {
@@ -57,35 +55,53 @@ pub(crate) fn assert_lanes_match<const K: usize, L: LaneKernel<K>>(
     }
 }
 
-/// The triangle frames ([`oif_core::frame`]) of every lane group of `table`, for a lane
+/// The context of a body at `x` with velocities `v` and every object quantity, for the
+/// scalar laws in the lane-kernel tests.
+#[cfg(test)]
+pub(crate) fn with_context<T>(
+    mesh: &oif_core::Mesh,
+    rest: &oif_core::RestShape,
+    x: &[Vec3],
+    v: &[Vec3],
+    f: impl FnOnce(&oif_core::ForceContext<'_>) -> T,
+) -> T {
+    let all = oif_core::Needs {
+        area: true,
+        volume: true,
+        centroid: true,
+        velocities: true,
+    };
+    let q = oif_core::ObjectQuantities::compute(mesh, x, all);
+    f(&oif_core::ForceContext {
+        mesh,
+        rest,
+        positions: x,
+        velocities: v,
+        object: &q,
+    })
+}
+
+/// The triangle frames ([`oif_core::engine::frame`]) of every lane group of `table`, for a lane
 /// kernel run over the whole table (its `first` group 0).
 #[cfg(test)]
 pub(crate) fn test_frames(
     table: &[[[u32; LANES]; 3]],
     x: &[Vec3],
-    needs: oif_core::frame::FrameNeeds,
+    needs: oif_core::FrameNeeds,
 ) -> Vec<f64> {
     let mut corners = vec![0.0; table.len() * lanes::group_len(3)];
-    parallel::gather_corners::<3>(table, x, 0, &mut corners);
-    let mut frames = vec![0.0; oif_core::frame::frames_len(table.len())];
-    oif_core::frame::fill_frames(&corners, 3, needs, &mut frames);
+    kernels::gather_corners::<3>(table, x, 0, &mut corners);
+    let mut frames = vec![0.0; oif_core::engine::frame::frames_len(table.len())];
+    oif_core::engine::frame::fill_frames(&corners, 3, needs, &mut frames);
     frames
 }
 
 /// The frame quantities of both proportional area laws: the area and the inverse spread.
-pub(crate) const PROPORTIONAL_FRAME: oif_core::frame::FrameNeeds = oif_core::frame::FrameNeeds {
+pub(crate) const PROPORTIONAL_FRAME: oif_core::FrameNeeds = oif_core::FrameNeeds {
     area: true,
     spread: true,
-    ..oif_core::frame::FrameNeeds::NORMAL
+    ..oif_core::FrameNeeds::NORMAL
 };
-
-/// The triangle frame ([`oif_core::frame::TriangleFrame`]) of triangle `tri` at `x`, for the
-/// scalar references of the triangle laws.
-#[cfg(test)]
-pub(crate) fn frame_of(x: &[Vec3], tri: &oif_core::Tri) -> oif_core::frame::TriangleFrame {
-    let [a, b, c] = corners(tri, x);
-    oif_core::frame::TriangleFrame::new(&a, &b, &c)
-}
 
 /// u − ln(1 + u), accurate also for small |u| (where the difference cancels).
 pub(crate) fn x_minus_ln1p(u: f64) -> f64 {

@@ -39,20 +39,17 @@
 //! assert!((m.energy(&ctx) - 2.25 * rest.area).abs() < 1e-12 * rest.area);
 //! ```
 
-#[cfg(test)]
-use crate::common::frame_of;
 use crate::common::{PROPORTIONAL_FRAME, corners, non_negative};
+use oif_core::engine::frame::FrameX4;
+use oif_core::engine::kernels::{self, LaneKernel};
 #[cfg(test)]
-use oif_core::Tri;
-use oif_core::frame::{FrameNeeds, FrameX4};
-#[cfg(test)]
-use oif_core::lanes;
-use oif_core::lanes::V4;
-use oif_core::parallel::LaneKernel;
-use oif_core::pass::{self, ElementKind, LaneChunk};
+use oif_core::engine::lanes;
+use oif_core::engine::lanes::V4;
+use oif_core::engine::{LaneChunk, Law, TriangleLanes};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
-    BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, parallel,
+    BuildContext, ForceContext, FrameNeeds, ModulusError, ModulusSpec, Needs, TriangleFrame,
+    TriangleLaw, Vec3, parallel,
 };
 use serde::Deserialize;
 
@@ -101,7 +98,7 @@ impl ModulusSpec for GlobalAreaUniform {
     fn name(&self) -> &'static str {
         UNIFORM
     }
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Law, ModulusError> {
         GlobalAreaModulus::boxed(Allocation::Uniform, self.kag, ctx)
     }
 }
@@ -110,7 +107,7 @@ impl ModulusSpec for GlobalAreaProportional {
     fn name(&self) -> &'static str {
         PROPORTIONAL
     }
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Law, ModulusError> {
         GlobalAreaModulus::boxed(Allocation::Proportional, self.kag, ctx)
     }
 }
@@ -143,18 +140,6 @@ struct Uniform<'a>(Kernel<'a>);
 /// F_X = k_ag S ΔS_g / S_g0 · m_X / (t_A² + t_B² + t_C²).
 struct Proportional<'a>(Kernel<'a>);
 
-impl Uniform<'_> {
-    /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
-    #[cfg(test)]
-    fn scalar(&self, x: &[Vec3], tri: &Tri) -> [Vec3; 3] {
-        let strain = self.0.strain;
-        let f = frame_of(x, tri);
-        let ([ma, mb, mc], [la, lb, lc]) = (f.m, f.t);
-        let q = strain / (la * lb * lc);
-        [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
-    }
-}
-
 impl LaneKernel<3> for Uniform<'_> {
     #[inline(always)]
     fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
@@ -168,18 +153,6 @@ impl LaneKernel<3> for Uniform<'_> {
         // NOTE: one division for the three reciprocals t_A⁻¹, t_B⁻¹, t_C⁻¹.
         let q = strain / (la * lb * lc);
         [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
-    }
-}
-
-impl Proportional<'_> {
-    /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
-    #[cfg(test)]
-    fn scalar(&self, x: &[Vec3], tri: &Tri) -> [Vec3; 3] {
-        let strain = self.0.strain;
-        let f = frame_of(x, tri);
-        let [ma, mb, mc] = f.m;
-        let k = f.s * strain * f.inv_spread;
-        [ma * k, mb * k, mc * k]
     }
 }
 
@@ -203,19 +176,27 @@ impl GlobalAreaModulus {
         allocation: Allocation,
         kag: f64,
         _ctx: &BuildContext<'_>,
-    ) -> Result<Box<dyn Modulus>, ModulusError> {
+    ) -> Result<Law, ModulusError> {
         let name = match allocation {
             Allocation::Uniform => UNIFORM,
             Allocation::Proportional => PROPORTIONAL,
         };
-        Ok(Box::new(GlobalAreaModulus {
+        Ok(Law::triangle_lanes(GlobalAreaModulus {
             allocation,
             kag: non_negative(name, "kag", kag)?,
         }))
     }
 }
 
-impl Modulus for GlobalAreaModulus {
+impl GlobalAreaModulus {
+    /// k_ag ΔS_g / S_g0 at the current area.
+    #[inline]
+    fn strain(&self, ctx: &ForceContext<'_>) -> f64 {
+        self.kag * (ctx.object.area() - ctx.rest.area) / ctx.rest.area
+    }
+}
+
+impl TriangleLaw for GlobalAreaModulus {
     fn name(&self) -> &'static str {
         match self.allocation {
             Allocation::Uniform => UNIFORM,
@@ -230,37 +211,31 @@ impl Modulus for GlobalAreaModulus {
         }
     }
 
-    fn add_forces(
-        &mut self,
-        ctx: &ForceContext<'_>,
-        forces: &mut [Vec3],
-    ) -> Result<(), ModulusError> {
-        pass::add_alone(self, ctx, forces)
-    }
-
-    fn element_pass(&self) -> Option<ElementKind> {
-        Some(ElementKind::Triangle)
-    }
-
-    fn triangle_frame(&self) -> FrameNeeds {
+    fn frame(&self) -> FrameNeeds {
         match self.allocation {
             Allocation::Uniform => UNIFORM_FRAME,
             Allocation::Proportional => PROPORTIONAL_FRAME,
         }
     }
 
-    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
-        let kernel = Kernel {
-            strain: self.kag * (ctx.object.area() - ctx.rest.area) / ctx.rest.area,
-            frames: chunk.frames,
-            first: chunk.first_group,
-        };
+    fn forces(
+        &self,
+        _i: usize,
+        _x: [Vec3; 3],
+        f: &TriangleFrame,
+        ctx: &ForceContext<'_>,
+    ) -> [Vec3; 3] {
+        let strain = self.strain(ctx);
         match self.allocation {
             Allocation::Uniform => {
-                parallel::add_lane_chunk(chunk, acc, &Uniform(kernel));
+                let ([ma, mb, mc], [la, lb, lc]) = (f.m, f.t);
+                let q = strain / (la * lb * lc);
+                [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
             }
             Allocation::Proportional => {
-                parallel::add_lane_chunk(chunk, acc, &Proportional(kernel));
+                let [ma, mb, mc] = f.m;
+                let k = f.s * strain * f.inv_spread;
+                [ma * k, mb * k, mc * k]
             }
         }
     }
@@ -298,45 +273,70 @@ impl Modulus for GlobalAreaModulus {
     }
 }
 
+impl TriangleLanes for GlobalAreaModulus {
+    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
+        let kernel = Kernel {
+            strain: self.strain(ctx),
+            frames: chunk.frames,
+            first: chunk.first_group,
+        };
+        match self.allocation {
+            Allocation::Uniform => {
+                kernels::add_lane_chunk(chunk, acc, &Uniform(kernel));
+            }
+            Allocation::Proportional => {
+                kernels::add_lane_chunk(chunk, acc, &Proportional(kernel));
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::common::{assert_lanes_match, test_body, test_frames};
+    use crate::common::{assert_lanes_match, test_body, test_frames, with_context};
 
     #[test]
     fn lane_kernels_give_the_scalar_bits() {
-        let (mesh, _, x, _) = test_body();
+        let (mesh, rest, x, _) = test_body();
         let n = mesh.triangles().len() - 1; // a partial last lane group
         let tris = &mesh.triangles()[..n];
         let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
-        let frames = test_frames(&corners, &x, UNIFORM_FRAME);
-        let kernel = Kernel {
-            strain: 0.37,
-            frames: &frames,
-            first: 0,
+        let law = |allocation| GlobalAreaModulus {
+            allocation,
+            kag: 0.37,
         };
-        let uniform = Uniform(kernel);
-        assert_lanes_match(n, &corners, &x, &uniform, |i| uniform.scalar(&x, &tris[i]));
-        let frames = test_frames(&corners, &x, PROPORTIONAL_FRAME);
-        let proportional = Proportional(Kernel {
-            frames: &frames,
-            ..kernel
-        });
-        assert_lanes_match(n, &corners, &x, &proportional, |i| {
-            proportional.scalar(&x, &tris[i])
-        });
-        // Without a frame buffer (a single framed law in its pass) each computes its own.
-        let uniform = Uniform(Kernel {
-            frames: &[],
-            ..kernel
-        });
-        assert_lanes_match(n, &corners, &x, &uniform, |i| uniform.scalar(&x, &tris[i]));
-        let proportional = Proportional(Kernel {
-            frames: &[],
-            ..kernel
-        });
-        assert_lanes_match(n, &corners, &x, &proportional, |i| {
-            proportional.scalar(&x, &tris[i])
+        let (uniform_law, proportional_law) =
+            (law(Allocation::Uniform), law(Allocation::Proportional));
+        with_context(&mesh, &rest, &x, &x, |ctx| {
+            let scalar = |law: &GlobalAreaModulus, i: usize| {
+                let [a, b, c] = tris[i].0;
+                let (a, b, c) = (x[a], x[b], x[c]);
+                law.forces(i, [a, b, c], &TriangleFrame::new(&a, &b, &c), ctx)
+            };
+            let strain = uniform_law.strain(ctx);
+            assert!(strain != 0.0);
+            for shared in [true, false] {
+                // With a frame buffer, and without one (a single framed law in its pass
+                // computes its own).
+                let frames = test_frames(&corners, &x, UNIFORM_FRAME);
+                let kernel = Kernel {
+                    strain,
+                    frames: if shared { &frames } else { &[] },
+                    first: 0,
+                };
+                assert_lanes_match(n, &corners, &x, &Uniform(kernel), |i| {
+                    scalar(&uniform_law, i)
+                });
+                let frames = test_frames(&corners, &x, PROPORTIONAL_FRAME);
+                let kernel = Kernel {
+                    frames: if shared { &frames } else { &[] },
+                    ..kernel
+                };
+                assert_lanes_match(n, &corners, &x, &Proportional(kernel), |i| {
+                    scalar(&proportional_law, i)
+                });
+            }
         });
     }
 }

@@ -25,15 +25,11 @@ pub mod membrane_viscosity;
 pub mod stretching;
 pub mod volume;
 
-/// The names this crate registers, sorted.
-pub const REGISTERED: [&str; 9] = [
-    "bending",
-    "global_area_proportional",
-    "global_area_uniform",
-    "local_area_proportional",
-    "local_area_uniform",
-    "membrane_viscosity",
-    "stretching",
-    "volume_proportional",
-    "volume_uniform",
-];
+/// The names this crate registers, sorted: those of the benchmark's parameter sets
+/// ([`bench::specs`], one per law of this crate; `tests/tests/forces_registry.rs` checks them
+/// against the registry).
+pub fn registered() -> Vec<&'static str> {
+    let mut names: Vec<&'static str> = bench::specs().iter().map(|s| s.name()).collect();
+    names.sort_unstable();
+    names
+}

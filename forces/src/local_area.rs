@@ -44,18 +44,15 @@
 //! assert!((f[0].norm() - 0.375).abs() < 1e-12);
 //! ```
 
-#[cfg(test)]
-use crate::common::frame_of;
-use crate::common::{PROPORTIONAL_FRAME, corners, non_negative, phi};
-#[cfg(test)]
-use oif_core::Tri;
-use oif_core::frame::{FrameNeeds, FrameX4};
-use oif_core::lanes::{self, V4};
-use oif_core::parallel::LaneKernel;
-use oif_core::pass::{self, ElementKind, LaneChunk};
+use crate::common::{PROPORTIONAL_FRAME, non_negative, phi};
+use oif_core::engine::frame::FrameX4;
+use oif_core::engine::kernels::{self, LaneKernel};
+use oif_core::engine::lanes::{self, V4};
+use oif_core::engine::{LaneChunk, Law, TriangleLanes};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
-    BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, geometry, parallel,
+    BuildContext, ForceContext, FrameNeeds, ModulusError, ModulusSpec, TriangleFrame, TriangleLaw,
+    Vec3, geometry,
 };
 use serde::Deserialize;
 
@@ -105,7 +102,7 @@ impl ModulusSpec for LocalAreaUniform {
     fn name(&self) -> &'static str {
         UNIFORM
     }
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Law, ModulusError> {
         LocalAreaModulus::boxed(Allocation::Uniform, self.kal, ctx)
     }
 }
@@ -114,7 +111,7 @@ impl ModulusSpec for LocalAreaProportional {
     fn name(&self) -> &'static str {
         PROPORTIONAL
     }
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Law, ModulusError> {
         LocalAreaModulus::boxed(Allocation::Proportional, self.kal, ctx)
     }
 }
@@ -149,18 +146,6 @@ struct Uniform<'a>(Kernel<'a>);
 /// F_X = k_al (S − S₀) · m_X / (t_A² + t_B² + t_C²).
 struct Proportional<'a>(Kernel<'a>);
 
-impl Uniform<'_> {
-    /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
-    #[cfg(test)]
-    fn scalar(&self, x: &[Vec3], tri: &Tri, i: usize) -> [Vec3; 3] {
-        let Kernel { s0, kal, .. } = self.0;
-        let f = frame_of(x, tri);
-        let (s, [ma, mb, mc], [la, lb, lc]) = (f.s, f.m, f.t);
-        let q = (s - s0[i]) * kal / (s.sqrt() * la * lb * lc);
-        [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
-    }
-}
-
 impl LaneKernel<3> for Uniform<'_> {
     #[inline(always)]
     fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
@@ -175,18 +160,6 @@ impl LaneKernel<3> for Uniform<'_> {
         // NOTE: one division for the four reciprocals √S⁻¹, t_A⁻¹, t_B⁻¹, t_C⁻¹.
         let q = (s - lanes::load(s0, g)) * kal / (s.sqrt() * la * lb * lc);
         [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
-    }
-}
-
-impl Proportional<'_> {
-    /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
-    #[cfg(test)]
-    fn scalar(&self, x: &[Vec3], tri: &Tri, i: usize) -> [Vec3; 3] {
-        let Kernel { s0, kal, .. } = self.0;
-        let f = frame_of(x, tri);
-        let [ma, mb, mc] = f.m;
-        let k = (f.s - s0[i]) * kal * f.inv_spread;
-        [ma * k, mb * k, mc * k]
     }
 }
 
@@ -211,19 +184,19 @@ impl LocalAreaModulus {
         allocation: Allocation,
         kal: f64,
         _ctx: &BuildContext<'_>,
-    ) -> Result<Box<dyn Modulus>, ModulusError> {
+    ) -> Result<Law, ModulusError> {
         let name = match allocation {
             Allocation::Uniform => UNIFORM,
             Allocation::Proportional => PROPORTIONAL,
         };
-        Ok(Box::new(LocalAreaModulus {
+        Ok(Law::triangle_lanes(LocalAreaModulus {
             allocation,
             kal: non_negative(name, "kal", kal)?,
         }))
     }
 }
 
-impl Modulus for LocalAreaModulus {
+impl TriangleLaw for LocalAreaModulus {
     fn name(&self) -> &'static str {
         match self.allocation {
             Allocation::Uniform => UNIFORM,
@@ -231,60 +204,47 @@ impl Modulus for LocalAreaModulus {
         }
     }
 
-    fn add_forces(
-        &mut self,
-        ctx: &ForceContext<'_>,
-        forces: &mut [Vec3],
-    ) -> Result<(), ModulusError> {
-        pass::add_alone(self, ctx, forces)
-    }
-
-    fn element_pass(&self) -> Option<ElementKind> {
-        Some(ElementKind::Triangle)
-    }
-
-    fn triangle_frame(&self) -> FrameNeeds {
+    fn frame(&self) -> FrameNeeds {
         match self.allocation {
             Allocation::Uniform => UNIFORM_FRAME,
             Allocation::Proportional => PROPORTIONAL_FRAME,
         }
     }
 
-    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
-        let kernel = Kernel {
-            s0: &ctx.rest.triangle_areas,
-            kal: self.kal,
-            frames: chunk.frames,
-            first: chunk.first_group,
-        };
-        // NOTE: the allocation is matched once per chunk, outside the element loop.
+    fn forces(
+        &self,
+        i: usize,
+        _x: [Vec3; 3],
+        f: &TriangleFrame,
+        ctx: &ForceContext<'_>,
+    ) -> [Vec3; 3] {
+        let (s0, kal) = (ctx.rest.triangle_areas[i], self.kal);
         match self.allocation {
             Allocation::Uniform => {
-                parallel::add_lane_chunk(chunk, acc, &Uniform(kernel));
+                let (s, [ma, mb, mc], [la, lb, lc]) = (f.s, f.m, f.t);
+                let q = (s - s0) * kal / (s.sqrt() * la * lb * lc);
+                [ma * (q * lb * lc), mb * (q * la * lc), mc * (q * la * lb)]
             }
             Allocation::Proportional => {
-                parallel::add_lane_chunk(chunk, acc, &Proportional(kernel));
+                let [ma, mb, mc] = f.m;
+                let k = (f.s - s0) * kal * f.inv_spread;
+                [ma * k, mb * k, mc * k]
             }
         }
     }
 
-    fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
-        let tris = ctx.mesh.triangles();
+    fn element_energy(&self, i: usize, [a, b, c]: [Vec3; 3], ctx: &ForceContext<'_>) -> f64 {
         let s0 = &ctx.rest.triangle_areas;
-        parallel::sum(tris.len(), |i| {
-            let [a, b, c] = corners(&tris[i], ctx.positions);
-            let s = geometry::area(&a, &b, &c);
-            let tau = (s / s0[i]).sqrt() - 1.0;
-            match self.allocation {
-                Allocation::Proportional => self.kal * s0[i] * phi(tau),
-                Allocation::Uniform => {
-                    let t = (a + b + c) / 3.0;
-                    let perimeter0 =
-                        ((t - a).norm() + (t - b).norm() + (t - c).norm()) / (1.0 + tau);
-                    self.kal * perimeter0 * s0[i].sqrt() * phi(tau)
-                }
+        let s = geometry::area(&a, &b, &c);
+        let tau = (s / s0[i]).sqrt() - 1.0;
+        match self.allocation {
+            Allocation::Proportional => self.kal * s0[i] * phi(tau),
+            Allocation::Uniform => {
+                let t = (a + b + c) / 3.0;
+                let perimeter0 = ((t - a).norm() + (t - b).norm() + (t - c).norm()) / (1.0 + tau);
+                self.kal * perimeter0 * s0[i].sqrt() * phi(tau)
             }
-        })
+        }
     }
 
     fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
@@ -296,10 +256,30 @@ impl Modulus for LocalAreaModulus {
     }
 }
 
+impl TriangleLanes for LocalAreaModulus {
+    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
+        let kernel = Kernel {
+            s0: &ctx.rest.triangle_areas,
+            kal: self.kal,
+            frames: chunk.frames,
+            first: chunk.first_group,
+        };
+        // NOTE: the allocation is matched once per chunk, outside the element loop.
+        match self.allocation {
+            Allocation::Uniform => {
+                kernels::add_lane_chunk(chunk, acc, &Uniform(kernel));
+            }
+            Allocation::Proportional => {
+                kernels::add_lane_chunk(chunk, acc, &Proportional(kernel));
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::common::{assert_lanes_match, test_body, test_frames};
+    use crate::common::{assert_lanes_match, test_body, test_frames, with_context};
 
     #[test]
     fn lane_kernels_give_the_scalar_bits() {
@@ -307,39 +287,40 @@ mod tests {
         let n = mesh.triangles().len() - 2; // a partial last lane group
         let tris = &mesh.triangles()[..n];
         let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
-        let frames = test_frames(&corners, &x, UNIFORM_FRAME);
-        let kernel = Kernel {
-            s0: &rest.triangle_areas,
+        let law = |allocation| LocalAreaModulus {
+            allocation,
             kal: 1.3,
-            frames: &frames,
-            first: 0,
         };
-        let uniform = Uniform(kernel);
-        assert_lanes_match(n, &corners, &x, &uniform, |i| {
-            uniform.scalar(&x, &tris[i], i)
-        });
-        let frames = test_frames(&corners, &x, PROPORTIONAL_FRAME);
-        let proportional = Proportional(Kernel {
-            frames: &frames,
-            ..kernel
-        });
-        assert_lanes_match(n, &corners, &x, &proportional, |i| {
-            proportional.scalar(&x, &tris[i], i)
-        });
-        // Without a frame buffer (a single framed law in its pass) each computes its own.
-        let uniform = Uniform(Kernel {
-            frames: &[],
-            ..kernel
-        });
-        assert_lanes_match(n, &corners, &x, &uniform, |i| {
-            uniform.scalar(&x, &tris[i], i)
-        });
-        let proportional = Proportional(Kernel {
-            frames: &[],
-            ..kernel
-        });
-        assert_lanes_match(n, &corners, &x, &proportional, |i| {
-            proportional.scalar(&x, &tris[i], i)
+        let (uniform_law, proportional_law) =
+            (law(Allocation::Uniform), law(Allocation::Proportional));
+        with_context(&mesh, &rest, &x, &x, |ctx| {
+            let scalar = |law: &LocalAreaModulus, i: usize| {
+                let [a, b, c] = tris[i].0;
+                let (a, b, c) = (x[a], x[b], x[c]);
+                law.forces(i, [a, b, c], &TriangleFrame::new(&a, &b, &c), ctx)
+            };
+            for shared in [true, false] {
+                // With a frame buffer, and without one (a single framed law in its pass
+                // computes its own).
+                let frames = test_frames(&corners, &x, UNIFORM_FRAME);
+                let kernel = Kernel {
+                    s0: &rest.triangle_areas,
+                    kal: 1.3,
+                    frames: if shared { &frames } else { &[] },
+                    first: 0,
+                };
+                assert_lanes_match(n, &corners, &x, &Uniform(kernel), |i| {
+                    scalar(&uniform_law, i)
+                });
+                let frames = test_frames(&corners, &x, PROPORTIONAL_FRAME);
+                let kernel = Kernel {
+                    frames: if shared { &frames } else { &[] },
+                    ..kernel
+                };
+                assert_lanes_match(n, &corners, &x, &Proportional(kernel), |i| {
+                    scalar(&proportional_law, i)
+                });
+            }
         });
     }
 }

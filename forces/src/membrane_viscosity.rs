@@ -25,15 +25,13 @@
 //! ```
 
 use crate::common::non_negative;
+use oif_core::engine::kernels::{self, LaneKernel};
 #[cfg(test)]
-use oif_core::Edge;
-#[cfg(test)]
-use oif_core::lanes;
-use oif_core::lanes::{LANES, V4};
-use oif_core::parallel::{self, LaneKernel};
-use oif_core::pass::{self, ElementKind, LaneChunk};
+use oif_core::engine::lanes;
+use oif_core::engine::lanes::{LANES, V4};
+use oif_core::engine::{EdgeLanes, LaneChunk, Law};
 use oif_core::registry::{ModulusFactory, parse_spec};
-use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3};
+use oif_core::{BuildContext, EdgeLaw, ForceContext, ModulusError, ModulusSpec, Needs, Vec3};
 use serde::Deserialize;
 
 /// Parameters of `membrane_viscosity`.
@@ -58,8 +56,8 @@ impl ModulusSpec for MembraneViscosity {
     fn name(&self) -> &'static str {
         NAME
     }
-    fn build(&self, _ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
-        Ok(Box::new(MembraneViscosityModulus {
+    fn build(&self, _ctx: &BuildContext<'_>) -> Result<Law, ModulusError> {
+        Ok(Law::edge_lanes(MembraneViscosityModulus {
             kvisc: non_negative(NAME, "kvisc", self.kvisc)?,
         }))
     }
@@ -78,18 +76,6 @@ struct Kernel<'a> {
     k: f64,
 }
 
-impl Kernel<'_> {
-    /// The scalar reference of [`LaneKernel::compute`] for edge `i`.
-    #[cfg(test)]
-    fn scalar(&self, x: &[Vec3], e: Edge) -> [Vec3; 2] {
-        let d = x[e.a] - x[e.b];
-        // ((v_B − v_A)·e) e = ((v_B − v_A)·d) d / |d|²
-        use oif_core::geometry::{dot, norm_squared};
-        let f = d * (dot(&(self.v[e.b] - self.v[e.a]), &d) * self.k / norm_squared(&d));
-        [f, -f]
-    }
-}
-
 impl LaneKernel<2> for Kernel<'_> {
     #[inline(always)]
     fn compute(&self, g: usize, x: &[V4; 2]) -> [V4; 2] {
@@ -102,7 +88,7 @@ impl LaneKernel<2> for Kernel<'_> {
     }
 }
 
-impl Modulus for MembraneViscosityModulus {
+impl EdgeLaw for MembraneViscosityModulus {
     fn name(&self) -> &'static str {
         NAME
     }
@@ -112,37 +98,36 @@ impl Modulus for MembraneViscosityModulus {
             ..Needs::NONE
         }
     }
-    fn add_forces(
-        &mut self,
-        ctx: &ForceContext<'_>,
-        forces: &mut [Vec3],
-    ) -> Result<(), ModulusError> {
-        pass::add_alone(self, ctx, forces)
+    fn forces(&self, i: usize, [a, b]: [Vec3; 2], ctx: &ForceContext<'_>) -> [Vec3; 2] {
+        let e = ctx.mesh.edges()[i];
+        let v = ctx.velocities;
+        let d = a - b;
+        // ((v_B − v_A)·e) e = ((v_B − v_A)·d) d / |d|²
+        use oif_core::geometry::{dot, norm_squared};
+        let f = d * (dot(&(v[e.b] - v[e.a]), &d) * self.kvisc / norm_squared(&d));
+        [f, -f]
     }
-    fn element_pass(&self) -> Option<ElementKind> {
-        Some(ElementKind::Edge)
-    }
+}
+
+impl EdgeLanes for MembraneViscosityModulus {
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
-            ends: ctx.mesh.edge_lanes(),
+            ends: chunk.layout.edge_lanes(),
             v: ctx.velocities,
             k: self.kvisc,
         };
-        parallel::add_lane_chunk(chunk, acc, &kernel);
-    }
-    fn energy(&self, _ctx: &ForceContext<'_>) -> f64 {
-        0.0
+        kernels::add_lane_chunk(chunk, acc, &kernel);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::common::{assert_lanes_match, test_body};
+    use crate::common::{assert_lanes_match, test_body, with_context};
 
     #[test]
     fn lane_kernel_gives_the_scalar_bits() {
-        let (mesh, _, x, v) = test_body();
+        let (mesh, rest, x, v) = test_body();
         let n = mesh.edges().len() - 1; // a partial last lane group
         let edges = &mesh.edges()[..n];
         let ends = lanes::index_table(&edges.iter().map(|e| [e.a, e.b]).collect::<Vec<_>>());
@@ -151,6 +136,12 @@ mod tests {
             v: &v,
             k: 0.8,
         };
-        assert_lanes_match(n, &ends, &x, &kernel, |i| kernel.scalar(&x, edges[i]));
+        let law = MembraneViscosityModulus { kvisc: 0.8 };
+        with_context(&mesh, &rest, &x, &v, |ctx| {
+            assert_lanes_match(n, &ends, &x, &kernel, |i| {
+                let e = edges[i];
+                law.forces(i, [x[e.a], x[e.b]], ctx)
+            });
+        });
     }
 }

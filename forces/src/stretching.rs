@@ -36,13 +36,11 @@
 //! ```
 
 use crate::common::non_negative;
-#[cfg(test)]
-use oif_core::Edge;
-use oif_core::lanes::{self, F4, V4};
-use oif_core::parallel::LaneKernel;
-use oif_core::pass::{self, ElementKind, LaneChunk};
+use oif_core::engine::kernels::{self, LaneKernel};
+use oif_core::engine::lanes::{self, F4, V4};
+use oif_core::engine::{EdgeLanes, LaneChunk, Law};
 use oif_core::registry::{ModulusFactory, parse_spec};
-use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
+use oif_core::{BuildContext, EdgeLaw, ForceContext, ModulusError, ModulusSpec, Vec3};
 use serde::Deserialize;
 
 /// Parameters of `stretching`.
@@ -70,8 +68,8 @@ impl ModulusSpec for Stretching {
     fn name(&self) -> &'static str {
         NAME
     }
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
-        Ok(Box::new(StretchingModulus {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Law, ModulusError> {
+        Ok(Law::edge_lanes(StretchingModulus {
             ks: non_negative(NAME, "ks", self.ks)?,
             kslin: non_negative(NAME, "kslin", self.kslin)?,
             inv_l0: ctx.rest.edge_lengths.iter().map(|l| 1.0 / l).collect(),
@@ -139,22 +137,6 @@ struct Kernel<'a> {
     kslin: f64,
 }
 
-impl Kernel<'_> {
-    /// The scalar reference of [`LaneKernel::compute`] for edge `i`.
-    #[cfg(test)]
-    fn scalar(&self, x: &[Vec3], e: Edge, i: usize) -> [Vec3; 2] {
-        let d = x[e.a] - x[e.b];
-        let len = oif_core::geometry::norm(&d);
-        let lambda = len * self.inv_l0[i];
-        // −(kslin + ks κ) ΔL e = −(kslin Q + ks √λ P) (L − L0) / (Q L) · d, with κ = √λ P / Q
-        let l2 = lambda * lambda;
-        let (p, q) = (l2.mul_add(lambda, 1.0), l2.mul_add(l2, 1.0));
-        let k = (lambda.sqrt() * p).mul_add(self.ks, q * self.kslin);
-        let f = d * (-k * (len - self.l0[i]) / (q * len));
-        [f, -f]
-    }
-}
-
 impl LaneKernel<2> for Kernel<'_> {
     #[inline(always)]
     fn compute(&self, g: usize, x: &[V4; 2]) -> [V4; 2] {
@@ -173,23 +155,40 @@ impl LaneKernel<2> for Kernel<'_> {
     }
 }
 
-impl Modulus for StretchingModulus {
+impl EdgeLaw for StretchingModulus {
     fn name(&self) -> &'static str {
         NAME
     }
 
-    fn add_forces(
-        &mut self,
-        ctx: &ForceContext<'_>,
-        forces: &mut [Vec3],
-    ) -> Result<(), ModulusError> {
-        pass::add_alone(self, ctx, forces)
+    fn forces(&self, i: usize, [a, b]: [Vec3; 2], ctx: &ForceContext<'_>) -> [Vec3; 2] {
+        let d = a - b;
+        let len = oif_core::geometry::norm(&d);
+        let lambda = len * self.inv_l0[i];
+        // −(kslin + ks κ) ΔL e = −(kslin Q + ks √λ P) (L − L0) / (Q L) · d, with κ = √λ P / Q
+        let l2 = lambda * lambda;
+        let (p, q) = (l2.mul_add(lambda, 1.0), l2.mul_add(l2, 1.0));
+        let k = (lambda.sqrt() * p).mul_add(self.ks, q * self.kslin);
+        let f = d * (-k * (len - ctx.rest.edge_lengths[i]) / (q * len));
+        [f, -f]
     }
 
-    fn element_pass(&self) -> Option<ElementKind> {
-        Some(ElementKind::Edge)
+    fn element_energy(&self, i: usize, [a, b]: [Vec3; 2], ctx: &ForceContext<'_>) -> f64 {
+        let l0 = &ctx.rest.edge_lengths;
+        let len = (a - b).norm();
+        let dl = len - l0[i];
+        let mut energy = 0.5 * self.kslin * dl * dl;
+        if self.ks != 0.0 {
+            energy += self.ks * l0[i] * l0[i] * neo_hookean_integral(len / l0[i]);
+        }
+        energy
     }
 
+    fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
+        max_degree(ctx) as f64 * (self.ks + self.kslin)
+    }
+}
+
+impl EdgeLanes for StretchingModulus {
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
             l0: &ctx.rest.edge_lengths,
@@ -197,26 +196,7 @@ impl Modulus for StretchingModulus {
             ks: self.ks,
             kslin: self.kslin,
         };
-        parallel::add_lane_chunk(chunk, acc, &kernel);
-    }
-
-    fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
-        let edges = ctx.mesh.edges();
-        let l0 = &ctx.rest.edge_lengths;
-        parallel::sum(edges.len(), |i| {
-            let e = edges[i];
-            let len = (ctx.positions[e.a] - ctx.positions[e.b]).norm();
-            let dl = len - l0[i];
-            let mut energy = 0.5 * self.kslin * dl * dl;
-            if self.ks != 0.0 {
-                energy += self.ks * l0[i] * l0[i] * neo_hookean_integral(len / l0[i]);
-            }
-            energy
-        })
-    }
-
-    fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
-        max_degree(ctx) as f64 * (self.ks + self.kslin)
+        kernels::add_lane_chunk(chunk, acc, &kernel);
     }
 }
 
@@ -270,8 +250,16 @@ mod tests {
                 ks,
                 kslin,
             };
-            crate::common::assert_lanes_match(n, &ends, &x, &kernel, |i| {
-                kernel.scalar(&x, edges[i], i)
+            let law = StretchingModulus {
+                ks,
+                kslin,
+                inv_l0: inv_l0.clone(),
+            };
+            crate::common::with_context(&mesh, &rest, &x, &x, |ctx| {
+                crate::common::assert_lanes_match(n, &ends, &x, &kernel, |i| {
+                    let e = edges[i];
+                    law.forces(i, [x[e.a], x[e.b]], ctx)
+                })
             });
         }
     }

@@ -30,19 +30,18 @@
 //! ```
 
 use crate::common::{non_negative, x_minus_ln1p};
-use oif_core::frame::{FrameNeeds, FrameX4};
+use oif_core::engine::frame::FrameX4;
+use oif_core::engine::kernels::{self, LaneKernel};
 #[cfg(test)]
-use oif_core::lanes;
-use oif_core::lanes::{F4, V4};
+use oif_core::engine::lanes;
+use oif_core::engine::lanes::{F4, V4};
+use oif_core::engine::{LaneChunk, Law, TriangleLanes};
 use oif_core::mesh::Surface;
-use oif_core::parallel::LaneKernel;
-use oif_core::pass::{self, ElementKind, LaneChunk};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
-    BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Needs, Vec3, parallel,
+    BuildContext, ForceContext, FrameNeeds, Modulus, ModulusError, ModulusSpec, Needs,
+    TriangleFrame, TriangleLaw, Vec3, parallel,
 };
-#[cfg(test)]
-use oif_core::{Tri, geometry};
 use serde::Deserialize;
 
 /// Parameters of `volume_uniform`.
@@ -94,9 +93,9 @@ impl ModulusSpec for VolumeUniform {
     fn name(&self) -> &'static str {
         UNIFORM
     }
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Law, ModulusError> {
         let v0 = closed(UNIFORM, ctx)?;
-        Ok(Box::new(VolumeUniformModulus {
+        Ok(Law::triangle_lanes(VolumeUniformModulus {
             kv: non_negative(UNIFORM, "kv", self.kv)?,
             v0,
         }))
@@ -107,9 +106,9 @@ impl ModulusSpec for VolumeProportional {
     fn name(&self) -> &'static str {
         PROPORTIONAL
     }
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Modulus>, ModulusError> {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Law, ModulusError> {
         let v0 = closed(PROPORTIONAL, ctx)?;
-        Ok(Box::new(VolumeProportionalModulus {
+        Ok(Law::object(VolumeProportionalModulus {
             kv: non_negative(PROPORTIONAL, "kv", self.kv)?,
             v0,
         }))
@@ -132,16 +131,6 @@ struct Kernel<'a> {
     first: usize,
 }
 
-impl Kernel<'_> {
-    /// The scalar reference of [`LaneKernel::compute`] for triangle `i`.
-    #[cfg(test)]
-    fn scalar(&self, x: &[Vec3], t: &Tri) -> [Vec3; 3] {
-        let [a, b, c] = crate::common::corners(t, x);
-        let f = geometry::double_area_vector(&a, &b, &c) * self.k;
-        [f, f, f]
-    }
-}
-
 impl LaneKernel<3> for Kernel<'_> {
     #[inline(always)]
     fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
@@ -151,7 +140,15 @@ impl LaneKernel<3> for Kernel<'_> {
     }
 }
 
-impl Modulus for VolumeUniformModulus {
+impl VolumeUniformModulus {
+    /// −k_v (V − V₀)/V₀ / 6 at the current volume: S n̂ / 3 = (double-area vector) / 6.
+    #[inline]
+    fn k(&self, ctx: &ForceContext<'_>) -> f64 {
+        -self.kv * (ctx.object.volume() - self.v0) / self.v0 / 6.0
+    }
+}
+
+impl TriangleLaw for VolumeUniformModulus {
     fn name(&self) -> &'static str {
         UNIFORM
     }
@@ -161,24 +158,16 @@ impl Modulus for VolumeUniformModulus {
             ..Needs::NONE
         }
     }
-    fn add_forces(
-        &mut self,
+    /// Reads the double-area vector only, which every frame holds: it declares nothing.
+    fn forces(
+        &self,
+        _i: usize,
+        _x: [Vec3; 3],
+        frame: &TriangleFrame,
         ctx: &ForceContext<'_>,
-        forces: &mut [Vec3],
-    ) -> Result<(), ModulusError> {
-        pass::add_alone(self, ctx, forces)
-    }
-    fn element_pass(&self) -> Option<ElementKind> {
-        Some(ElementKind::Triangle)
-    }
-    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
-        let kernel = Kernel {
-            // S n̂ / 3 = (double-area vector) / 6
-            k: -self.kv * (ctx.object.volume() - self.v0) / self.v0 / 6.0,
-            frames: chunk.frames,
-            first: chunk.first_group,
-        };
-        parallel::add_lane_chunk(chunk, acc, &kernel);
+    ) -> [Vec3; 3] {
+        let f = frame.n * self.k(ctx);
+        [f, f, f]
     }
     fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
         let dv = ctx.object.volume() - self.v0;
@@ -188,6 +177,17 @@ impl Modulus for VolumeUniformModulus {
         // ∂²E/∂x² ≈ k_v |∂V/∂x|² / V0 with |∂V/∂x| ≈ the node's share of area.
         let share = ctx.rest.area / ctx.mesh.nodes() as f64;
         self.kv * share * share / self.v0
+    }
+}
+
+impl TriangleLanes for VolumeUniformModulus {
+    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
+        let kernel = Kernel {
+            k: self.k(ctx),
+            frames: chunk.frames,
+            first: chunk.first_group,
+        };
+        kernels::add_lane_chunk(chunk, acc, &kernel);
     }
 }
 
@@ -246,28 +246,38 @@ impl Modulus for VolumeProportionalModulus {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::common::{assert_lanes_match, test_body};
+    use crate::common::{assert_lanes_match, test_body, with_context};
 
     #[test]
     fn lane_kernel_gives_the_scalar_bits() {
-        let (mesh, _, x, _) = test_body();
+        let (mesh, rest, x, _) = test_body();
         let n = mesh.triangles().len() - 3; // a partial last lane group
         let tris = &mesh.triangles()[..n];
         let corners = lanes::index_table(&tris.iter().map(|t| t.0).collect::<Vec<_>>());
-        // Without a frame buffer (computing the double-area vector) and with one.
-        let kernel = Kernel {
-            k: -0.21,
-            frames: &[],
-            first: 0,
+        let law = VolumeUniformModulus {
+            kv: 0.8,
+            v0: rest.volume.unwrap(),
         };
-        assert_lanes_match(n, &corners, &x, &kernel, |i| kernel.scalar(&x, &tris[i]));
-        let frames = crate::common::test_frames(&corners, &x, FrameNeeds::NORMAL);
-        let from_frames = Kernel {
-            frames: &frames,
-            ..kernel
-        };
-        assert_lanes_match(n, &corners, &x, &from_frames, |i| {
-            kernel.scalar(&x, &tris[i])
+        with_context(&mesh, &rest, &x, &x, |ctx| {
+            let scalar = |i: usize| {
+                let [a, b, c] = tris[i].0;
+                let (a, b, c) = (x[a], x[b], x[c]);
+                law.forces(i, [a, b, c], &TriangleFrame::new(&a, &b, &c), ctx)
+            };
+            assert!(law.k(ctx) != 0.0);
+            // Without a frame buffer (computing the double-area vector) and with one.
+            let kernel = Kernel {
+                k: law.k(ctx),
+                frames: &[],
+                first: 0,
+            };
+            assert_lanes_match(n, &corners, &x, &kernel, scalar);
+            let frames = crate::common::test_frames(&corners, &x, FrameNeeds::NORMAL);
+            let from_frames = Kernel {
+                frames: &frames,
+                ..kernel
+            };
+            assert_lanes_match(n, &corners, &x, &from_frames, scalar);
         });
     }
 }

@@ -228,7 +228,7 @@ impl Simulation {
             match effect.kind {
                 EffectKind::Quantities { object, needs } => {
                     let obj = &mut self.objects[object];
-                    obj.quantities = ObjectQuantities::compute(
+                    obj.quantities = obj.forces.quantities(
                         &obj.mesh,
                         &self.particles.positions[obj.range.clone()],
                         needs,

@@ -75,7 +75,7 @@ fn check_plan_and_list_describe_scenes() {
 
     let o = oif(&["list", "moduli"], dir.path());
     let t = text(&o);
-    for name in oif_forces::REGISTERED {
+    for name in oif_forces::registered() {
         assert!(t.contains(name), "{name} missing from\n{t}");
     }
     let o = oif(&["list", "scenes"], dir.path());

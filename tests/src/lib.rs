@@ -1,7 +1,7 @@
 //! Shared helpers for oif's cross-crate integration tests (the tests live in `tests/tests/`).
 
 use oif_core::{
-    BuildContext, ForceContext, ForceSet, Mesh, Modulus, ModulusError, ObjectQuantities, RestShape,
+    BuildContext, ForceContext, ForceSet, Law, Mesh, ModulusError, ObjectQuantities, RestShape,
     Surface, Vec3, registry, shapes,
 };
 
@@ -32,12 +32,12 @@ impl Body {
     }
 
     /// Builds the registered modulus `name` with RON parameters `params`, e.g. `"(kal: 1.0)"`.
-    pub fn modulus(&self, name: &str, params: &str) -> Box<dyn Modulus> {
+    pub fn modulus(&self, name: &str, params: &str) -> Law {
         build(name, params, self).unwrap_or_else(|e| panic!("building {name}{params}: {e}"))
     }
 
     /// Forces of `m` at `x` with velocities `v`.
-    pub fn forces(&self, m: &mut dyn Modulus, x: &[Vec3], v: &[Vec3]) -> Vec<Vec3> {
+    pub fn forces(&self, m: &mut Law, x: &[Vec3], v: &[Vec3]) -> Vec<Vec3> {
         self.with_context(x, v, m.needs(), |ctx, f| m.add_forces(ctx, f))
             .expect("finite forces")
     }
@@ -75,7 +75,7 @@ impl Body {
     }
 
     /// Energy of `m` at `x`.
-    pub fn energy(&self, m: &dyn Modulus, x: &[Vec3]) -> f64 {
+    pub fn energy(&self, m: &Law, x: &[Vec3]) -> f64 {
         let q = ObjectQuantities::compute(&self.mesh, x, m.needs());
         let v = vec![Vec3::zeros(); x.len()];
         let ctx = ForceContext {
@@ -95,7 +95,7 @@ impl Body {
 }
 
 /// Builds registered modulus `name` from RON `params` through the registry, as a scene would.
-pub fn build(name: &str, params: &str, body: &Body) -> Result<Box<dyn Modulus>, String> {
+pub fn build(name: &str, params: &str, body: &Body) -> Result<Law, String> {
     let factory = registry::find(name).map_err(|e| e.to_string())?;
     let mut de = ron::Deserializer::from_str(params).map_err(|e| e.to_string())?;
     let spec = (factory.parse)(&mut <dyn erased_serde::Deserializer>::erase(&mut de))
@@ -167,15 +167,16 @@ pub const BALANCED: [(&str, &str); 7] = [
     ("membrane_viscosity", "(kvisc: 0.6)"),
 ];
 
-/// All nine built-in laws, each once, in the benchmark's order (name, RON parameters).
-pub const ALL: [(&str, &str); 9] = [
-    ("stretching", "(ks: 1.0, kslin: 0.5)"),
-    ("bending", "(kb: 1.0)"),
-    ("local_area_uniform", "(kal: 1.0)"),
-    ("local_area_proportional", "(kal: 1.0)"),
-    ("global_area_uniform", "(kag: 1.0)"),
-    ("global_area_proportional", "(kag: 1.0)"),
-    ("volume_uniform", "(kv: 1.0)"),
-    ("volume_proportional", "(kv: 1.0)"),
-    ("membrane_viscosity", "(kvisc: 1.0)"),
-];
+/// Every law of `oif-forces`, each once, built for `body` with the benchmark's parameters
+/// and in its order ([`oif_forces::bench::specs`], one per name the crate registers).
+pub fn all_laws(body: &Body) -> Vec<Law> {
+    let ctx = BuildContext {
+        object: "test",
+        mesh: &body.mesh,
+        rest: &body.rest,
+    };
+    oif_forces::bench::specs()
+        .iter()
+        .map(|s| s.build(&ctx).expect("the benchmark's parameters are valid"))
+        .collect()
+}

@@ -14,7 +14,7 @@ fn strain_softening_matches_the_closed_form() {
     for i in 0..=20 {
         let tau = i as f64 / 20.0;
         let x: Vec<Vec3> = p.iter().map(|q| c + (q - c) * (1.0 + tau)).collect();
-        let f = body.forces(m.as_mut(), &x, &[Vec3::zeros(); 3]);
+        let f = body.forces(&mut m, &x, &[Vec3::zeros(); 3]);
         let closed = 1.3 / 3.0 * (s0 / t0) * (2.0 + tau) * tau / (1.0 + tau);
         for (k, fk) in f.iter().enumerate() {
             assert!(
@@ -30,7 +30,7 @@ fn strain_softening_matches_the_closed_form() {
     // (strain softening).
     let tau = 1e-6;
     let x: Vec<Vec3> = p.iter().map(|q| c + (q - c) * (1.0 + tau)).collect();
-    let f = body.forces(m.as_mut(), &x, &[Vec3::zeros(); 3]);
+    let f = body.forces(&mut m, &x, &[Vec3::zeros(); 3]);
     let linear = 1.3 / 3.0 * (s0 / t0) * 2.0 * tau;
     assert!((f[0].norm() - linear).abs() < 1e-5 * linear);
 }
@@ -40,7 +40,7 @@ fn relax(body: &Body, name: &str, x: &mut [Vec3], dt: f64, tol: f64, cap: usize)
     let mut m = body.modulus(name, "(kal: 1.0)");
     let v = vec![Vec3::zeros(); x.len()];
     for step in 0..cap {
-        let f = body.forces(m.as_mut(), x, &v);
+        let f = body.forces(&mut m, x, &v);
         if f.iter().map(|f| f.norm()).fold(0.0, f64::max) < tol {
             return step;
         }
@@ -66,7 +66,7 @@ fn a_scaled_triangle_relaxes_through_similar_triangles() {
             let v = vec![Vec3::zeros(); 3];
             let mut worst: f64 = 0.0;
             for _ in 0..4000 {
-                let f = body.forces(m.as_mut(), &x, &v);
+                let f = body.forces(&mut m, &x, &v);
                 for (p, f) in x.iter_mut().zip(&f) {
                     *p += f * 0.05;
                 }

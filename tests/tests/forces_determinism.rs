@@ -2,7 +2,7 @@
 //! and gather runs in a fixed order (STYLE §7).
 
 use oif_core::Vec3;
-use oif_tests::{ALL, Body, Rng, perturb};
+use oif_tests::{Body, Rng, all_laws, perturb};
 
 fn all_forces(body: &Body, x: &[Vec3], v: &[Vec3], threads: usize) -> Vec<(Vec<[u64; 3]>, u64)> {
     let pool = rayon::ThreadPoolBuilder::new()
@@ -10,15 +10,15 @@ fn all_forces(body: &Body, x: &[Vec3], v: &[Vec3], threads: usize) -> Vec<(Vec<[
         .build()
         .unwrap();
     pool.install(|| {
-        ALL.iter()
-            .map(|(name, params)| {
-                let mut m = body.modulus(name, params);
-                let f = body.forces(m.as_mut(), x, v);
+        all_laws(body)
+            .into_iter()
+            .map(|mut m| {
+                let f = body.forces(&mut m, x, v);
                 let bits = f
                     .iter()
                     .map(|f| [f.x.to_bits(), f.y.to_bits(), f.z.to_bits()])
                     .collect();
-                (bits, body.energy(m.as_ref(), x).to_bits())
+                (bits, body.energy(&m, x).to_bits())
             })
             .collect()
     })
@@ -33,7 +33,11 @@ fn thread_count_determinism_on_a_10242_node_sphere() {
     let v: Vec<Vec3> = (0..x.len()).map(|_| rng.vec(1.0)).collect();
     let one = all_forces(&sphere, &x, &v, 1);
     let two = all_forces(&sphere, &x, &v, 2);
-    for ((name, _), (a, b)) in ALL.iter().zip(one.iter().zip(&two)) {
+    for (name, (a, b)) in oif_forces::bench::specs()
+        .iter()
+        .map(|s| s.name())
+        .zip(one.iter().zip(&two))
+    {
         assert!(a.0 == b.0, "{name}: forces differ between 1 and 2 threads");
         assert_eq!(a.1, b.1, "{name}: energies differ between 1 and 2 threads");
         assert!(

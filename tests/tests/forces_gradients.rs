@@ -9,7 +9,7 @@ use std::f64::consts::{PI, TAU};
 fn gradient_error(body: &Body, name: &str, params: &str, x: &[Vec3]) -> f64 {
     let mut m = body.modulus(name, params);
     let v = vec![Vec3::zeros(); x.len()];
-    let f = body.forces(m.as_mut(), x, &v);
+    let f = body.forces(&mut m, x, &v);
     let scale = f.iter().map(|f| f.amax()).fold(0.0, f64::max);
     assert!(
         scale > 0.0,
@@ -23,8 +23,7 @@ fn gradient_error(body: &Body, name: &str, params: &str, x: &[Vec3]) -> f64 {
             let mut minus = x.to_vec();
             plus[i][k] += h;
             minus[i][k] -= h;
-            let fd =
-                -(body.energy(m.as_ref(), &plus) - body.energy(m.as_ref(), &minus)) / (2.0 * h);
+            let fd = -(body.energy(&m, &plus) - body.energy(&m, &minus)) / (2.0 * h);
             worst = worst.max((fd - f[i][k]).abs() / scale);
         }
     }
@@ -136,7 +135,7 @@ fn bending_near_zero_and_two_pi_and_across_the_cut() {
         );
         let m = body.modulus("bending", "(kb: 2.0)");
         let expected = 0.5 * 2.0 * geometry::wrap_angle(theta - theta0).powi(2);
-        assert!((body.energy(m.as_ref(), &across) - expected).abs() < 1e-12);
+        assert!((body.energy(&m, &across) - expected).abs() < 1e-12);
         assert!(
             geometry::wrap_angle(theta - theta0).abs() < 0.1,
             "the wrapped difference is the short way round"

@@ -33,7 +33,7 @@ proptest! {
         let v: Vec<Vec3> = (0..x.len()).map(|_| rng.vec(1.0)).collect();
         for (name, params) in BALANCED {
             let mut m = body.modulus(name, params);
-            let f = body.forces(m.as_mut(), &x, &v);
+            let f = body.forces(&mut m, &x, &v);
             let (force, torque) = net(&x, &f);
             let (sum, reach) = scales(&x, &f);
             prop_assert!(sum > 0.0, "{name}: no force at all, the check would be empty");
@@ -60,7 +60,7 @@ fn uniform_area_laws_push_the_deformed_tetrahedron() {
         ("global_area_proportional", "(kag: 1.0)", true),
     ] {
         let mut m = body.modulus(name, params);
-        let f = body.forces(m.as_mut(), &x, &v);
+        let f = body.forces(&mut m, &x, &v);
         let (force, _) = net(&x, &f);
         let sum: f64 = f.iter().map(|f| f.norm()).sum();
         if balanced {

@@ -4,13 +4,15 @@
 //! to the summation order), stay bit-identical across thread counts, and still name the law
 //! and the element when one comes out non-finite.
 
-use oif_core::pass::ForceStep;
-use oif_core::{ElementKind, ForceSet, Modulus, ModulusError, Vec3};
-use oif_tests::{ALL, Body, Rng, perturb};
+use oif_core::{ElementKind, ForceSet, ForceStep, Law, ModulusError, Vec3};
+use oif_tests::{Body, Rng, all_laws, perturb};
 
 fn set(body: &Body, laws: &[(&str, &str)]) -> ForceSet {
-    let moduli: Vec<Box<dyn Modulus>> = laws.iter().map(|(n, p)| body.modulus(n, p)).collect();
-    ForceSet::new(moduli, &body.mesh)
+    ForceSet::new(built(body, laws), &body.mesh)
+}
+
+fn built(body: &Body, laws: &[(&str, &str)]) -> Vec<Law> {
+    laws.iter().map(|(n, p)| body.modulus(n, p)).collect()
 }
 
 fn configuration(level: u32, seed: u64) -> (Body, Vec<Vec3>, Vec<Vec3>) {
@@ -24,11 +26,24 @@ fn configuration(level: u32, seed: u64) -> (Body, Vec<Vec3>, Vec<Vec3>) {
 /// Asserts that the forces of `laws` in one `ForceSet` equal the laws run one by one, to
 /// round-off (the same terms in another order): 1e-14 of Σ|F|.
 fn assert_set_equals_laws_alone(body: &Body, laws: &[(&str, &str)], x: &[Vec3], v: &[Vec3]) {
-    let together = body.set_forces(&mut set(body, laws), x, v).unwrap();
+    assert_built_set_equals_laws_alone(body, &|| built(body, laws), x, v)
+}
+
+/// [`assert_set_equals_laws_alone`] for laws built by `laws` (called twice).
+fn assert_built_set_equals_laws_alone(
+    body: &Body,
+    laws: &dyn Fn() -> Vec<Law>,
+    x: &[Vec3],
+    v: &[Vec3],
+) {
+    let names: Vec<&str> = laws().iter().map(|l| l.name()).collect();
+    let together = body
+        .set_forces(&mut ForceSet::new(laws(), &body.mesh), x, v)
+        .unwrap();
     let mut alone = vec![Vec3::zeros(); x.len()];
     let mut scale = 0.0;
-    for (name, params) in laws {
-        let f = body.forces(body.modulus(name, params).as_mut(), x, v);
+    for mut law in laws() {
+        let f = body.forces(&mut law, x, v);
         for (a, f) in alone.iter_mut().zip(&f) {
             *a += f;
             scale += f.norm();
@@ -41,18 +56,18 @@ fn assert_set_equals_laws_alone(body: &Body, laws: &[(&str, &str)], x: &[Vec3], 
         .fold(0.0, f64::max);
     assert!(
         worst <= 1e-14 * scale,
-        "{laws:?}: worst difference {worst:e}, scale {scale:e}"
+        "{names:?}: worst difference {worst:e}, scale {scale:e}"
     );
     assert!(
         together.iter().any(|f| f.norm() > 1e-3),
-        "{laws:?}: no force"
+        "{names:?}: no force"
     );
 }
 
 #[test]
 fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
     let body = Body::icosphere(1);
-    let s = set(&body, &ALL);
+    let s = ForceSet::new(all_laws(&body), &body.mesh);
     let names: Vec<String> = (0..s.steps().len()).map(|i| s.step_name(i)).collect();
     assert_eq!(
         names,
@@ -229,7 +244,7 @@ fn a_degenerate_edge_in_the_hinge_pass_names_the_edge() {
 #[test]
 fn shared_passes_equal_the_laws_one_by_one() {
     let (body, x, v) = configuration(3, 7);
-    assert_set_equals_laws_alone(&body, &ALL, &x, &v);
+    assert_built_set_equals_laws_alone(&body, &|| all_laws(&body), &x, &v);
 }
 
 #[test]
@@ -240,7 +255,7 @@ fn shared_passes_are_bit_identical_with_one_and_two_threads() {
             .num_threads(threads)
             .build()
             .unwrap();
-        let mut s = set(&body, &ALL);
+        let mut s = ForceSet::new(all_laws(&body), &body.mesh);
         let f = pool.install(|| body.set_forces(&mut s, &x, &v).unwrap());
         f.iter()
             .map(|f| [f.x.to_bits(), f.y.to_bits(), f.z.to_bits()])

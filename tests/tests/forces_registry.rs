@@ -5,7 +5,9 @@ use oif_tests::{Body, build};
 
 #[test]
 fn registered_names_are_the_expected_list() {
-    let mut expected: Vec<&str> = oif_forces::REGISTERED.to_vec();
+    // The names oif-forces registers (one per parameter set of its benchmark) and the
+    // example crate's: the one literal list of laws of the tests.
+    let mut expected: Vec<&str> = oif_forces::registered();
     expected.push(oif_custom_modulus::NAME);
     expected.sort_unstable();
     assert_eq!(registry::names(), expected);
@@ -15,11 +17,11 @@ fn registered_names_are_the_expected_list() {
             "bending",
             "global_area_proportional",
             "global_area_uniform",
+            "harmonic_spring",
             "local_area_proportional",
             "local_area_uniform",
             "membrane_viscosity",
             "stretching",
-            "tether",
             "volume_proportional",
             "volume_uniform",
         ]

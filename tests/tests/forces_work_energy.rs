@@ -22,7 +22,7 @@ fn homothety_work(body: &Body, name: &str, params: &str, x: &[Vec3], c: Vec3, s0
     ];
     let mut m = body.modulus(name, params);
     let v = vec![Vec3::zeros(); x.len()];
-    let integrand = |s: f64, m: &mut dyn oif_core::Modulus| {
+    let integrand = |s: f64, m: &mut oif_core::Law| {
         let xs: Vec<Vec3> = x.iter().map(|p| c + (p - c) * s).collect();
         let f = body.forces(m, &xs, &v);
         f.iter().zip(x).map(|(f, p)| f.dot(&(p - c))).sum::<f64>()
@@ -34,7 +34,7 @@ fn homothety_work(body: &Body, name: &str, params: &str, x: &[Vec3], c: Vec3, s0
         let mid = s0 + (p as f64 + 0.5) * h;
         for k in 0..4 {
             for sign in [-1.0, 1.0] {
-                work += W[k] * 0.5 * h * integrand(mid + sign * G[k] * 0.5 * h, m.as_mut());
+                work += W[k] * 0.5 * h * integrand(mid + sign * G[k] * 0.5 * h, &mut m);
             }
         }
     }
@@ -43,7 +43,7 @@ fn homothety_work(body: &Body, name: &str, params: &str, x: &[Vec3], c: Vec3, s0
 
 fn assert_work_matches(body: &Body, name: &str, params: &str, x: &[Vec3], c: Vec3, s0: f64) {
     let m = body.modulus(name, params);
-    let energy = body.energy(m.as_ref(), x);
+    let energy = body.energy(&m, x);
     let work = homothety_work(body, name, params, x, c, s0);
     assert!(
         energy > 0.0,

@@ -242,6 +242,13 @@ impl V4 {
     pub fn gather_u32(positions: &[Vec3], idx: [u32; LANES]) -> V4 {
         V4::gather(positions, each(|l| idx[l] as usize))
     }
+    /// Sets lane `l` to `v`.
+    #[inline(always)]
+    pub fn set_lane(&mut self, l: usize, v: Vec3) {
+        self.x.0[l] = v.x;
+        self.y.0[l] = v.y;
+        self.z.0[l] = v.z;
+    }
     /// Lane `l` as a `Vec3`.
     #[inline(always)]
     pub fn lane(&self, l: usize) -> Vec3 {

@@ -7,8 +7,8 @@
 //! node and six triangle-corner gathers per triangle. A [`ForceSet`] instead runs one pass per
 //! element kind (on a closed mesh one pass over the hinges for all three kinds, see
 //! [`ForceSet::new`]): per chunk of elements it gathers the corner positions once
-//! ([`parallel::gather_corners`]), lets each law of the pass add its contributions into one
-//! per-corner buffer ([`Modulus::add_lane_chunk`], one dynamic call per law per chunk), and
+//! ([`kernels::gather_corners`]), lets each law of the pass add its contributions into one
+//! per-corner buffer ([`Law`]'s lane version, one dynamic call per law per chunk), and
 //! adds that buffer into the node forces. The buffers belong to the worker thread and stay
 //! in the level-1 cache.
 //!
@@ -18,50 +18,20 @@
 //! ([`ForceStep::Pass`]). Neither depends on the thread count, so forces stay bit-identical for any number of
 //! threads. The bits differ from running the same laws one by one (another summation order).
 
+use super::frame;
+use super::kernels;
+use super::lanes::{LANES, buffer_len, group_len};
+use super::law::Law;
+#[cfg(test)]
+use super::layout::ChunkColors;
+use super::layout::{Layout, PASS_CHUNK};
 use crate::error::ModulusError;
-use crate::frame::{self, FrameNeeds};
-use crate::lanes::{LANES, buffer_len, group_len};
+use crate::frame::FrameNeeds;
 use crate::mesh::Mesh;
-use crate::modulus::{ForceContext, Modulus, Needs};
+use crate::modulus::{ForceContext, Needs, ObjectQuantities};
+use crate::topology::ElementKind;
 use crate::{Vec3, parallel};
 use rayon::prelude::*;
-
-/// The element kinds a pass runs over.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum ElementKind {
-    /// Unique edges, corners `a, b` ([`Mesh::edge_lanes`]).
-    Edge,
-    /// Triangles, corners `a, b, c` ([`Mesh::triangle_lanes`]).
-    Triangle,
-    /// Hinges, corners `a, b, c, d` ([`Mesh::hinge_lanes`]).
-    Hinge,
-}
-
-impl ElementKind {
-    /// The element's name in messages ("edge", "triangle", "hinge").
-    pub const fn name(self) -> &'static str {
-        match self {
-            ElementKind::Edge => "edge",
-            ElementKind::Triangle => "triangle",
-            ElementKind::Hinge => "hinge",
-        }
-    }
-    /// The plural, for effect names ("edges", "triangles", "hinges").
-    pub const fn plural(self) -> &'static str {
-        match self {
-            ElementKind::Edge => "edges",
-            ElementKind::Triangle => "triangles",
-            ElementKind::Hinge => "hinges",
-        }
-    }
-    fn count(self, mesh: &Mesh) -> usize {
-        match self {
-            ElementKind::Edge => mesh.edges().len(),
-            ElementKind::Triangle => mesh.triangles().len(),
-            ElementKind::Hinge => mesh.hinges().len(),
-        }
-    }
-}
 
 /// One chunk of an element pass, as a law sees it.
 #[derive(Debug, Clone, Copy)]
@@ -69,10 +39,10 @@ pub struct LaneChunk<'a> {
     /// Index of the chunk's first lane group (elements `LANES · first_group ..`).
     pub first_group: usize,
     /// The corner positions of the chunk's lane groups, in the lane layout of
-    /// [`crate::lanes::lane_offset`]; read a group with [`parallel::load_group`].
+    /// [`super::lanes::lane_offset`]; read a group with [`kernels::load_group`].
     pub corners: &'a [f64],
     /// Whether the contribution buffer holds nothing yet (the first law of the pass): then
-    /// [`parallel::add_lane_chunk`] writes instead of adding, which spares zeroing it.
+    /// [`kernels::add_lane_chunk`] writes instead of adding, which spares zeroing it.
     pub overwrite: bool,
     /// How many of the pass's elements are (or carry) triangles: elements `0 .. triangles`.
     /// All of them in a triangle pass; in a hinge pass on a mesh whose triangles lead its
@@ -85,19 +55,16 @@ pub struct LaneChunk<'a> {
     /// closed mesh, whose hinge `i` has edge `i` as corners `a, b`; the law then reads and adds
     /// to the first two corners only).
     pub group_corners: usize,
-    /// In a pass where two or more triangle laws declared [`Modulus::triangle_frame`], the
-    /// frames of the chunk's lane groups that hold triangles ([`crate::frame`]; group `g` of
+    /// In a pass where two or more triangle laws declared [`crate::TriangleLaw::frame`], the
+    /// frames of the chunk's lane groups that hold triangles ([`super::frame`]; group `g` of
     /// the mesh at `g − first_group`), holding the union of the declarations; empty
-    /// otherwise (a law then computes its own, [`crate::frame::FrameX4::get`]).
+    /// otherwise (a law then computes its own, [`super::frame::FrameX4::get`]).
     pub frames: &'a [f64],
+    /// The object's layout (its lane tables: an edge law reading per-node data other than
+    /// the positions, such as velocities, gathers it through [`Layout::edge_lanes`]; in a
+    /// hinge pass, lane group `g` of the hinges is lane group `g` of the edges).
+    pub layout: &'a Layout,
 }
-
-/// Elements per chunk of a pass: the chunk's corner and contribution buffers (12 KiB each
-/// for hinges) and triangle frames (17 KiB) stay in the level-1 cache while every law of the
-/// pass reads and adds to them (64 and 256 were no faster on one thread, measured again after
-/// the passes merged), and a color holds enough chunks to keep two threads busy (on 10,242 nodes, 128 gave
-/// two threads ≈ 122 ns per vertex where 256 gave ≈ 148, with one thread unchanged).
-pub const PASS_CHUNK: usize = 128;
 
 /// One step of an object's force evaluation.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -111,14 +78,15 @@ pub enum ForceStep {
         /// laws, each in the object's order.
         moduli: Vec<usize>,
     },
-    /// A modulus that adds its forces on its own ([`Modulus::add_forces`]).
+    /// A whole-object law that adds its forces on its own ([`crate::Modulus::add_forces`]).
     Alone(usize),
 }
 
 /// The moduli of one object, grouped into element passes (see the module documentation).
 #[derive(Debug)]
 pub struct ForceSet {
-    moduli: Vec<Box<dyn Modulus>>,
+    moduli: Vec<Law>,
+    layout: Layout,
     steps: Vec<ForceStep>,
     needs: Needs,
     nodes: usize,
@@ -132,8 +100,8 @@ impl ForceSet {
     /// ([`Mesh::triangles_lead_hinges`]), the edge and triangle laws join the hinge pass when
     /// there is one, after its hinge laws: that spares a corner gather and a scatter per edge
     /// and per triangle.
-    pub fn new(moduli: Vec<Box<dyn Modulus>>, mesh: &Mesh) -> ForceSet {
-        let has = |kind| moduli.iter().any(|m| m.element_pass() == Some(kind));
+    pub fn new(moduli: Vec<Law>, mesh: &Mesh) -> ForceSet {
+        let has = |kind| moduli.iter().any(|m| m.kind() == Some(kind));
         let edges_in_hinges = mesh.hinges().len() == mesh.edges().len()
             && has(ElementKind::Edge)
             && has(ElementKind::Hinge);
@@ -141,7 +109,7 @@ impl ForceSet {
             mesh.triangles_lead_hinges() && has(ElementKind::Triangle) && has(ElementKind::Hinge);
         let mut steps: Vec<ForceStep> = Vec::new();
         for (i, m) in moduli.iter().enumerate() {
-            match m.element_pass() {
+            match m.kind() {
                 Some(kind) => {
                     let kind = match kind {
                         ElementKind::Edge if edges_in_hinges => ElementKind::Hinge,
@@ -168,7 +136,7 @@ impl ForceSet {
         // the edge laws, then the triangle laws.
         for step in &mut steps {
             if let ForceStep::Pass { moduli: list, .. } = step {
-                list.sort_by_key(|&m| match moduli[m].element_pass() {
+                list.sort_by_key(|&m| match moduli[m].kind() {
                     Some(ElementKind::Hinge) => 0,
                     Some(ElementKind::Edge) => 1,
                     _ => 2,
@@ -181,11 +149,31 @@ impl ForceSet {
             steps,
             needs,
             nodes: mesh.nodes(),
+            layout: Layout::new(mesh),
         }
     }
 
-    /// The moduli, in the object's order.
-    pub fn moduli(&self) -> &[Box<dyn Modulus>] {
+    /// The object-wide quantities `needs` asks for at `positions` (an object of this set's
+    /// mesh): the bits of [`ObjectQuantities::compute`], the area and volume summed four
+    /// triangles at a time over this set's layout.
+    pub fn quantities(&self, mesh: &Mesh, positions: &[Vec3], needs: Needs) -> ObjectQuantities {
+        assert_eq!(
+            positions.len(),
+            self.nodes,
+            "positions of another object's size"
+        );
+        ObjectQuantities::with_area_and_volume(positions, needs, |area, volume| {
+            area_and_volume(&self.layout, mesh, positions, area, volume)
+        })
+    }
+
+    /// The engine's layout of the object's mesh.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// The laws, in the object's order.
+    pub fn moduli(&self) -> &[Law] {
         &self.moduli
     }
 
@@ -208,10 +196,7 @@ impl ForceSet {
                 let names: Vec<&str> = moduli.iter().map(|&m| self.moduli[m].name()).collect();
                 let mut kinds: Vec<&str> = Vec::new();
                 for k in [ElementKind::Edge, ElementKind::Triangle, ElementKind::Hinge] {
-                    if moduli
-                        .iter()
-                        .any(|&m| self.moduli[m].element_pass() == Some(k))
-                    {
+                    if moduli.iter().any(|&m| self.moduli[m].kind() == Some(k)) {
                         kinds.push(k.plural());
                     }
                 }
@@ -232,9 +217,13 @@ impl ForceSet {
         assert_eq!(forces.len(), self.nodes, "forces of another object's size");
         match &self.steps[i] {
             ForceStep::Alone(m) => self.moduli[*m].add_forces(ctx, forces),
-            ForceStep::Pass { kind, moduli } => {
-                run_pass(*kind, moduli.iter().map(|&m| &*self.moduli[m]), ctx, forces)
-            }
+            ForceStep::Pass { kind, moduli } => run_pass(
+                *kind,
+                &self.layout,
+                moduli.iter().map(|&m| &self.moduli[m]),
+                ctx,
+                forces,
+            ),
         }
     }
 
@@ -251,40 +240,96 @@ impl ForceSet {
     }
 }
 
-/// [`Modulus::add_forces`] for a law that joins element passes: runs the pass of its kind
-/// with this law alone.
-pub fn add_alone(
-    law: &dyn Modulus,
-    ctx: &ForceContext<'_>,
-    forces: &mut [Vec3],
-) -> Result<(), ModulusError> {
-    let kind = law
-        .element_pass()
-        .expect("add_alone is for laws that declare an element pass");
-    run_pass(kind, std::iter::once(law), ctx, forces)
+/// The total area and the signed volume of the object at `positions`, four triangles at a
+/// time over `layout` ([`kernels::sum_lanes_pair`]): the bits of
+/// [`crate::modulus::area_and_volume`].
+pub fn area_and_volume(
+    layout: &Layout,
+    mesh: &Mesh,
+    positions: &[Vec3],
+    area: bool,
+    volume: bool,
+) -> (f64, f64) {
+    let terms = AreaVolume { area, volume };
+    let (s, v) = kernels::sum_lanes_pair(
+        layout.triangle_lanes(),
+        positions,
+        mesh.triangles().len(),
+        &terms,
+    );
+    (s, v / 6.0)
 }
 
-fn run_pass<'m>(
+/// The area S_T = |(B − A) × (C − A)| / 2 and the volume term A · (B × C) of four triangles,
+/// lane by lane as [`crate::modulus::area_volume_terms`].
+struct AreaVolume {
+    area: bool,
+    volume: bool,
+}
+
+impl kernels::LaneSum<3> for AreaVolume {
+    #[inline(always)]
+    fn terms(&self, x: &[super::lanes::V4; 3]) -> (super::lanes::F4, super::lanes::F4) {
+        let [a, b, c] = x;
+        let zero = super::lanes::F4::splat(0.0);
+        let s = if self.area {
+            (*b - *a).cross(&(*c - *a)).norm() * 0.5
+        } else {
+            zero
+        };
+        let v = if self.volume {
+            a.dot(&b.cross(c))
+        } else {
+            zero
+        };
+        (s, v)
+    }
+}
+
+/// Runs the pass of `kind` over `layout` for `laws` (element laws), adding into `forces`.
+pub(crate) fn run_pass<'m>(
     kind: ElementKind,
-    laws: impl Iterator<Item = &'m dyn Modulus> + Clone + Send + Sync,
+    layout: &Layout,
+    laws: impl Iterator<Item = &'m Law> + Clone + Send + Sync,
     ctx: &ForceContext<'_>,
     forces: &mut [Vec3],
 ) -> Result<(), ModulusError> {
+    let colors = layout.colors(kind);
     match kind {
-        ElementKind::Edge => pass::<2>(kind, ctx.mesh.edge_lanes(), laws, ctx, forces),
-        ElementKind::Triangle => pass::<3>(kind, ctx.mesh.triangle_lanes(), laws, ctx, forces),
-        ElementKind::Hinge => pass::<4>(kind, ctx.mesh.hinge_lanes(), laws, ctx, forces),
+        ElementKind::Edge => {
+            pass::<2>(kind, layout, layout.edge_lanes(), colors, laws, ctx, forces)
+        }
+        ElementKind::Triangle => pass::<3>(
+            kind,
+            layout,
+            layout.triangle_lanes(),
+            colors,
+            laws,
+            ctx,
+            forces,
+        ),
+        ElementKind::Hinge => pass::<4>(
+            kind,
+            layout,
+            layout.hinge_lanes(),
+            colors,
+            laws,
+            ctx,
+            forces,
+        ),
     }
 }
 
 fn pass<'m, const K: usize>(
     kind: ElementKind,
+    layout: &Layout,
     table: &[[[u32; LANES]; K]],
-    laws: impl Iterator<Item = &'m dyn Modulus> + Clone + Send + Sync,
+    colors: &super::layout::ChunkColors,
+    laws: impl Iterator<Item = &'m Law> + Clone + Send + Sync,
     ctx: &ForceContext<'_>,
     forces: &mut [Vec3],
 ) -> Result<(), ModulusError> {
-    let n = kind.count(ctx.mesh);
+    let n = ctx.mesh.count(kind);
     if n == 0 {
         return Ok(());
     }
@@ -293,10 +338,10 @@ fn pass<'m, const K: usize>(
     // one computes its own ([`frame::FrameX4::get`]).
     let framed = laws
         .clone()
-        .filter(|law| law.element_pass() == Some(ElementKind::Triangle))
-        .filter(|law| law.triangle_frame().any());
+        .filter(|law| law.kind() == Some(ElementKind::Triangle))
+        .filter(|law| law.frame().any());
     let frame_needs = if framed.clone().count() >= 2 {
-        framed.fold(FrameNeeds::NONE, |f, law| f.union(law.triangle_frame()))
+        framed.fold(FrameNeeds::NONE, |f, law| f.union(law.frame()))
     } else {
         FrameNeeds::NONE
     };
@@ -324,7 +369,7 @@ fn pass<'m, const K: usize>(
                 acc.resize(len, 0.0);
             }
             let (xs, acc) = (&mut xs[..len], &mut acc[..len]);
-            parallel::gather_corners::<K>(table, ctx.positions, first_group, xs);
+            kernels::gather_corners::<K>(table, ctx.positions, first_group, xs);
             let framed = triangle_groups
                 .saturating_sub(first_group)
                 .min(groups.len());
@@ -345,6 +390,7 @@ fn pass<'m, const K: usize>(
                 frames,
                 triangles,
                 group_corners: K,
+                layout,
             };
             for law in laws.clone() {
                 law.add_lane_chunk(ctx, &chunk, acc);
@@ -357,7 +403,7 @@ fn pass<'m, const K: usize>(
     // the other does not change a bit; a small pass runs on the calling thread
     // ([`parallel::worth_parallel`]).
     let parallel = parallel::worth_parallel(n);
-    for chunks in ctx.mesh.pass_colors(kind).colors() {
+    for chunks in colors.colors() {
         if !parallel || chunks.len() < 2 {
             chunks.iter().for_each(|&c| run(c));
             continue;
@@ -368,51 +414,50 @@ fn pass<'m, const K: usize>(
         return Ok(());
     }
     let mut corners = vec![0.0; buffer_len::<K>(n)];
-    parallel::gather_corners::<K>(table, ctx.positions, 0, &mut corners);
+    kernels::gather_corners::<K>(table, ctx.positions, 0, &mut corners);
     let mut frames = Vec::new();
     if frame_needs.any() {
         frames = vec![0.0; frame::frames_len(triangle_groups)];
         frame::fill_frames(&corners, K, frame_needs, &mut frames);
     }
-    Err(diagnose::<K>(
-        kind, laws, ctx, &corners, &frames, triangles, n,
-    ))
+    let whole = LaneChunk {
+        first_group: 0,
+        corners: &corners,
+        overwrite: true,
+        frames: &frames,
+        triangles,
+        group_corners: K,
+        layout,
+    };
+    Err(diagnose::<K>(kind, laws, ctx, &whole, n))
 }
+
 /// Names the first law of a failed pass whose own contributions are not finite, and its
-/// first such element (the error path: recomputes law by law).
+/// first such element (the error path: recomputes law by law, over `whole`, one chunk
+/// holding every element of the pass).
 fn diagnose<'m, const K: usize>(
     kind: ElementKind,
-    laws: impl Iterator<Item = &'m dyn Modulus> + Clone,
+    laws: impl Iterator<Item = &'m Law> + Clone,
     ctx: &ForceContext<'_>,
-    corners: &[f64],
-    frames: &[f64],
-    triangles: usize,
+    whole: &LaneChunk<'_>,
     n: usize,
 ) -> ModulusError {
-    let mut sum = vec![0.0; corners.len()];
+    let mut sum = vec![0.0; whole.corners.len()];
     let mut first_name = "";
     for law in laws {
         if first_name.is_empty() {
             first_name = law.name();
         }
-        let mut own = vec![0.0; corners.len()];
-        let chunk = LaneChunk {
-            first_group: 0,
-            corners,
-            overwrite: true,
-            frames,
-            triangles,
-            group_corners: K,
-        };
-        law.add_lane_chunk(ctx, &chunk, &mut own);
+        let mut own = vec![0.0; whole.corners.len()];
+        law.add_lane_chunk(ctx, whole, &mut own);
         for (s, o) in sum.iter_mut().zip(&own) {
             *s += o;
         }
-        if let Some(index) = parallel::first_non_finite_lanes::<K>(&own, n) {
+        if let Some(index) = kernels::first_non_finite_lanes::<K>(&own, n) {
             // NOTE: an edge law in a hinge pass: hinge `index` is edge `index`.
             return ModulusError::Degenerate {
                 modulus: law.name(),
-                element: law.element_pass().unwrap_or(kind).name(),
+                element: law.kind().unwrap_or(kind).name(),
                 index,
             };
         }
@@ -420,7 +465,7 @@ fn diagnose<'m, const K: usize>(
     ModulusError::Degenerate {
         modulus: first_name,
         element: kind.name(),
-        index: parallel::first_non_finite_lanes::<K>(&sum, n).unwrap_or(0),
+        index: kernels::first_non_finite_lanes::<K>(&sum, n).unwrap_or(0),
     }
 }
 
@@ -429,53 +474,6 @@ thread_local! {
     /// worker thread is on.
     static SCRATCH: std::cell::RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)> =
         const { std::cell::RefCell::new((Vec::new(), Vec::new(), Vec::new())) };
-}
-
-/// The chunks of [`PASS_CHUNK`] elements of one kind, grouped in colors so that no two chunks
-/// of one color share a node. A pass runs the colors one after the other and the chunks of a
-/// color in parallel, each adding its contributions straight into the node forces.
-///
-/// NOTE: a node thus receives its contributions color by color, and within a chunk in
-/// element and corner order: an order fixed by the mesh alone, so the forces have the same
-/// bits for any number of threads. Colors are assigned greedily in chunk order; element
-/// orders with spatial locality (such as subdivided meshes) need a handful.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub struct ChunkColors {
-    colors: Vec<Vec<u32>>,
-}
-
-impl ChunkColors {
-    /// Colors the chunks of the lane table `table` of a mesh with `nodes` nodes.
-    pub fn new<const K: usize>(table: &[[[u32; LANES]; K]], nodes: usize) -> ChunkColors {
-        let per_chunk = PASS_CHUNK / LANES;
-        let mut used = vec![0u64; nodes];
-        let mut colors: Vec<Vec<u32>> = Vec::new();
-        for (c, groups) in table.chunks(per_chunk).enumerate() {
-            let corners = || groups.iter().flatten().flatten().map(|&v| v as usize);
-            let forbidden = corners().fold(0u64, |m, v| m | used[v]);
-            let color = if forbidden == u64::MAX {
-                // More than 64 colors (an element order without locality): a color of its own.
-                colors.len().max(64)
-            } else {
-                let color = forbidden.trailing_ones() as usize;
-                for v in corners() {
-                    used[v] |= 1 << color;
-                }
-                color
-            };
-            if color >= colors.len() {
-                colors.resize(color + 1, Vec::new());
-            }
-            colors[color].push(c as u32);
-        }
-        colors.retain(|c| !c.is_empty());
-        ChunkColors { colors }
-    }
-
-    /// The chunk indices of each color, in the order the pass runs them.
-    pub fn colors(&self) -> &[Vec<u32>] {
-        &self.colors
-    }
 }
 
 /// The node forces of an object, written by the chunks of one color at once.
@@ -610,6 +608,7 @@ unsafe fn scatter_avx2<const K: usize>(
 
 #[cfg(test)]
 mod tests {
+    use super::super::layout::Layout;
     use super::*;
     use crate::{Surface, shapes};
 
@@ -649,7 +648,8 @@ mod tests {
     fn every_cpu_variant_of_the_scatter_adds_the_same_bits() {
         let (p, t) = shapes::icosphere(2);
         let (mesh, _) = Mesh::new(&p, &t, Surface::Closed).unwrap();
-        let table = mesh.hinge_lanes();
+        let layout = Layout::new(&mesh);
+        let table = layout.hinge_lanes();
         let groups = &table[..9];
         let valid = 9 * LANES - 3;
         let acc: Vec<f64> = (0..groups.len() * group_len(4))
@@ -682,21 +682,17 @@ mod tests {
     fn chunks_of_one_color_share_no_node_and_every_chunk_has_one_color() {
         let (p, t) = shapes::icosphere(5);
         let (mesh, _) = Mesh::new(&p, &t, Surface::Closed).unwrap();
+        let layout = Layout::new(&mesh);
         let n = mesh.nodes();
-        check(mesh.edge_lanes(), mesh.pass_colors(ElementKind::Edge), n);
+        check(layout.edge_lanes(), layout.colors(ElementKind::Edge), n);
         check(
-            mesh.triangle_lanes(),
-            mesh.pass_colors(ElementKind::Triangle),
+            layout.triangle_lanes(),
+            layout.colors(ElementKind::Triangle),
             n,
         );
-        check(mesh.hinge_lanes(), mesh.pass_colors(ElementKind::Hinge), n);
+        check(layout.hinge_lanes(), layout.colors(ElementKind::Hinge), n);
         for kind in [ElementKind::Edge, ElementKind::Triangle, ElementKind::Hinge] {
-            let sizes: Vec<usize> = mesh
-                .pass_colors(kind)
-                .colors()
-                .iter()
-                .map(Vec::len)
-                .collect();
+            let sizes: Vec<usize> = layout.colors(kind).colors().iter().map(Vec::len).collect();
             eprintln!(
                 "{kind:?}: {} colors, chunks per color {sizes:?}",
                 sizes.len()
@@ -714,9 +710,10 @@ mod tests {
             shuffled.swap(i, (z >> 33) as usize % (i + 1));
         }
         let (mesh, _) = Mesh::new(&p, &shuffled, Surface::Closed).unwrap();
+        let layout = Layout::new(&mesh);
         check(
-            mesh.triangle_lanes(),
-            mesh.pass_colors(ElementKind::Triangle),
+            layout.triangle_lanes(),
+            layout.colors(ElementKind::Triangle),
             n,
         );
     }
