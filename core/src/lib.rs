@@ -20,6 +20,7 @@ pub mod fluid;
 pub mod frame;
 pub mod geometry;
 pub mod law;
+pub mod measure;
 pub mod mesh;
 pub mod modulus;
 pub mod parallel;

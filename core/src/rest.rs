@@ -57,7 +57,7 @@ impl RestShape {
             })
             .collect();
         let closed = mesh.surface() == Surface::Closed;
-        let (area, volume) = crate::modulus::area_and_volume(mesh, positions, true, closed);
+        let (area, volume) = crate::measure::area_and_volume(mesh, positions, true, closed);
         let volume = closed.then_some(volume);
         let centroid = positions.iter().sum::<Vec3>() / positions.len() as f64;
         Ok(RestShape {

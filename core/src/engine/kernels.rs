@@ -477,7 +477,7 @@ mod tests {
             let y: Vec<Vec3> = x.iter().map(|p| p * scale).collect();
             for (area, volume) in [(true, true), (true, false), (false, true)] {
                 let lanes = super::super::pass::area_and_volume(&layout, &mesh, &y, area, volume);
-                let scalar = crate::modulus::area_and_volume(&mesh, &y, area, volume);
+                let scalar = crate::measure::area_and_volume(&mesh, &y, area, volume);
                 assert_eq!(lanes.0.to_bits(), scalar.0.to_bits());
                 assert_eq!(lanes.1.to_bits(), scalar.1.to_bits());
             }

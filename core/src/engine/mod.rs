@@ -19,7 +19,7 @@
 //!   frames, shared by the triangle laws of a pass.
 //! - [`kernels`]: the corner gather, the loop that runs a lane kernel over a chunk, and the
 //!   four-wide sums over a lane table (object area and volume: the bits of
-//!   [`crate::modulus::area_and_volume`]).
+//!   [`crate::measure::area_and_volume`]).
 //! - [`simd`]: the CPU's SIMD level, detected once, and the dispatch of a loop to the variant
 //!   compiled for it.
 //!

@@ -242,7 +242,7 @@ impl ForceSet {
 
 /// The total area and the signed volume of the object at `positions`, four triangles at a
 /// time over `layout` ([`kernels::sum_lanes_pair`]): the bits of
-/// [`crate::modulus::area_and_volume`].
+/// [`crate::measure::area_and_volume`].
 pub fn area_and_volume(
     layout: &Layout,
     mesh: &Mesh,
@@ -261,7 +261,7 @@ pub fn area_and_volume(
 }
 
 /// The area S_T = |(B − A) × (C − A)| / 2 and the volume term A · (B × C) of four triangles,
-/// lane by lane as [`crate::modulus::area_volume_terms`].
+/// lane by lane as [`crate::measure::area_volume_terms`].
 struct AreaVolume {
     area: bool,
     volume: bool,
