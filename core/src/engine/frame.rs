@@ -11,8 +11,8 @@
 //! did not declare fails its tests).
 //!
 //! NOTE: [`FrameX4::compute`] is lane-wise and in the order of the scalar
-//! [`TriangleFrame::new`], so a law computed from the frame gives the bits of its scalar law
-//! computed from [`TriangleFrame`].
+//! [`crate::frame::TriangleFrame::new`], so a law computed from the frame gives the bits of its scalar law
+//! computed from [`crate::frame::TriangleFrame`].
 
 use super::kernels::load_group;
 use super::lanes::{self, F4, LANES, V4, group_len};
@@ -29,7 +29,7 @@ const M: usize = 4;
 const T: usize = 13;
 const SPREAD: usize = 16;
 
-/// The frames of a lane group of four triangles (see [`TriangleFrame`]).
+/// The frames of a lane group of four triangles (see [`crate::frame::TriangleFrame`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrameX4 {
     /// Double-area vectors.

@@ -1,7 +1,7 @@
 //! Lane kernels and the chunk loops that run them: the corner gather of a chunk, the loop that
 //! adds a kernel's contributions for a chunk ([`add_lane_chunk`]), and four-wide sums over a
 //! lane table ([`sum_lanes_pair`]). Every loop here is compiled per CPU level
-//! ([`super::simd::dispatch`]) with the same bits.
+//! (`simd::dispatch!`) with the same bits.
 
 use super::lanes::{self, F4, LANES, V4, group_len};
 use super::pass::LaneChunk;
@@ -10,7 +10,7 @@ use crate::Vec3;
 use crate::parallel::{CHUNK, per_chunk};
 use rayon::prelude::*;
 
-/// A force law computed [`LANES`] elements at a time (see [`crate::lanes`]).
+/// A force law computed [`LANES`] elements at a time (see [`super::lanes`]).
 pub trait LaneKernel<const K: usize>: Sync {
     /// The `K` contributions of the elements `LANES g .. LANES g + LANES` (one per lane) of
     /// lane group `g`, whose corner positions are `x` (corner `k` of every lane in `x[k]`).

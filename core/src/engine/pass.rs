@@ -12,7 +12,7 @@
 //! adds that buffer into the node forces. The buffers belong to the worker thread and stay
 //! in the level-1 cache.
 //!
-//! NOTE: chunks run in parallel only when they share no node ([`ChunkColors`]), so a node
+//! NOTE: chunks run in parallel only when they share no node ([`super::layout::ChunkColors`]), so a node
 //! receives its contributions in an order fixed by the mesh: color by color, then in element
 //! and corner order, each slot holding the laws' contributions added in the pass's law order
 //! ([`ForceStep::Pass`]). Neither depends on the thread count, so forces stay bit-identical for any number of
@@ -483,7 +483,7 @@ struct SharedForces {
 }
 
 // SAFETY: `SharedForces` is only used by `pass`, where the chunks running at the same time
-// belong to one color and so write disjoint sets of nodes ([`ChunkColors`]); `scatter`
+// belong to one color and so write disjoint sets of nodes ([`super::layout::ChunkColors`]); `scatter`
 // checks every index against `len`.
 #[allow(unsafe_code)]
 unsafe impl Sync for SharedForces {}

@@ -6,7 +6,7 @@
 //! variants asks it once per call (per chunk of work, not per element) and runs the variant
 //! compiled with `#[target_feature]` for that level; every variant executes the same IEEE
 //! operations in the same order, so the level changes the speed, never a bit. The element
-//! passes use it through [`dispatch`] (AVX2 + FMA or the baseline) and the AVX2 corner gather
+//! passes use it through `dispatch!` (AVX2 + FMA or the baseline) and the AVX2 corner gather
 //! and force scatter; any other kernel (the fluid's stream step, say) may branch on it too.
 
 use std::sync::atomic::{AtomicU8, Ordering};
