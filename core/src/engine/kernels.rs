@@ -152,7 +152,7 @@ pub fn gather_corners<const K: usize>(
     #[cfg(target_arch = "x86_64")]
     if super::simd::level() >= super::simd::Level::Avx2Fma {
         #[allow(unsafe_code)]
-        // SAFETY: the CPU has AVX2 (checked just above).
+        // SAFETY: the CPU has AVX2 (its detected level, just above).
         unsafe {
             transpose::gather_corners_avx2::<K>(table, x, first, out)
         };

@@ -3,7 +3,7 @@
 //!
 //! A law of the edges, triangles or hinges computes, for each element, one force per corner.
 //! Run law by law, every law gathers the corner positions of every element and then sums its
-//! per-corner forces per node: for the nine laws of this crate that is 54 incidence slots per
+//! per-corner forces per node: for the nine built-in laws that is 54 incidence slots per
 //! node and six triangle-corner gathers per triangle. A [`ForceSet`] instead runs one pass per
 //! element kind (on a closed mesh one pass over the hinges for all three kinds, see
 //! [`ForceSet::new`]): per chunk of elements it gathers the corner positions once
@@ -499,9 +499,9 @@ fn scatter<const K: usize>(
     out: &SharedForces,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked just above); the other conditions are those of
-        // this function.
+    if super::simd::level() >= super::simd::Level::Avx2Fma {
+        // SAFETY: the CPU has AVX2 (its detected level, just above); the other conditions are
+        // those of this function.
         #[allow(unsafe_code)]
         unsafe {
             scatter_avx2(groups, acc, valid, out)
