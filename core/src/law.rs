@@ -123,3 +123,60 @@ pub trait TriangleLaw: Send + Sync + Debug {
         0.0
     }
 }
+
+macro_rules! boxed {
+    ($law:ident) => {
+        /// A boxed law is the law.
+        impl<L: $law + ?Sized> $law for Box<L> {
+            fn name(&self) -> &'static str {
+                (**self).name()
+            }
+            fn needs(&self) -> Needs {
+                (**self).needs()
+            }
+            fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
+                (**self).energy(ctx)
+            }
+            fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
+                (**self).node_stiffness(ctx)
+            }
+            boxed!(@forces $law);
+        }
+    };
+    (@forces EdgeLaw) => {
+        fn forces(&self, i: usize, x: [Vec3; 2], ctx: &ForceContext<'_>) -> [Vec3; 2] {
+            (**self).forces(i, x, ctx)
+        }
+        fn element_energy(&self, i: usize, x: [Vec3; 2], ctx: &ForceContext<'_>) -> f64 {
+            (**self).element_energy(i, x, ctx)
+        }
+    };
+    (@forces HingeLaw) => {
+        fn forces(&self, i: usize, x: [Vec3; 4], ctx: &ForceContext<'_>) -> [Vec3; 4] {
+            (**self).forces(i, x, ctx)
+        }
+        fn element_energy(&self, i: usize, x: [Vec3; 4], ctx: &ForceContext<'_>) -> f64 {
+            (**self).element_energy(i, x, ctx)
+        }
+    };
+    (@forces TriangleLaw) => {
+        fn frame(&self) -> FrameNeeds {
+            (**self).frame()
+        }
+        fn forces(
+            &self,
+            i: usize,
+            x: [Vec3; 3],
+            frame: &TriangleFrame,
+            ctx: &ForceContext<'_>,
+        ) -> [Vec3; 3] {
+            (**self).forces(i, x, frame, ctx)
+        }
+        fn element_energy(&self, i: usize, x: [Vec3; 3], ctx: &ForceContext<'_>) -> f64 {
+            (**self).element_energy(i, x, ctx)
+        }
+    };
+}
+boxed!(EdgeLaw);
+boxed!(HingeLaw);
+boxed!(TriangleLaw);

@@ -293,3 +293,48 @@ fn a_degenerate_element_in_a_shared_pass_names_its_law_and_element() {
         other => panic!("expected a degenerate triangle, got {other:?}"),
     }
 }
+
+/// Every built-in element law's lane version gives, in the shared pass, the bits of its scalar
+/// law run there lane by lane (the default lane version), on a closed sphere (one pass over
+/// the hinges) and on an open patch (a pass per kind).
+#[test]
+fn lane_versions_give_their_scalar_laws_bits_in_the_shared_pass() {
+    let (sphere, x, v) = configuration(3, 21);
+    let (p, mut t) = oif_core::shapes::icosphere(2);
+    t.truncate(t.len() - 1);
+    let patch = Body::new(&p, &t, oif_core::Surface::Open);
+    let mut rng = Rng(8);
+    let xp = perturb(&patch.x0(), 0.02, &mut rng);
+    let vp: Vec<Vec3> = (0..xp.len()).map(|_| rng.vec(1.0)).collect();
+    let open_laws = [
+        ("stretching", "(ks: 1.0, kslin: 0.5)"),
+        ("bending", "(kb: 1.0)"),
+        ("local_area_uniform", "(kal: 1.0)"),
+        ("local_area_proportional", "(kal: 1.0)"),
+        ("global_area_uniform", "(kag: 1.0)"),
+        ("global_area_proportional", "(kag: 1.0)"),
+        ("membrane_viscosity", "(kvisc: 1.0)"),
+    ];
+    assert_lanes_equal_scalar(&sphere, &|| all_laws(&sphere), &x, &v);
+    assert_lanes_equal_scalar(&patch, &|| built(&patch, &open_laws), &xp, &vp);
+}
+
+/// The forces of the laws `laws` builds, in one `ForceSet`, have the same bits through their
+/// lane versions and through their scalar laws.
+fn assert_lanes_equal_scalar(body: &Body, laws: &dyn Fn() -> Vec<Law>, x: &[Vec3], v: &[Vec3]) {
+    let scalar: Vec<Law> = laws().into_iter().map(Law::into_scalar).collect();
+    let mut a = ForceSet::new(laws(), &body.mesh);
+    let mut b = ForceSet::new(scalar, &body.mesh);
+    let steps = |s: &ForceSet| {
+        (0..s.steps().len())
+            .map(|i| s.step_name(i))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(steps(&a), steps(&b));
+    let fa = body.set_forces(&mut a, x, v).unwrap();
+    let fb = body.set_forces(&mut b, x, v).unwrap();
+    for (i, (fa, fb)) in fa.iter().zip(&fb).enumerate() {
+        let bits = |f: &Vec3| [f.x.to_bits(), f.y.to_bits(), f.z.to_bits()];
+        assert_eq!(bits(fa), bits(fb), "node {i}: {fa:?} vs {fb:?}");
+    }
+}

@@ -245,6 +245,17 @@ impl Law {
         Law::Object(Box::new(law))
     }
 
+    /// This law with its lane version replaced by the default one, which runs its scalar law
+    /// lane by lane: the reference a lane version must equal, bit for bit, in the pass.
+    pub fn into_scalar(self) -> Law {
+        match self {
+            Law::Edge(l) => Law::edge(l),
+            Law::Triangle(l) => Law::triangle(l),
+            Law::Hinge(l) => Law::hinge(l),
+            law => law,
+        }
+    }
+
     /// The element kind of an element law; `None` for a whole-object one.
     pub fn kind(&self) -> Option<ElementKind> {
         match self {
