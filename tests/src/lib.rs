@@ -170,6 +170,18 @@ pub const BALANCED: [(&str, &str); 7] = [
 /// Every law of `oif-forces`, each once, built for `body` with the benchmark's parameters
 /// and in its order ([`oif_forces::bench::specs`], one per name the crate registers).
 pub fn all_laws(body: &Body) -> Vec<Law> {
+    let laws = buildable_laws(body);
+    assert_eq!(
+        laws.len(),
+        oif_forces::registered().len(),
+        "every law builds"
+    );
+    laws
+}
+
+/// The laws of `oif-forces` that build for `body` with the benchmark's parameters (on an
+/// open mesh the volume laws refuse), in the benchmark's order.
+pub fn buildable_laws(body: &Body) -> Vec<Law> {
     let ctx = BuildContext {
         object: "test",
         mesh: &body.mesh,
@@ -177,6 +189,6 @@ pub fn all_laws(body: &Body) -> Vec<Law> {
     };
     oif_forces::bench::specs()
         .iter()
-        .map(|s| s.build(&ctx).expect("the benchmark's parameters are valid"))
+        .filter_map(|s| s.build(&ctx).ok())
         .collect()
 }

@@ -5,7 +5,7 @@
 //! and the element when one comes out non-finite.
 
 use oif_core::{ElementKind, ForceSet, ForceStep, Law, ModulusError, Vec3};
-use oif_tests::{Body, Rng, all_laws, perturb};
+use oif_tests::{Body, Rng, all_laws, buildable_laws, perturb};
 
 fn set(body: &Body, laws: &[(&str, &str)]) -> ForceSet {
     ForceSet::new(built(body, laws), &body.mesh)
@@ -174,20 +174,25 @@ fn triangle_laws_in_the_hinge_pass_equal_the_laws_alone() {
 }
 
 fn triangle_laws_in_the_hinge_pass_on(body: &Body, x: &[Vec3], v: &[Vec3]) {
-    for law in [
-        ("local_area_uniform", "(kal: 1.0)"),
-        ("local_area_proportional", "(kal: 1.3)"),
-        ("global_area_uniform", "(kag: 0.7)"),
-        ("global_area_proportional", "(kag: 0.9)"),
-        ("volume_uniform", "(kv: 2.0)"),
-    ] {
-        let laws = [("bending", "(kb: 1.0)"), law];
+    let triangle_laws: Vec<&str> = all_laws(body)
+        .iter()
+        .filter(|l| l.kind() == Some(ElementKind::Triangle))
+        .map(|l| l.name())
+        .collect();
+    assert_eq!(triangle_laws.len(), 5, "the area laws and volume_uniform");
+    for law in triangle_laws {
+        let laws = || -> Vec<Law> {
+            all_laws(body)
+                .into_iter()
+                .filter(|l| l.name() == "bending" || l.name() == law)
+                .collect()
+        };
         assert_eq!(
-            set(body, &laws).steps().len(),
+            ForceSet::new(laws(), &body.mesh).steps().len(),
             1,
-            "{law:?} shares the hinge pass"
+            "{law} shares the hinge pass"
         );
-        assert_set_equals_laws_alone(body, &laws, x, v);
+        assert_built_set_equals_laws_alone(body, &laws, x, v);
     }
 }
 
@@ -306,17 +311,12 @@ fn lane_versions_give_their_scalar_laws_bits_in_the_shared_pass() {
     let mut rng = Rng(8);
     let xp = perturb(&patch.x0(), 0.02, &mut rng);
     let vp: Vec<Vec3> = (0..xp.len()).map(|_| rng.vec(1.0)).collect();
-    let open_laws = [
-        ("stretching", "(ks: 1.0, kslin: 0.5)"),
-        ("bending", "(kb: 1.0)"),
-        ("local_area_uniform", "(kal: 1.0)"),
-        ("local_area_proportional", "(kal: 1.0)"),
-        ("global_area_uniform", "(kag: 1.0)"),
-        ("global_area_proportional", "(kag: 1.0)"),
-        ("membrane_viscosity", "(kvisc: 1.0)"),
-    ];
     assert_lanes_equal_scalar(&sphere, &|| all_laws(&sphere), &x, &v);
-    assert_lanes_equal_scalar(&patch, &|| built(&patch, &open_laws), &xp, &vp);
+    assert!(
+        buildable_laws(&patch).len() >= 7,
+        "the element laws build on the patch"
+    );
+    assert_lanes_equal_scalar(&patch, &|| buildable_laws(&patch), &xp, &vp);
 }
 
 /// The forces of the laws `laws` builds, in one `ForceSet`, have the same bits through their
