@@ -12,6 +12,11 @@
 //! | `volume_uniform`, `volume_proportional` | [`volume`] |
 //! | `membrane_viscosity` | [`membrane_viscosity`] |
 //!
+//! Each law of the edges, triangles or hinges is its scalar law (`oif_core::EdgeLaw`,
+//! `TriangleLaw`, `HingeLaw`: the forces on one element's corners, the production code and the
+//! reference) plus a four-wide lane kernel for the engine's shared pass, tested to give the
+//! scalar law's bits; `volume_proportional` acts on the whole object (`oif_core::Modulus`).
+//!
 //! A binary that wants these moduli in its registry must link this crate:
 //! `use oif_forces as _;`.
 
