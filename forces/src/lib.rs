@@ -12,6 +12,11 @@
 //! | `volume_uniform`, `volume_proportional` | [`volume`] |
 //! | `membrane_viscosity` | [`membrane_viscosity`] |
 //!
+//! Each law of the edges, triangles or hinges is its scalar law (`oif_core::EdgeLaw`,
+//! `TriangleLaw`, `HingeLaw`: the forces on one element's corners, the production code and the
+//! reference) plus a four-wide lane kernel for the engine's shared pass, tested to give the
+//! scalar law's bits; `volume_proportional` acts on the whole object (`oif_core::Modulus`).
+//!
 //! A binary that wants these moduli in its registry must link this crate:
 //! `use oif_forces as _;`.
 
@@ -25,15 +30,11 @@ pub mod membrane_viscosity;
 pub mod stretching;
 pub mod volume;
 
-/// The names this crate registers, sorted.
-pub const REGISTERED: [&str; 9] = [
-    "bending",
-    "global_area_proportional",
-    "global_area_uniform",
-    "local_area_proportional",
-    "local_area_uniform",
-    "membrane_viscosity",
-    "stretching",
-    "volume_proportional",
-    "volume_uniform",
-];
+/// The names this crate registers, sorted: those of the benchmark's parameter sets
+/// ([`bench::specs`], one per law of this crate; `tests/tests/forces_registry.rs` checks them
+/// against the registry).
+pub fn registered() -> Vec<&'static str> {
+    let mut names: Vec<&'static str> = bench::specs().iter().map(|s| s.name()).collect();
+    names.sort_unstable();
+    names
+}

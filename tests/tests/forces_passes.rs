@@ -4,13 +4,15 @@
 //! to the summation order), stay bit-identical across thread counts, and still name the law
 //! and the element when one comes out non-finite.
 
-use oif_core::pass::ForceStep;
-use oif_core::{ElementKind, ForceSet, Modulus, ModulusError, Vec3};
-use oif_tests::{ALL, Body, Rng, perturb};
+use oif_core::{ElementKind, ForceSet, ForceStep, Law, ModulusError, Vec3};
+use oif_tests::{Body, Rng, all_laws, buildable_laws, perturb};
 
 fn set(body: &Body, laws: &[(&str, &str)]) -> ForceSet {
-    let moduli: Vec<Box<dyn Modulus>> = laws.iter().map(|(n, p)| body.modulus(n, p)).collect();
-    ForceSet::new(moduli, &body.mesh)
+    ForceSet::new(built(body, laws), &body.mesh)
+}
+
+fn built(body: &Body, laws: &[(&str, &str)]) -> Vec<Law> {
+    laws.iter().map(|(n, p)| body.modulus(n, p)).collect()
 }
 
 fn configuration(level: u32, seed: u64) -> (Body, Vec<Vec3>, Vec<Vec3>) {
@@ -24,11 +26,24 @@ fn configuration(level: u32, seed: u64) -> (Body, Vec<Vec3>, Vec<Vec3>) {
 /// Asserts that the forces of `laws` in one `ForceSet` equal the laws run one by one, to
 /// round-off (the same terms in another order): 1e-14 of Σ|F|.
 fn assert_set_equals_laws_alone(body: &Body, laws: &[(&str, &str)], x: &[Vec3], v: &[Vec3]) {
-    let together = body.set_forces(&mut set(body, laws), x, v).unwrap();
+    assert_built_set_equals_laws_alone(body, &|| built(body, laws), x, v)
+}
+
+/// [`assert_set_equals_laws_alone`] for laws built by `laws` (called twice).
+fn assert_built_set_equals_laws_alone(
+    body: &Body,
+    laws: &dyn Fn() -> Vec<Law>,
+    x: &[Vec3],
+    v: &[Vec3],
+) {
+    let names: Vec<&str> = laws().iter().map(|l| l.name()).collect();
+    let together = body
+        .set_forces(&mut ForceSet::new(laws(), &body.mesh), x, v)
+        .unwrap();
     let mut alone = vec![Vec3::zeros(); x.len()];
     let mut scale = 0.0;
-    for (name, params) in laws {
-        let f = body.forces(body.modulus(name, params).as_mut(), x, v);
+    for mut law in laws() {
+        let f = body.forces(&mut law, x, v);
         for (a, f) in alone.iter_mut().zip(&f) {
             *a += f;
             scale += f.norm();
@@ -41,18 +56,18 @@ fn assert_set_equals_laws_alone(body: &Body, laws: &[(&str, &str)], x: &[Vec3], 
         .fold(0.0, f64::max);
     assert!(
         worst <= 1e-14 * scale,
-        "{laws:?}: worst difference {worst:e}, scale {scale:e}"
+        "{names:?}: worst difference {worst:e}, scale {scale:e}"
     );
     assert!(
         together.iter().any(|f| f.norm() > 1e-3),
-        "{laws:?}: no force"
+        "{names:?}: no force"
     );
 }
 
 #[test]
 fn laws_are_grouped_by_element_kind_in_first_appearance_order() {
     let body = Body::icosphere(1);
-    let s = set(&body, &ALL);
+    let s = ForceSet::new(all_laws(&body), &body.mesh);
     let names: Vec<String> = (0..s.steps().len()).map(|i| s.step_name(i)).collect();
     assert_eq!(
         names,
@@ -159,20 +174,25 @@ fn triangle_laws_in_the_hinge_pass_equal_the_laws_alone() {
 }
 
 fn triangle_laws_in_the_hinge_pass_on(body: &Body, x: &[Vec3], v: &[Vec3]) {
-    for law in [
-        ("local_area_uniform", "(kal: 1.0)"),
-        ("local_area_proportional", "(kal: 1.3)"),
-        ("global_area_uniform", "(kag: 0.7)"),
-        ("global_area_proportional", "(kag: 0.9)"),
-        ("volume_uniform", "(kv: 2.0)"),
-    ] {
-        let laws = [("bending", "(kb: 1.0)"), law];
+    let triangle_laws: Vec<&str> = all_laws(body)
+        .iter()
+        .filter(|l| l.kind() == Some(ElementKind::Triangle))
+        .map(|l| l.name())
+        .collect();
+    assert_eq!(triangle_laws.len(), 5, "the area laws and volume_uniform");
+    for law in triangle_laws {
+        let laws = || -> Vec<Law> {
+            all_laws(body)
+                .into_iter()
+                .filter(|l| l.name() == "bending" || l.name() == law)
+                .collect()
+        };
         assert_eq!(
-            set(body, &laws).steps().len(),
+            ForceSet::new(laws(), &body.mesh).steps().len(),
             1,
-            "{law:?} shares the hinge pass"
+            "{law} shares the hinge pass"
         );
-        assert_set_equals_laws_alone(body, &laws, x, v);
+        assert_built_set_equals_laws_alone(body, &laws, x, v);
     }
 }
 
@@ -229,7 +249,7 @@ fn a_degenerate_edge_in_the_hinge_pass_names_the_edge() {
 #[test]
 fn shared_passes_equal_the_laws_one_by_one() {
     let (body, x, v) = configuration(3, 7);
-    assert_set_equals_laws_alone(&body, &ALL, &x, &v);
+    assert_built_set_equals_laws_alone(&body, &|| all_laws(&body), &x, &v);
 }
 
 #[test]
@@ -240,7 +260,7 @@ fn shared_passes_are_bit_identical_with_one_and_two_threads() {
             .num_threads(threads)
             .build()
             .unwrap();
-        let mut s = set(&body, &ALL);
+        let mut s = ForceSet::new(all_laws(&body), &body.mesh);
         let f = pool.install(|| body.set_forces(&mut s, &x, &v).unwrap());
         f.iter()
             .map(|f| [f.x.to_bits(), f.y.to_bits(), f.z.to_bits()])
@@ -276,5 +296,45 @@ fn a_degenerate_element_in_a_shared_pass_names_its_law_and_element() {
             );
         }
         other => panic!("expected a degenerate triangle, got {other:?}"),
+    }
+}
+
+/// Every built-in element law's lane version gives, in the shared pass, the bits of its scalar
+/// law run there lane by lane (the default lane version), on a closed sphere (one pass over
+/// the hinges) and on an open patch (a pass per kind).
+#[test]
+fn lane_versions_give_their_scalar_laws_bits_in_the_shared_pass() {
+    let (sphere, x, v) = configuration(3, 21);
+    let (p, mut t) = oif_core::shapes::icosphere(2);
+    t.truncate(t.len() - 1);
+    let patch = Body::new(&p, &t, oif_core::Surface::Open);
+    let mut rng = Rng(8);
+    let xp = perturb(&patch.x0(), 0.02, &mut rng);
+    let vp: Vec<Vec3> = (0..xp.len()).map(|_| rng.vec(1.0)).collect();
+    assert_lanes_equal_scalar(&sphere, &|| all_laws(&sphere), &x, &v);
+    assert!(
+        buildable_laws(&patch).len() >= 7,
+        "the element laws build on the patch"
+    );
+    assert_lanes_equal_scalar(&patch, &|| buildable_laws(&patch), &xp, &vp);
+}
+
+/// The forces of the laws `laws` builds, in one `ForceSet`, have the same bits through their
+/// lane versions and through their scalar laws.
+fn assert_lanes_equal_scalar(body: &Body, laws: &dyn Fn() -> Vec<Law>, x: &[Vec3], v: &[Vec3]) {
+    let scalar: Vec<Law> = laws().into_iter().map(Law::into_scalar).collect();
+    let mut a = ForceSet::new(laws(), &body.mesh);
+    let mut b = ForceSet::new(scalar, &body.mesh);
+    let steps = |s: &ForceSet| {
+        (0..s.steps().len())
+            .map(|i| s.step_name(i))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(steps(&a), steps(&b));
+    let fa = body.set_forces(&mut a, x, v).unwrap();
+    let fb = body.set_forces(&mut b, x, v).unwrap();
+    for (i, (fa, fb)) in fa.iter().zip(&fb).enumerate() {
+        let bits = |f: &Vec3| [f.x.to_bits(), f.y.to_bits(), f.z.to_bits()];
+        assert_eq!(bits(fa), bits(fb), "node {i}: {fa:?} vs {fb:?}");
     }
 }
