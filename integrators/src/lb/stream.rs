@@ -27,6 +27,7 @@
 // (node x writes into the rows of its neighbours). The argument is at `Shared`.
 #![allow(unsafe_code)]
 
+use oif_core::engine::simd::{self, Level};
 use rayon::prelude::*;
 
 use super::lattice::{C, OPP, Q};
@@ -435,38 +436,6 @@ fn run_one_avx512<T: Real, const ODD: bool, const FORCED: bool>(
     run_one::<T, ODD, FORCED>(p, d, run, op, force)
 }
 
-/// The instruction sets the stream kernel can be compiled for; every level gives the same bits
-/// (same IEEE operations, no FMA contraction), only wider registers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Level {
-    /// Plain code for the build target.
-    Portable,
-    /// AVX2 (x86-64).
-    Avx2,
-    /// AVX-512F (x86-64).
-    Avx512,
-}
-
-/// The level the stream kernel runs at: the widest the CPU offers, detected once.
-///
-/// NOTE: the one place that chooses the variant, so that it can follow the engine's
-/// SIMD dispatch.
-pub fn simd_level() -> Level {
-    static LEVEL: std::sync::OnceLock<Level> = std::sync::OnceLock::new();
-    *LEVEL.get_or_init(|| {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Level::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return Level::Avx2;
-            }
-        }
-        Level::Portable
-    })
-}
-
 fn dispatch<T: Real, const ODD: bool, const FORCED: bool>(
     p: Shared<T>,
     d: &Dims,
@@ -474,18 +443,22 @@ fn dispatch<T: Real, const ODD: bool, const FORCED: bool>(
     op: &Op<'_>,
     force: &ForceInput<'_>,
 ) -> Option<Failure> {
-    let level = simd_level();
+    // NOTE: the CPU's features are read in one place for the whole workspace, the engine's
+    // dispatch; AVX-512F there implies AVX2 and FMA.
+    let level = simd::level();
     runs.par_iter()
         .enumerate()
         .with_min_len(8)
         .filter_map(|(i, run)| {
             let bad = match level {
                 #[cfg(target_arch = "x86_64")]
-                // SAFETY: `simd_level` found AVX-512F on this CPU.
-                Level::Avx512 => unsafe { run_one_avx512::<T, ODD, FORCED>(p, d, *run, op, force) },
+                // SAFETY: `simd::level` found AVX-512F on this CPU.
+                Level::Avx512F => unsafe {
+                    run_one_avx512::<T, ODD, FORCED>(p, d, *run, op, force)
+                },
                 #[cfg(target_arch = "x86_64")]
-                // SAFETY: `simd_level` found AVX2 on this CPU.
-                Level::Avx2 => unsafe { run_one_avx2::<T, ODD, FORCED>(p, d, *run, op, force) },
+                // SAFETY: `simd::level` found AVX2 (and FMA) on this CPU.
+                Level::Avx2Fma => unsafe { run_one_avx2::<T, ODD, FORCED>(p, d, *run, op, force) },
                 _ => run_one::<T, ODD, FORCED>(p, d, *run, op, force),
             };
             bad.map(|(x, rho)| Failure {
