@@ -11,7 +11,7 @@
 //! 1 / (t_A² + t_B² + t_C²)           the inverse spread           [FrameNeeds::spread]
 //! ```
 //!
-//! A triangle law ([`crate::law::TriangleLaw`]) receives the [`TriangleFrame`] of its triangle
+//! A triangle law ([`crate::law::Triangle`]) receives the [`TriangleFrame`] of its triangle
 //! and declares what it reads of it; the engine computes each declared quantity once per
 //! triangle for all the laws of a pass (`crate::engine::frame`).
 

@@ -37,7 +37,7 @@ pub type Vec3 = nalgebra::Vector3<f64>;
 pub use engine::{ForceSet, ForceStep, Law};
 pub use error::{MeshError, ModulusError, RegistryError};
 pub use frame::{FrameNeeds, TriangleFrame};
-pub use law::{EdgeLaw, HingeLaw, TriangleLaw};
+pub use law::{Bond, Triangle};
 pub use mesh::{Mesh, MeshNotice, Surface};
 pub use modulus::{BuildContext, ForceContext, Modulus, Needs, ObjectQuantities};
 pub use particles::Particles;

@@ -374,7 +374,22 @@ impl Mesh {
     pub fn hinge_incidence(&self) -> &Incidence {
         &self.hinge_incidence
     }
-    /// Number of elements of `kind`.
+    /// The corners of bond `i` of `N` corners: edge `i`'s ends `a, b` (`N = 2`) or hinge `i`'s
+    /// corners `a, b, c, d` (`N = 4`), in the order its law receives them.
+    pub fn bond<const N: usize>(&self, i: usize) -> [usize; N] {
+        match const { ElementKind::of_bond::<N>() } {
+            ElementKind::Edge => {
+                let e = self.edges[i];
+                std::array::from_fn(|k| [e.a, e.b][k])
+            }
+            _ => {
+                let h = self.hinges[i];
+                std::array::from_fn(|k| [h.a, h.b, h.c, h.d][k])
+            }
+        }
+    }
+
+    /// The number of elements of `kind`.
     pub fn count(&self, kind: ElementKind) -> usize {
         match kind {
             ElementKind::Edge => self.edges.len(),

@@ -13,6 +13,16 @@ pub enum ElementKind {
 }
 
 impl ElementKind {
+    /// The kind of a bond of `N` corners: 2 an edge, 4 a hinge; any other `N` fails to compile
+    /// where it is evaluated in a `const` block (as the law traits do).
+    pub const fn of_bond<const N: usize>() -> ElementKind {
+        match N {
+            2 => ElementKind::Edge,
+            4 => ElementKind::Hinge,
+            _ => panic!("a bond has 2 corners (an edge) or 4 (a hinge)"),
+        }
+    }
+
     /// The element's name in messages ("edge", "triangle", "hinge").
     pub const fn name(self) -> &'static str {
         match self {

@@ -33,10 +33,10 @@ use crate::common::non_negative;
 use oif_core::engine::geometry::{dihedral_angle_and_gradient_x4, wrap_angle_x4};
 use oif_core::engine::kernels::{self, LaneKernel};
 use oif_core::engine::lanes::{self, F4, V4};
-use oif_core::engine::{HingeLanes, LaneChunk, Law};
+use oif_core::engine::{BondLanes, LaneChunk, Law};
 use oif_core::geometry::{dihedral_angle, wrap_angle};
 use oif_core::registry::{ModulusFactory, parse_spec};
-use oif_core::{BuildContext, ForceContext, HingeLaw, ModulusError, ModulusSpec, Vec3};
+use oif_core::{Bond, BuildContext, ForceContext, ModulusError, ModulusSpec, Vec3};
 use serde::Deserialize;
 
 /// Parameters of `bending`.
@@ -132,7 +132,7 @@ impl LaneKernel<4> for Kernel<'_> {
     }
 }
 
-impl HingeLaw for BendingModulus {
+impl Bond<4> for BendingModulus {
     fn name(&self) -> &'static str {
         NAME
     }
@@ -171,7 +171,7 @@ impl HingeLaw for BendingModulus {
     }
 }
 
-impl HingeLanes for BendingModulus {
+impl BondLanes<4> for BendingModulus {
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
             theta0: &ctx.rest.hinge_angles,

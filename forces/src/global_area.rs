@@ -48,8 +48,8 @@ use oif_core::engine::lanes::V4;
 use oif_core::engine::{LaneChunk, Law, TriangleLanes};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
-    BuildContext, ForceContext, FrameNeeds, ModulusError, ModulusSpec, Needs, TriangleFrame,
-    TriangleLaw, Vec3, parallel,
+    BuildContext, ForceContext, FrameNeeds, ModulusError, ModulusSpec, Needs, Triangle,
+    TriangleFrame, Vec3, parallel,
 };
 use serde::Deserialize;
 
@@ -196,7 +196,7 @@ impl GlobalAreaModulus {
     }
 }
 
-impl TriangleLaw for GlobalAreaModulus {
+impl Triangle for GlobalAreaModulus {
     fn name(&self) -> &'static str {
         match self.allocation {
             Allocation::Uniform => UNIFORM,

@@ -12,8 +12,8 @@
 //! | `volume_uniform`, `volume_proportional` | [`volume`] |
 //! | `membrane_viscosity` | [`membrane_viscosity`] |
 //!
-//! Each law of the edges, triangles or hinges is its scalar law (`oif_core::EdgeLaw`,
-//! `TriangleLaw`, `HingeLaw`: the forces on one element's corners, the production code and the
+//! Each law of the edges, triangles or hinges is its scalar law (`oif_core::Bond<2>`,
+//! `Triangle`, `Bond<4>`: the forces on one element's corners, the production code and the
 //! reference) plus a four-wide lane kernel for the engine's shared pass, tested to give the
 //! scalar law's bits; `volume_proportional` acts on the whole object (`oif_core::Modulus`).
 //!

@@ -51,7 +51,7 @@ use oif_core::engine::lanes::{self, V4};
 use oif_core::engine::{LaneChunk, Law, TriangleLanes};
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
-    BuildContext, ForceContext, FrameNeeds, ModulusError, ModulusSpec, TriangleFrame, TriangleLaw,
+    BuildContext, ForceContext, FrameNeeds, ModulusError, ModulusSpec, Triangle, TriangleFrame,
     Vec3, geometry,
 };
 use serde::Deserialize;
@@ -196,7 +196,7 @@ impl LocalAreaModulus {
     }
 }
 
-impl TriangleLaw for LocalAreaModulus {
+impl Triangle for LocalAreaModulus {
     fn name(&self) -> &'static str {
         match self.allocation {
             Allocation::Uniform => UNIFORM,

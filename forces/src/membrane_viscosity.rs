@@ -29,9 +29,9 @@ use oif_core::engine::kernels::{self, LaneKernel};
 #[cfg(test)]
 use oif_core::engine::lanes;
 use oif_core::engine::lanes::{LANES, V4};
-use oif_core::engine::{EdgeLanes, LaneChunk, Law};
+use oif_core::engine::{BondLanes, LaneChunk, Law};
 use oif_core::registry::{ModulusFactory, parse_spec};
-use oif_core::{BuildContext, EdgeLaw, ForceContext, ModulusError, ModulusSpec, Needs, Vec3};
+use oif_core::{Bond, BuildContext, ForceContext, ModulusError, ModulusSpec, Needs, Vec3};
 use serde::Deserialize;
 
 /// Parameters of `membrane_viscosity`.
@@ -88,7 +88,7 @@ impl LaneKernel<2> for Kernel<'_> {
     }
 }
 
-impl EdgeLaw for MembraneViscosityModulus {
+impl Bond<2> for MembraneViscosityModulus {
     fn name(&self) -> &'static str {
         NAME
     }
@@ -109,7 +109,7 @@ impl EdgeLaw for MembraneViscosityModulus {
     }
 }
 
-impl EdgeLanes for MembraneViscosityModulus {
+impl BondLanes<2> for MembraneViscosityModulus {
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
             ends: chunk.layout.edge_lanes(),

@@ -38,9 +38,9 @@
 use crate::common::non_negative;
 use oif_core::engine::kernels::{self, LaneKernel};
 use oif_core::engine::lanes::{self, F4, V4};
-use oif_core::engine::{EdgeLanes, LaneChunk, Law};
+use oif_core::engine::{BondLanes, LaneChunk, Law};
 use oif_core::registry::{ModulusFactory, parse_spec};
-use oif_core::{BuildContext, EdgeLaw, ForceContext, ModulusError, ModulusSpec, Vec3};
+use oif_core::{Bond, BuildContext, ForceContext, ModulusError, ModulusSpec, Vec3};
 use serde::Deserialize;
 
 /// Parameters of `stretching`.
@@ -155,7 +155,7 @@ impl LaneKernel<2> for Kernel<'_> {
     }
 }
 
-impl EdgeLaw for StretchingModulus {
+impl Bond<2> for StretchingModulus {
     fn name(&self) -> &'static str {
         NAME
     }
@@ -188,7 +188,7 @@ impl EdgeLaw for StretchingModulus {
     }
 }
 
-impl EdgeLanes for StretchingModulus {
+impl BondLanes<2> for StretchingModulus {
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         let kernel = Kernel {
             l0: &ctx.rest.edge_lengths,

@@ -39,8 +39,8 @@ use oif_core::engine::{LaneChunk, Law, TriangleLanes};
 use oif_core::mesh::Surface;
 use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
-    BuildContext, ForceContext, FrameNeeds, Modulus, ModulusError, ModulusSpec, Needs,
-    TriangleFrame, TriangleLaw, Vec3, parallel,
+    BuildContext, ForceContext, FrameNeeds, Modulus, ModulusError, ModulusSpec, Needs, Triangle,
+    TriangleFrame, Vec3, parallel,
 };
 use serde::Deserialize;
 
@@ -148,7 +148,7 @@ impl VolumeUniformModulus {
     }
 }
 
-impl TriangleLaw for VolumeUniformModulus {
+impl Triangle for VolumeUniformModulus {
     fn name(&self) -> &'static str {
         UNIFORM
     }

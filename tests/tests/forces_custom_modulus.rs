@@ -1,7 +1,7 @@
 //! A law defined in a crate of its own (`docs/examples/custom-modulus`) is found by name,
 //! runs in the shared pass as its scalar law says, and behaves as documented.
 
-use oif_core::{EdgeLaw, ForceContext, ForceSet, ObjectQuantities, Vec3, registry};
+use oif_core::{Bond, ForceContext, ForceSet, ObjectQuantities, Vec3, registry};
 use oif_custom_modulus::{NAME, Spring};
 use oif_tests::{Body, Rng, perturb};
 

@@ -2,7 +2,7 @@
 //! computed once per chunk of the pass that runs the triangle laws (a triangle pass, or the
 //! hinge pass whose first hinges carry the triangles) instead of once per law.
 //!
-//! When two or more laws of a pass declare frame quantities ([`crate::TriangleLaw::frame`]),
+//! When two or more laws of a pass declare frame quantities ([`crate::Triangle::frame`]),
 //! the pass computes the union of the declarations, once per chunk, from the chunk's corner
 //! positions ([`fill_frames`]), and hands the frames to every law in
 //! [`super::LaneChunk::frames`]; a single such law computes its own in registers

@@ -1,5 +1,5 @@
 //! A built law as the engine holds it ([`Law`]), and the optional lane versions of the element
-//! laws ([`EdgeLanes`], [`HingeLanes`], [`TriangleLanes`]).
+//! laws ([`BondLanes`], [`TriangleLanes`]).
 //!
 //! An element law ([`crate::law`]) joins its object's shared pass through its lane version:
 //! one call per chunk of [`super::layout::PASS_CHUNK`] elements that adds the law's
@@ -14,34 +14,27 @@ use super::layout::Layout;
 use super::pass::{LaneChunk, run_pass};
 use crate::error::ModulusError;
 use crate::frame::{FrameNeeds, TriangleFrame};
-use crate::law::{EdgeLaw, HingeLaw, TriangleLaw};
+use crate::law::{Bond, Triangle};
 use crate::modulus::{BuildContext, ForceContext, Modulus, Needs};
 use crate::topology::ElementKind;
 use crate::{Vec3, frame};
 
-/// The lane version of an [`EdgeLaw`].
-pub trait EdgeLanes: EdgeLaw {
+/// The lane version of a [`Bond`] law (`BondLanes<2>` for the edges, `BondLanes<4>` for the
+/// hinges).
+pub trait BondLanes<const N: usize>: Bond<N> {
     /// Adds this law's forces for the lane groups of `chunk` into `acc` (the layout of
     /// `chunk.corners`), with [`kernels::add_lane_chunk`]; called concurrently for different
     /// chunks, from inside the engine's parallel loop (no rayon inside). The default runs
-    /// [`EdgeLaw::forces`] lane by lane.
+    /// [`Bond::forces`] lane by lane.
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
-        kernels::add_lane_chunk(chunk, acc, &ScalarEdge { law: self, ctx });
+        kernels::add_lane_chunk(chunk, acc, &ScalarBond { law: self, ctx });
     }
 }
 
-/// The lane version of a [`HingeLaw`] (see [`EdgeLanes`]).
-pub trait HingeLanes: HingeLaw {
-    /// See [`EdgeLanes::add_lane_chunk`]; the default runs [`HingeLaw::forces`] lane by lane.
-    fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
-        kernels::add_lane_chunk(chunk, acc, &ScalarHinge { law: self, ctx });
-    }
-}
-
-/// The lane version of a [`TriangleLaw`] (see [`EdgeLanes`]). It reads the triangles' frames
+/// The lane version of a [`Triangle`] law (see [`BondLanes`]). It reads the triangles' frames
 /// with [`super::frame::FrameX4::get`] (`chunk.frames` when the pass shares them).
-pub trait TriangleLanes: TriangleLaw {
-    /// See [`EdgeLanes::add_lane_chunk`]; the default runs [`TriangleLaw::forces`] lane by
+pub trait TriangleLanes: Triangle {
+    /// See [`BondLanes::add_lane_chunk`]; the default runs [`Triangle::forces`] lane by
     /// lane, each triangle with its whole [`TriangleFrame`].
     fn add_lane_chunk(&self, ctx: &ForceContext<'_>, chunk: &LaneChunk<'_>, acc: &mut [f64]) {
         kernels::add_lane_chunk(chunk, acc, &ScalarTriangle { law: self, ctx });
@@ -55,40 +48,18 @@ fn element(g: usize, l: usize, n: usize) -> usize {
     (LANES * g + l).min(n.saturating_sub(1))
 }
 
-struct ScalarEdge<'a, L: ?Sized> {
+struct ScalarBond<'a, L: ?Sized> {
     law: &'a L,
     ctx: &'a ForceContext<'a>,
 }
 
-impl<L: EdgeLaw + ?Sized> LaneKernel<2> for ScalarEdge<'_, L> {
+impl<const N: usize, L: Bond<N> + ?Sized> LaneKernel<N> for ScalarBond<'_, L> {
     #[inline(always)]
-    fn compute(&self, g: usize, x: &[V4; 2]) -> [V4; 2] {
-        let n = self.ctx.mesh.edges().len();
-        let mut r = [V4::ZERO; 2];
+    fn compute(&self, g: usize, x: &[V4; N]) -> [V4; N] {
+        let n = self.ctx.mesh.count(const { ElementKind::of_bond::<N>() });
+        let mut r = [V4::ZERO; N];
         for l in 0..LANES {
-            let f = self
-                .law
-                .forces(element(g, l, n), [x[0].lane(l), x[1].lane(l)], self.ctx);
-            for (r, f) in r.iter_mut().zip(f) {
-                r.set_lane(l, f);
-            }
-        }
-        r
-    }
-}
-
-struct ScalarHinge<'a, L: ?Sized> {
-    law: &'a L,
-    ctx: &'a ForceContext<'a>,
-}
-
-impl<L: HingeLaw + ?Sized> LaneKernel<4> for ScalarHinge<'_, L> {
-    #[inline(always)]
-    fn compute(&self, g: usize, x: &[V4; 4]) -> [V4; 4] {
-        let n = self.ctx.mesh.hinges().len();
-        let mut r = [V4::ZERO; 4];
-        for l in 0..LANES {
-            let corners = [x[0].lane(l), x[1].lane(l), x[2].lane(l), x[3].lane(l)];
+            let corners = std::array::from_fn(|k| x[k].lane(l));
             let f = self.law.forces(element(g, l, n), corners, self.ctx);
             for (r, f) in r.iter_mut().zip(f) {
                 r.set_lane(l, f);
@@ -103,7 +74,7 @@ struct ScalarTriangle<'a, L: ?Sized> {
     ctx: &'a ForceContext<'a>,
 }
 
-impl<L: TriangleLaw + ?Sized> LaneKernel<3> for ScalarTriangle<'_, L> {
+impl<L: Triangle + ?Sized> LaneKernel<3> for ScalarTriangle<'_, L> {
     #[inline(always)]
     fn compute(&self, g: usize, x: &[V4; 3]) -> [V4; 3] {
         let n = self.ctx.mesh.triangles().len();
@@ -126,17 +97,17 @@ impl<L: TriangleLaw + ?Sized> LaneKernel<3> for ScalarTriangle<'_, L> {
 #[derive(Debug)]
 struct Scalar<L>(L);
 
-impl<L: EdgeLaw> EdgeLaw for Scalar<L> {
+impl<const N: usize, L: Bond<N>> Bond<N> for Scalar<L> {
     fn name(&self) -> &'static str {
         self.0.name()
     }
     fn needs(&self) -> Needs {
         self.0.needs()
     }
-    fn forces(&self, i: usize, x: [Vec3; 2], ctx: &ForceContext<'_>) -> [Vec3; 2] {
+    fn forces(&self, i: usize, x: [Vec3; N], ctx: &ForceContext<'_>) -> [Vec3; N] {
         self.0.forces(i, x, ctx)
     }
-    fn element_energy(&self, i: usize, x: [Vec3; 2], ctx: &ForceContext<'_>) -> f64 {
+    fn element_energy(&self, i: usize, x: [Vec3; N], ctx: &ForceContext<'_>) -> f64 {
         self.0.element_energy(i, x, ctx)
     }
     fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
@@ -146,31 +117,9 @@ impl<L: EdgeLaw> EdgeLaw for Scalar<L> {
         self.0.node_stiffness(ctx)
     }
 }
-impl<L: EdgeLaw> EdgeLanes for Scalar<L> {}
+impl<const N: usize, L: Bond<N>> BondLanes<N> for Scalar<L> {}
 
-impl<L: HingeLaw> HingeLaw for Scalar<L> {
-    fn name(&self) -> &'static str {
-        self.0.name()
-    }
-    fn needs(&self) -> Needs {
-        self.0.needs()
-    }
-    fn forces(&self, i: usize, x: [Vec3; 4], ctx: &ForceContext<'_>) -> [Vec3; 4] {
-        self.0.forces(i, x, ctx)
-    }
-    fn element_energy(&self, i: usize, x: [Vec3; 4], ctx: &ForceContext<'_>) -> f64 {
-        self.0.element_energy(i, x, ctx)
-    }
-    fn energy(&self, ctx: &ForceContext<'_>) -> f64 {
-        self.0.energy(ctx)
-    }
-    fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
-        self.0.node_stiffness(ctx)
-    }
-}
-impl<L: HingeLaw> HingeLanes for Scalar<L> {}
-
-impl<L: TriangleLaw> TriangleLaw for Scalar<L> {
+impl<L: Triangle> Triangle for Scalar<L> {
     fn name(&self) -> &'static str {
         self.0.name()
     }
@@ -199,41 +148,41 @@ impl<L: TriangleLaw> TriangleLaw for Scalar<L> {
         self.0.node_stiffness(ctx)
     }
 }
-impl<L: TriangleLaw> TriangleLanes for Scalar<L> {}
+impl<L: Triangle> TriangleLanes for Scalar<L> {}
 
 /// A law built for one object ([`crate::ModulusSpec::build`]): an element law, which joins the
 /// object's shared pass over its kind, or a whole-object [`Modulus`].
 #[derive(Debug)]
 pub enum Law {
     /// A law of the edges.
-    Edge(Box<dyn EdgeLanes>),
+    Edge(Box<dyn BondLanes<2>>),
     /// A law of the triangles.
     Triangle(Box<dyn TriangleLanes>),
     /// A law of the hinges.
-    Hinge(Box<dyn HingeLanes>),
+    Hinge(Box<dyn BondLanes<4>>),
     /// A law of the whole object.
     Object(Box<dyn Modulus>),
 }
 
 impl Law {
     /// A scalar edge law (run in the pass lane by lane).
-    pub fn edge(law: impl EdgeLaw + 'static) -> Law {
+    pub fn edge(law: impl Bond<2> + 'static) -> Law {
         Law::Edge(Box::new(Scalar(law)))
     }
     /// A scalar hinge law (run in the pass lane by lane).
-    pub fn hinge(law: impl HingeLaw + 'static) -> Law {
+    pub fn hinge(law: impl Bond<4> + 'static) -> Law {
         Law::Hinge(Box::new(Scalar(law)))
     }
     /// A scalar triangle law (run in the pass lane by lane).
-    pub fn triangle(law: impl TriangleLaw + 'static) -> Law {
+    pub fn triangle(law: impl Triangle + 'static) -> Law {
         Law::Triangle(Box::new(Scalar(law)))
     }
     /// An edge law with its own lane version.
-    pub fn edge_lanes(law: impl EdgeLanes + 'static) -> Law {
+    pub fn edge_lanes(law: impl BondLanes<2> + 'static) -> Law {
         Law::Edge(Box::new(law))
     }
     /// A hinge law with its own lane version.
-    pub fn hinge_lanes(law: impl HingeLanes + 'static) -> Law {
+    pub fn hinge_lanes(law: impl BondLanes<4> + 'static) -> Law {
         Law::Hinge(Box::new(law))
     }
     /// A triangle law with its own lane version.
@@ -283,7 +232,7 @@ impl Law {
             Law::Object(l) => l.needs(),
         }
     }
-    /// The triangle frame quantities a triangle law reads ([`TriangleLaw::frame`]).
+    /// The triangle frame quantities a triangle law reads ([`Triangle::frame`]).
     pub fn frame(&self) -> FrameNeeds {
         match self {
             Law::Triangle(l) => l.frame(),

@@ -38,6 +38,6 @@ pub mod layout;
 pub mod pass;
 pub mod simd;
 
-pub use law::{EdgeLanes, HingeLanes, Law, TriangleLanes};
+pub use law::{BondLanes, Law, TriangleLanes};
 pub use layout::Layout;
 pub use pass::{ForceSet, ForceStep, LaneChunk};

@@ -55,7 +55,7 @@ pub struct LaneChunk<'a> {
     /// closed mesh, whose hinge `i` has edge `i` as corners `a, b`; the law then reads and adds
     /// to the first two corners only).
     pub group_corners: usize,
-    /// In a pass where two or more triangle laws declared [`crate::TriangleLaw::frame`], the
+    /// In a pass where two or more triangle laws declared [`crate::Triangle::frame`], the
     /// frames of the chunk's lane groups that hold triangles ([`super::frame`]; group `g` of
     /// the mesh at `g − first_group`), holding the union of the declarations; empty
     /// otherwise (a law then computes its own, [`super::frame::FrameX4::get`]).

@@ -39,7 +39,7 @@
 
 use oif_core::modulus::non_negative;
 use oif_core::registry::{ModulusFactory, parse_spec};
-use oif_core::{BuildContext, EdgeLaw, ForceContext, Law, ModulusError, ModulusSpec, Vec3};
+use oif_core::{Bond, BuildContext, ForceContext, Law, ModulusError, ModulusSpec, Vec3};
 use serde::Deserialize;
 
 /// Parameters of `harmonic_spring`, as written in a scene: `harmonic_spring(k: 0.5)`.
@@ -79,7 +79,7 @@ pub struct Spring {
     pub k: f64,
 }
 
-impl EdgeLaw for Spring {
+impl Bond<2> for Spring {
     fn name(&self) -> &'static str {
         NAME
     }
