@@ -23,6 +23,52 @@ pub trait Integrator: Send + Sync + Debug {
     /// The largest stable time step for a node of mass `mass` held by a spring of stiffness
     /// `stiffness` (force per length), with a safety factor already applied.
     fn stable_dt(&self, stiffness: f64, mass: f64) -> f64;
+
+    /// Writes the integrator's dynamic state (what changes from step to step, such as a
+    /// random stream) into `state`, reusing its buffer. Stateless integrators keep the
+    /// default, which leaves `state` empty.
+    fn save_state(&self, state: &mut IntegratorState) {
+        state.words.clear();
+    }
+
+    /// Puts back the dynamic state that [`Integrator::save_state`] wrote, so that the next
+    /// steps give the same bits as they would have from the moment it was saved.
+    fn restore_state(&mut self, state: &IntegratorState) {
+        let _ = state;
+    }
+
+    /// The dynamic state in a new [`IntegratorState`].
+    fn state(&self) -> IntegratorState {
+        let mut state = IntegratorState::default();
+        self.save_state(&mut state);
+        state
+    }
+}
+
+/// The dynamic state of an integrator, as opaque 64-bit words (empty for a stateless one;
+/// the four xoshiro256++ words of the Langevin noise). Only the integrator that wrote it
+/// can read it back.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct IntegratorState {
+    words: Vec<u64>,
+}
+
+impl IntegratorState {
+    /// The words, in the integrator's own order.
+    pub fn words(&self) -> &[u64] {
+        &self.words
+    }
+
+    /// Replaces the words by `words`, reusing the buffer.
+    pub fn set_words(&mut self, words: &[u64]) {
+        self.words.clear();
+        self.words.extend_from_slice(words);
+    }
+
+    /// Whether the integrator had no dynamic state.
+    pub fn is_empty(&self) -> bool {
+        self.words.is_empty()
+    }
 }
 
 /// Velocity Verlet's stability bound dt < 2/ω with ω = √(k/m), halved for safety.

@@ -12,7 +12,7 @@
 //! a xoshiro256++ generator seeded from the scene's seed and drawn in particle order, so a run
 //! is reproducible bit for bit.
 
-use crate::integrator::{Integrator, verlet_stable_dt};
+use crate::integrator::{Integrator, IntegratorState, verlet_stable_dt};
 use crate::verlet::{half_kick, half_kick_and_drift};
 use oif_core::{Particles, Vec3};
 
@@ -71,6 +71,17 @@ impl Integrator for Langevin {
         } else {
             f64::INFINITY
         })
+    }
+
+    fn save_state(&self, state: &mut IntegratorState) {
+        state.set_words(&self.rng.s);
+    }
+
+    fn restore_state(&mut self, state: &IntegratorState) {
+        // A state of another integrator (or none) has not the four words: keep the stream.
+        if let Ok(s) = <[u64; 4]>::try_from(state.words()) {
+            self.rng.s = s;
+        }
     }
 }
 
@@ -182,6 +193,23 @@ mod tests {
         };
         assert_eq!(go(3), go(3));
         assert_ne!(go(3), go(4));
+    }
+
+    #[test]
+    fn a_restored_state_replays_the_same_noise() {
+        let mut p = free_ensemble(10, 1.0);
+        let mut l = Langevin::new(1.0, 1.0, 11);
+        run(&mut p, &mut l, 0.01, 5);
+        let (saved, state) = (p.clone(), l.state());
+        assert_eq!(state.words().len(), 4);
+        run(&mut p, &mut l, 0.01, 7);
+        let once = p.positions.clone();
+        p = saved;
+        // Another seed's stream, then the saved one put back.
+        let mut m = Langevin::new(1.0, 1.0, 99);
+        m.restore_state(&state);
+        run(&mut p, &mut m, 0.01, 7);
+        assert_eq!(p.positions, once);
     }
 
     #[test]

@@ -9,7 +9,7 @@ pub mod lb;
 pub mod overdamped;
 pub mod verlet;
 
-pub use integrator::Integrator;
+pub use integrator::{Integrator, IntegratorState};
 pub use langevin::Langevin;
 pub use overdamped::Overdamped;
 pub use verlet::Verlet;

@@ -1,10 +1,10 @@
 //! The scene's lattice-Boltzmann fluid: its `fluid` and `boundaries` sections validated into
 //! [`FluidParams`], and the running lattice in either storage precision.
 //!
-//! The fluid advances once every `every` scene steps (`tau = every · dt`). Before each LB step
-//! its state is copied, so that when a step finds a NaN or a non-positive density the fluid is
-//! put back to the last good state, which the runner then writes out (exit status 3), as the
-//! membranes' blow-up guard does.
+//! The fluid advances once every `every` scene steps (`tau = every · dt`). When a step finds a
+//! NaN or a non-positive density, the simulation puts the whole state, the fluid's included,
+//! back to its last good snapshot ([`FluidState::save_state`], [`FluidState::restore_state`]),
+//! which the runner then writes out (exit status 3).
 
 use crate::error::Unstable;
 use crate::spec::{CollisionSpec, FluidSpec, InitialSpec, PrecisionSpec, ShapeSpec};
@@ -139,20 +139,23 @@ pub struct FluidState {
     pub report: LbReport,
     /// Mass at the start of the run.
     pub initial_mass: f64,
-    /// A copy of the lattice taken every [`SNAPSHOT_EVERY`] LB steps, and how many steps the
-    /// lattice has advanced since.
-    saved: Option<Lattice>,
-    since_saved: u64,
 }
 
-/// LB steps between two snapshots of the lattice.
-///
-/// NOTE: on an instability the lattice is restored to the snapshot and the steps since are
-/// replayed, which gives exactly the state before the failing step (the solver is
-/// deterministic). That costs one copy of the populations per `SNAPSHOT_EVERY` steps instead of
-/// one per step. Replaying is valid because the fluid's input does not depend on the membranes
-/// (no coupling yet); a coupling must also keep the forces it spreads, or snapshot every step.
-pub const SNAPSHOT_EVERY: u64 = 32;
+/// A saved copy of the fluid's dynamic state (the populations and what the lattice carries
+/// from one LB step to the next, its LB step counter included), written by
+/// [`FluidState::save_state`] and put back by [`FluidState::restore_state`]. Empty until the
+/// first save. The simulation's one snapshot holds one ([`crate::simulation::Snapshot`]).
+#[derive(Debug, Default)]
+pub struct SavedFluid {
+    lattice: Option<Lattice>,
+}
+
+impl SavedFluid {
+    /// The LB steps the saved state had taken, or `None` before the first save.
+    pub fn lb_steps(&self) -> Option<u64> {
+        self.lattice.as_ref().map(Lattice::steps)
+    }
+}
 
 impl FluidState {
     /// Wraps a built lattice.
@@ -162,57 +165,50 @@ impl FluidState {
             lattice,
             every,
             report,
-            saved: None,
-            since_saved: 0,
         }
     }
 
-    /// One LB step; on failure the lattice is back at its state before the step and the
-    /// error names scene step `step`, the node and what was found.
+    /// Copies the dynamic state into `into`, reusing its buffers after the first time.
+    pub fn save_state(&self, into: &mut SavedFluid) {
+        match &mut into.lattice {
+            Some(l) => l.copy_state_from(&self.lattice),
+            None => into.lattice = Some(self.lattice.clone()),
+        }
+    }
+
+    /// Puts back the state `from` holds (nothing if it is empty).
+    pub fn restore_state(&mut self, from: &SavedFluid) {
+        if let Some(l) = &from.lattice {
+            self.lattice.copy_state_from(l);
+        }
+    }
+
+    /// LB steps taken.
+    pub fn lb_steps(&self) -> u64 {
+        self.lattice.steps()
+    }
+
+    /// One LB step; on failure the error names scene step `step`, the node and what was
+    /// found (the lattice is then left as the failing step made it: the simulation restores
+    /// its last good snapshot).
     pub fn advance(&mut self, step: u64) -> Result<(), Unstable> {
-        match &mut self.saved {
-            Some(_) if self.since_saved < SNAPSHOT_EVERY => {}
-            Some(s) => {
-                s.copy_state_from(&self.lattice);
-                self.since_saved = 0;
+        self.lattice.advance().map_err(|e| {
+            let x = self.lattice.node_position(e.node);
+            let [i, j, k] = e.node;
+            Unstable {
+                step,
+                object: "fluid".into(),
+                fluid: true,
+                detail: format!(
+                    "node ({i}, {j}, {k}) at ({:.4}, {:.4}, {:.4}): {} (LB step {})",
+                    x.x, x.y, x.z, e.what, e.step
+                ),
+                hint: "the flow is too fast for the lattice or tau+ is too close to 1/2: \
+                       lower the body force, the wall speeds or the initial velocity, or \
+                       refine agrid with a larger tau+ (see `oif check` for the Mach estimate)"
+                    .into(),
             }
-            None => {
-                self.saved = Some(self.lattice.clone());
-                self.since_saved = 0;
-            }
-        }
-        match self.lattice.advance() {
-            Ok(()) => {
-                self.since_saved += 1;
-                Ok(())
-            }
-            Err(e) => {
-                if let Some(s) = &self.saved {
-                    self.lattice.copy_state_from(s);
-                    for _ in 0..self.since_saved {
-                        // These steps succeeded before, on the same state.
-                        if self.lattice.advance().is_err() {
-                            break;
-                        }
-                    }
-                }
-                let x = self.lattice.node_position(e.node);
-                let [i, j, k] = e.node;
-                Err(Unstable {
-                    step,
-                    object: "fluid".into(),
-                    fluid: true,
-                    detail: format!(
-                        "node ({i}, {j}, {k}) at ({:.4}, {:.4}, {:.4}): {} (LB step {})",
-                        x.x, x.y, x.z, e.what, e.step
-                    ),
-                    hint: "the flow is too fast for the lattice or tau+ is too close to 1/2: \
-                           lower the body force, the wall speeds or the initial velocity, or \
-                           refine agrid with a larger tau+ (see `oif check` for the Mach estimate)"
-                        .into(),
-                })
-            }
-        }
+        })
     }
 }
 

@@ -35,7 +35,7 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
         effect_seconds.insert(n.clone(), json!(s));
     }
     let objects: Vec<Value> = sim
-        .objects
+        .objects()
         .iter()
         .enumerate()
         .map(|(o, obj)| {
@@ -62,14 +62,14 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
         .collect();
     json!({
         "scene": scene.name,
-        "steps": sim.step,
-        "time": sim.time,
+        "steps": sim.step_count(),
+        "time": sim.time(),
         "wall_seconds": wall_seconds,
         "converged": converged,
         "effects": names,
         "effect_seconds": effect_seconds,
         "objects": objects,
-        "fluid": sim.fluid.as_ref().map(fluid_summary),
+        "fluid": sim.fluid().map(fluid_summary),
     })
 }
 
@@ -124,10 +124,10 @@ impl Series {
     /// A series with its header row.
     pub fn new(sim: &Simulation) -> Self {
         let mut h = String::from("step,time,max_force,max_velocity");
-        if sim.fluid.is_some() {
+        if sim.fluid().is_some() {
             h.push_str(",fluid.mass,fluid.max_velocity");
         }
-        for o in &sim.objects {
+        for o in sim.objects() {
             let n = &o.name;
             write!(
                 h,
@@ -146,8 +146,8 @@ impl Series {
     pub fn record(&mut self, sim: &Simulation) {
         let (f, v) = sim.max_force_and_velocity();
         let t = &mut self.text;
-        write!(t, "{},{:e},{:e},{:e}", sim.step, sim.time, f, v).ok();
-        if let Some(fl) = &sim.fluid {
+        write!(t, "{},{:e},{:e},{:e}", sim.step_count(), sim.time(), f, v).ok();
+        if let Some(fl) = sim.fluid() {
             write!(
                 t,
                 ",{:e},{:e}",
@@ -156,7 +156,7 @@ impl Series {
             )
             .ok();
         }
-        for o in 0..sim.objects.len() {
+        for o in 0..sim.objects().len() {
             let s = sim.object_state(o);
             write!(
                 t,
@@ -234,24 +234,27 @@ impl VtkWriter {
 
     /// Writes every object (and the fluid) at the current step, then the `.pvd` collections.
     pub fn write(&mut self, sim: &Simulation) -> Result<(), RunError> {
-        for (o, obj) in sim.objects.iter().enumerate() {
-            if self.written[o].last().is_some_and(|(t, _)| *t == sim.time) {
+        for (o, obj) in sim.objects().iter().enumerate() {
+            if self.written[o]
+                .last()
+                .is_some_and(|(t, _)| *t == sim.time())
+            {
                 continue;
             }
-            let file = format!("{}_{:08}.vtp", safe(&obj.name), sim.step);
+            let file = format!("{}_{:08}.vtp", safe(&obj.name), sim.step_count());
             write_atomic(&self.dir.join(&file), polydata(sim, o).as_bytes())?;
-            self.written[o].push((sim.time, file));
+            self.written[o].push((sim.time(), file));
             write_atomic(
                 &self.dir.join(format!("{}.pvd", safe(&obj.name))),
                 collection(&self.written[o]).as_bytes(),
             )?;
         }
-        if let Some(f) = &sim.fluid
-            && self.fluid.last().is_none_or(|(t, _)| *t != sim.time)
+        if let Some(f) = sim.fluid()
+            && self.fluid.last().is_none_or(|(t, _)| *t != sim.time())
         {
-            let file = format!("fluid_{:08}.vti", sim.step);
+            let file = format!("fluid_{:08}.vti", sim.step_count());
             write_atomic(&self.dir.join(&file), image_data(f).as_bytes())?;
-            self.fluid.push((sim.time, file));
+            self.fluid.push((sim.time(), file));
             write_atomic(
                 &self.dir.join("fluid.pvd"),
                 collection(&self.fluid).as_bytes(),
@@ -307,10 +310,10 @@ pub fn image_data(f: &FluidState) -> String {
 /// The `.vtp` XML PolyData (ASCII) of object `o`: points, triangles, per-vertex force and
 /// velocity, per-triangle quality Q_T and area.
 pub fn polydata(sim: &Simulation, o: usize) -> String {
-    let obj = &sim.objects[o];
-    let x = &sim.particles.positions[obj.range.clone()];
-    let f = &sim.particles.forces[obj.range.clone()];
-    let v = &sim.particles.velocities[obj.range.clone()];
+    let obj = &sim.objects()[o];
+    let x = &sim.particles().positions[obj.range.clone()];
+    let f = &sim.particles().forces[obj.range.clone()];
+    let v = &sim.particles().velocities[obj.range.clone()];
     let tris = obj.mesh.triangles();
     let mut s = String::with_capacity(200 * x.len());
     writeln!(

@@ -34,7 +34,7 @@ pub fn run(
     let mut series = out.map(|_| Series::new(&scene.sim));
     let mut vtk = match out {
         Some(dir) if scene.record.vtk => {
-            Some(VtkWriter::new(dir.join("vtk"), scene.sim.objects.len()))
+            Some(VtkWriter::new(dir.join("vtk"), scene.sim.objects().len()))
         }
         _ => None,
     };
@@ -44,7 +44,7 @@ pub fn run(
                        vtk: &mut Option<VtkWriter>,
                        force_all: bool|
      -> Result<(), RunError> {
-        let step = scene.sim.step;
+        let step = scene.sim.step_count();
         if let Some(s) = series
             && (force_all || step.is_multiple_of(scene.record.series_every))
             && last_row != Some(step)
@@ -70,14 +70,14 @@ pub fn run(
     };
     let mut converged = converged_now(scene);
     let mut unstable: Option<Unstable> = None;
-    while !converged && scene.sim.step < max {
+    while !converged && scene.sim.step_count() < max {
         if let Err(u) = scene.sim.step() {
             unstable = Some(u);
             break;
         }
         converged = converged_now(scene);
         observe(scene, &mut series, &mut vtk, false)?;
-        progress(scene.sim.step, max);
+        progress(scene.sim.step_count(), max);
     }
     observe(scene, &mut series, &mut vtk, true)?;
     let wall_seconds = t0.elapsed().as_secs_f64();
@@ -85,7 +85,7 @@ pub fn run(
         if let Some(s) = &series {
             write_atomic(&dir.join("series.csv"), s.text().as_bytes())?;
         }
-        if let (Some(p), Some(f)) = (&scene.record.profile, &scene.sim.fluid) {
+        if let (Some(p), Some(f)) = (&scene.record.profile, scene.sim.fluid()) {
             write_atomic(&dir.join("profile.csv"), profile_csv(f, p).as_bytes())?;
         }
         let doc = summary(scene, wall_seconds, converged);
@@ -96,8 +96,8 @@ pub fn run(
         return Err(u.into());
     }
     Ok(Outcome {
-        steps: scene.sim.step,
-        time: scene.sim.time,
+        steps: scene.sim.step_count(),
+        time: scene.sim.time(),
         converged,
         wall_seconds,
     })

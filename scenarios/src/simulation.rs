@@ -1,19 +1,25 @@
-//! The simulation: the state (particles and objects) and the step loop that runs a plan.
+//! The simulation: the one owner of the state (particles, objects, integrator, fluid, step,
+//! time), and the step loop that runs a [`Plan`].
 //!
-//! A step: the integrator's first half (drift) moves particles with the current forces; the
-//! blow-up guard checks the move; forces are zeroed; each object's reductions are computed
-//! exactly as its moduli declared; each step of its [`ForceSet`] adds forces (one shared pass per
-//! element kind, then the moduli that are not element-wise); the integrator's second half
-//! (kick) finishes the step. Each effect runs inside a `tracing` span named after it.
+//! A step runs the plan's stages in order, one arm per [`Stage`] and, for a whole effect, one
+//! arm per [`EffectKind`]: the integrator's first half (drift) moves particles with the
+//! current forces; the blow-up guard checks the move; forces are zeroed; each object's
+//! reductions are computed exactly as its moduli declared; each step of its [`ForceSet`] adds
+//! forces (one shared pass per element kind, then the moduli that are not element-wise); the
+//! integrator's second half (kick) finishes the step; the fluid collides and streams when due.
+//! Each effect runs inside a `tracing` span named after it.
+//!
+//! The dynamic state is saved and restored as one [`Snapshot`]: the blow-up guard keeps one of
+//! the last good step and restores it when a step fails.
 
 use crate::error::{MEMBRANE_HINT, Unstable};
-use crate::fluid::FluidState;
-use crate::plan::{Effect, EffectKind, Plan};
+use crate::fluid::{FluidState, SavedFluid};
+use crate::plan::{EffectKind, Plan, Stage};
 use oif_core::{
     BuildContext, ForceContext, ForceSet, Mesh, Needs, ObjectQuantities, Particles, RestShape,
     Vec3, geometry,
 };
-use oif_integrators::Integrator;
+use oif_integrators::{Integrator, IntegratorState};
 use std::ops::Range;
 use std::time::Instant;
 
@@ -85,36 +91,86 @@ pub struct ObjectState {
     pub max_force: f64,
 }
 
+/// Scene steps between two copies of the lattice in the blow-up guard's snapshot, while no
+/// planned effect writes into the fluid.
+///
+/// NOTE: copying the populations costs about as much as a fifth of an LB step, so the guard
+/// copies the lattice only every `SNAPSHOT_EVERY` LB steps and records how many LB steps its
+/// state is ahead of that copy; restoring puts the copy back and replays those steps, which
+/// gives exactly the state of the snapshot's step (the solver is deterministic). That is valid
+/// only while the fluid's future depends on its own state alone, which [`Plan::writes_into_fluid`]
+/// says from the plan; otherwise the guard copies the lattice every step. A snapshot taken with
+/// [`Simulation::snapshot`] or [`Simulation::save`] always holds an exact copy.
+pub const SNAPSHOT_EVERY: u64 = 32;
+
+/// The whole dynamic state of a simulation at one step: particle positions, velocities and
+/// forces, the integrator's state (the Langevin random stream), the fluid's state, the step
+/// and the time. [`Simulation::restore`] of a snapshot continues with the same bits as the run
+/// that saved it. Derived data (object reductions) is recomputed on restore; what does not
+/// change during a run (meshes, masses, pins, the plan) is not saved.
+#[derive(Debug, Default)]
+pub struct Snapshot {
+    step: u64,
+    time: f64,
+    positions: Vec<Vec3>,
+    velocities: Vec<Vec3>,
+    forces: Vec<Vec3>,
+    integrator: IntegratorState,
+    fluid: SavedFluid,
+    /// LB steps of the state this snapshot stands for; `fluid` may be a copy from fewer
+    /// steps ago, which restore replays ([`SNAPSHOT_EVERY`]).
+    lb_steps: u64,
+}
+
+impl Snapshot {
+    /// The step it was taken at.
+    pub fn step(&self) -> u64 {
+        self.step
+    }
+
+    /// The time it was taken at.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+}
+
+/// The dynamic state and what it is made of.
+#[derive(Debug)]
+struct State {
+    particles: Particles,
+    objects: Vec<Object>,
+    integrator: Box<dyn Integrator>,
+    dt: f64,
+    step: u64,
+    time: f64,
+    fluid: Option<FluidState>,
+}
+
+/// Seconds and runs per effect, in plan order.
+#[derive(Debug)]
+struct Timing {
+    seconds: Vec<f64>,
+    runs: Vec<u64>,
+}
+
 /// State plus plan.
 #[derive(Debug)]
 pub struct Simulation {
-    /// All particles.
-    pub particles: Particles,
-    /// All objects.
-    pub objects: Vec<Object>,
-    /// The integrator.
-    pub integrator: Box<dyn Integrator>,
-    /// Time step.
-    pub dt: f64,
-    /// Steps taken.
-    pub step: u64,
-    /// Time reached.
-    pub time: f64,
-    /// The lattice-Boltzmann fluid, if the scene has one (not coupled to the objects).
-    pub fluid: Option<FluidState>,
+    state: State,
     plan: Plan,
-    integrate: Option<usize>,
-    lb: Option<usize>,
-    effect_seconds: Vec<f64>,
-    effect_runs: Vec<u64>,
-    last_good: Particles,
+    timing: Timing,
+    /// The blow-up guard's snapshot of the last good step.
+    last_good: Snapshot,
+    /// LB steps between two lattice copies in `last_good` (1 when the plan writes into the
+    /// fluid).
+    fluid_copy_every: u64,
     /// Whether a step has enough parallel work to run on a rayon worker ([`Simulation::step`]).
     worth_a_worker: bool,
 }
 
 impl Simulation {
-    /// Assembles a simulation and computes the forces of the initial configuration. The plan
-    /// integrates particles only if there are any, and steps the fluid only if there is one.
+    /// Assembles a simulation with the plan of its objects, integrator and fluid
+    /// ([`Plan::new`]) and computes the forces of the initial configuration.
     pub fn new(
         particles: Particles,
         objects: Vec<Object>,
@@ -122,50 +178,8 @@ impl Simulation {
         dt: f64,
         fluid: Option<FluidState>,
     ) -> Result<Self, Unstable> {
-        let mut effects = Vec::new();
-        for (o, obj) in objects.iter().enumerate() {
-            let reductions = Needs {
-                velocities: false,
-                ..obj.needs()
-            };
-            if reductions != Needs::NONE {
-                effects.push(Effect {
-                    name: format!("{}/quantities", obj.name),
-                    kind: EffectKind::Quantities {
-                        object: o,
-                        needs: reductions,
-                    },
-                });
-            }
-            for step in 0..obj.forces.steps().len() {
-                let base = format!("{}/{}", obj.name, obj.forces.step_name(step));
-                let mut name = base.clone();
-                let mut k = 2;
-                while effects.iter().any(|e: &Effect| e.name == name) {
-                    name = format!("{base}#{k}");
-                    k += 1;
-                }
-                effects.push(Effect {
-                    name,
-                    kind: EffectKind::Forces { object: o, step },
-                });
-            }
-        }
-        let integrate = (!particles.is_empty()).then(|| {
-            effects.push(Effect {
-                name: format!("integrate/{}", integrator.name()),
-                kind: EffectKind::Integrate,
-            });
-            effects.len() - 1
-        });
-        let lb = fluid.as_ref().map(|f| {
-            effects.push(Effect {
-                name: "fluid/lb".into(),
-                kind: EffectKind::Fluid { every: f.every },
-            });
-            effects.len() - 1
-        });
-        let n = effects.len();
+        let plan = Plan::new(&objects, integrator.name(), fluid.as_ref());
+        let n = plan.effects().len();
         // Element passes go parallel from `PARALLEL_MIN_ITEMS` elements of a kind (edges are
         // the most numerous); the lattice from a few 10⁴ cells.
         let worth_a_worker = objects
@@ -174,24 +188,39 @@ impl Simulation {
             || fluid
                 .as_ref()
                 .is_some_and(|f| f.lattice.grid().iter().product::<usize>() >= 1 << 15);
+        let fluid_copy_every = if plan.writes_into_fluid() {
+            1
+        } else {
+            SNAPSHOT_EVERY
+        };
         let mut sim = Simulation {
-            last_good: particles.clone(),
-            particles,
-            objects,
-            integrator,
-            dt,
-            step: 0,
-            time: 0.0,
-            fluid,
-            plan: Plan { effects },
-            integrate,
-            lb,
-            effect_seconds: vec![0.0; n],
-            effect_runs: vec![0; n],
+            state: State {
+                particles,
+                objects,
+                integrator,
+                dt,
+                step: 0,
+                time: 0.0,
+                fluid,
+            },
+            plan,
+            timing: Timing {
+                seconds: vec![0.0; n],
+                runs: vec![0; n],
+            },
+            last_good: Snapshot::default(),
+            fluid_copy_every,
             worth_a_worker,
         };
-        sim.compute_forces()?;
-        sim.last_good = sim.particles.clone();
+        for &stage in sim.plan.setup() {
+            run_stage(
+                stage,
+                &sim.plan,
+                &mut sim.state,
+                &mut sim.timing,
+                &sim.last_good,
+            )?;
+        }
         Ok(sim)
     }
 
@@ -202,64 +231,68 @@ impl Simulation {
 
     /// Seconds spent in each effect, in plan order.
     pub fn effect_seconds(&self) -> &[f64] {
-        &self.effect_seconds
+        &self.timing.seconds
     }
 
     /// How many times each effect ran, in plan order (the force effects also run once at
     /// set-up, for the initial forces).
     pub fn effect_runs(&self) -> &[u64] {
-        &self.effect_runs
+        &self.timing.runs
     }
 
-    /// Zeroes forces, computes the planned reductions and runs every planned force step.
-    fn compute_forces(&mut self) -> Result<(), Unstable> {
-        self.particles.zero_forces();
-        let n = self.step + 1;
-        for (i, effect) in self.plan.effects.iter().enumerate() {
-            if matches!(
-                effect.kind,
-                EffectKind::Integrate | EffectKind::Fluid { .. }
-            ) {
-                continue;
-            }
-            let span = tracing::debug_span!(target: "oif", "effect", name = %effect.name);
-            let _enter = span.enter();
-            let t0 = Instant::now();
-            match effect.kind {
-                EffectKind::Quantities { object, needs } => {
-                    let obj = &mut self.objects[object];
-                    obj.quantities = ObjectQuantities::compute(
-                        &obj.mesh,
-                        &self.particles.positions[obj.range.clone()],
-                        needs,
-                    );
-                }
-                EffectKind::Forces { object, step } => {
-                    let obj = &mut self.objects[object];
-                    let r = obj.range.clone();
-                    let ctx = ForceContext {
-                        mesh: &obj.mesh,
-                        rest: &obj.rest,
-                        positions: &self.particles.positions[r.clone()],
-                        velocities: &self.particles.velocities[r.clone()],
-                        object: &obj.quantities,
-                    };
-                    obj.forces
-                        .run_step(step, &ctx, &mut self.particles.forces[r])
-                        .map_err(|e| Unstable {
-                            step: n,
-                            object: obj.name.clone(),
-                            fluid: false,
-                            detail: e.to_string(),
-                            hint: MEMBRANE_HINT.into(),
-                        })?;
-                }
-                EffectKind::Integrate | EffectKind::Fluid { .. } => {}
-            }
-            self.effect_seconds[i] += t0.elapsed().as_secs_f64();
-            self.effect_runs[i] += 1;
-        }
-        Ok(())
+    /// All particles.
+    pub fn particles(&self) -> &Particles {
+        &self.state.particles
+    }
+
+    /// All objects.
+    pub fn objects(&self) -> &[Object] {
+        &self.state.objects
+    }
+
+    /// The integrator.
+    pub fn integrator(&self) -> &dyn Integrator {
+        &*self.state.integrator
+    }
+
+    /// The time step.
+    pub fn dt(&self) -> f64 {
+        self.state.dt
+    }
+
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.state.step
+    }
+
+    /// Time reached.
+    pub fn time(&self) -> f64 {
+        self.state.time
+    }
+
+    /// The lattice-Boltzmann fluid, if the scene has one (not coupled to the objects).
+    pub fn fluid(&self) -> Option<&FluidState> {
+        self.state.fluid.as_ref()
+    }
+
+    /// The current state in a new snapshot.
+    pub fn snapshot(&self) -> Snapshot {
+        let mut s = Snapshot::default();
+        self.save(&mut s);
+        s
+    }
+
+    /// Saves the current state into `into`, reusing its buffers.
+    pub fn save(&self, into: &mut Snapshot) {
+        self.state.save(into, None);
+    }
+
+    /// Puts the state back to `from` (a snapshot of this simulation), so that the next steps
+    /// give the same bits as they did after it was taken.
+    pub fn restore(&mut self, from: &Snapshot) {
+        self.state.restore(from);
+        // The guard's lattice copy may belong to the abandoned future: start afresh.
+        self.state.save(&mut self.last_good, None);
     }
 
     /// Takes one step. On failure the state is reset to the last good step, which the caller
@@ -283,110 +316,34 @@ impl Simulation {
     }
 
     fn step_on_this_thread(&mut self) -> Result<(), Unstable> {
-        let _step = tracing::trace_span!(target: "oif", "step", n = self.step + 1).entered();
-        self.last_good
-            .positions
-            .copy_from_slice(&self.particles.positions);
-        self.last_good
-            .velocities
-            .copy_from_slice(&self.particles.velocities);
-        self.last_good
-            .forces
-            .copy_from_slice(&self.particles.forces);
-        let result = self.try_step();
-        if result.is_err() {
-            self.particles
-                .positions
-                .copy_from_slice(&self.last_good.positions);
-            self.particles
-                .velocities
-                .copy_from_slice(&self.last_good.velocities);
-            self.particles
-                .forces
-                .copy_from_slice(&self.last_good.forces);
-            // The reductions belong to the restored positions again.
-            for obj in &mut self.objects {
-                obj.quantities = ObjectQuantities::compute(
-                    &obj.mesh,
-                    &self.particles.positions[obj.range.clone()],
-                    Needs {
-                        velocities: false,
-                        ..obj.needs()
-                    },
-                );
+        let _step = tracing::trace_span!(target: "oif", "step", n = self.state.step + 1).entered();
+        self.state
+            .save(&mut self.last_good, Some(self.fluid_copy_every));
+        let result = self.plan.stages().iter().try_for_each(|&stage| {
+            run_stage(
+                stage,
+                &self.plan,
+                &mut self.state,
+                &mut self.timing,
+                &self.last_good,
+            )
+        });
+        match result {
+            Ok(()) => {
+                self.state.step += 1;
+                self.state.time = self.state.step as f64 * self.state.dt;
+                Ok(())
+            }
+            Err(e) => {
+                self.state.restore(&self.last_good);
+                Err(e)
             }
         }
-        result
-    }
-
-    fn try_step(&mut self) -> Result<(), Unstable> {
-        if let Some(ii) = self.integrate {
-            let name = self.plan.effects[ii].name.clone();
-            {
-                let _e = tracing::debug_span!(target: "oif", "effect", name = %name).entered();
-                let t0 = Instant::now();
-                self.integrator.drift(&mut self.particles, self.dt);
-                self.effect_seconds[ii] += t0.elapsed().as_secs_f64();
-            }
-            self.guard_moves()?;
-            self.compute_forces()?;
-            {
-                let _e = tracing::debug_span!(target: "oif", "effect", name = %name).entered();
-                let t0 = Instant::now();
-                self.integrator.kick(&mut self.particles, self.dt);
-                self.effect_seconds[ii] += t0.elapsed().as_secs_f64();
-                self.effect_runs[ii] += 1;
-            }
-        }
-        let next = self.step + 1;
-        if let (Some(li), Some(fluid)) = (self.lb, self.fluid.as_mut())
-            && next.is_multiple_of(fluid.every)
-        {
-            let _e =
-                tracing::debug_span!(target: "oif", "effect", name = %self.plan.effects[li].name)
-                    .entered();
-            let t0 = Instant::now();
-            let result = fluid.advance(next);
-            self.effect_seconds[li] += t0.elapsed().as_secs_f64();
-            self.effect_runs[li] += 1;
-            result?;
-        }
-        self.step = next;
-        self.time = self.step as f64 * self.dt;
-        Ok(())
-    }
-
-    /// Non-finite positions, or a node moving farther than half its object's shortest rest
-    /// edge in one step.
-    fn guard_moves(&self) -> Result<(), Unstable> {
-        for obj in &self.objects {
-            for (local, i) in obj.range.clone().enumerate() {
-                let x = self.particles.positions[i];
-                let fail = |detail: String| Unstable {
-                    step: self.step + 1,
-                    object: obj.name.clone(),
-                    fluid: false,
-                    detail,
-                    hint: MEMBRANE_HINT.into(),
-                };
-                if !x.iter().all(|c| c.is_finite()) {
-                    return Err(fail(format!("node {local} has a non-finite position")));
-                }
-                let moved = (x - self.last_good.positions[i]).norm();
-                if moved > obj.max_step_move {
-                    return Err(fail(format!(
-                        "node {local} moved {moved:.3e} in one step, more than half the shortest rest edge ({:.3e})",
-                        obj.max_step_move
-                    )));
-                }
-            }
-        }
-        Ok(())
     }
 
     /// Largest |F| and |v| over free (unpinned) nodes.
     pub fn max_force_and_velocity(&self) -> (f64, f64) {
-        let p = &self.particles;
+        let p = &self.state.particles;
         let mut f: f64 = 0.0;
         let mut v: f64 = 0.0;
         for i in 0..p.len() {
@@ -400,9 +357,9 @@ impl Simulation {
 
     /// Observables of object `o` at the current step.
     pub fn object_state(&self, o: usize) -> ObjectState {
-        let obj = &self.objects[o];
-        let x = &self.particles.positions[obj.range.clone()];
-        let v = &self.particles.velocities[obj.range.clone()];
+        let obj = &self.state.objects[o];
+        let x = &self.state.particles.positions[obj.range.clone()];
+        let v = &self.state.particles.velocities[obj.range.clone()];
         let n = x.len() as f64;
         let centroid = x.iter().sum::<Vec3>() / n;
         let mut area = 0.0;
@@ -437,7 +394,7 @@ impl Simulation {
             .iter()
             .map(|m| (m.name(), m.energy(&ctx)))
             .collect();
-        let max_force = self.particles.forces[obj.range.clone()]
+        let max_force = self.state.particles.forces[obj.range.clone()]
             .iter()
             .map(|f| f.norm())
             .fold(0.0, f64::max);
@@ -456,9 +413,180 @@ impl Simulation {
     /// The estimated stable time step: the smallest over objects of the integrator's bound
     /// for that object's summed node stiffness and node mass.
     pub fn stable_dt(&self) -> f64 {
-        self.objects
+        self.state
+            .objects
             .iter()
-            .map(|o| self.integrator.stable_dt(o.node_stiffness(), o.mass))
+            .map(|o| self.state.integrator.stable_dt(o.node_stiffness(), o.mass))
             .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Runs one stage of the plan: one arm per stage, one per kind of effect.
+fn run_stage(
+    stage: Stage,
+    plan: &Plan,
+    state: &mut State,
+    timing: &mut Timing,
+    last_good: &Snapshot,
+) -> Result<(), Unstable> {
+    let dt = state.dt;
+    match stage {
+        Stage::Drift(e) => timed(plan, timing, e, false, || {
+            state.integrator.drift(&mut state.particles, dt)
+        }),
+        Stage::CheckMoves => state.check_moves(last_good)?,
+        Stage::ZeroForces => state.particles.zero_forces(),
+        Stage::Kick(e) => timed(plan, timing, e, true, || {
+            state.integrator.kick(&mut state.particles, dt)
+        }),
+        Stage::Run(e) => match plan.effects()[e].kind {
+            EffectKind::Quantities { object, needs } => timed(plan, timing, e, true, || {
+                let obj = &mut state.objects[object];
+                obj.quantities = ObjectQuantities::compute(
+                    &obj.mesh,
+                    &state.particles.positions[obj.range.clone()],
+                    needs,
+                );
+            }),
+            EffectKind::Forces { object, step } => {
+                let n = state.step + 1;
+                let particles = &mut state.particles;
+                let obj = &mut state.objects[object];
+                timed(plan, timing, e, true, || {
+                    let r = obj.range.clone();
+                    let ctx = ForceContext {
+                        mesh: &obj.mesh,
+                        rest: &obj.rest,
+                        positions: &particles.positions[r.clone()],
+                        velocities: &particles.velocities[r.clone()],
+                        object: &obj.quantities,
+                    };
+                    obj.forces.run_step(step, &ctx, &mut particles.forces[r])
+                })
+                .map_err(|e| Unstable {
+                    step: n,
+                    object: obj.name.clone(),
+                    fluid: false,
+                    detail: e.to_string(),
+                    hint: MEMBRANE_HINT.into(),
+                })?;
+            }
+            EffectKind::Integrate => {
+                unreachable!("the plan runs the integrator as Drift and Kick")
+            }
+            EffectKind::Fluid { every } => {
+                let next = state.step + 1;
+                if let Some(fluid) = state.fluid.as_mut()
+                    && next.is_multiple_of(every)
+                {
+                    timed(plan, timing, e, true, || fluid.advance(next))?;
+                }
+            }
+        },
+    }
+    Ok(())
+}
+
+/// Runs `f` inside effect `e`'s tracing span, adding its seconds to the effect (and one run
+/// when `counts`: the integrator's drift does not, its kick completes the run).
+fn timed<R>(plan: &Plan, timing: &mut Timing, e: usize, counts: bool, f: impl FnOnce() -> R) -> R {
+    let _e =
+        tracing::debug_span!(target: "oif", "effect", name = %plan.effects()[e].name).entered();
+    let t0 = Instant::now();
+    let r = f();
+    timing.seconds[e] += t0.elapsed().as_secs_f64();
+    if counts {
+        timing.runs[e] += 1;
+    }
+    r
+}
+
+impl State {
+    /// Saves into `into`. With `fluid_copy_every = Some(k)` (the blow-up guard, `into` its own
+    /// snapshot of the previous step), the lattice is copied only if the snapshot's copy is
+    /// `k` or more LB steps old; otherwise always.
+    fn save(&self, into: &mut Snapshot, fluid_copy_every: Option<u64>) {
+        into.step = self.step;
+        into.time = self.time;
+        let p = &self.particles;
+        for (to, from) in [
+            (&mut into.positions, &p.positions),
+            (&mut into.velocities, &p.velocities),
+            (&mut into.forces, &p.forces),
+        ] {
+            to.clear();
+            to.extend_from_slice(from);
+        }
+        self.integrator.save_state(&mut into.integrator);
+        if let Some(fluid) = &self.fluid {
+            let now = fluid.lb_steps();
+            let fresh = match (fluid_copy_every, into.fluid.lb_steps()) {
+                (Some(k), Some(copied)) => copied <= now && now - copied < k,
+                _ => false,
+            };
+            if !fresh {
+                fluid.save_state(&mut into.fluid);
+            }
+            into.lb_steps = now;
+        }
+    }
+
+    /// Puts back the state `from` holds and recomputes the reductions of its positions.
+    fn restore(&mut self, from: &Snapshot) {
+        self.step = from.step;
+        self.time = from.time;
+        let p = &mut self.particles;
+        p.positions.copy_from_slice(&from.positions);
+        p.velocities.copy_from_slice(&from.velocities);
+        p.forces.copy_from_slice(&from.forces);
+        self.integrator.restore_state(&from.integrator);
+        if let Some(fluid) = &mut self.fluid {
+            fluid.restore_state(&from.fluid);
+            // The steps between the copy and the snapshot succeeded before, on the same state.
+            while fluid.lb_steps() < from.lb_steps {
+                if fluid.lattice.advance().is_err() {
+                    break;
+                }
+            }
+        }
+        // The reductions belong to the restored positions again.
+        for obj in &mut self.objects {
+            obj.quantities = ObjectQuantities::compute(
+                &obj.mesh,
+                &self.particles.positions[obj.range.clone()],
+                Needs {
+                    velocities: false,
+                    ..obj.needs()
+                },
+            );
+        }
+    }
+
+    /// Non-finite positions, or a node moving farther than half its object's shortest rest
+    /// edge in one step.
+    fn check_moves(&self, last_good: &Snapshot) -> Result<(), Unstable> {
+        for obj in &self.objects {
+            for (local, i) in obj.range.clone().enumerate() {
+                let x = self.particles.positions[i];
+                let fail = |detail: String| Unstable {
+                    step: self.step + 1,
+                    object: obj.name.clone(),
+                    fluid: false,
+                    detail,
+                    hint: MEMBRANE_HINT.into(),
+                };
+                if !x.iter().all(|c| c.is_finite()) {
+                    return Err(fail(format!("node {local} has a non-finite position")));
+                }
+                let moved = (x - last_good.positions[i]).norm();
+                if moved > obj.max_step_move {
+                    return Err(fail(format!(
+                        "node {local} moved {moved:.3e} in one step, more than half the shortest rest edge ({:.3e})",
+                        obj.max_step_move
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 }

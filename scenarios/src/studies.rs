@@ -209,7 +209,7 @@ pub fn sphere_relaxation(
                 law,
                 mean_quality: st.mean_quality,
                 mean_sphere_distance: st.mean_sphere_distance.unwrap_or(f64::NAN),
-                steps: scene.sim.step,
+                steps: scene.sim.step_count(),
                 converged: scene.stop.converged(fmax, 0.0),
             });
         }
@@ -262,7 +262,7 @@ pub fn strain_softening(out: &Path, opts: &LoadOptions, points: usize) -> Result
             &SceneSource::from_text("paper/strain-softening", text),
             opts,
         )?;
-        let force = scene.sim.particles.forces[0].norm();
+        let force = scene.sim.particles().forces[0].norm();
         let closed = s0 / t0 * (2.0 + tau) * tau / (1.0 + tau) / 3.0;
         worst = worst.max((force - closed).abs());
         writeln!(csv, "{tau},{force:.15e},{closed:.15e}").ok();
@@ -375,8 +375,8 @@ pub fn sphere393(out: &Path, opts: &LoadOptions) -> Result<String, RunError> {
             &SceneSource::find(&format!("espresso/sphere393-{variant}"))?,
             opts,
         )?;
-        let d_rest = diameter(&scene.sim.objects[0].rest.positions);
-        let d_start = diameter(&scene.sim.particles.positions);
+        let d_rest = diameter(&scene.sim.objects()[0].rest.positions);
+        let d_start = diameter(&scene.sim.particles().positions);
         let (mut t, mut y) = (Vec::new(), Vec::new());
         for _ in 0..50 {
             scene.sim.step()?;
@@ -385,13 +385,14 @@ pub fn sphere393(out: &Path, opts: &LoadOptions) -> Result<String, RunError> {
             for _ in 0..20 {
                 scene.sim.step()?;
             }
-            let d = diameter(&scene.sim.particles.positions);
-            t.push(scene.sim.time);
+            let d = diameter(&scene.sim.particles().positions);
+            t.push(scene.sim.time());
             y.push(d);
             writeln!(
                 csv,
                 "{variant},{},{},{d:.9}",
-                scene.sim.step, scene.sim.time
+                scene.sim.step_count(),
+                scene.sim.time()
             )
             .ok();
         }

@@ -30,8 +30,8 @@ fn every_builtin_lb_scene_loads_and_validates() {
     for name in names {
         let s = builtin(name);
         assert_eq!(s.sim.plan().names(), ["fluid/lb"], "{name}");
-        assert!(s.sim.objects.is_empty(), "{name}");
-        let f = s.sim.fluid.as_ref().unwrap();
+        assert!(s.sim.objects().is_empty(), "{name}");
+        let f = s.sim.fluid().unwrap();
         let r = &f.report;
         assert!(r.tau_plus > 0.5, "{name}: {r}");
         assert!(r.warnings.is_empty(), "{name}: {r}");
@@ -39,11 +39,11 @@ fn every_builtin_lb_scene_loads_and_validates() {
         let mach = r.mach_estimate.unwrap_or(f64::INFINITY);
         assert!(mach > 0.0 && mach < 0.1, "{name}: Mach {mach}");
         assert_eq!(f.every, 1);
-        assert_eq!(s.sim.dt, f.lattice.params().tau, "{name}");
+        assert_eq!(s.sim.dt(), f.lattice.params().tau, "{name}");
     }
     // The narrowing leaves 7 µm open above the bottom wall at y = 1.
     let s = builtin("lb/channel-constriction");
-    let walls = &s.sim.fluid.as_ref().unwrap().report.walls;
+    let walls = &s.sim.fluid().unwrap().report.walls;
     for (axis, at) in [
         (1, 1.0),
         (1, 17.0),
@@ -63,7 +63,7 @@ fn every_builtin_lb_scene_loads_and_validates() {
 #[test]
 fn poiseuille_slab_reproduces_the_analytic_parabola() {
     let mut s = builtin("lb/poiseuille-slab");
-    let fluid = s.sim.fluid.as_ref().unwrap();
+    let fluid = s.sim.fluid().unwrap();
     let p = fluid.lattice.params().clone();
     // The channel between the two halfway wall planes normal to y.
     let mut ys: Vec<f64> = fluid
@@ -186,8 +186,8 @@ fn membranes_next_to_a_fluid_move_exactly_as_without_it() {
     };
     let a = run(membrane);
     let b = run(both);
-    assert_eq!(a.sim.particles.positions, b.sim.particles.positions);
-    let f = b.sim.fluid.as_ref().unwrap();
+    assert_eq!(a.sim.particles().positions, b.sim.particles().positions);
+    let f = b.sim.fluid().unwrap();
     assert_eq!(f.lattice.steps(), 20);
     // And the fluid kept its uniform flow (periodic box, no force): nothing pushed it.
     assert!((f.lattice.max_velocity() - 1.0).abs() < 1e-12);

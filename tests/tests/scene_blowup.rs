@@ -56,7 +56,7 @@ fn a_time_step_far_above_stable_stops_with_exit_3_and_the_last_good_state() {
     assert!(finite_numbers(&summary), "{summary}");
     assert!(
         s.sim
-            .particles
+            .particles()
             .positions
             .iter()
             .all(|p| p.iter().all(|c| c.is_finite()))

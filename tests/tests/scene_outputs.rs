@@ -234,7 +234,7 @@ fn a_fluid_run_writes_image_data_and_the_fluid_summary() {
         &LoadOptions::default(),
     )
     .unwrap();
-    let report = scene.sim.fluid.as_ref().unwrap().report.clone();
+    let report = scene.sim.fluid().unwrap().report.clone();
     runner::run(&mut scene, Some(&out), &mut |_, _| {}).unwrap();
 
     let summary: Value =

@@ -89,9 +89,9 @@ fn a_local_area_scene_computes_nothing_else() {
     // Drift and kick each open the integrator's span.
     assert_eq!(seen["integrate/overdamped"], 10);
     // And the object's reductions were never computed.
-    assert_eq!(s.sim.objects[0].quantities.present(), Needs::NONE);
+    assert_eq!(s.sim.objects()[0].quantities.present(), Needs::NONE);
     s.sim.step().unwrap();
-    assert_eq!(s.sim.objects[0].quantities.present(), Needs::NONE);
+    assert_eq!(s.sim.objects()[0].quantities.present(), Needs::NONE);
 }
 
 /// A step with parallel work runs on a rayon worker thread (`Simulation::step`): its effect
@@ -126,8 +126,8 @@ fn a_large_object_steps_on_a_worker_and_its_spans_still_reach_the_caller() {
     });
     s.sim.step().unwrap();
     one.install(|| t.sim.step().unwrap());
-    assert!(s.sim.particles.positions == t.sim.particles.positions);
-    assert!(s.sim.particles.forces == t.sim.particles.forces);
+    assert!(s.sim.particles().positions == t.sim.particles().positions);
+    assert!(s.sim.particles().forces == t.sim.particles().forces);
 }
 
 #[test]
@@ -151,7 +151,7 @@ fn reductions_are_the_union_of_the_declared_needs_per_object() {
         ]
     );
     let needs: Vec<Needs> = plan
-        .effects
+        .effects()
         .iter()
         .filter_map(|e| match e.kind {
             EffectKind::Quantities { needs, .. } => Some(needs),
@@ -168,8 +168,8 @@ fn reductions_are_the_union_of_the_declared_needs_per_object() {
         }
     );
     assert!(needs[1].volume && needs[1].centroid && !needs[1].area);
-    assert_eq!(s.sim.objects[0].quantities.present(), Needs::NONE);
-    assert_eq!(s.sim.objects[1].quantities.present(), needs[0]);
+    assert_eq!(s.sim.objects()[0].quantities.present(), Needs::NONE);
+    assert_eq!(s.sim.objects()[1].quantities.present(), needs[0]);
 }
 
 /// The initial forces of a scene of one object (computed when the scene is built).
@@ -177,7 +177,7 @@ fn initial_forces(moduli: &str) -> Vec<oif_core::Vec3> {
     let s = scene(&format!(
         "(name: \"a\", mesh: icosphere(level: 1), deform: [scale(factors: (1.2, 1.0, 0.9))], moduli: [{moduli}])"
     ));
-    s.sim.particles.forces.clone()
+    s.sim.particles().forces.clone()
 }
 
 fn assert_same_forces(a: &[oif_core::Vec3], b: &[oif_core::Vec3]) {
@@ -250,14 +250,17 @@ fn a_fluid_only_scene_runs_the_lb_effect_and_nothing_else() {
         s
     });
     assert_eq!(s.sim.plan().names(), ["fluid/lb"]);
-    assert_eq!(s.sim.plan().effects[0].kind, EffectKind::Fluid { every: 1 });
+    assert_eq!(
+        s.sim.plan().effects()[0].kind,
+        EffectKind::Fluid { every: 1 }
+    );
     assert_eq!(s.sim.effect_runs(), [5]);
     let seen = spans.0.lock().unwrap().clone();
     assert_eq!(seen.keys().collect::<Vec<_>>(), ["fluid/lb"]);
     assert_eq!(seen["fluid/lb"], 5);
-    assert_eq!(s.sim.fluid.as_ref().unwrap().lattice.steps(), 5);
+    assert_eq!(s.sim.fluid().unwrap().lattice.steps(), 5);
     // dt defaults to the LB step.
-    assert_eq!(s.sim.dt, 0.1);
+    assert_eq!(s.sim.dt(), 0.1);
 }
 
 #[test]
@@ -274,13 +277,16 @@ fn objects_and_a_fluid_step_side_by_side_at_their_own_rates() {
             "fluid/lb"
         ]
     );
-    assert_eq!(s.sim.plan().effects[2].kind, EffectKind::Fluid { every: 4 });
+    assert_eq!(
+        s.sim.plan().effects()[2].kind,
+        EffectKind::Fluid { every: 4 }
+    );
     for _ in 0..8 {
         s.sim.step().unwrap();
     }
     // tau = 4 dt: two LB steps in eight scene steps.
     assert_eq!(s.sim.effect_runs(), [9, 8, 2]);
-    assert_eq!(s.sim.fluid.as_ref().unwrap().lattice.steps(), 2);
+    assert_eq!(s.sim.fluid().unwrap().lattice.steps(), 2);
     assert!(
         s.notices.iter().any(|n| n.contains("without coupling")),
         "{:?}",
@@ -291,11 +297,11 @@ fn objects_and_a_fluid_step_side_by_side_at_their_own_rates() {
 #[test]
 fn a_membrane_scene_has_no_fluid_effect() {
     let s = scene("(name: \"cell\", mesh: tetrahedron, moduli: [local_area_uniform(kal: 1.0)])");
-    assert!(s.sim.fluid.is_none());
+    assert!(s.sim.fluid().is_none());
     assert!(
         s.sim
             .plan()
-            .effects
+            .effects()
             .iter()
             .all(|e| !matches!(e.kind, EffectKind::Fluid { .. }) && e.name != "fluid/lb")
     );

@@ -127,7 +127,7 @@ fn paper_tetrahedron_uniform_drifts_and_proportional_stays() {
         let mut s = oif_scenarios::load(&src, &LoadOptions::default()).unwrap();
         let o = oif_scenarios::runner::run(&mut s, None, &mut |_, _| {}).unwrap();
         assert!(o.converged, "{name} did not converge");
-        (s.sim.object_state(0).centroid - s.sim.objects[0].initial_centroid).norm()
+        (s.sim.object_state(0).centroid - s.sim.objects()[0].initial_centroid).norm()
     };
     let uniform = drift("paper/tetrahedron-uniform");
     let proportional = drift("paper/tetrahedron-proportional");

@@ -164,7 +164,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             let mut scene = load(&name, opts)?;
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
             warn_unstable_dt(&scene);
-            if let Some(f) = &scene.sim.fluid {
+            if let Some(f) = scene.sim.fluid() {
                 for w in &f.report.warnings {
                     eprintln!("warning: fluid: {w}");
                 }
@@ -213,7 +213,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 println!("  {}", scene.description);
             }
             let u = &scene.units;
-            match &scene.sim.fluid {
+            match scene.sim.fluid() {
                 None => println!(
                     "units: length {}, time {}, mass {} (membrane-only scene: no conversion to lattice units)",
                     u.length, u.time, u.mass
@@ -235,15 +235,15 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 }
             }
             print_plan(&scene);
-            if let Some(f) = &scene.sim.fluid {
+            if let Some(f) = scene.sim.fluid() {
                 print!("{}", f.report);
-                if !scene.sim.objects.is_empty() {
+                if !scene.sim.objects().is_empty() {
                     println!(
                         "  the objects run side by side with the fluid, without coupling (coupling is not available yet)"
                     );
                 }
             }
-            for o in &scene.sim.objects {
+            for o in scene.sim.objects() {
                 println!(
                     "object `{}`: {} nodes, {} triangles, node stiffness ≈ {:.4e}, mass {}",
                     o.name,
@@ -253,15 +253,15 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                     o.mass
                 );
             }
-            if scene.sim.objects.is_empty() {
-                println!("time step: dt = {} (the LB step)", scene.sim.dt);
+            if scene.sim.objects().is_empty() {
+                println!("time step: dt = {} (the LB step)", scene.sim.dt());
             } else {
                 let stable = scene.sim.stable_dt();
                 println!(
                     "time step: dt = {}, estimated stable dt ≈ {:.4e} ({})",
-                    scene.sim.dt,
+                    scene.sim.dt(),
                     stable,
-                    scene.sim.integrator.name()
+                    scene.sim.integrator().name()
                 );
                 warn_unstable_dt(&scene);
             }
@@ -348,10 +348,10 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
 
 fn print_plan(scene: &Scene) {
     println!("plan (each step, in order):");
-    if !scene.sim.objects.is_empty() {
+    if !scene.sim.objects().is_empty() {
         println!("  zero forces");
     }
-    let effects = &scene.sim.plan().effects;
+    let effects = scene.sim.plan().effects();
     // Pass names list their moduli and can be long: align the descriptions past the longest.
     let w = effects
         .iter()
@@ -389,10 +389,11 @@ fn print_plan(scene: &Scene) {
 
 fn warn_unstable_dt(scene: &Scene) {
     let stable = scene.sim.stable_dt();
-    if scene.sim.dt > stable {
+    if scene.sim.dt() > stable {
         eprintln!(
             "warning: dt = {} is above the estimated stable time step {:.4e}; hint: lower dt if the run blows up",
-            scene.sim.dt, stable
+            scene.sim.dt(),
+            stable
         );
     }
 }
