@@ -1,11 +1,19 @@
 //! Validates a parsed [`SceneSpec`] into runtime types: meshes, rest shapes, built moduli, the
 //! integrator, the stop rule, and the [`Simulation`] with its plan.
+//!
+//! [`build`] runs one function per scene section (which sections there are, the fluid and
+//! time step, the objects, the integrator, the stop rule, the record). Each returns a typed
+//! [`BuildError`] that carries the lower layer's error as its `source` and says where to point
+//! with a [`Near`]; `build` places it in the text once ([`BuildError::into_scene_error`]).
 
-use crate::error::{SceneError, Unstable, locate_nth, locate_word, snippet};
+use crate::error::{BuildError, Near, SceneError, Unstable};
+use crate::fluid::FluidState;
 use crate::meshes::{self, Paths};
 use crate::scene::SceneSource;
 use crate::simulation::{Object, Simulation};
-use crate::spec::{IntegratorSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec};
+use crate::spec::{
+    DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec,
+};
 use oif_core::{BuildContext, ForceSet, Mesh, ObjectQuantities, Particles, RestShape, Vec3};
 use oif_integrators::{Integrator, Langevin, Overdamped, Verlet};
 use std::path::PathBuf;
@@ -90,252 +98,295 @@ pub fn load(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> 
     build(src, spec, opts)
 }
 
-fn invalid(src: &SceneSource, near: &str, what: String) -> SceneError {
-    invalid_nth(src, near, 0, what)
+fn invalid(near: Near, what: String) -> BuildError {
+    BuildError::invalid(near, what)
 }
 
-fn invalid_nth(src: &SceneSource, near: &str, nth: usize, what: String) -> SceneError {
-    let (line, col) = locate_nth(&src.text, near, nth);
-    SceneError::Invalid {
-        file: src.file.clone(),
-        line,
-        col,
-        what,
-        snippet: snippet(&src.text, line, col),
-    }
-}
-
-fn positive(src: &SceneSource, near: &str, what: &str, x: f64) -> Result<f64, SceneError> {
+fn positive(near: &str, what: &str, x: f64) -> Result<f64, BuildError> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
         Err(invalid(
-            src,
-            near,
+            Near::text(near),
             format!("{what} must be finite and > 0, found {x}"),
         ))
     }
 }
 
-/// Validates `spec` into a [`Scene`].
+/// Validates `spec` into a [`Scene`], one section after the other (the order decides which
+/// problem a scene with several is refused for): which sections there are, the fluid and the
+/// time step, what objects require, the objects, the integrator, the stop rule, the record,
+/// and finally the forces of the initial configuration.
 pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<Scene, SceneError> {
     let paths = Paths {
         scene_dir: src.dir.clone(),
         mesh_dir: opts.mesh_dir.clone(),
     };
+    let placed = |e: BuildError| e.into_scene_error(&src.file, &src.text);
+    sections(&spec).map_err(placed)?;
+    let (fluid, dt, mut notices) = fluid_and_dt(&spec).map_err(placed)?;
+    object_requirements(&spec).map_err(placed)?;
+    let (particles, objects, object_notices) = objects(&spec, &paths).map_err(placed)?;
+    notices.extend(object_notices);
+    let integrator = integrator(&spec).map_err(placed)?;
+    let stop = stop(&spec.stop, dt).map_err(placed)?;
+    let record = record(&spec, fluid.is_some()).map_err(placed)?;
+    let sim = Simulation::new(particles, objects, integrator, dt, fluid)
+        .map_err(|u: Unstable| {
+            BuildError::caused(
+                Near::text(format!("\"{}\"", u.object)),
+                format!(
+                    "the initial configuration already has undefined forces: {}",
+                    u.detail
+                ),
+                u,
+            )
+        })
+        .map_err(placed)?;
+    Ok(Scene {
+        name: spec.name.unwrap_or_else(|| src.name.clone()),
+        file: src.file.clone(),
+        description: spec.description,
+        units: spec.units,
+        stop,
+        record,
+        sim,
+        notices,
+    })
+}
+
+/// Which sections a scene has: something to simulate, a positive `dt` if one is given, and
+/// a fluid for the boundaries to act on.
+fn sections(spec: &SceneSpec) -> Result<(), BuildError> {
     if spec.objects.is_empty() && spec.fluid.is_none() {
         return Err(invalid(
-            src,
-            "objects:",
+            Near::text("objects:"),
             "the scene has no objects and no fluid; hint: add a membrane to `objects` or a `fluid` section".into(),
         ));
     }
     if let Some(dt) = spec.dt {
-        positive(src, "dt:", "`dt`", dt)?;
+        positive("dt:", "`dt`", dt)?;
     }
     if !spec.boundaries.is_empty() && spec.fluid.is_none() {
         return Err(invalid(
-            src,
-            "boundaries:",
+            Near::text("boundaries:"),
             "`boundaries` act on the fluid, and the scene has no `fluid` section; hint: add one (membrane–wall contact is not available yet)".into(),
         ));
     }
+    Ok(())
+}
+
+/// The `fluid` and `boundaries` sections, and the scene's time step (the LB step when a fluid
+/// scene leaves `dt` out); with the notices the user should see.
+fn fluid_and_dt(spec: &SceneSpec) -> Result<(Option<FluidState>, f64, Vec<String>), BuildError> {
     let mut notices = Vec::new();
-    let (fluid, dt) = match &spec.fluid {
-        Some(f) => {
-            let (fluid, dt) = crate::fluid::build(f, &spec.boundaries, spec.dt).map_err(|e| {
-                let (line, col) = match e.boundary {
-                    Some(b) => locate_nth(&src.text, e.near, b),
-                    None => locate_word(&src.text, &[e.near, "fluid:"]),
-                };
-                SceneError::Invalid {
-                    file: src.file.clone(),
-                    line,
-                    col,
-                    what: e.what,
-                    snippet: snippet(&src.text, line, col),
-                }
-            })?;
-            if let Some(o) = spec.objects.iter().find(|o| o.name == "fluid") {
-                return Err(invalid(
-                    src,
-                    &format!("\"{}\"", o.name),
-                    "an object is named `fluid`, the name of the fluid's outputs; hint: rename the object".into(),
-                ));
-            }
-            if !spec.objects.is_empty() {
-                notices.push(
-                    "the objects and the fluid run side by side without coupling (fluid–membrane coupling is not available yet)".into(),
-                );
-            }
-            (Some(fluid), dt)
-        }
-        None => match spec.dt {
-            Some(dt) => (None, dt),
-            None => {
-                return Err(invalid(
-                    src,
-                    "stop:",
-                    "missing field named `dt`; hint: a scene without a fluid needs a time step, e.g. `dt: 0.01`".into(),
-                ));
-            }
-        },
+    let Some(f) = &spec.fluid else {
+        return match spec.dt {
+            Some(dt) => Ok((None, dt, notices)),
+            None => Err(invalid(
+                Near::text("stop:"),
+                "missing field named `dt`; hint: a scene without a fluid needs a time step, e.g. `dt: 0.01`".into(),
+            )),
+        };
     };
+    let (fluid, dt) = crate::fluid::build(f, &spec.boundaries, spec.dt).map_err(|e| {
+        let near = match e.boundary {
+            Some(b) => Near::Nth(e.near.into(), b),
+            None => Near::Word(vec![e.near, "fluid:"]),
+        };
+        invalid(near, e.what)
+    })?;
+    if let Some(o) = spec.objects.iter().find(|o| o.name == "fluid") {
+        return Err(invalid(
+            Near::text(format!("\"{}\"", o.name)),
+            "an object is named `fluid`, the name of the fluid's outputs; hint: rename the object"
+                .into(),
+        ));
+    }
+    if !spec.objects.is_empty() {
+        notices.push(
+            "the objects and the fluid run side by side without coupling (fluid–membrane coupling is not available yet)".into(),
+        );
+    }
+    Ok((Some(fluid), dt, notices))
+}
+
+/// What objects require of the other sections (an integrator), and what requires objects
+/// (a `converged` stop rule).
+fn object_requirements(spec: &SceneSpec) -> Result<(), BuildError> {
     if !spec.objects.is_empty() && spec.integrator.is_none() {
         return Err(invalid(
-            src,
-            "objects:",
+            Near::text("objects:"),
             "missing field named `integrator`; hint: objects need one, e.g. `integrator: overdamped(gamma: 1.0)`".into(),
         ));
     }
     if spec.objects.is_empty() && matches!(spec.stop, StopSpec::Converged { .. }) {
         return Err(invalid(
-            src,
-            "converged",
+            Near::text("converged"),
             "`converged` watches membrane forces and velocities, and the scene has no objects; hint: use `steps(N)` or `time(T)`".into(),
         ));
     }
+    Ok(())
+}
+
+/// The `objects` section: every object's mesh, rest shape, deformations and moduli, its
+/// nodes in one particle store; with the notices of the meshes.
+fn objects(
+    spec: &SceneSpec,
+    paths: &Paths,
+) -> Result<(Particles, Vec<Object>, Vec<String>), BuildError> {
     let mut particles = Particles::new();
     let mut objects = Vec::new();
+    let mut notices = Vec::new();
     for (k, o) in spec.objects.iter().enumerate() {
-        let near = format!("\"{}\"", o.name);
         let earlier = spec.objects[..k]
             .iter()
             .filter(|p| p.name == o.name)
             .count();
-        if earlier > 0 {
-            return Err(invalid_nth(
-                src,
-                &near,
-                earlier,
-                format!(
-                    "two objects are named `{}`; hint: object names must be unique",
-                    o.name
-                ),
-            ));
-        }
-        let mass = positive(src, &near, &format!("object `{}`: `mass`", o.name), o.mass)?;
-        let raw = meshes::load(&o.mesh, &paths)?;
-        let mut positions = raw.positions;
-        meshes::place(&mut positions, &o.place)
-            .map_err(|e| invalid(src, &near, format!("object `{}`: {e}", o.name)))?;
-        let mesh_err = |source: oif_core::MeshError| {
-            invalid(src, &near, format!("object `{}`: {source}", o.name))
-        };
-        let (mesh, mesh_notices) =
-            Mesh::new(&positions, &raw.triangles, raw.surface).map_err(mesh_err)?;
-        for n in mesh_notices {
-            notices.push(format!("object `{}`: {n}", o.name));
-        }
-        let rest = RestShape::new(&mesh, &positions).map_err(mesh_err)?;
-        let mut pinned = Vec::new();
-        for d in &o.deform {
-            meshes::deform(&mut positions, &mut pinned, d).map_err(|e| {
-                let keyword = match d {
-                    crate::spec::DeformSpec::Scale { .. } => "scale",
-                    crate::spec::DeformSpec::MoveVertex { .. } => "move_vertex",
-                    crate::spec::DeformSpec::Pin { .. } => "pin",
-                };
-                // Point at the deformation of this object: the first one after its name.
-                let (line, _) = locate_nth(&src.text, &near, earlier);
-                let nth = src
-                    .text
-                    .lines()
-                    .take(line - 1)
-                    .map(|l| l.split("//").next().unwrap_or("").matches(keyword).count())
-                    .sum();
-                invalid_nth(src, keyword, nth, format!("object `{}`: {e}", o.name))
-            })?;
-        }
-        if let Some(node) = positions
-            .iter()
-            .position(|p| !p.iter().all(|c| c.is_finite()))
-        {
-            return Err(invalid(
-                src,
-                &near,
-                format!(
-                    "object `{}`: node {node} is not finite after the deformations",
-                    o.name
-                ),
-            ));
-        }
-        let ctx = BuildContext {
-            object: &o.name,
-            mesh: &mesh,
-            rest: &rest,
-        };
-        let mut moduli = Vec::new();
-        for entry in &o.moduli {
-            let m = entry
-                .0
-                .build(&ctx)
-                .map_err(|source| invalid(src, &near, format!("object `{}`: {source}", o.name)))?;
-            moduli.push(m);
-        }
-        let forces = ForceSet::new(moduli, &mesh);
-        let range = particles.extend(&positions, mass);
-        for i in pinned {
-            particles.pinned[range.start + i] = true;
-        }
-        let min_edge = rest
-            .edge_lengths
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
-        let rest_radius = sphere_radius(&rest.positions, rest.centroid);
-        let initial_centroid = positions.iter().sum::<Vec3>() / positions.len() as f64;
-        objects.push(Object {
-            name: o.name.clone(),
-            mesh,
-            rest,
-            range,
-            forces,
-            quantities: ObjectQuantities::default(),
-            initial_centroid,
-            rest_radius,
-            max_step_move: match o.max_step_move {
-                Some(m) => positive(src, "max_step_move", "`max_step_move`", m)?,
-                None => 0.5 * min_edge,
-            },
-            mass,
-        });
+        objects.push(object(o, earlier, paths, &mut particles, &mut notices)?);
     }
+    Ok((particles, objects, notices))
+}
+
+/// One object, after `earlier` objects of the same name (an error unless 0).
+fn object(
+    o: &ObjectSpec,
+    earlier: usize,
+    paths: &Paths,
+    particles: &mut Particles,
+    notices: &mut Vec<String>,
+) -> Result<Object, BuildError> {
+    let near = format!("\"{}\"", o.name);
+    if earlier > 0 {
+        return Err(invalid(
+            Near::Nth(near, earlier),
+            format!(
+                "two objects are named `{}`; hint: object names must be unique",
+                o.name
+            ),
+        ));
+    }
+    let at = || Near::text(&near);
+    let mass = positive(&near, &format!("object `{}`: `mass`", o.name), o.mass)?;
+    let raw = meshes::load(&o.mesh, paths)?;
+    let mut positions = raw.positions;
+    meshes::place(&mut positions, &o.place)
+        .map_err(|e| invalid(at(), format!("object `{}`: {e}", o.name)))?;
+    let mesh_err = |source: oif_core::MeshError| {
+        BuildError::caused(at(), format!("object `{}`: {source}", o.name), source)
+    };
+    let (mesh, mesh_notices) =
+        Mesh::new(&positions, &raw.triangles, raw.surface).map_err(mesh_err)?;
+    for n in mesh_notices {
+        notices.push(format!("object `{}`: {n}", o.name));
+    }
+    let rest = RestShape::new(&mesh, &positions).map_err(mesh_err)?;
+    let mut pinned = Vec::new();
+    for d in &o.deform {
+        meshes::deform(&mut positions, &mut pinned, d).map_err(|e| {
+            let keyword = match d {
+                DeformSpec::Scale { .. } => "scale",
+                DeformSpec::MoveVertex { .. } => "move_vertex",
+                DeformSpec::Pin { .. } => "pin",
+            };
+            // Point at the deformation of this object: the first one after its name.
+            let near = Near::After {
+                anchor: near.clone(),
+                anchor_nth: earlier,
+                keyword,
+            };
+            invalid(near, format!("object `{}`: {e}", o.name))
+        })?;
+    }
+    if let Some(node) = positions
+        .iter()
+        .position(|p| !p.iter().all(|c| c.is_finite()))
+    {
+        return Err(invalid(
+            at(),
+            format!(
+                "object `{}`: node {node} is not finite after the deformations",
+                o.name
+            ),
+        ));
+    }
+    let ctx = BuildContext {
+        object: &o.name,
+        mesh: &mesh,
+        rest: &rest,
+    };
+    let mut moduli = Vec::new();
+    for entry in &o.moduli {
+        let m = entry.0.build(&ctx).map_err(|source| {
+            BuildError::caused(at(), format!("object `{}`: {source}", o.name), source)
+        })?;
+        moduli.push(m);
+    }
+    let forces = ForceSet::new(moduli, &mesh);
+    let range = particles.extend(&positions, mass);
+    for i in pinned {
+        particles.pinned[range.start + i] = true;
+    }
+    let min_edge = rest
+        .edge_lengths
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let rest_radius = sphere_radius(&rest.positions, rest.centroid);
+    let initial_centroid = positions.iter().sum::<Vec3>() / positions.len() as f64;
+    Ok(Object {
+        name: o.name.clone(),
+        mesh,
+        rest,
+        range,
+        forces,
+        quantities: ObjectQuantities::default(),
+        initial_centroid,
+        rest_radius,
+        max_step_move: match o.max_step_move {
+            Some(m) => positive("max_step_move", "`max_step_move`", m)?,
+            None => 0.5 * min_edge,
+        },
+        mass,
+    })
+}
+
+/// The `integrator` section.
+fn integrator(spec: &SceneSpec) -> Result<Box<dyn Integrator>, BuildError> {
     // NOTE: a scene without objects has no integrator; the placeholder never enters the plan.
     let integrator_spec = spec
         .integrator
         .clone()
         .unwrap_or(IntegratorSpec::Overdamped { gamma: 1.0 });
-    let integrator: Box<dyn Integrator> = match integrator_spec {
-        IntegratorSpec::Overdamped { gamma } => Box::new(Overdamped::new(positive(
-            src,
-            "overdamped",
-            "`gamma`",
-            gamma,
-        )?)),
+    Ok(match integrator_spec {
+        IntegratorSpec::Overdamped { gamma } => {
+            Box::new(Overdamped::new(positive("overdamped", "`gamma`", gamma)?))
+        }
         IntegratorSpec::Verlet { damping } => {
             if !(damping.is_finite() && damping >= 0.0) {
                 return Err(invalid(
-                    src,
-                    "damping",
+                    Near::text("damping"),
                     format!("`damping` must be finite and ≥ 0, found {damping}"),
                 ));
             }
             Box::new(Verlet::new(damping))
         }
         IntegratorSpec::Langevin { gamma, kt, seed } => {
-            let gamma = positive(src, "langevin", "`gamma`", gamma)?;
+            let gamma = positive("langevin", "`gamma`", gamma)?;
             if !(kt.is_finite() && kt >= 0.0) {
                 return Err(invalid(
-                    src,
-                    "kT",
+                    Near::text("kT"),
                     format!("`kT` must be finite and ≥ 0, found {kt}"),
                 ));
             }
             Box::new(Langevin::new(gamma, kt, seed))
         }
-    };
-    let stop = match spec.stop {
+    })
+}
+
+/// The `stop` section, with the scene's time step `dt`.
+fn stop(spec: &StopSpec, dt: f64) -> Result<Stop, BuildError> {
+    Ok(match *spec {
         StopSpec::Steps(n) => Stop {
             max_steps: n,
             max_force: None,
@@ -344,8 +395,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
         StopSpec::Time(t) => {
             if !(t.is_finite() && t >= 0.0) {
                 return Err(invalid(
-                    src,
-                    "time(",
+                    Near::text("time("),
                     format!("the stop time must be finite and ≥ 0, found {t}"),
                 ));
             }
@@ -362,14 +412,13 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
         } => {
             if max_force.is_none() && max_velocity.is_none() {
                 return Err(invalid(
-                    src,
-                    "converged",
+                    Near::text("converged"),
                     "`converged` needs `max_force` or `max_velocity` (or both); hint: `converged(max_force: 1e-8, max_steps: 100000)`".into(),
                 ));
             }
             for (what, tol) in [("max_force", max_force), ("max_velocity", max_velocity)] {
                 if let Some(t) = tol {
-                    positive(src, what, &format!("`{what}`"), t)?;
+                    positive(what, &format!("`{what}`"), t)?;
                 }
             }
             Stop {
@@ -378,51 +427,28 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
                 max_velocity,
             }
         }
-    };
+    })
+}
+
+/// The `record` section (a profile needs a fluid).
+fn record(spec: &SceneSpec, has_fluid: bool) -> Result<Record, BuildError> {
     if spec.record.series_every == 0 || spec.record.vtk_every == Some(0) {
         return Err(invalid(
-            src,
-            "record",
+            Near::text("record"),
             "recording cadences must be ≥ 1 step".into(),
         ));
     }
-    let record = Record {
-        series_every: spec.record.series_every,
-        vtk: spec.record.vtk,
-        vtk_every: spec.record.vtk_every,
-        profile: None,
-    };
-    if spec.record.profile.is_some() && fluid.is_none() {
+    if spec.record.profile.is_some() && !has_fluid {
         return Err(invalid(
-            src,
-            "profile",
+            Near::text("profile"),
             "`profile` records a fluid velocity profile, and the scene has no `fluid`".into(),
         ));
     }
-    let record = Record {
+    Ok(Record {
+        series_every: spec.record.series_every,
+        vtk: spec.record.vtk,
+        vtk_every: spec.record.vtk_every,
         profile: spec.record.profile,
-        ..record
-    };
-    let sim =
-        Simulation::new(particles, objects, integrator, dt, fluid).map_err(|u: Unstable| {
-            invalid(
-                src,
-                &format!("\"{}\"", u.object),
-                format!(
-                    "the initial configuration already has undefined forces: {}",
-                    u.detail
-                ),
-            )
-        })?;
-    Ok(Scene {
-        name: spec.name.unwrap_or_else(|| src.name.clone()),
-        file: src.file.clone(),
-        description: spec.description,
-        units: spec.units,
-        stop,
-        record,
-        sim,
-        notices,
     })
 }
 

@@ -35,6 +35,10 @@ pub enum SceneError {
         what: String,
         /// The source line with a caret.
         snippet: String,
+        /// The error of a lower layer the problem came from (a mesh, a modulus, the initial
+        /// forces), if any.
+        #[source]
+        source: Option<Box<dyn std::error::Error + Send + Sync>>,
     },
     /// A mesh file could not be read.
     #[error("cannot read mesh file {}: {source}; hint: check the path (`@meshes/` resolves against --meshes or OIF_MESHES)", path.display())]
@@ -153,15 +157,129 @@ pub fn snippet(src: &str, line: usize, col: usize) -> String {
     format!("{line:>5} | {text}\n      | {pad}^")
 }
 
-/// The 1-based line and column of the first occurrence of `needle` in `src` outside `//`
-/// comments, or (1, 1).
-pub fn locate(src: &str, needle: &str) -> (usize, usize) {
-    locate_nth(src, needle, 0)
+/// Why one section of a scene does not build, before it is placed in the text. The scene
+/// builder's section functions return it; [`BuildError::into_scene_error`] turns it into a
+/// [`SceneError`] with file:line:column and a snippet.
+#[derive(Debug, Error)]
+pub enum BuildError {
+    /// A value is out of its domain or inconsistent with another section.
+    #[error("{what}")]
+    Invalid {
+        /// Where in the text to point.
+        near: Near,
+        /// What is wrong, with a hint.
+        what: String,
+        /// The lower layer's error, if the problem came from one.
+        #[source]
+        source: Option<Box<dyn std::error::Error + Send + Sync>>,
+    },
+    /// Already a scene error (a mesh file that cannot be read or parsed).
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+}
+
+impl BuildError {
+    /// An invalid value near `near`.
+    pub fn invalid(near: Near, what: String) -> Self {
+        BuildError::Invalid {
+            near,
+            what,
+            source: None,
+        }
+    }
+
+    /// An invalid value near `near` because of `source`.
+    pub fn caused(
+        near: Near,
+        what: String,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> Self {
+        BuildError::Invalid {
+            near,
+            what,
+            source: Some(Box::new(source)),
+        }
+    }
+
+    /// Places the error in the scene text `text` of `file`.
+    pub fn into_scene_error(self, file: &str, text: &str) -> SceneError {
+        match self {
+            BuildError::Invalid { near, what, source } => {
+                let (line, col) = near.locate(text);
+                SceneError::Invalid {
+                    file: file.to_owned(),
+                    line,
+                    col,
+                    what,
+                    snippet: snippet(text, line, col),
+                    source,
+                }
+            }
+            BuildError::Scene(e) => e,
+        }
+    }
+}
+
+/// Where in a scene's text a validation error points.
+///
+/// NOTE: this is the one place that finds locations by searching the text. The RON parser
+/// gives spans for parse errors only (`SceneSource::parse` uses them); after parsing the spec
+/// types carry no positions (ron 0.12 has no span-carrying wrapper for values, and its
+/// `RawValue` would give the span of a value, while these messages point at the key, `dt:`,
+/// or the object's name). The search skips `//` comments; a needle not found points at 1:1.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Near {
+    /// The first occurrence of the text.
+    Text(String),
+    /// Occurrence number `.1` (0-based) of the text, the last one if there are fewer.
+    Nth(String, usize),
+    /// The first of these that occurs as a whole word (not preceded by a letter, digit or
+    /// `_`).
+    Word(Vec<&'static str>),
+    /// The first `keyword` at or after the line of occurrence `anchor_nth` of `anchor` (a
+    /// deformation of one object: the first one after its name).
+    After {
+        /// The text to start from (an object's quoted name).
+        anchor: String,
+        /// Which occurrence of it (0-based).
+        anchor_nth: usize,
+        /// What to point at from there.
+        keyword: &'static str,
+    },
+}
+
+impl Near {
+    /// The first occurrence of `text`.
+    pub fn text(text: impl Into<String>) -> Self {
+        Near::Text(text.into())
+    }
+
+    /// The 1-based line and column it points at in `src`.
+    pub fn locate(&self, src: &str) -> (usize, usize) {
+        match self {
+            Near::Text(t) => locate_nth(src, t, 0),
+            Near::Nth(t, n) => locate_nth(src, t, *n),
+            Near::Word(needles) => locate_word(src, needles),
+            Near::After {
+                anchor,
+                anchor_nth,
+                keyword,
+            } => {
+                let (line, _) = locate_nth(src, anchor, *anchor_nth);
+                let nth = src
+                    .lines()
+                    .take(line - 1)
+                    .map(|l| l.split("//").next().unwrap_or("").matches(keyword).count())
+                    .sum();
+                locate_nth(src, keyword, nth)
+            }
+        }
+    }
 }
 
 /// The 1-based line and column of the first of `needles` that occurs in `src` outside `//`
 /// comments as a whole word (not preceded by a letter, digit or `_`), or (1, 1).
-pub fn locate_word(src: &str, needles: &[&str]) -> (usize, usize) {
+fn locate_word(src: &str, needles: &[&str]) -> (usize, usize) {
     for needle in needles {
         for (i, line) in src.lines().enumerate() {
             let code = line.split("//").next().unwrap_or("");
@@ -176,8 +294,9 @@ pub fn locate_word(src: &str, needles: &[&str]) -> (usize, usize) {
     (1, 1)
 }
 
-/// Like [`locate`], for the occurrence number `nth` (0-based); the last one if there are fewer.
-pub fn locate_nth(src: &str, needle: &str, nth: usize) -> (usize, usize) {
+/// The 1-based line and column of occurrence number `nth` (0-based) of `needle` in `src`
+/// outside `//` comments, the last one if there are fewer, or (1, 1).
+fn locate_nth(src: &str, needle: &str, nth: usize) -> (usize, usize) {
     let mut found = Vec::new();
     for (i, line) in src.lines().enumerate() {
         let code = line.split("//").next().unwrap_or("");

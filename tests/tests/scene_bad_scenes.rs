@@ -60,3 +60,32 @@ fn a_good_scene_next_to_them_is_accepted() {
     )
     .unwrap();
 }
+
+#[test]
+fn a_refusal_from_a_lower_layer_carries_its_error_as_the_source() {
+    // The modulus refuses the open mesh; the scene error points at the object and keeps the
+    // modulus's own error in its chain.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("bad-scenes");
+    let file = "open-surface-volume.ron";
+    let src = SceneSource {
+        name: file.into(),
+        file: file.into(),
+        text: std::fs::read_to_string(dir.join(file)).unwrap(),
+        dir: dir.clone(),
+    };
+    let err = load(&src, &LoadOptions { mesh_dir: dir }).unwrap_err();
+    let source = std::error::Error::source(&err).expect("a source");
+    assert!(
+        err.to_string().contains(&source.to_string()),
+        "{err} / {source}"
+    );
+    // A value out of its domain has no lower layer.
+    let text = "(objects: [(name: \"cell\", mesh: tetrahedron, moduli: [local_area_proportional(kal: 1.0)])], \
+                integrator: overdamped(gamma: 1.0), dt: -1.0, stop: steps(10))";
+    let err = load(
+        &SceneSource::from_text("bad-dt", text.into()),
+        &LoadOptions::default(),
+    )
+    .unwrap_err();
+    assert!(std::error::Error::source(&err).is_none(), "{err}");
+}
