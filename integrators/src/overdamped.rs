@@ -73,6 +73,12 @@ impl Integrator for Overdamped {
 mod tests {
     use super::*;
 
+    #[test]
+    fn overdamped_and_verlet_have_no_dynamic_state() {
+        assert!(Overdamped::new(1.0).state().is_empty());
+        assert!(crate::Verlet::new(0.5).state().is_empty());
+    }
+
     /// A node on a spring of stiffness k to the origin: x_n = x_0 (1 − k dt/γ)^n exactly for
     /// explicit Euler, and → x_0 e^{−k t/γ} as dt → 0 with first-order error.
     #[test]
