@@ -97,11 +97,12 @@ pub struct ObjectState {
 /// NOTE: copying the populations every step costs about a fifth of an LB step (measured with
 /// callgrind: +21 % instructions for `oif run lb/taylor-green`, +23 % for `lb/poiseuille-duct`,
 /// +22 % for `lb/couette`), so the guard copies the lattice only every `SNAPSHOT_EVERY` LB
-/// steps and records how many LB steps its state is ahead of that copy; restoring puts the copy back and replays those steps, which
-/// gives exactly the state of the snapshot's step (the solver is deterministic). That is valid
-/// only while the fluid's future depends on its own state alone, which [`Plan::writes_into_fluid`]
-/// says from the plan; otherwise the guard copies the lattice every step. A snapshot taken with
-/// [`Simulation::snapshot`] or [`Simulation::save`] always holds an exact copy.
+/// steps and records how many LB steps its state is ahead of that copy; restoring puts the
+/// copy back and replays those steps, which gives exactly the state of the snapshot's step
+/// (the solver is deterministic). That is valid only while the fluid's future depends on its
+/// own state alone, which [`Plan::writes_into_fluid`] says from the plan; otherwise the guard
+/// copies the lattice every step. A snapshot taken with [`Simulation::snapshot`] or
+/// [`Simulation::save`] always holds an exact copy.
 pub const SNAPSHOT_EVERY: u64 = 32;
 
 /// The whole dynamic state of a simulation at one step: particle positions, velocities and
