@@ -3,7 +3,7 @@
 //! reductions are the union of the moduli's declared needs.
 
 use oif_core::Needs;
-use oif_scenarios::plan::EffectKind;
+use oif_scenarios::plan::{EffectKind, Stage};
 use oif_scenarios::{LoadOptions, Scene, SceneSource, load};
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
@@ -281,6 +281,21 @@ fn objects_and_a_fluid_step_side_by_side_at_their_own_rates() {
         s.sim.plan().effects()[2].kind,
         EffectKind::Fluid { every: 4 }
     );
+    // A step: drift, the guard, zero forces, the forces, kick (drift and kick are the two
+    // phases of `integrate/overdamped`), the fluid. Set-up computes the initial forces.
+    assert_eq!(
+        s.sim.plan().stages(),
+        [
+            Stage::Drift(1),
+            Stage::CheckMoves,
+            Stage::ZeroForces,
+            Stage::Run(0),
+            Stage::Kick(1),
+            Stage::Run(2)
+        ]
+    );
+    assert_eq!(s.sim.plan().setup(), [Stage::ZeroForces, Stage::Run(0)]);
+    assert!(!s.sim.plan().writes_into_fluid());
     for _ in 0..8 {
         s.sim.step().unwrap();
     }
