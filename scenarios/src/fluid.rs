@@ -2,10 +2,10 @@
 //! [`FluidParams`], and the running lattice in either storage precision, held as a
 //! `Box<dyn LatticeFluid>` (a coupling borrows it as `&mut dyn Fluid`).
 //!
-//! The fluid advances once every `every` scene steps (`tau = every · dt`). Its state is saved
-//! regularly ([`FluidSnapshot`]), so that when a step finds a NaN or a non-positive density the
-//! fluid is put back to the last good state, which the runner then writes out (exit status 3),
-//! as the membranes' blow-up guard does.
+//! The fluid advances once every `every` scene steps (`tau = every · dt`). When a step finds a
+//! NaN or a non-positive density, the simulation puts the whole state, the fluid's included,
+//! back to its last good snapshot ([`FluidState::save_state`], [`FluidState::restore_state`]),
+//! which the runner then writes out (exit status 3).
 
 use crate::error::Unstable;
 use crate::spec::{CollisionSpec, FluidSpec, InitialSpec, PrecisionSpec, ShapeSpec};
@@ -26,20 +26,23 @@ pub struct FluidState {
     pub report: LbReport,
     /// Mass at the start of the run.
     pub initial_mass: f64,
-    /// A snapshot of the lattice's state taken every [`SNAPSHOT_EVERY`] LB steps, and how many
-    /// steps the lattice has advanced since.
-    saved: Option<FluidSnapshot>,
-    since_saved: u64,
 }
 
-/// LB steps between two snapshots of the lattice.
-///
-/// NOTE: on an instability the lattice is restored to the snapshot and the steps since are
-/// replayed, which gives exactly the state before the failing step (the solver is
-/// deterministic). That costs one copy of the populations per `SNAPSHOT_EVERY` steps instead of
-/// one per step. Replaying is valid because the fluid's input does not depend on the membranes
-/// (no coupling yet); a coupling must also keep the forces it spreads, or snapshot every step.
-pub const SNAPSHOT_EVERY: u64 = 32;
+/// A saved copy of the fluid's dynamic state (the lattice's [`FluidSnapshot`]: populations,
+/// spread forces, LB step counter), written by [`FluidState::save_state`] and put back by
+/// [`FluidState::restore_state`]. Empty until the first save. The simulation's one snapshot
+/// holds one ([`crate::simulation::Snapshot`]).
+#[derive(Debug, Default)]
+pub struct SavedFluid {
+    snapshot: Option<FluidSnapshot>,
+}
+
+impl SavedFluid {
+    /// The LB steps the saved state had taken, or `None` before the first save.
+    pub fn lb_steps(&self) -> Option<u64> {
+        self.snapshot.as_ref().map(|s| s.steps)
+    }
+}
 
 impl FluidState {
     /// Wraps a built lattice.
@@ -49,61 +52,50 @@ impl FluidState {
             lattice,
             every,
             report,
-            saved: None,
-            since_saved: 0,
         }
     }
 
-    /// One LB step; on failure the lattice is back at its state before the step and the
-    /// error names scene step `step`, the node and what was found.
+    /// Copies the dynamic state into `into`, reusing its buffers after the first time.
+    pub fn save_state(&self, into: &mut SavedFluid) {
+        self.lattice
+            .save_state(into.snapshot.get_or_insert_with(FluidSnapshot::default));
+    }
+
+    /// Puts back the state `from` holds (nothing if it is empty).
+    pub fn restore_state(&mut self, from: &SavedFluid) {
+        if let Some(s) = &from.snapshot {
+            self.lattice
+                .restore_state(s)
+                .expect("the snapshot was saved from this lattice");
+        }
+    }
+
+    /// LB steps taken.
+    pub fn lb_steps(&self) -> u64 {
+        self.lattice.steps()
+    }
+
+    /// One LB step; on failure the error names scene step `step`, the node and what was
+    /// found (the lattice is then left as the failing step made it: the simulation restores
+    /// its last good snapshot).
     pub fn advance(&mut self, step: u64) -> Result<(), Unstable> {
-        match &mut self.saved {
-            Some(_) if self.since_saved < SNAPSHOT_EVERY => {}
-            Some(s) => {
-                self.lattice.save_state(s);
-                self.since_saved = 0;
+        self.lattice.step().map_err(|e| {
+            let x = self.lattice.node_position(e.node);
+            let [i, j, k] = e.node;
+            Unstable {
+                step,
+                object: "fluid".into(),
+                fluid: true,
+                detail: format!(
+                    "node ({i}, {j}, {k}) at ({:.4}, {:.4}, {:.4}): {} (LB step {})",
+                    x.x, x.y, x.z, e.what, e.step
+                ),
+                hint: "the flow is too fast for the lattice or tau+ is too close to 1/2: \
+                       lower the body force, the wall speeds or the initial velocity, or \
+                       refine agrid with a larger tau+ (see `oif check` for the Mach estimate)"
+                    .into(),
             }
-            None => {
-                let mut s = FluidSnapshot::default();
-                self.lattice.save_state(&mut s);
-                self.saved = Some(s);
-                self.since_saved = 0;
-            }
-        }
-        match self.lattice.step() {
-            Ok(()) => {
-                self.since_saved += 1;
-                Ok(())
-            }
-            Err(e) => {
-                if let Some(s) = &self.saved {
-                    self.lattice
-                        .restore_state(s)
-                        .expect("the snapshot was saved from this lattice");
-                    for _ in 0..self.since_saved {
-                        // These steps succeeded before, on the same state.
-                        if self.lattice.step().is_err() {
-                            break;
-                        }
-                    }
-                }
-                let x = self.lattice.node_position(e.node);
-                let [i, j, k] = e.node;
-                Err(Unstable {
-                    step,
-                    object: "fluid".into(),
-                    fluid: true,
-                    detail: format!(
-                        "node ({i}, {j}, {k}) at ({:.4}, {:.4}, {:.4}): {} (LB step {})",
-                        x.x, x.y, x.z, e.what, e.step
-                    ),
-                    hint: "the flow is too fast for the lattice or tau+ is too close to 1/2: \
-                           lower the body force, the wall speeds or the initial velocity, or \
-                           refine agrid with a larger tau+ (see `oif check` for the Mach estimate)"
-                        .into(),
-                })
-            }
-        }
+        })
     }
 }
 
