@@ -200,11 +200,13 @@ where
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::{Mesh, Surface, geometry, shapes};
 
-    fn sphere() -> (Mesh, Vec<Vec3>) {
+    /// A level-3 icosphere with its nodes moved radially by up to 10 %: the fixture of the
+    /// reduction tests here and of the engine's lane-sum tests.
+    pub(crate) fn sphere() -> (Mesh, Vec<Vec3>) {
         let (p, t) = shapes::icosphere(3);
         let (mesh, _) = Mesh::new(&p, &t, Surface::Closed).unwrap();
         let x = p

@@ -346,18 +346,8 @@ mod tests {
     use super::super::lanes::{LANES, V4, buffer_len, lane_offset};
     use super::super::layout::Layout;
     use super::*;
-    use crate::{Mesh, Surface, geometry, shapes};
-
-    fn sphere() -> (Mesh, Vec<Vec3>) {
-        let (p, t) = shapes::icosphere(3);
-        let (mesh, _) = Mesh::new(&p, &t, Surface::Closed).unwrap();
-        let x = p
-            .iter()
-            .enumerate()
-            .map(|(i, p)| p * (1.0 + 0.1 * ((i * 31) % 17) as f64 / 17.0))
-            .collect();
-        (mesh, x)
-    }
+    use crate::geometry;
+    use crate::parallel::tests::sphere;
 
     struct Dihedral;
 
