@@ -3,7 +3,7 @@
 //! The vocabulary every other oif crate speaks: the particle store, membrane meshes and their
 //! rest shapes, the geometry of `MODEL.md` §1, the laws (element laws of [`law`], whole-object
 //! [`Modulus`]), the [`registry`] through which laws announce themselves with `inventory`, and
-//! the extension traits ([`fluid`]); and, apart, the [`engine`] that runs an object's laws in
+//! the extension traits ([`fluid`], and [`boundary`]'s signed distance of a wall); and, apart, the [`engine`] that runs an object's laws in
 //! shared SIMD passes.
 //!
 //! Invariants of this crate:
@@ -14,6 +14,7 @@
 //! - everything it computes in parallel is reduced in a fixed order, so results depend on the
 //!   input only, never on the number of threads.
 
+pub mod boundary;
 pub mod engine;
 pub mod error;
 pub mod fluid;
@@ -34,6 +35,7 @@ pub mod topology;
 /// A 3-vector of `f64`: positions, velocities and forces.
 pub type Vec3 = nalgebra::Vector3<f64>;
 
+pub use boundary::SignedDistance;
 pub use engine::{ForceSet, ForceStep, Law};
 pub use error::{MeshError, ModulusError, RegistryError};
 pub use frame::{FrameNeeds, TriangleFrame};

@@ -1,4 +1,4 @@
-//! Boundary shapes: which points are inside a solid.
+//! Boundary shapes: which points are inside a solid, and how far a point is from its surface.
 //!
 //! A lattice node is a boundary node when its centre $x = (i + \tfrac12)\,a$ lies inside a shape
 //! ([`Shape::contains`]); the halfway bounce-back wall then sits midway between a fluid node and
@@ -12,6 +12,33 @@
 //! - [`Shape::Sphere`]: $|x - c| < r$.
 //! - [`Shape::Union`], [`Shape::Difference`] (inside the first, outside the second),
 //!   [`Shape::Complement`] (everything outside), so a pipe is the complement of a cylinder.
+//!
+//! ## Signed distance
+//!
+//! Every shape is also a [`SignedDistance`]: $d(x)$ is positive in the fluid, negative inside the
+//! solid, and $\hat n = \nabla d$ is the unit normal pointing into the fluid. The sign agrees
+//! with [`Shape::contains`] exactly: $d < 0$ implies `contains`, $d > 0$ implies not (the two
+//! use the same arithmetic; at $d = 0$, on the surface, `contains` decides by whether the
+//! shape is open or closed there). Per shape:
+//!
+//! - half space: $d = \hat n\cdot x - d_0$, normal $\hat n$; exact.
+//! - cuboid: outside, the distance to the nearest point of the box, normal from that point to
+//!   $x$; inside, minus the distance to the nearest face, normal that face's outward normal;
+//!   exact.
+//! - cylinder: with $q_r = \rho - r$ ($\rho$ the distance from the axis) and
+//!   $q_a = |(x - c)\cdot\hat e| - L/2$: $d = \max(q_r, q_a)$ when both are $\le 0$, else
+//!   $|(\max(q_r, 0), \max(q_a, 0))|$; exact (the lateral surface, the caps and their rims).
+//! - sphere: $d = |x - c| - r$, normal $(x - c)/|x - c|$; exact.
+//! - union: $d = \min_i d_i$ — exact in the fluid, inside the solid only a lower bound of the
+//!   depth; difference $A \setminus B$: $d = \max(d_A, -d_B)$ — exact inside the solid, in the
+//!   fluid a lower bound of the distance; complement: $d = -d_A$, $\hat n = -\hat n_A$. A
+//!   composition thus never places the surface farther than it is ($|d| \le$ the true
+//!   distance) and takes the normal of the member that decides.
+//!
+//! Where the gradient does not exist (the centre of a sphere, the axis of a cylinder when the
+//! lateral surface is nearest, ties between faces or members) the normal is one of the one-sided
+//! gradients, chosen deterministically. A shape that contains nothing (a zero normal or axis,
+//! an empty union) answers $d = +\infty$ with a zero normal.
 //!
 //! ```
 //! use oif_integrators::lb::shapes::Shape;
@@ -27,7 +54,7 @@
 //! assert!(!channel.contains(&Vec3::new(10.0, 8.0, 3.0)));
 //! ```
 
-use oif_core::Vec3;
+use oif_core::{SignedDistance, Vec3};
 
 /// A solid region in physical coordinates.
 #[derive(Debug, Clone, PartialEq)]
@@ -118,6 +145,139 @@ impl Shape {
                 offset: -high,
             },
         ])
+    }
+}
+
+/// The shape seen from the fluid: no solid at all.
+const EMPTY: (f64, Vec3) = (f64::INFINITY, Vec3::new(0.0, 0.0, 0.0));
+
+/// A unit vector perpendicular to the unit vector `e` (the normal on a cylinder's axis).
+fn perpendicular(e: &Vec3) -> Vec3 {
+    // Cross with the coordinate axis least aligned with `e`, so the product is well conditioned.
+    let a = e.abs();
+    let k = if a.x <= a.y && a.x <= a.z {
+        Vec3::x()
+    } else if a.y <= a.z {
+        Vec3::y()
+    } else {
+        Vec3::z()
+    };
+    e.cross(&k).normalize()
+}
+
+impl SignedDistance for Shape {
+    // NOTE: each primitive computes its distance from the very expressions `contains` compares
+    // (`normal.dot(x) / n` against `offset`, `lower - x`, `radial - radius`, ...), and a
+    // difference of two floats is negative exactly when the first is smaller: so the sign of
+    // `d` never disagrees with `contains`, not even by rounding.
+    fn distance_and_normal(&self, x: &Vec3) -> (f64, Vec3) {
+        match self {
+            Shape::HalfSpace { normal, offset } => {
+                let n = normal.norm();
+                if n.is_nan() || n <= 0.0 {
+                    return EMPTY;
+                }
+                (normal.dot(x) / n - offset, normal / n)
+            }
+            Shape::Cuboid { lower, upper } => {
+                // Per axis the larger of the overshoots below and above (negative inside).
+                let mut q = [0.0; 3];
+                let mut side = [0.0; 3];
+                for a in 0..3 {
+                    let below = lower[a] - x[a];
+                    let above = x[a] - upper[a];
+                    (q[a], side[a]) = if below >= above {
+                        (below, -1.0)
+                    } else {
+                        (above, 1.0)
+                    };
+                }
+                if q.iter().any(|&qa| qa > 0.0) {
+                    let v = Vec3::new(
+                        q[0].max(0.0) * side[0],
+                        q[1].max(0.0) * side[1],
+                        q[2].max(0.0) * side[2],
+                    );
+                    let d = v.norm();
+                    (d, v / d)
+                } else {
+                    let mut a = 0;
+                    for b in 1..3 {
+                        if q[b] > q[a] {
+                            a = b;
+                        }
+                    }
+                    let mut n = Vec3::zeros();
+                    n[a] = side[a];
+                    (q[a], n)
+                }
+            }
+            Shape::Cylinder {
+                center,
+                axis,
+                radius,
+                length,
+            } => {
+                let n = axis.norm();
+                if n.is_nan() || n <= 0.0 {
+                    return EMPTY;
+                }
+                let e = axis / n;
+                let d = x - center;
+                let along = d.dot(&e);
+                let off_axis = d - e * along;
+                let radial = off_axis.norm();
+                let u = if radial > 0.0 {
+                    off_axis / radial
+                } else {
+                    perpendicular(&e)
+                };
+                let cap = if along >= 0.0 { e } else { -e };
+                let q_r = radial - radius;
+                let q_a = along.abs() - 0.5 * length;
+                if q_r > 0.0 || q_a > 0.0 {
+                    let v = u * q_r.max(0.0) + cap * q_a.max(0.0);
+                    let d = v.norm();
+                    (d, v / d)
+                } else if q_r >= q_a {
+                    (q_r, u)
+                } else {
+                    (q_a, cap)
+                }
+            }
+            Shape::Sphere { center, radius } => {
+                let d = x - center;
+                let r = d.norm();
+                let n = if r > 0.0 { d / r } else { Vec3::x() };
+                (r - radius, n)
+            }
+            Shape::Union(shapes) => {
+                let mut best = EMPTY;
+                for s in shapes {
+                    let (d, n) = s.distance_and_normal(x);
+                    if d.is_nan() {
+                        return (d, n);
+                    }
+                    if d < best.0 {
+                        best = (d, n);
+                    }
+                }
+                best
+            }
+            Shape::Difference(a, b) => {
+                let (da, na) = a.distance_and_normal(x);
+                let (db, nb) = b.distance_and_normal(x);
+                if da.is_nan() || da >= -db {
+                    (da, na)
+                } else {
+                    (-db, -nb)
+                }
+            }
+            Shape::Complement(a) => {
+                let (d, n) = a.distance_and_normal(x);
+                (-d, -n)
+            }
+        }
     }
 }
 
