@@ -17,6 +17,10 @@
 //! reference) plus a four-wide lane kernel for the engine's shared pass, tested to give the
 //! scalar law's bits; `volume_proportional` acts on the whole object (`oif_core::Modulus`).
 //!
+//! Apart from the moduli, [`repulsion`] holds the wall interaction `soft_sphere` (ESPResSo's
+//! soft-sphere potential of a node against a boundary's signed distance); it is a plain struct,
+//! not registered and not yet part of any scene.
+//!
 //! A binary that wants these moduli in its registry must link this crate:
 //! `use oif_forces as _;`.
 
@@ -27,6 +31,7 @@ pub mod bending;
 pub mod global_area;
 pub mod local_area;
 pub mod membrane_viscosity;
+pub mod repulsion;
 pub mod stretching;
 pub mod volume;
 
