@@ -184,6 +184,28 @@ fn cuboid_distance_to_faces_edges_and_corners() {
 }
 
 #[test]
+fn a_point_a_hair_off_a_face_has_a_distance_and_a_unit_normal() {
+    let b = Shape::Cuboid {
+        lower: Vec3::zeros(),
+        upper: Vec3::new(1.0, 1.0, 1.0),
+    };
+    for x in [
+        Vec3::new(-1e-170, 0.5, 0.5),
+        Vec3::new(-1e-300, -1e-300, 0.5),
+    ] {
+        let (d, n) = b.distance_and_normal(&x);
+        assert!(
+            d > 0.0 && d < 1e-169 && (n.norm() - 1.0).abs() < 1e-15,
+            "{d} {n:?}"
+        );
+        assert!(!b.contains(&x));
+    }
+    let (d, n) = b.distance_and_normal(&Vec3::new(1e200, 1e200, 0.5));
+    assert!(d.is_finite() && (d / (2f64.sqrt() * 1e200) - 1.0).abs() < 1e-15);
+    assert!((n - Vec3::new(1.0, 1.0, 0.0).normalize()).norm() < 1e-15);
+}
+
+#[test]
 fn cylinder_distance_to_the_side_the_caps_and_the_rims() {
     let c = Shape::Cylinder {
         center: Vec3::new(0.0, 5.0, 5.0),

@@ -165,6 +165,15 @@ fn perpendicular(e: &Vec3) -> Vec3 {
     e.cross(&k).normalize()
 }
 
+/// The length of a non-zero `v` and its direction, scaled first so that neither the squares
+/// underflow (a point within 1e-160 of a face) nor overflow.
+fn length_and_direction(v: Vec3) -> (f64, Vec3) {
+    let m = v.amax();
+    let w = v / m;
+    let l = w.norm();
+    (m * l, w / l)
+}
+
 impl SignedDistance for Shape {
     // NOTE: each primitive computes its distance from the very expressions `contains` compares
     // (`normal.dot(x) / n` against `offset`, `lower - x`, `radial - radius`, ...), and a
@@ -198,8 +207,7 @@ impl SignedDistance for Shape {
                         q[1].max(0.0) * side[1],
                         q[2].max(0.0) * side[2],
                     );
-                    let d = v.norm();
-                    (d, v / d)
+                    length_and_direction(v)
                 } else {
                     let mut a = 0;
                     for b in 1..3 {
@@ -237,8 +245,7 @@ impl SignedDistance for Shape {
                 let q_a = along.abs() - 0.5 * length;
                 if q_r > 0.0 || q_a > 0.0 {
                     let v = u * q_r.max(0.0) + cap * q_a.max(0.0);
-                    let d = v.norm();
-                    (d, v / d)
+                    length_and_direction(v)
                 } else if q_r >= q_a {
                     (q_r, u)
                 } else {
