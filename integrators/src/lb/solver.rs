@@ -8,7 +8,8 @@
 //! [`Fluid::spread`] accumulated since the previous step ([`force_field`](super::force_field));
 //! it is cleared by the step and kept for the velocity output, $u = (\sum_q f_q c_q + F/2)/\rho$.
 //! Interpolation and spreading use the [`Trilinear`] kernel over node velocities and the force
-//! field.
+//! field; [`LbFluid::interpolate_with`] and [`LbFluid::spread_with`] take any other
+//! [`Kernel`] (see [`crate::coupling::kernels`]).
 //!
 //! Nodes sit at cell centres, node $(i, j, k)$ at $((i+\tfrac12)a, (j+\tfrac12)a, (k+\tfrac12)a)$;
 //! the box $[0, n_x a) \times [0, n_y a) \times [0, n_z a)$ is periodic where no boundary closes
@@ -358,6 +359,52 @@ impl<T: Real> LbFluid<T> {
         )
     }
 
+    /// [`Fluid::interpolate`] with any [`Kernel`]: the velocity (physical units) at each of
+    /// `points`, $u(X) = \sum_n w_n(X)\, u_n$ over the kernel's nodes, wrapped periodically.
+    /// Boundary (solid) nodes in the support are kept with their weight and contribute their
+    /// wall velocity, as in the trilinear interpolation: no renormalization, so the weights
+    /// still sum to one and interpolation stays the adjoint of [`LbFluid::spread_with`].
+    /// `Fluid::interpolate` is this with [`Trilinear`].
+    pub fn interpolate_with<K: Kernel>(&self, _kernel: K, points: &[Vec3], out: &mut [Vec3]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        let grid = self.grid();
+        for (x, o) in points.iter().zip(out.iter_mut()) {
+            let st = K::stencil(x, self.units.agrid, grid);
+            let u = K::interpolate(&st, |i, j, k| {
+                self.node_state_lb(self.dims.index(i, j, k)).1
+            });
+            *o = Vec3::new(
+                self.units.velocity_from_lattice(u[0]),
+                self.units.velocity_from_lattice(u[1]),
+                self.units.velocity_from_lattice(u[2]),
+            );
+        }
+    }
+
+    /// [`Fluid::spread`] with any [`Kernel`]: adds each force (physical units) to the force
+    /// field of the next step with the kernel's weights, point after point in slice order
+    /// (serial, so the bits do not depend on the number of threads). Parts that land on
+    /// boundary (solid) nodes are kept in the field but do not act on the fluid (the
+    /// collision skips those nodes; [`LbFluid::applied_force`] does not count them), as in the
+    /// trilinear spreading: no renormalization (a wider kernel loses more of a force applied
+    /// near a wall). `Fluid::spread` is this with [`Trilinear`].
+    pub fn spread_with<K: Kernel>(&mut self, _kernel: K, points: &[Vec3], forces: &[Vec3]) {
+        assert_eq!(points.len(), forces.len(), "one force per point");
+        let grid = self.grid();
+        for (x, force) in points.iter().zip(forces) {
+            let st = K::stencil(x, self.units.agrid, grid);
+            let f = [
+                self.units.force_to_lattice(force[0]),
+                self.units.force_to_lattice(force[1]),
+                self.units.force_to_lattice(force[2]),
+            ];
+            let (dims, pending) = (&self.dims, &mut self.pending);
+            K::spread(&st, f, |i, j, k, v| {
+                pending.add(dims, dims.index(i, j, k), v);
+            });
+        }
+    }
+
     /// The forces spread since the last step, per node (lattice units; empty if none).
     pub fn pending_force_field(&self) -> &[[f64; 3]] {
         &self.pending.data
@@ -370,36 +417,11 @@ impl<T: Real> Fluid for LbFluid<T> {
     }
 
     fn interpolate(&self, points: &[Vec3], out: &mut [Vec3]) {
-        assert_eq!(points.len(), out.len(), "one output per point");
-        let grid = self.grid();
-        for (x, o) in points.iter().zip(out.iter_mut()) {
-            let st = Trilinear::stencil(x, self.units.agrid, grid);
-            let u = Trilinear::interpolate(&st, |i, j, k| {
-                self.node_state_lb(self.dims.index(i, j, k)).1
-            });
-            *o = Vec3::new(
-                self.units.velocity_from_lattice(u[0]),
-                self.units.velocity_from_lattice(u[1]),
-                self.units.velocity_from_lattice(u[2]),
-            );
-        }
+        self.interpolate_with(Trilinear, points, out)
     }
 
     fn spread(&mut self, points: &[Vec3], forces: &[Vec3]) {
-        assert_eq!(points.len(), forces.len(), "one force per point");
-        let grid = self.grid();
-        for (x, force) in points.iter().zip(forces) {
-            let st = Trilinear::stencil(x, self.units.agrid, grid);
-            let f = [
-                self.units.force_to_lattice(force[0]),
-                self.units.force_to_lattice(force[1]),
-                self.units.force_to_lattice(force[2]),
-            ];
-            let (dims, pending) = (&self.dims, &mut self.pending);
-            Trilinear::spread(&st, f, |i, j, k, v| {
-                pending.add(dims, dims.index(i, j, k), v);
-            });
-        }
+        self.spread_with(Trilinear, points, forces)
     }
 
     fn is_solid(&self, x: &Vec3) -> bool {

@@ -7,12 +7,24 @@
 //!
 //! | file | what |
 //! |---|---|
+//! | [`separable`] | [`Kernel1d`] (a 1-D weight function and its width) and the product stencil the wider kernels share |
 //! | [`trilinear`] | the 8-node trilinear kernel (the LB fluid's `interpolate` / `spread`) |
+//! | [`roma3`] | the 27-node 3-point kernel of Roma, Peskin & Berger (1999) |
+//! | [`peskin4`] | the 64-node 4-point kernel of Peskin (2002) |
+//!
+//! A new kernel is one new file: a unit struct, its [`Kernel1d`] (formula and width) and a
+//! [`Kernel`] impl forwarding to [`separable`] (see [`roma3`]), plus its line here.
 
 use oif_core::Vec3;
 
+pub mod peskin4;
+pub mod roma3;
+pub mod separable;
 pub mod trilinear;
 
+pub use peskin4::Peskin4;
+pub use roma3::Roma3;
+pub use separable::Kernel1d;
 pub use trilinear::Trilinear;
 
 /// A stencil kernel on a periodic grid of `grid` nodes spaced `spacing` apart, node
@@ -27,8 +39,10 @@ pub trait Kernel {
         stencil: &Self::Stencil,
         value: impl FnMut(usize, usize, usize) -> [f64; 3],
     ) -> [f64; 3];
-    /// Distributes `force` over the stencil's nodes: calls `add(i, j, k, part)` once for each
-    /// node and component that receives a non-zero part; the parts sum to `force`.
+    /// Distributes `force` over the stencil's nodes: calls `add(i, j, k, part)` for the nodes
+    /// that receive a non-zero part (the trilinear kernel once per node and component, the
+    /// [`separable`] ones once per node); the parts sum to `force` (exactly for the trilinear
+    /// kernel, to rounding for the others).
     fn spread(
         stencil: &Self::Stencil,
         force: [f64; 3],

@@ -27,10 +27,22 @@
 use oif_core::Vec3;
 
 use super::Kernel;
+use super::separable::Kernel1d;
 
 /// The trilinear (cloud-in-cell) kernel.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Trilinear;
+
+/// $\varphi_2(r) = \max(0, 1 - |r|)$: the 1-D factor of the weights, for tests that check
+/// the 1-D conditions of every kernel alike (the stencil above does not call it).
+impl Kernel1d for Trilinear {
+    const WIDTH: usize = 2;
+
+    #[inline]
+    fn phi(r: f64) -> f64 {
+        (1.0 - r.abs()).max(0.0)
+    }
+}
 
 /// Per axis, the two nodes and their weights, each as `(node, weight, other weight)`: the
 /// lower node with $(1 - t, t)$, the upper with $(t, 1 - t)$.

@@ -1,0 +1,119 @@
+//! The machinery shared by the kernels that are products of one 1-D weight function
+//! $\varphi$ of support `W` nodes: $w_n = \varphi(s_x - i)\,\varphi(s_y - j)\,\varphi(s_z - k)$
+//! with $s_a = x_a / a - \tfrac12$ the position in node units (nodes at cell centres).
+//!
+//! A kernel file defines $\varphi$ and its width ([`Kernel1d`]) and implements
+//! [`Kernel`](super::Kernel)
+//! by forwarding to [`stencil`], [`interpolate`] and [`spread`] here, so a new kernel is one
+//! new file.
+//!
+//! The `W` nodes of an axis are $i_0, \dots, i_0 + W - 1$ with
+//! $i_0 = \lfloor s - W/2 + 1 \rfloor$, so that every node with $|s - i| < W/2$ is in the
+//! stencil (for odd `W` the nodes are centred on the nearest node, for even `W` on the
+//! enclosing cell). Indices wrap periodically; the weights are $\varphi$ evaluated at the
+//! unwrapped offsets, so a stencil wider than the grid still sums to one (a node then appears
+//! more than once).
+//!
+//! Interpolation visits the nodes $z$ outermost, $x$ innermost, and multiplies the weights as
+//! $w_x w_y w_z$ (the trilinear kernel's order); a weight of exactly zero skips its node.
+//! Spreading gives each node the part $F\,w_n$; the parts sum to $F$ to rounding (a few ulp:
+//! unlike the trilinear split they are not exact by construction).
+//!
+//! ```
+//! use oif_integrators::coupling::kernels::{Kernel1d, Peskin4, Roma3, Trilinear};
+//! // the three kernels are even and equal 1/2 or so at the centre
+//! assert_eq!(Trilinear::phi(0.25), Trilinear::phi(-0.25));
+//! assert_eq!(Trilinear::phi(0.0), 1.0);
+//! assert_eq!(Roma3::phi(0.0), 2.0 / 3.0);
+//! assert_eq!(Peskin4::phi(0.0), 0.5);
+//! ```
+
+use oif_core::Vec3;
+
+/// A 1-D weight function in lattice units and the number of nodes it touches per axis.
+pub trait Kernel1d {
+    /// Nodes per axis: the support of $\varphi$ is $[-W/2, W/2]$.
+    const WIDTH: usize;
+    /// $\varphi(r)$, $r$ the offset in node spacings.
+    fn phi(r: f64) -> f64;
+}
+
+/// Per axis, the `W` nodes (wrapped indices) and their weights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stencil<const W: usize> {
+    /// `nodes[a][m]`: the wrapped index along axis `a` of the `m`-th node.
+    pub nodes: [[usize; W]; 3],
+    /// `weights[a][m]`: its weight $\varphi(s_a - i)$.
+    pub weights: [[f64; W]; 3],
+}
+
+/// The stencil of `x` (physical units) for $\varphi$ = `phi` of support `W` nodes.
+#[inline]
+pub fn stencil<const W: usize>(
+    x: &Vec3,
+    spacing: f64,
+    grid: [usize; 3],
+    phi: impl Fn(f64) -> f64,
+) -> Stencil<W> {
+    let mut st = Stencil {
+        nodes: [[0; W]; 3],
+        weights: [[0.0; W]; 3],
+    };
+    let shift = W as f64 / 2.0 - 1.0;
+    for a in 0..3 {
+        let s = x[a] / spacing - 0.5;
+        let first = (s - shift).floor();
+        let n = grid[a] as i64;
+        for m in 0..W {
+            let j = first + m as f64;
+            st.nodes[a][m] = (j as i64).rem_euclid(n) as usize;
+            st.weights[a][m] = phi(s - j);
+        }
+    }
+    st
+}
+
+/// $\sum_n w_n v_n$ over the stencil's nodes, `value(i, j, k)` the node value.
+#[inline]
+pub fn interpolate<const W: usize>(
+    st: &Stencil<W>,
+    mut value: impl FnMut(usize, usize, usize) -> [f64; 3],
+) -> [f64; 3] {
+    let mut u = [0.0; 3];
+    for (&k, &wz) in st.nodes[2].iter().zip(&st.weights[2]) {
+        for (&j, &wy) in st.nodes[1].iter().zip(&st.weights[1]) {
+            for (&i, &wx) in st.nodes[0].iter().zip(&st.weights[0]) {
+                let w = wx * wy * wz;
+                if w == 0.0 {
+                    continue;
+                }
+                let v = value(i, j, k);
+                for a in 0..3 {
+                    u[a] += w * v[a];
+                }
+            }
+        }
+    }
+    u
+}
+
+/// Calls `add(i, j, k, force * w_n)` for every node of non-zero weight, in the order of
+/// [`interpolate`].
+#[inline]
+pub fn spread<const W: usize>(
+    st: &Stencil<W>,
+    f: [f64; 3],
+    mut add: impl FnMut(usize, usize, usize, [f64; 3]),
+) {
+    for (&k, &wz) in st.nodes[2].iter().zip(&st.weights[2]) {
+        for (&j, &wy) in st.nodes[1].iter().zip(&st.weights[1]) {
+            for (&i, &wx) in st.nodes[0].iter().zip(&st.weights[0]) {
+                let w = wx * wy * wz;
+                if w == 0.0 {
+                    continue;
+                }
+                add(i, j, k, [f[0] * w, f[1] * w, f[2] * w]);
+            }
+        }
+    }
+}
