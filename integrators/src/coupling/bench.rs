@@ -1,0 +1,151 @@
+//! Throughput benchmark of a kernel's exchange with the fluid, for `oif bench coupling`.
+//!
+//! `nodes` points on a sphere of radius $N/4$ at the centre of a periodic $N^3$ box (spacing 1,
+//! the points spread like a membrane's vertices by a golden-angle spiral), a fluid at rest in
+//! f64. One timed step is one [`LbFluid::spread_with`] of a force on every point followed by
+//! one [`LbFluid::interpolate_with`] at every point; the LB step itself is not run, so the
+//! spread forces accumulate in the pending field (adding costs the same). Reported: nanoseconds per node per step for each half
+//! and their sum, on the caller's rayon pool (the exchange is serial).
+//!
+//! ```
+//! use oif_integrators::coupling::bench;
+//! let r = bench::run("peskin4", 100, 16, 2).unwrap();
+//! assert_eq!(r.kernel, "peskin4");
+//! assert!(r.ns_per_node_step > 0.0);
+//! assert!(bench::run("gauss", 100, 16, 2).is_err());
+//! ```
+
+use std::time::Instant;
+
+use oif_core::Vec3;
+
+use super::kernels::{Kernel, Peskin4, Roma3, Trilinear};
+use crate::lb::{FluidParams, LbError, LbFluid};
+
+/// The kernels the benchmark knows by name.
+pub const KERNELS: [&str; 3] = ["trilinear", "roma3", "peskin4"];
+
+/// What one benchmark run measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CouplingBenchReport {
+    /// Kernel name, one of [`KERNELS`].
+    pub kernel: &'static str,
+    /// Points exchanged per step.
+    pub nodes: usize,
+    /// Edge of the cubic box, nodes.
+    pub size: usize,
+    /// Timed steps.
+    pub steps: usize,
+    /// Spreading, ns per point per step.
+    pub spread_ns: f64,
+    /// Interpolation, ns per point per step.
+    pub interpolate_ns: f64,
+    /// Their sum, ns per point per step.
+    pub ns_per_node_step: f64,
+}
+
+impl std::fmt::Display for CouplingBenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "oif coupling {} nodes={} N={}: {:.1} ns/node/step (spread {:.1}, interpolate {:.1})",
+            self.kernel,
+            self.nodes,
+            self.size,
+            self.ns_per_node_step,
+            self.spread_ns,
+            self.interpolate_ns
+        )
+    }
+}
+
+/// Why the benchmark did not run.
+#[derive(Debug, thiserror::Error)]
+pub enum CouplingBenchError {
+    /// The kernel name is none of [`KERNELS`].
+    #[error("unknown kernel `{0}`: expected one of trilinear, roma3, peskin4")]
+    UnknownKernel(String),
+    /// The box is too small for the sphere (`size` < 8) or there are no nodes or steps.
+    #[error(
+        "--nodes, --steps must be ≥ 1 and --size ≥ 8 (got nodes {nodes}, size {size}, steps {steps})"
+    )]
+    Size {
+        /// Points requested.
+        nodes: usize,
+        /// Box edge requested.
+        size: usize,
+        /// Steps requested.
+        steps: usize,
+    },
+    /// The fluid could not be built.
+    #[error(transparent)]
+    Fluid(#[from] LbError),
+}
+
+/// Runs the benchmark of the kernel named `kernel` (one of [`KERNELS`]).
+pub fn run(
+    kernel: &str,
+    nodes: usize,
+    size: usize,
+    steps: usize,
+) -> Result<CouplingBenchReport, CouplingBenchError> {
+    if nodes == 0 || steps == 0 || size < 8 {
+        return Err(CouplingBenchError::Size { nodes, size, steps });
+    }
+    match kernel {
+        "trilinear" => run_kernel(Trilinear, "trilinear", nodes, size, steps),
+        "roma3" => run_kernel(Roma3, "roma3", nodes, size, steps),
+        "peskin4" => run_kernel(Peskin4, "peskin4", nodes, size, steps),
+        other => Err(CouplingBenchError::UnknownKernel(other.to_string())),
+    }
+}
+
+fn run_kernel<K: Kernel + Copy>(
+    kernel: K,
+    name: &'static str,
+    nodes: usize,
+    size: usize,
+    steps: usize,
+) -> Result<CouplingBenchReport, CouplingBenchError> {
+    let mut fluid = LbFluid::<f64>::new(FluidParams::new([size; 3], 1.0, 1.0, 1.0, 1.0 / 6.0))?;
+    let c = size as f64 / 2.0;
+    let r = size as f64 / 4.0;
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let points: Vec<Vec3> = (0..nodes)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / nodes as f64;
+            let rho = (1.0 - z * z).sqrt();
+            let phi = golden * i as f64;
+            Vec3::new(c + r * rho * phi.cos(), c + r * rho * phi.sin(), c + r * z)
+        })
+        .collect();
+    let forces: Vec<Vec3> = points
+        .iter()
+        .map(|p| (p - Vec3::new(c, c, c)) * 1e-6)
+        .collect();
+    let mut out = vec![Vec3::zeros(); nodes];
+    // one untimed round touches the force field and warms the caches
+    fluid.spread_with(kernel, &points, &forces);
+    fluid.interpolate_with(kernel, &points, &mut out);
+    let (mut spread, mut interp) = (0.0, 0.0);
+    for _ in 0..steps {
+        let t0 = Instant::now();
+        fluid.spread_with(kernel, &points, &forces);
+        let t1 = Instant::now();
+        fluid.interpolate_with(kernel, &points, &mut out);
+        let t2 = Instant::now();
+        spread += (t1 - t0).as_secs_f64();
+        interp += (t2 - t1).as_secs_f64();
+    }
+    std::hint::black_box(&out);
+    let per = 1e9 / (nodes * steps) as f64;
+    Ok(CouplingBenchReport {
+        kernel: name,
+        nodes,
+        size,
+        steps,
+        spread_ns: spread * per,
+        interpolate_ns: interp * per,
+        ns_per_node_step: (spread + interp) * per,
+    })
+}
