@@ -6,8 +6,8 @@
 
 use oif_core::Vec3;
 use oif_core::fluid::Fluid;
-use oif_integrators::coupling::kernels::{Kernel, Peskin4, Roma3, Trilinear};
-use oif_integrators::lb::{Boundary, FluidParams, LbFluid, Real, Shape};
+use oif_integrators::coupling::kernels::{Kernel, KernelChoice, Peskin4, Roma3, Trilinear};
+use oif_integrators::lb::{Boundary, FluidParams, LbFluid, Precision, Real, Shape, new_fluid};
 
 /// Fixed-seed points and forces (an LCG is enough here).
 fn points_and_forces(n: usize, box_len: [f64; 3], seed: u64) -> (Vec<Vec3>, Vec<Vec3>) {
@@ -223,4 +223,46 @@ fn the_exchange_gives_the_same_bits_on_one_and_two_threads() {
     assert_eq!(run_in_pool(1, Roma3), run_in_pool(2, Roma3));
     assert_eq!(run_in_pool(1, Peskin4), run_in_pool(2, Peskin4));
     assert_eq!(run_in_pool(1, Trilinear), run_in_pool(2, Trilinear));
+}
+
+fn by_choice_is_with_kernel<T: Real, K: Kernel + Copy>(kernel: K, choice: KernelChoice) {
+    let params = FluidParams::new([9, 8, 7], 1.0, 1.0, 1.0, 0.1)
+        .with_boundary(Boundary::fixed(Shape::slab(2, 1.0, 6.0)));
+    // one side through the concrete LbFluid, the other behind dyn LatticeFluid
+    let mut typed = LbFluid::<T>::new(params.clone()).unwrap();
+    let mut by = new_fluid(params, T::PRECISION).unwrap();
+    let (points, forces) = points_and_forces(100, [9.0, 8.0, 7.0], 5);
+    let mut out_typed = vec![Vec3::zeros(); points.len()];
+    let mut out_by = out_typed.clone();
+    for _ in 0..2 {
+        typed.spread_with(kernel, &points, &forces);
+        typed.step().unwrap();
+        typed.interpolate_with(kernel, &points, &mut out_typed);
+        by.spread_by(choice, &points, &forces);
+        by.step().unwrap();
+        by.interpolate_by(choice, &points, &mut out_by);
+        assert_eq!(bits(&out_typed), bits(&out_by), "{choice} {}", T::PRECISION);
+    }
+}
+
+#[test]
+fn a_kernel_chosen_by_name_behind_dyn_gives_the_bits_of_the_typed_call() {
+    for precision in [Precision::F64, Precision::F32] {
+        let run = |choice: KernelChoice| match precision {
+            Precision::F64 => match choice {
+                KernelChoice::Trilinear => by_choice_is_with_kernel::<f64, _>(Trilinear, choice),
+                KernelChoice::Roma3 => by_choice_is_with_kernel::<f64, _>(Roma3, choice),
+                KernelChoice::Peskin4 => by_choice_is_with_kernel::<f64, _>(Peskin4, choice),
+            },
+            Precision::F32 => match choice {
+                KernelChoice::Trilinear => by_choice_is_with_kernel::<f32, _>(Trilinear, choice),
+                KernelChoice::Roma3 => by_choice_is_with_kernel::<f32, _>(Roma3, choice),
+                KernelChoice::Peskin4 => by_choice_is_with_kernel::<f32, _>(Peskin4, choice),
+            },
+        };
+        for choice in KernelChoice::ALL {
+            assert_eq!(choice.name().parse::<KernelChoice>().unwrap(), choice);
+            run(choice);
+        }
+    }
 }

@@ -19,16 +19,13 @@ use std::time::Instant;
 
 use oif_core::Vec3;
 
-use super::kernels::{Kernel, Peskin4, Roma3, Trilinear};
+use super::kernels::{Kernel, KernelChoice, KernelVisitor, UnknownKernel};
 use crate::lb::{FluidParams, LbError, LbFluid};
-
-/// The kernels the benchmark knows by name.
-pub const KERNELS: [&str; 3] = ["trilinear", "roma3", "peskin4"];
 
 /// What one benchmark run measured.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CouplingBenchReport {
-    /// Kernel name, one of [`KERNELS`].
+    /// Kernel name, one of [`KernelChoice::ALL`]'s.
     pub kernel: &'static str,
     /// Points exchanged per step.
     pub nodes: usize,
@@ -62,9 +59,9 @@ impl std::fmt::Display for CouplingBenchReport {
 /// Why the benchmark did not run.
 #[derive(Debug, thiserror::Error)]
 pub enum CouplingBenchError {
-    /// The kernel name is none of [`KERNELS`].
-    #[error("unknown kernel `{0}`: expected one of trilinear, roma3, peskin4")]
-    UnknownKernel(String),
+    /// The kernel name is none of [`KernelChoice::ALL`]'s.
+    #[error(transparent)]
+    UnknownKernel(#[from] UnknownKernel),
     /// The box is too small for the sphere (`size` < 8) or there are no nodes or steps.
     #[error(
         "--nodes, --steps must be ≥ 1 and --size ≥ 8 (got nodes {nodes}, size {size}, steps {steps})"
@@ -82,7 +79,7 @@ pub enum CouplingBenchError {
     Fluid(#[from] LbError),
 }
 
-/// Runs the benchmark of the kernel named `kernel` (one of [`KERNELS`]).
+/// Runs the benchmark of the kernel named `kernel` (`trilinear`, `roma3` or `peskin4`).
 pub fn run(
     kernel: &str,
     nodes: usize,
@@ -92,11 +89,27 @@ pub fn run(
     if nodes == 0 || steps == 0 || size < 8 {
         return Err(CouplingBenchError::Size { nodes, size, steps });
     }
-    match kernel {
-        "trilinear" => run_kernel(Trilinear, "trilinear", nodes, size, steps),
-        "roma3" => run_kernel(Roma3, "roma3", nodes, size, steps),
-        "peskin4" => run_kernel(Peskin4, "peskin4", nodes, size, steps),
-        other => Err(CouplingBenchError::UnknownKernel(other.to_string())),
+    let choice: KernelChoice = kernel.parse()?;
+    choice.visit(Run {
+        name: choice.name(),
+        nodes,
+        size,
+        steps,
+    })
+}
+
+struct Run {
+    name: &'static str,
+    nodes: usize,
+    size: usize,
+    steps: usize,
+}
+
+impl KernelVisitor for Run {
+    type Output = Result<CouplingBenchReport, CouplingBenchError>;
+
+    fn visit<K: Kernel + Copy + Send + Sync>(self, kernel: K) -> Self::Output {
+        run_kernel(kernel, self.name, self.nodes, self.size, self.steps)
     }
 }
 

@@ -2,8 +2,10 @@
 //! that a scene holds a `Box<dyn LatticeFluid>` and a coupling borrows it as `&mut dyn Fluid`
 //! (trait upcasting), without naming the precision.
 //!
-//! Each method forwards to [`LbFluid`]'s inherent method of the same name (physical units);
-//! dispatch is once per call, and every call is a whole-lattice operation.
+//! Each method forwards to [`LbFluid`]'s inherent method of the same name (physical units;
+//! `interpolate_by` / `spread_by` to `interpolate_with` / `spread_with` with the kernel a
+//! [`KernelChoice`] names); dispatch is once per call, and every call is a whole-lattice or
+//! whole-batch operation.
 //!
 //! ```
 //! use oif_integrators::lb::{FluidParams, LatticeFluid, Precision, new_fluid};
@@ -28,6 +30,7 @@ use super::real::{Precision, Real};
 use super::report::LbReport;
 use super::solver::LbFluid;
 use super::units::{LbError, LbUnits};
+use crate::coupling::kernels::{Kernel, KernelChoice, KernelVisitor};
 
 /// The observables and set-up of an LB fluid, independent of its storage precision.
 pub trait LatticeFluid: Fluid + std::fmt::Debug {
@@ -75,6 +78,36 @@ pub trait LatticeFluid: Fluid + std::fmt::Debug {
     fn set_body_force_density(&mut self, f: Vec3);
     /// Sets every fluid node to the equilibrium of `init(x) = (density, velocity)`.
     fn initialize_with(&mut self, init: &dyn Fn(&Vec3) -> (f64, Vec3));
+    /// [`LbFluid::interpolate_with`] the kernel `kernel` names.
+    fn interpolate_by(&self, kernel: KernelChoice, points: &[Vec3], out: &mut [Vec3]);
+    /// [`LbFluid::spread_with`] the kernel `kernel` names.
+    fn spread_by(&mut self, kernel: KernelChoice, points: &[Vec3], forces: &[Vec3]);
+}
+
+struct Interpolate<'a, T: Real> {
+    fluid: &'a LbFluid<T>,
+    points: &'a [Vec3],
+    out: &'a mut [Vec3],
+}
+
+impl<T: Real> KernelVisitor for Interpolate<'_, T> {
+    type Output = ();
+    fn visit<K: Kernel + Copy + Send + Sync>(self, kernel: K) {
+        self.fluid.interpolate_with(kernel, self.points, self.out)
+    }
+}
+
+struct Spread<'a, T: Real> {
+    fluid: &'a mut LbFluid<T>,
+    points: &'a [Vec3],
+    forces: &'a [Vec3],
+}
+
+impl<T: Real> KernelVisitor for Spread<'_, T> {
+    type Output = ();
+    fn visit<K: Kernel + Copy + Send + Sync>(self, kernel: K) {
+        self.fluid.spread_with(kernel, self.points, self.forces)
+    }
 }
 
 /// Builds the fluid at rest in the given storage precision.
@@ -154,5 +187,19 @@ impl<T: Real> LatticeFluid for LbFluid<T> {
     }
     fn initialize_with(&mut self, init: &dyn Fn(&Vec3) -> (f64, Vec3)) {
         LbFluid::initialize_with(self, init)
+    }
+    fn interpolate_by(&self, kernel: KernelChoice, points: &[Vec3], out: &mut [Vec3]) {
+        kernel.visit(Interpolate {
+            fluid: self,
+            points,
+            out,
+        })
+    }
+    fn spread_by(&mut self, kernel: KernelChoice, points: &[Vec3], forces: &[Vec3]) {
+        kernel.visit(Spread {
+            fluid: self,
+            points,
+            forces,
+        })
     }
 }

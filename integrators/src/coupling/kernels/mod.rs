@@ -13,7 +13,31 @@
 //! | [`peskin4`] | the 64-node 4-point kernel of Peskin (2002) |
 //!
 //! A new kernel is one new file: a unit struct, its [`Kernel1d`] (formula and width) and a
-//! [`Kernel`] impl forwarding to [`separable`] (see [`roma3`]), plus its line here.
+//! [`Kernel`] impl forwarding to [`separable`] (see [`roma3`]), plus its lines here (the
+//! module, and its [`KernelChoice`] variant, name and arm of [`KernelChoice::visit`]).
+//!
+//! [`KernelChoice`] names a kernel at run time (a CLI flag, a scene field) and hands the
+//! concrete kernel to generic code through a [`KernelVisitor`], so the loops stay
+//! monomorphized; `LatticeFluid::interpolate_by` / `spread_by` use it behind `dyn`.
+//!
+//! ```
+//! use oif_integrators::coupling::kernels::{Kernel, KernelChoice, KernelVisitor};
+//! use oif_core::Vec3;
+//! struct NodesTouched;
+//! impl KernelVisitor for NodesTouched {
+//!     type Output = usize;
+//!     fn visit<K: Kernel + Copy + Send + Sync>(self, _: K) -> usize {
+//!         let st = K::stencil(&Vec3::new(3.3, 3.3, 3.3), 1.0, [8, 8, 8]);
+//!         let mut n = 0;
+//!         K::spread(&st, [1.0, 1.0, 1.0], |_, _, _, _| n += 1);
+//!         n
+//!     }
+//! }
+//! let k: KernelChoice = "roma3".parse().unwrap();
+//! assert_eq!(k.visit(NodesTouched), 27);
+//! assert_eq!(KernelChoice::Peskin4.visit(NodesTouched), 64);
+//! assert!("gauss".parse::<KernelChoice>().is_err());
+//! ```
 
 use oif_core::Vec3;
 
@@ -48,4 +72,69 @@ pub trait Kernel {
         force: [f64; 3],
         add: impl FnMut(usize, usize, usize, [f64; 3]),
     );
+}
+
+/// A kernel chosen at run time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum KernelChoice {
+    /// [`Trilinear`], the default of `Fluid::interpolate` / `Fluid::spread`.
+    #[default]
+    Trilinear,
+    /// [`Roma3`].
+    Roma3,
+    /// [`Peskin4`].
+    Peskin4,
+}
+
+/// Generic code run on the concrete kernel a [`KernelChoice`] names.
+pub trait KernelVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Runs with the kernel.
+    fn visit<K: Kernel + Copy + Send + Sync>(self, kernel: K) -> Self::Output;
+}
+
+impl KernelChoice {
+    /// Every kernel.
+    pub const ALL: [KernelChoice; 3] = [Self::Trilinear, Self::Roma3, Self::Peskin4];
+
+    /// The kernel's name: `trilinear`, `roma3` or `peskin4`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Trilinear => "trilinear",
+            Self::Roma3 => "roma3",
+            Self::Peskin4 => "peskin4",
+        }
+    }
+
+    /// Calls `visitor` with the concrete kernel.
+    pub fn visit<V: KernelVisitor>(self, visitor: V) -> V::Output {
+        match self {
+            Self::Trilinear => visitor.visit(Trilinear),
+            Self::Roma3 => visitor.visit(Roma3),
+            Self::Peskin4 => visitor.visit(Peskin4),
+        }
+    }
+}
+
+impl std::fmt::Display for KernelChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A kernel name that is none of [`KernelChoice::ALL`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown kernel `{0}`: expected trilinear, roma3 or peskin4")]
+pub struct UnknownKernel(pub String);
+
+impl std::str::FromStr for KernelChoice {
+    type Err = UnknownKernel;
+
+    fn from_str(s: &str) -> Result<Self, UnknownKernel> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| UnknownKernel(s.to_string()))
+    }
 }
