@@ -67,9 +67,15 @@ enum Command {
         /// Mesh, as `icosphere:LEVEL` (forces).
         #[arg(long, default_value = "icosphere:5")]
         mesh: String,
-        /// Lattice side N, an N³ periodic box (lb).
+        /// Lattice side N, an N³ periodic box (lb, coupling).
         #[arg(long, default_value_t = 64)]
         size: usize,
+        /// Interpolation and spreading kernel: trilinear, roma3 or peskin4 (coupling).
+        #[arg(long, default_value = "trilinear")]
+        kernel: String,
+        /// Membrane nodes exchanging with the fluid (coupling).
+        #[arg(long, default_value_t = 2562)]
+        nodes: usize,
         /// Population storage, f64 or f32 (lb).
         #[arg(long, default_value = "f64")]
         precision: String,
@@ -98,6 +104,9 @@ enum BenchWhat {
     Forces,
     /// The lattice-Boltzmann stream–collide (TRT) on a periodic N³ box.
     Lb,
+    /// Interpolation of the fluid velocity at membrane nodes and spreading of their forces
+    /// (one thread; ns per node per step).
+    Coupling,
 }
 
 fn main() -> ExitCode {
@@ -314,6 +323,19 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 ));
             }
             let report = oif_integrators::lb::bench::run(size, precision, threads, steps)
+                .map_err(|e| RunError::Bench(e.to_string()))?;
+            println!("{report}");
+            Ok(())
+        }
+        Command::Bench {
+            what: BenchWhat::Coupling,
+            size,
+            kernel,
+            nodes,
+            steps,
+            ..
+        } => {
+            let report = oif_integrators::coupling::bench::run(&kernel, nodes, size, steps)
                 .map_err(|e| RunError::Bench(e.to_string()))?;
             println!("{report}");
             Ok(())
