@@ -29,10 +29,7 @@
 //! assert!((v[0] - 1.5).abs() < 1e-15);
 //! ```
 
-use oif_core::Vec3;
-
-use super::Kernel;
-use super::separable::{self, Kernel1d, Stencil};
+use super::separable::{self, Kernel1d};
 
 /// Peskin's 4-point kernel.
 #[derive(Debug, Clone, Copy, Default)]
@@ -54,24 +51,4 @@ impl Kernel1d for Peskin4 {
     }
 }
 
-impl Kernel for Peskin4 {
-    type Stencil = Stencil<4>;
-
-    #[inline]
-    fn stencil(x: &Vec3, spacing: f64, grid: [usize; 3]) -> Stencil<4> {
-        separable::stencil(x, spacing, grid, Self::phi)
-    }
-
-    #[inline]
-    fn interpolate(
-        st: &Stencil<4>,
-        value: impl FnMut(usize, usize, usize) -> [f64; 3],
-    ) -> [f64; 3] {
-        separable::interpolate(st, value)
-    }
-
-    #[inline]
-    fn spread(st: &Stencil<4>, f: [f64; 3], add: impl FnMut(usize, usize, usize, [f64; 3])) {
-        separable::spread(st, f, add)
-    }
-}
+separable::separable_kernel!(Peskin4, 4);

@@ -27,10 +27,7 @@
 //! assert!((v[0] - 2.0).abs() < 1e-15 && (v[1] - 1.0).abs() < 1e-15);
 //! ```
 
-use oif_core::Vec3;
-
-use super::Kernel;
-use super::separable::{self, Kernel1d, Stencil};
+use super::separable::{self, Kernel1d};
 
 /// The Roma–Peskin–Berger 3-point kernel.
 #[derive(Debug, Clone, Copy, Default)]
@@ -53,24 +50,4 @@ impl Kernel1d for Roma3 {
     }
 }
 
-impl Kernel for Roma3 {
-    type Stencil = Stencil<3>;
-
-    #[inline]
-    fn stencil(x: &Vec3, spacing: f64, grid: [usize; 3]) -> Stencil<3> {
-        separable::stencil(x, spacing, grid, Self::phi)
-    }
-
-    #[inline]
-    fn interpolate(
-        st: &Stencil<3>,
-        value: impl FnMut(usize, usize, usize) -> [f64; 3],
-    ) -> [f64; 3] {
-        separable::interpolate(st, value)
-    }
-
-    #[inline]
-    fn spread(st: &Stencil<3>, f: [f64; 3], add: impl FnMut(usize, usize, usize, [f64; 3])) {
-        separable::spread(st, f, add)
-    }
-}
+separable::separable_kernel!(Roma3, 3);

@@ -117,3 +117,45 @@ pub fn spread<const W: usize>(
         }
     }
 }
+
+/// Implements [`super::Kernel`] for a [`Kernel1d`] of width `$w` through this module's product
+/// stencil: `separable_kernel!(Roma3, 3);`. A new separable kernel is its `phi` and this line.
+macro_rules! separable_kernel {
+    ($kernel:ty, $w:literal) => {
+        impl $crate::coupling::kernels::Kernel for $kernel {
+            type Stencil = $crate::coupling::kernels::separable::Stencil<$w>;
+
+            #[inline]
+            fn stencil(x: &oif_core::Vec3, spacing: f64, grid: [usize; 3]) -> Self::Stencil {
+                $crate::coupling::kernels::separable::stencil(
+                    x,
+                    spacing,
+                    grid,
+                    <$kernel as $crate::coupling::kernels::separable::Kernel1d>::phi,
+                )
+            }
+
+            #[inline]
+            fn interpolate(
+                st: &Self::Stencil,
+                value: impl FnMut(usize, usize, usize) -> [f64; 3],
+            ) -> [f64; 3] {
+                $crate::coupling::kernels::separable::interpolate(st, value)
+            }
+
+            #[inline]
+            fn spread(
+                st: &Self::Stencil,
+                f: [f64; 3],
+                add: impl FnMut(usize, usize, usize, [f64; 3]),
+            ) {
+                $crate::coupling::kernels::separable::spread(st, f, add)
+            }
+        }
+        const _: () = assert!(
+            <$kernel as $crate::coupling::kernels::separable::Kernel1d>::WIDTH == $w,
+            "the stencil width is the kernel's WIDTH"
+        );
+    };
+}
+pub(crate) use separable_kernel;

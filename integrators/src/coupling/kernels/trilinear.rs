@@ -27,7 +27,7 @@
 use oif_core::Vec3;
 
 use super::Kernel;
-use super::separable::Kernel1d;
+use super::separable::{self, Kernel1d};
 
 /// The trilinear (cloud-in-cell) kernel.
 #[derive(Debug, Clone, Copy, Default)]
@@ -66,26 +66,14 @@ impl Kernel for Trilinear {
     }
 
     #[inline]
-    fn interpolate(
-        st: &Stencil,
-        mut value: impl FnMut(usize, usize, usize) -> [f64; 3],
-    ) -> [f64; 3] {
-        let mut u = [0.0; 3];
-        for &(k, wz, _) in &st[2] {
-            for &(j, wy, _) in &st[1] {
-                for &(i, wx, _) in &st[0] {
-                    let w = wx * wy * wz;
-                    if w == 0.0 {
-                        continue;
-                    }
-                    let v = value(i, j, k);
-                    for a in 0..3 {
-                        u[a] += w * v[a];
-                    }
-                }
-            }
-        }
-        u
+    fn interpolate(st: &Stencil, value: impl FnMut(usize, usize, usize) -> [f64; 3]) -> [f64; 3] {
+        // The product sum of the separable kernels, on the lower and upper node of each axis
+        // with their weights (1 − t, t): the same operations in the same order.
+        let product = separable::Stencil {
+            nodes: [0, 1, 2].map(|a| st[a].map(|n| n.0)),
+            weights: [0, 1, 2].map(|a| st[a].map(|n| n.1)),
+        };
+        separable::interpolate(&product, value)
     }
 
     #[inline]
