@@ -3,6 +3,24 @@
 use oif_core::Particles;
 use std::fmt::Debug;
 
+/// The deterministic update an integrator applies, as a linear stability analysis needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Scheme {
+    /// Explicit Euler on γ ẋ = F: the velocity of a step is the force of the previous
+    /// positions (computed with the velocities of the step before) over γ.
+    Overdamped {
+        /// The friction γ.
+        gamma: f64,
+    },
+    /// Velocity Verlet whose kick subtracts `friction · v` with the half-step velocity
+    /// (verlet's damping, Langevin's friction without its noise); the forces of a step see
+    /// the half-step velocities.
+    Verlet {
+        /// The friction coefficient (force per velocity).
+        friction: f64,
+    },
+}
+
 /// Moves particles over one time step in two halves around the force calculation.
 ///
 /// A step is `drift` (with the forces of the current configuration, which the caller computed
@@ -23,6 +41,12 @@ pub trait Integrator: Send + Sync + Debug {
     /// The largest stable time step for a node of mass `mass` held by a spring of stiffness
     /// `stiffness` (force per length), with a safety factor already applied.
     fn stable_dt(&self, stiffness: f64, mass: f64) -> f64;
+
+    /// The integrator's deterministic scheme, for a stability analysis of its linearisation
+    /// (`None`: not known to the analysis).
+    fn scheme(&self) -> Option<Scheme> {
+        None
+    }
 
     /// Writes the integrator's dynamic state (what changes from step to step, such as a
     /// random stream) into `state`, reusing its buffer. Stateless integrators keep the

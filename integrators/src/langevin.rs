@@ -64,6 +64,12 @@ impl Integrator for Langevin {
         half_kick(p, dt);
     }
 
+    fn scheme(&self) -> Option<crate::integrator::Scheme> {
+        Some(crate::integrator::Scheme::Verlet {
+            friction: self.gamma,
+        })
+    }
+
     fn stable_dt(&self, stiffness: f64, mass: f64) -> f64 {
         // The spring bound of Verlet, and γ dt/m < 1 for a drag that does not oscillate.
         verlet_stable_dt(stiffness, mass).min(if self.gamma > 0.0 {

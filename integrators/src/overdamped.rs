@@ -59,6 +59,10 @@ impl Integrator for Overdamped {
 
     fn kick(&mut self, _p: &mut Particles, _dt: f64) {}
 
+    fn scheme(&self) -> Option<crate::integrator::Scheme> {
+        Some(crate::integrator::Scheme::Overdamped { gamma: self.gamma })
+    }
+
     fn stable_dt(&self, stiffness: f64, _mass: f64) -> f64 {
         // Explicit Euler on x' = −(k/γ) x is stable for dt < 2γ/k; keep half of it.
         if stiffness <= 0.0 {

@@ -70,6 +70,12 @@ impl Integrator for Verlet {
         half_kick(p, dt);
     }
 
+    fn scheme(&self) -> Option<crate::integrator::Scheme> {
+        Some(crate::integrator::Scheme::Verlet {
+            friction: self.damping,
+        })
+    }
+
     fn stable_dt(&self, stiffness: f64, mass: f64) -> f64 {
         verlet_stable_dt(stiffness, mass)
     }

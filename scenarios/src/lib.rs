@@ -21,6 +21,7 @@ pub mod runner;
 pub mod scene;
 pub mod simulation;
 pub mod spec;
+pub mod stability;
 pub mod studies;
 
 pub use build::{LoadOptions, Scene, load};

@@ -514,6 +514,63 @@ impl Simulation {
     }
 }
 
+impl Simulation {
+    /// The forces that the plan's force stages of object `o` give at `positions` and
+    /// `velocities` (the object's nodes, in its order), written into `forces`, without
+    /// stepping or touching the state: its reductions as its laws declared them, then each
+    /// step of its [`ForceSet`], then its walls. With `laws = Some(mask)` only the moduli
+    /// whose entry is `true` run, one by one ([`oif_core::Law::add_forces`]: the same forces
+    /// up to the summation order). For the stability analysis ([`crate::stability`]).
+    pub fn object_forces(
+        &mut self,
+        o: usize,
+        positions: &[Vec3],
+        velocities: &[Vec3],
+        laws: Option<&[bool]>,
+        forces: &mut [Vec3],
+    ) -> Result<(), String> {
+        let obj = &mut self.state.objects[o];
+        forces.fill(Vec3::zeros());
+        let quantities = obj
+            .forces
+            .quantities(&obj.mesh, positions, obj.forces.needs());
+        let ctx = ForceContext {
+            mesh: &obj.mesh,
+            rest: &obj.rest,
+            positions,
+            velocities,
+            object: &quantities,
+        };
+        match laws {
+            None => obj
+                .forces
+                .add_forces(&ctx, forces)
+                .map_err(|e| e.to_string())?,
+            Some(mask) => {
+                // NOTE: a law runs on its own through a layout built per call; that costs a
+                // layout per evaluation, acceptable for the per-modulus removal runs.
+                for (law, _) in obj
+                    .forces
+                    .moduli_mut()
+                    .iter_mut()
+                    .zip(mask)
+                    .filter(|(_, on)| **on)
+                {
+                    {
+                        law.add_forces(&ctx, forces).map_err(|e| e.to_string())?;
+                    }
+                }
+            }
+        }
+        if let Some(walls) = &obj.walls {
+            walls
+                .add_forces(positions, &self.state.boundaries, forces)
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+}
+
 /// Runs one stage of the plan: one arm per stage, one per kind of effect.
 fn run_stage(
     stage: Stage,

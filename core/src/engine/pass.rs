@@ -177,6 +177,12 @@ impl ForceSet {
         &self.moduli
     }
 
+    /// The laws, in the object's order, to run one by one ([`Law::add_forces`]: a
+    /// stability analysis leaving one out).
+    pub fn moduli_mut(&mut self) -> &mut [Law] {
+        &mut self.moduli
+    }
+
     /// The union of the moduli's needs.
     pub fn needs(&self) -> Needs {
         self.needs

@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use oif_scenarios::build::{LoadOptions, Scene};
 use oif_scenarios::error::{RunError, SceneError};
 use oif_scenarios::outlines::Outlines;
-use oif_scenarios::{SceneSource, plan, runner, scene, studies};
+use oif_scenarios::{SceneSource, plan, runner, scene, stability, studies};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use tracing_subscriber::prelude::*;
@@ -45,6 +45,22 @@ enum Command {
     Check {
         /// Scene file or built-in name.
         scene: String,
+    },
+    /// The stability analysis of a scene's membranes in detail: the extreme eigenvalues of
+    /// the linearised dynamics, the stable dt, and for a dynamically unstable object each
+    /// modulus removed in turn; with `--bisect`, the largest stable dt found by running it.
+    Stability {
+        /// Scene file or built-in name.
+        scene: String,
+        /// Also bisect the largest stable dt by running the scene (docs/STABILITY.md).
+        #[arg(long)]
+        bisect: bool,
+        /// Steps per bisection trial.
+        #[arg(long, default_value_t = 3000)]
+        steps: u64,
+        /// Relative width at which the bisection stops.
+        #[arg(long, default_value_t = 0.01)]
+        tolerance: f64,
     },
     /// Print the effects one step of a scene runs, in order.
     Plan {
@@ -235,8 +251,8 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             Ok(())
         }
-        Command::Check { scene } => {
-            let scene = load(&scene, opts)?;
+        Command::Check { scene: name } => {
+            let mut scene = load(&name, opts)?;
             println!("scene `{}` ({}) is valid", scene.name, scene.file);
             if !scene.description.is_empty() {
                 println!("  {}", scene.description);
@@ -319,11 +335,19 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                         stable,
                         scene.sim.integrator().name()
                     );
-                    warn_unstable_dt(&scene);
+                    if !check_stability(&mut scene, &name, opts) {
+                        warn_unstable_dt(&scene);
+                    }
                 }
             }
             Ok(())
         }
+        Command::Stability {
+            scene: name,
+            bisect,
+            steps,
+            tolerance,
+        } => stability(&name, bisect, steps, tolerance, opts),
         Command::Plan { scene } => {
             let scene = load(&scene, opts)?;
             print_plan(&scene);
@@ -479,6 +503,125 @@ fn print_plan(scene: &Scene) {
             s.max_steps
         ),
     }
+}
+
+/// Prints the stability analysis's lines and warnings for `oif check`; whether it replaced
+/// the cheap bound's warning (false: no analysis, the cheap bound's warning stands).
+fn check_stability(scene: &mut Scene, name: &str, load: &LoadOptions) -> bool {
+    let opts = stability::Options::default();
+    let src = SceneSource::find(name).ok();
+    match stability::report::check(&mut scene.sim, name, src.as_ref().map(|s| (s, load)), &opts) {
+        Ok(Some(summary)) => {
+            println!(
+                "stability analysis (the linearised dynamics' spectrum; the estimate above is the cheap per-node bound):"
+            );
+            for line in &summary.lines {
+                println!("  {line}");
+            }
+            for w in &summary.warnings {
+                eprintln!("warning: {w}");
+            }
+            summary.dt.is_some() || !summary.warnings.is_empty()
+        }
+        Ok(None) => false,
+        Err(e) => {
+            eprintln!("warning: {e}; the cheap bound above stands");
+            false
+        }
+    }
+}
+
+/// `oif stability`: the details, and the bisection when asked.
+fn stability(
+    name: &str,
+    bisect: bool,
+    steps: u64,
+    tolerance: f64,
+    opts: &LoadOptions,
+) -> Result<(), RunError> {
+    if !(tolerance > 0.0 && tolerance < 1.0) {
+        return Err(RunError::Usage(format!(
+            "--tolerance must be in (0, 1), found {tolerance}"
+        )));
+    }
+    if steps < 10 {
+        return Err(RunError::Usage(format!(
+            "--steps must be at least 10, found {steps}"
+        )));
+    }
+    let src = SceneSource::find(name)?;
+    let mut scene = load(name, opts)?;
+    let sopts = stability::Options {
+        max_nodes: usize::MAX,
+        ..Default::default()
+    };
+    let Some(reports) =
+        stability::analyse(&mut scene.sim, &sopts, true).map_err(|e| RunError::Study {
+            study: "stability".into(),
+            message: e.to_string(),
+        })?
+    else {
+        println!(
+            "scene `{}`: no integrator moves the nodes (none, or a coupling carries them); nothing to analyse",
+            scene.name
+        );
+        return Ok(());
+    };
+    let reports =
+        stability::report::with_path(reports, Some((&src, opts)), &sopts).map_err(|e| {
+            RunError::Study {
+                study: "stability".into(),
+                message: e.to_string(),
+            }
+        })?;
+    print!("{}", stability::report::details(&reports));
+    let predicted = reports
+        .iter()
+        .map(|r| r.dt())
+        .try_fold(f64::INFINITY, |m, d| d.map(|d| m.min(d)))
+        .filter(|d| d.is_finite());
+    let seconds: f64 = reports
+        .iter()
+        .flat_map(|r| r.states.iter().chain(&r.path))
+        .map(|a| a.seconds)
+        .sum();
+    match predicted {
+        Some(dt) => println!(
+            "scene `{}`: predicted stable dt {dt:.4e} (analysis {seconds:.2} s: both states and the relaxation samples)",
+            scene.name
+        ),
+        None => println!(
+            "scene `{}`: no finite predicted stable dt (analysis {seconds:.2} s)",
+            scene.name
+        ),
+    }
+    if bisect {
+        let start = predicted
+            .or_else(|| scene.sim.stable_dt())
+            .unwrap_or(scene.sim.dt());
+        let b = stability::bisect::bisect(&src, opts, start, steps, tolerance)?;
+        for t in &b.trials {
+            println!(
+                "  trial dt = {:.4e}: {} ({})",
+                t.dt,
+                if t.stable { "stable" } else { "unstable" },
+                t.detail
+            );
+        }
+        let fmt = |d: Option<f64>| d.map_or("-".to_string(), |d| format!("{d:.4e}"));
+        println!(
+            "bisection ({steps} steps per trial, {} trials, {:.1} s): largest stable dt {}, smallest unstable {}{}",
+            b.trials.len(),
+            b.seconds,
+            fmt(b.stable),
+            fmt(b.unstable),
+            match (predicted, b.stable) {
+                (Some(p), Some(s)) => format!("; predicted / bisected = {:.3}", p / s),
+                _ => String::new(),
+            }
+        );
+    }
+    Ok(())
 }
 
 fn warn_unstable_dt(scene: &Scene) {
