@@ -6,8 +6,126 @@
 //!
 //! Both are deterministic: the start vector is a fixed sequence ([`start_vector`]) and every
 //! loop is serial.
+//!
+//! Every iteration is capped: the Krylov loops by their `steps`/`krylov`/`restarts`, the dense
+//! eigen-solvers by [`dense_eigenvalues`]'s and [`symmetric_largest`]'s QR sweep caps (nalgebra's
+//! `schur()` and `symmetric_eigen()` iterate without a cap, and its Francis QR has no
+//! exceptional shifts: on some Arnoldi Hessenberg matrices it never deflates). A solver that
+//! hits a cap returns [`SolveError::NotConverged`].
 
-use nalgebra::{Complex, DMatrix, DVector};
+use nalgebra::{Complex, DMatrix, DVector, Schur, SymmetricEigen};
+use std::fmt;
+
+/// Why an eigen-solver gave no answer: an operator product failed, or a dense eigen-solver
+/// hit its iteration cap.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SolveError<E> {
+    /// A product of the operator failed.
+    Operator(E),
+    /// A dense eigen-solver did not converge within its cap.
+    NotConverged(NotConverged),
+}
+
+/// A dense eigen-solver that hit its iteration cap.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the {solver} of a {size}×{size} matrix did not converge in {sweeps} QR sweeps{note}")]
+pub struct NotConverged {
+    /// Which decomposition.
+    pub solver: &'static str,
+    /// The matrix's order.
+    pub size: usize,
+    /// The cap on QR sweeps.
+    pub sweeps: usize,
+    /// What else was tried, or that the matrix was not finite.
+    pub note: &'static str,
+}
+
+impl<E: fmt::Display> fmt::Display for SolveError<E> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SolveError::Operator(e) => e.fmt(f),
+            SolveError::NotConverged(e) => e.fmt(f),
+        }
+    }
+}
+
+impl<E: fmt::Debug + fmt::Display> std::error::Error for SolveError<E> {}
+
+impl<E> From<NotConverged> for SolveError<E> {
+    fn from(e: NotConverged) -> Self {
+        SolveError::NotConverged(e)
+    }
+}
+
+/// The looser deflation threshold [`dense_eigenvalues`] falls back to: a subdiagonal entry
+/// that stagnates at rounding level above ε relative to its neighbours deflates below this.
+/// The Krylov matrices come from finite-difference products accurate to ~10⁻⁸, so the
+/// eigenvalues lose nothing that matters.
+const DEFLATION: f64 = 1e-12;
+
+/// QR sweeps allowed per eigenvalue (LAPACK's `dhseqr` allows 30).
+const SWEEPS_PER_EIGENVALUE: usize = 50;
+
+/// The eigenvalues of the small dense matrix `h` from its real Schur form, with at most
+/// [`SWEEPS_PER_EIGENVALUE`] · n QR sweeps. When the Francis iteration stalls on `h` it is
+/// tried once more on hᵀ (the same eigenvalues; nalgebra reduces it to a different Hessenberg
+/// matrix, so the iteration takes another path).
+pub fn dense_eigenvalues(h: &DMatrix<f64>) -> Result<DVector<Complex<f64>>, NotConverged> {
+    let size = h.nrows();
+    let sweeps = SWEEPS_PER_EIGENVALUE * size.max(1);
+    let fail = |note| NotConverged {
+        solver: "real Schur decomposition",
+        size,
+        sweeps,
+        note,
+    };
+    if h.iter().any(|x| !x.is_finite()) {
+        return Err(fail(" (the matrix is not finite)"));
+    }
+    let schur = |m: DMatrix<f64>| {
+        Schur::try_new(m.clone(), f64::EPSILON, sweeps)
+            .or_else(|| Schur::try_new(m, DEFLATION, sweeps))
+            .map(|s| s.complex_eigenvalues())
+    };
+    // NOTE: nalgebra deflates a subdiagonal entry only against its two diagonal neighbours
+    // (|h₊| ≤ ε (|hₘₘ| + |hₙₙ|)), never against the matrix's norm as LAPACK does: an
+    // eigenvalue at rounding level (what is left of a projected-out rigid motion) then never
+    // deflates. Shifting by σ = max |h| moves every diagonal entry away from 0 and changes no
+    // eigenvector; the eigenvalues come back to within ε σ.
+    let sigma = h.amax().max(f64::MIN_POSITIVE);
+    let shifted = || {
+        schur(h + DMatrix::<f64>::identity(size, size) * sigma)
+            .map(|v| v.map(|z| z - Complex::new(sigma, 0.0)))
+    };
+    schur(h.clone())
+        .or_else(shifted)
+        .or_else(|| schur(h.transpose()))
+        .ok_or_else(|| fail(", nor shifted by max |h|, nor on its transpose"))
+}
+
+/// The eigenvalues and eigenvectors of the small symmetric matrix `t`, with at most
+/// [`SWEEPS_PER_EIGENVALUE`] · n QR sweeps.
+pub fn symmetric_eigen(
+    t: &DMatrix<f64>,
+) -> Result<SymmetricEigen<f64, nalgebra::Dyn>, NotConverged> {
+    let size = t.nrows();
+    let sweeps = SWEEPS_PER_EIGENVALUE * size.max(1);
+    let fail = |note| NotConverged {
+        solver: "symmetric eigen-decomposition",
+        size,
+        sweeps,
+        note,
+    };
+    if t.iter().any(|x| !x.is_finite()) {
+        return Err(fail(" (the matrix is not finite)"));
+    }
+    SymmetricEigen::try_new(t.clone(), f64::EPSILON, sweeps).ok_or_else(|| fail(""))
+}
+
+/// The largest eigenvalue of the small symmetric matrix `t` ([`symmetric_eigen`]).
+pub fn symmetric_largest(t: &DMatrix<f64>) -> Result<f64, NotConverged> {
+    Ok(symmetric_eigen(t)?.eigenvalues.max())
+}
 
 /// A linear operator y = A x on ℝⁿ, given by its products; `E` is the error a product may
 /// fail with (a force law that degenerates at a perturbed configuration).
@@ -80,7 +198,11 @@ pub struct LanczosResult {
 /// Lanczos with full re-orthogonalisation for the largest eigenvalue of a symmetric
 /// operator: at most `steps` products, stopping early when the largest Ritz value's residual
 /// falls below `tol` (relative). Only valid for a symmetric operator.
-pub fn lanczos<O: Operator>(op: &mut O, steps: usize, tol: f64) -> Result<LanczosResult, O::Error> {
+pub fn lanczos<O: Operator>(
+    op: &mut O,
+    steps: usize,
+    tol: f64,
+) -> Result<LanczosResult, SolveError<O::Error>> {
     let n = op.dim();
     let mut v = start_vector(n);
     op.project(&mut v);
@@ -95,7 +217,7 @@ pub fn lanczos<O: Operator>(op: &mut O, steps: usize, tol: f64) -> Result<Lanczo
         products: 0,
     };
     for _ in 0..steps.min(n).max(1) {
-        op.apply(&v, &mut w)?;
+        op.apply(&v, &mut w).map_err(SolveError::Operator)?;
         op.project(&mut w);
         best.products += 1;
         basis.push(v.clone());
@@ -112,7 +234,7 @@ pub fn lanczos<O: Operator>(op: &mut O, steps: usize, tol: f64) -> Result<Lanczo
                 t[(i + 1, i)] = beta[i];
             }
         }
-        let eig = t.symmetric_eigen();
+        let eig = symmetric_eigen(&t)?;
         let (imax, &lmax) = eig
             .eigenvalues
             .iter()
@@ -182,7 +304,7 @@ pub fn arnoldi<O: Operator>(
     want: Want,
     count: usize,
     tol: f64,
-) -> Result<ArnoldiResult, O::Error> {
+) -> Result<ArnoldiResult, SolveError<O::Error>> {
     let n = op.dim();
     let m = krylov.min(n).max(1);
     let mut start = start_vector(n);
@@ -202,7 +324,7 @@ pub fn arnoldi<O: Operator>(
         let mut w = vec![0.0; n];
         let mut size = m;
         for j in 0..m {
-            op.apply(&basis[j], &mut w)?;
+            op.apply(&basis[j], &mut w).map_err(SolveError::Operator)?;
             op.project(&mut w);
             products += 1;
             let mut col = vec![0.0; j + 1];
@@ -223,7 +345,7 @@ pub fn arnoldi<O: Operator>(
         }
         let hm = h.view((0, 0), (size, size)).into_owned();
         let beta = h[(size, size - 1)];
-        let values = hm.clone().schur().complex_eigenvalues();
+        let values = dense_eigenvalues(&hm)?;
         let mut order: Vec<usize> = (0..size).collect();
         order.sort_by(|&a, &b| want.key(values[b]).total_cmp(&want.key(values[a])));
         let largest = values.iter().map(|z| z.norm()).fold(0.0, f64::max);
@@ -340,7 +462,7 @@ mod tests {
     #[test]
     fn lanczos_finds_the_largest_eigenvalue_of_a_symmetric_matrix() {
         let a = matrix(60, true);
-        let exact = a.clone().symmetric_eigen().eigenvalues.max();
+        let exact = symmetric_largest(&a).unwrap();
         let r = lanczos(&mut Dense(a), 60, 1e-12).unwrap();
         assert!(
             (r.largest - exact).abs() < 1e-9 * exact.abs(),
@@ -351,7 +473,7 @@ mod tests {
     #[test]
     fn arnoldi_finds_the_largest_modulus_and_the_rightmost_eigenvalue() {
         let a = matrix(40, false);
-        let values = a.clone().schur().complex_eigenvalues();
+        let values = dense_eigenvalues(&a).unwrap();
         let by_modulus = values.iter().map(|z| z.norm()).fold(0.0, f64::max);
         let rightmost = values
             .iter()

@@ -632,6 +632,23 @@ pub fn scheme_of(sim: &Simulation) -> Option<Scheme> {
     }
 }
 
+/// A solver's error as the analysis's: a failed product as it is, a solver that hit its
+/// iteration cap with the object and state it was run for.
+fn solved<T>(
+    r: Result<T, eigen::SolveError<StabilityError>>,
+    object: &str,
+    at: At,
+) -> Result<T, StabilityError> {
+    r.map_err(|e| match e {
+        eigen::SolveError::Operator(e) => e,
+        eigen::SolveError::NotConverged(e) => StabilityError {
+            object: object.to_string(),
+            at,
+            detail: e.to_string(),
+        },
+    })
+}
+
 /// Analyses object `o` at `at` with `scheme`, leaving out modulus `without` if given.
 pub fn analyse_object(
     sim: &mut Simulation,
@@ -648,6 +665,7 @@ pub fn analyse_object(
     let mass = obj.mass;
     let mask = without.map(|w| (0..names.len()).map(|m| m != w).collect::<Vec<bool>>());
     let mut lin = Linearised::new(sim, o, at, mask);
+    let object = lin.name.clone();
     let n = lin.n();
     let mut products = 0;
 
@@ -667,13 +685,17 @@ pub fn analyse_object(
     };
     products += 2;
 
-    let k = eigen::arnoldi(
-        &mut Stiffness(&mut lin),
-        opts.krylov,
-        opts.restarts,
-        Want::LargestModulus,
-        4,
-        1e-7,
+    let k = solved(
+        eigen::arnoldi(
+            &mut Stiffness(&mut lin),
+            opts.krylov,
+            opts.restarts,
+            Want::LargestModulus,
+            4,
+            1e-7,
+        ),
+        &object,
+        at,
     )?;
     products += k.products;
     let kmax = k.ritz.first().map_or(0.0, |r| r.value.norm());
@@ -686,10 +708,14 @@ pub fn analyse_object(
         })
         .collect();
     let lanczos = if asymmetry < 1e-6 {
-        let l = eigen::lanczos(
-            &mut Stiffness(&mut lin),
-            opts.krylov * (opts.restarts + 1),
-            1e-8,
+        let l = solved(
+            eigen::lanczos(
+                &mut Stiffness(&mut lin),
+                opts.krylov * (opts.restarts + 1),
+                1e-8,
+            ),
+            &object,
+            at,
         )?;
         products += l.products;
         Some(l.largest)
@@ -697,13 +723,17 @@ pub fn analyse_object(
         None
     };
     let viscosity = if viscous {
-        let c = eigen::arnoldi(
-            &mut Viscous(&mut lin),
-            opts.krylov,
-            opts.restarts,
-            Want::LargestModulus,
-            1,
-            1e-7,
+        let c = solved(
+            eigen::arnoldi(
+                &mut Viscous(&mut lin),
+                opts.krylov,
+                opts.restarts,
+                Want::LargestModulus,
+                1,
+                1e-7,
+            ),
+            &object,
+            at,
         )?;
         products += c.products;
         Some(c.ritz.first().map_or(0.0, |r| r.value.re.max(0.0)))
@@ -803,13 +833,17 @@ pub fn analyse_object(
             tau: 2.0 / scale,
             steps: opts.filter_steps,
         };
-        let r = eigen::arnoldi(
-            &mut filter,
-            opts.rightmost_krylov,
-            1,
-            Want::LargestModulus,
-            3,
-            1e-8,
+        let r = solved(
+            eigen::arnoldi(
+                &mut filter,
+                opts.rightmost_krylov,
+                1,
+                Want::LargestModulus,
+                3,
+                1e-8,
+            ),
+            &object,
+            at,
         )?;
         products += r.products * 4 * opts.filter_steps;
         let mut system = filter.inner;
@@ -830,7 +864,7 @@ pub fn analyse_object(
         .any(|e| e.value.re > UNSTABLE_TOL * scale && e.value.re > e.residual * scale);
     let force_evals = lin.evals;
     Ok(ObjectAnalysis {
-        object: lin.name.clone(),
+        object,
         at,
         without: without.map(|w| names[w]),
         asymmetry,
@@ -1052,10 +1086,35 @@ mod tests {
         load(&SceneSource::from_text("t", text), &LoadOptions::default()).unwrap()
     }
 
+    /// K's asymmetry max |K − Kᵀ| / max |K| at `at`, from the dense finite differences.
+    fn dense_asymmetry(moduli: &str, at: At) -> f64 {
+        let mut s = scene(moduli, "overdamped(gamma: 1.0)", 0.01);
+        let k = dense_stiffness(&mut s.sim, 0, at).unwrap();
+        (&k - k.transpose()).amax() / k.amax()
+    }
+
+    #[test]
+    fn k_is_symmetric_exactly_for_the_gradient_laws() {
+        // MODEL.md §2: stretching, bending and volume_uniform are gradients of an energy, so
+        // their K is a Hessian; the area laws and volume_proportional are not.
+        for at in [At::Rest, At::Initial] {
+            for moduli in [
+                "stretching(ks: 1.0)",
+                "stretching(ks: 1.0), bending(kb: 0.3), volume_uniform(kv: 1.0)",
+            ] {
+                let asym = dense_asymmetry(moduli, at);
+                assert!(asym < 1e-6, "{moduli} at the {at}: {asym}");
+            }
+            // The Dupin allocation is along w_X, not along ∂S/∂X: not a gradient.
+            let asym = dense_asymmetry("stretching(ks: 1.0), local_area_uniform(kal: 1.0)", at);
+            assert!(asym > 1e-3, "local_area_uniform at the {at}: {asym}");
+        }
+    }
+
     #[test]
     fn lanczos_and_arnoldi_match_the_dense_jacobian() {
         let mut s = scene(
-            "stretching(ks: 1.0), local_area_uniform(kal: 1.0)",
+            "stretching(ks: 1.0), bending(kb: 0.3), volume_uniform(kv: 1.0)",
             "overdamped(gamma: 1.0)",
             0.01,
         );
@@ -1064,7 +1123,7 @@ mod tests {
         let k = dense_stiffness(&mut s.sim, 0, At::Rest).unwrap();
         let asym = (&k - k.transpose()).amax() / k.amax();
         assert!(asym < 1e-6, "a gradient field's K is symmetric: {asym}");
-        let exact = k.clone().symmetric_eigen().eigenvalues.max();
+        let exact = eigen::symmetric_largest(&k).unwrap();
         let lanczos = a.lanczos.expect("the probe finds K symmetric");
         assert!(
             (lanczos - exact).abs() < 1e-6 * exact,
@@ -1117,7 +1176,7 @@ mod tests {
                     sys[(n + i, j)] = -kp[(i, j)];
                 }
             }
-            let values = sys.schur().complex_eigenvalues();
+            let values = eigen::dense_eigenvalues(&sys).unwrap();
             let rho = a.scale;
             let rightmost = values
                 .iter()
@@ -1130,8 +1189,8 @@ mod tests {
                 "{at}: Arnoldi {found} vs dense {rightmost} (ρ {rho})"
             );
             // And K's largest modulus against the dense one.
-            let kmax = kp
-                .complex_eigenvalues()
+            let kmax = eigen::dense_eigenvalues(&kp)
+                .unwrap()
                 .iter()
                 .map(|z| z.norm())
                 .fold(0.0, f64::max);
