@@ -24,6 +24,7 @@ pub mod law;
 pub mod measure;
 pub mod mesh;
 pub mod modulus;
+pub mod neighbors;
 pub mod parallel;
 pub mod particles;
 pub mod registry;

@@ -30,6 +30,7 @@ mod common;
 
 pub mod bench;
 pub mod bending;
+pub mod contact;
 pub mod global_area;
 pub mod local_area;
 pub mod membrane_viscosity;

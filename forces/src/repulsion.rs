@@ -131,6 +131,23 @@ pub struct SoftSphere {
     offset: f64,
 }
 
+/// The soft-sphere law at one distance.
+pub(crate) enum Evaluation {
+    /// At or beyond `cutoff + offset`: no interaction.
+    Beyond,
+    /// At or behind the singularity (distance ≤ offset).
+    Penetrated,
+    /// So close that V or |F| is not finite.
+    Overflow,
+    /// V(r) and |F| = −dV/dr.
+    Value {
+        /// V(r).
+        energy: f64,
+        /// −dV/dr.
+        force: f64,
+    },
+}
+
 /// What one node feels from one boundary.
 struct Contact {
     /// V(r).
@@ -192,6 +209,24 @@ impl SoftSphere {
         self.offset
     }
 
+    /// V and −dV/dr at the (non-NaN) distance `distance` from the surface or the other node.
+    pub(crate) fn evaluate(&self, distance: f64) -> Evaluation {
+        // ESPResSo's test: the interaction reaches to `cutoff + offset`, excluded.
+        if distance >= self.cutoff + self.offset {
+            return Evaluation::Beyond;
+        }
+        let r = distance - self.offset;
+        if r <= 0.0 {
+            return Evaluation::Penetrated;
+        }
+        let energy = self.a * r.powf(-self.n);
+        let force = self.n * self.a * r.powf(-self.n - 1.0);
+        if !(energy.is_finite() && force.is_finite()) {
+            return Evaluation::Overflow;
+        }
+        Evaluation::Value { energy, force }
+    }
+
     /// The contact of node `node` at `x` with boundary `boundary`, `None` beyond the cutoff.
     fn contact(
         &self,
@@ -210,30 +245,27 @@ impl SoftSphere {
                 distance,
             });
         }
-        // ESPResSo's test: the interaction reaches to `cutoff + offset`, excluded.
-        if distance >= self.cutoff + self.offset {
-            return Ok(None);
-        }
-        let r = distance - self.offset;
-        if r <= 0.0 {
-            return Err(RepulsionError::Penetrated {
-                node,
-                boundary,
-                position,
-                distance,
-                offset: self.offset,
-            });
-        }
-        let energy = self.a * r.powf(-self.n);
-        let force = self.n * self.a * r.powf(-self.n - 1.0);
-        if !(energy.is_finite() && force.is_finite()) {
-            return Err(RepulsionError::Overflow {
-                node,
-                boundary,
-                position,
-                distance,
-            });
-        }
+        let (energy, force) = match self.evaluate(distance) {
+            Evaluation::Beyond => return Ok(None),
+            Evaluation::Penetrated => {
+                return Err(RepulsionError::Penetrated {
+                    node,
+                    boundary,
+                    position,
+                    distance,
+                    offset: self.offset,
+                });
+            }
+            Evaluation::Overflow => {
+                return Err(RepulsionError::Overflow {
+                    node,
+                    boundary,
+                    position,
+                    distance,
+                });
+            }
+            Evaluation::Value { energy, force } => (energy, force),
+        };
         Ok(Some(Contact {
             energy,
             force,
