@@ -20,6 +20,7 @@ pub mod error;
 pub mod fluid;
 pub mod frame;
 pub mod geometry;
+pub mod interaction;
 pub mod law;
 pub mod measure;
 pub mod mesh;

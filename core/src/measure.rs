@@ -229,6 +229,33 @@ pub fn taylor_deformation(
     })
 }
 
+/// The winding number of the closed, outward-oriented surface `mesh` at `positions` about the
+/// point `p`: Σ Ω_T / 4π over its triangles, with Ω_T the signed solid angle of triangle T seen
+/// from `p` (Van Oosterom & Strackee, IEEE Trans. Biomed. Eng. 30 (1983) 125). It is 1 for a
+/// point inside, 0 outside, and about ½ on the surface; a self-intersecting or folded surface
+/// gives other integers where it wraps twice. Summed in triangle order.
+///
+/// ```
+/// use oif_core::{shapes, Mesh, Surface, Vec3};
+/// use oif_core::measure::winding_number;
+/// let (p, t) = shapes::icosphere(2);
+/// let (mesh, _) = Mesh::new(&p, &t, Surface::Closed).unwrap();
+/// assert!((winding_number(&mesh, &p, &Vec3::new(0.2, -0.1, 0.3)) - 1.0).abs() < 1e-12);
+/// assert!(winding_number(&mesh, &p, &Vec3::new(1.5, 0.0, 0.0)).abs() < 1e-12);
+/// ```
+pub fn winding_number(mesh: &Mesh, positions: &[Vec3], p: &Vec3) -> f64 {
+    let mut omega = 0.0;
+    for t in mesh.triangles() {
+        let [i, j, k] = t.0;
+        let (a, b, c) = (positions[i] - p, positions[j] - p, positions[k] - p);
+        let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
+        let num = a.dot(&b.cross(&c));
+        let den = la * lb * lc + a.dot(&b) * lc + a.dot(&c) * lb + b.dot(&c) * la;
+        omega += 2.0 * num.atan2(den);
+    }
+    omega / (4.0 * std::f64::consts::PI)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

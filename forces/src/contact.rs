@@ -47,9 +47,86 @@
 
 use crate::repulsion::{Evaluation, SoftSphere};
 use oif_core::Vec3;
+use oif_core::interaction::{
+    Interaction, InteractionBuild, InteractionError, InteractionFactory, InteractionNodes,
+    InteractionSpec, parse_spec,
+};
 use oif_core::neighbors::{CellList, NeighborError};
 use oif_core::parallel::{CHUNK, worth_parallel};
 use rayon::prelude::*;
+use serde::Deserialize;
+
+const NAME: &str = "soft_sphere";
+
+inventory::submit! {
+    InteractionFactory {
+        name: NAME,
+        summary: "soft-sphere repulsion between nodes of different objects: V = a (r − offset)^(−n) for r < cutoff + offset; parameters a, n, cutoff, offset (default 0)",
+        parse: parse_spec::<SoftSphereContact>,
+    }
+}
+
+/// Parameters of the `soft_sphere` interaction (scene units; see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SoftSphereContact {
+    /// Strength a > 0 (energy · length^n).
+    pub a: f64,
+    /// Exponent n > 0.
+    pub n: f64,
+    /// Range r_c > 0 beyond the offset (length).
+    pub cutoff: f64,
+    /// Offset δ ≥ 0 (length), 0 by default.
+    #[serde(default)]
+    pub offset: f64,
+}
+
+impl InteractionSpec for SoftSphereContact {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+    fn build(&self, ctx: &InteractionBuild) -> Result<Box<dyn Interaction>, InteractionError> {
+        let fail = |what: String| InteractionError {
+            interaction: NAME,
+            node: None,
+            what,
+        };
+        let law = SoftSphere::new(self.a, self.n, self.cutoff, self.offset)
+            .map_err(|e| fail(e.to_string()))?;
+        Ok(Box::new(
+            NodeContact::new(law, ctx.periods).map_err(|e| fail(e.to_string()))?,
+        ))
+    }
+}
+
+impl Interaction for NodeContact {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+    fn add_forces(
+        &mut self,
+        nodes: InteractionNodes<'_>,
+        forces: &mut [Vec3],
+    ) -> Result<(), InteractionError> {
+        NodeContact::add_forces(self, nodes.positions, nodes.owner, forces).map_err(typed)
+    }
+    fn energy(&self, nodes: InteractionNodes<'_>) -> Result<f64, InteractionError> {
+        NodeContact::energy(self, nodes.positions, nodes.owner).map_err(typed)
+    }
+}
+
+fn typed(e: ContactError) -> InteractionError {
+    let node = match &e {
+        ContactError::Penetrated { node, .. } | ContactError::Overflow { node, .. } => Some(*node),
+        ContactError::Neighbors(NeighborError::NotFinite { point, .. }) => Some(*point),
+        _ => None,
+    };
+    InteractionError {
+        interaction: NAME,
+        node,
+        what: e.to_string(),
+    }
+}
 
 /// Why a contact evaluation failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -243,13 +320,15 @@ impl NodeContact {
     }
 
     /// The total energy Σ_pairs V(r) over pairs of nodes of different objects, summed in node
-    /// order.
-    pub fn energy(&mut self, positions: &[Vec3], owner: &[u32]) -> Result<f64, ContactError> {
+    /// order. It bins the nodes into a cell list of its own (an allocation: observers call it,
+    /// not the step).
+    pub fn energy(&self, positions: &[Vec3], owner: &[u32]) -> Result<f64, ContactError> {
         Self::check(positions.len(), owner.len(), positions.len())?;
-        self.cells.rebuild(positions)?;
+        let mut this = self.clone();
+        this.cells.rebuild(positions)?;
         let mut e = 0.0;
         for i in 0..positions.len() {
-            e += self.node(positions, owner, i)?.1;
+            e += this.node(positions, owner, i)?.1;
         }
         Ok(e)
     }

@@ -10,10 +10,11 @@ use crate::error::{BuildError, Near, SceneError, Unstable};
 use crate::fluid::FluidState;
 use crate::meshes::{self, Paths};
 use crate::scene::SceneSource;
-use crate::simulation::{Object, Simulation};
+use crate::simulation::{Object, Parts, Simulation};
 use crate::spec::{
     DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec, WallsSpec,
 };
+use oif_core::interaction::{Interaction, InteractionBuild};
 use oif_core::{BuildContext, ForceSet, Mesh, ObjectQuantities, Particles, RestShape, Vec3};
 use oif_forces::repulsion::SoftSphere;
 use oif_integrators::coupling::Coupling;
@@ -142,9 +143,17 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
     let boundaries = boundaries(&spec, fluid.as_ref()).map_err(placed)?;
     let stop = stop(&spec.stop, dt).map_err(placed)?;
     let record = record(&spec, fluid.is_some()).map_err(placed)?;
-    let sim = Simulation::new(
-        particles, objects, integrator, dt, fluid, coupling, boundaries,
-    )
+    let interactions = interactions(&spec, fluid.as_ref()).map_err(placed)?;
+    let sim = Simulation::new(Parts {
+        particles,
+        objects,
+        integrator,
+        dt,
+        fluid,
+        coupling,
+        interactions,
+        boundaries,
+    })
     .map_err(|u: Unstable| {
         BuildError::caused(
             Near::text(format!("\"{}\"", u.object)),
@@ -221,6 +230,50 @@ fn coupling(spec: &SceneSpec) -> Result<Option<Box<dyn Coupling>>, BuildError> {
         .build()
         .map(Some)
         .map_err(|e| BuildError::caused(Near::text("coupling:"), e.to_string(), e))
+}
+
+/// The `interactions` section, built for the scene's periodic box: with a fluid every axis is
+/// periodic with the lattice's length (the fluid's box wraps), without one every axis is open.
+fn interactions(
+    spec: &SceneSpec,
+    fluid: Option<&FluidState>,
+) -> Result<Vec<Box<dyn Interaction>>, BuildError> {
+    let periods = match fluid {
+        Some(f) => {
+            let p = f.lattice.params();
+            let g = f.lattice.grid();
+            [0, 1, 2].map(|a| Some(g[a] as f64 * p.agrid))
+        }
+        None => [None; 3],
+    };
+    let ctx = InteractionBuild { periods };
+    for (k, entry) in spec.interactions.iter().enumerate() {
+        if let Some(first) = spec.interactions[..k]
+            .iter()
+            .position(|e| e.0.name() == entry.0.name())
+        {
+            return Err(invalid(
+                Near::text("interactions:"),
+                format!(
+                    "interaction `{}` is listed twice (entries {first} and {k}); its forces would add up and its energies share one name; hint: keep one entry with the combined parameters",
+                    entry.0.name()
+                ),
+            ));
+        }
+    }
+    spec.interactions
+        .iter()
+        .enumerate()
+        .map(|(k, entry)| {
+            entry.0.build(&ctx).map_err(|e| {
+                BuildError::caused(
+                    Near::text("interactions:"),
+                    format!("interaction {k}: {e}"),
+                    e,
+                )
+            })
+        })
+        .collect()
 }
 
 /// What the coupling implies for each object. A drag relaxes a node of mass m towards the

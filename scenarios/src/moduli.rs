@@ -1,11 +1,13 @@
 //! Registered entries in a scene read like enum variants, `local_area_proportional(kal: 1.0)`
 //! or `immersed_boundary(kernel: roma3)`, although their set is open: the variant name is
 //! looked up in a registry and the variant's content is handed to that entry's own typed
-//! parser. The moduli ([`ModulusEntry`], `oif_core::registry`) and the couplings
-//! ([`CouplingEntry`], `oif_integrators::coupling::registry`) share this reader through
+//! parser. The moduli ([`ModulusEntry`], `oif_core::registry`), the couplings
+//! ([`CouplingEntry`], `oif_integrators::coupling::registry`) and the interactions between
+//! objects ([`InteractionEntry`], `oif_core::interaction`) share this reader through
 //! [`Registry`].
 
 use oif_core::ModulusSpec;
+use oif_core::interaction::{self, InteractionFactory, InteractionSpec};
 use oif_core::registry::{self, Entry, ModulusFactory};
 use oif_integrators::coupling::registry as couplings;
 use oif_integrators::coupling::{CouplingFactory, CouplingSpec};
@@ -23,6 +25,11 @@ pub struct ModulusEntry(pub Box<dyn ModulusSpec>);
 /// A scene's `coupling` section: a parsed, typed parameter set of a registered coupling.
 #[derive(Debug)]
 pub struct CouplingEntry(pub Box<dyn CouplingSpec>);
+
+/// One entry of a scene's `interactions` list: a parsed, typed parameter set of a registered
+/// interaction between objects.
+#[derive(Debug)]
+pub struct InteractionEntry(pub Box<dyn InteractionSpec>);
 
 /// What the reader needs of a registry.
 pub trait Registry: 'static {
@@ -89,6 +96,27 @@ impl Registry for Couplings {
     }
 }
 
+/// The interactions of `oif_core::interaction`.
+#[derive(Debug)]
+pub struct Interactions;
+
+impl Registry for Interactions {
+    type Factory = InteractionFactory;
+    type Spec = Box<dyn InteractionSpec>;
+    const WHAT: &'static str = "interaction";
+    const EXAMPLE: &'static str = "`soft_sphere(a: 0.001, n: 1.2, cutoff: 0.3)`";
+    fn names() -> &'static [&'static str] {
+        static NAMES: OnceLock<&'static [&'static str]> = OnceLock::new();
+        NAMES.get_or_init(|| leak(interaction::names()))
+    }
+    fn parse(
+        f: &InteractionFactory,
+        d: &mut dyn erased_serde::Deserializer<'_>,
+    ) -> Result<Self::Spec, erased_serde::Error> {
+        (f.parse)(d)
+    }
+}
+
 /// The registered modulus names.
 pub fn registered_names() -> &'static [&'static str] {
     Moduli::names()
@@ -108,6 +136,12 @@ impl<'de> Deserialize<'de> for ModulusEntry {
 impl<'de> Deserialize<'de> for CouplingEntry {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         read::<Couplings, D>(d).map(CouplingEntry)
+    }
+}
+
+impl<'de> Deserialize<'de> for InteractionEntry {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        read::<Interactions, D>(d).map(InteractionEntry)
     }
 }
 

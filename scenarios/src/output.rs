@@ -74,6 +74,11 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
         "effect_seconds": effect_seconds,
         "objects": objects,
         "fluid": sim.fluid().map(fluid_summary),
+        "interactions": sim
+            .interaction_energies()
+            .into_iter()
+            .map(|(name, e)| json!({"name": name, "energy": e}))
+            .collect::<Vec<_>>(),
     })
 }
 
@@ -144,6 +149,9 @@ impl Series {
                 write!(h, ",{n}.energy.{}", m.name()).ok();
             }
         }
+        for i in sim.interactions() {
+            write!(h, ",interactions.energy.{}", i.name()).ok();
+        }
         h.push('\n');
         Self { text: h }
     }
@@ -194,6 +202,9 @@ impl Series {
             for (_, e) in &s.energies {
                 write!(t, ",{e:e}").ok();
             }
+        }
+        for (_, e) in sim.interaction_energies() {
+            write!(t, ",{e:e}").ok();
         }
         t.push('\n');
     }

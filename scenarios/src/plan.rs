@@ -13,6 +13,7 @@
 use crate::fluid::FluidState;
 use crate::simulation::Object;
 use oif_core::Needs;
+use oif_core::interaction::Interaction;
 use oif_integrators::coupling::Coupling;
 
 /// One thing a step does, in plan order.
@@ -38,6 +39,12 @@ pub enum EffectKind {
     Walls {
         /// Object index.
         object: usize,
+    },
+    /// One interaction between objects (the scene's `interactions`, in scene order), over all
+    /// nodes of all objects.
+    Interaction {
+        /// Index into the scene's interactions.
+        index: usize,
     },
     /// One half of the fluid–membrane coupling, over all nodes of all objects.
     Coupling {
@@ -67,6 +74,7 @@ impl EffectKind {
             EffectKind::Quantities { .. }
             | EffectKind::Forces { .. }
             | EffectKind::Walls { .. }
+            | EffectKind::Interaction { .. }
             | EffectKind::Coupling {
                 half: CouplingHalf::Carry,
             }
@@ -91,6 +99,7 @@ pub struct Effect {
     /// Unique name: `OBJECT/quantities`, `OBJECT/KIND[MODULUS+..]` (a shared element pass,
     /// e.g. `cell/triangles[local_area_uniform+volume_uniform]`), `OBJECT/MODULUS` (a modulus
     /// alone, `#2`, `#3`.. appended when it repeats), `OBJECT/walls[soft_sphere]`,
+    /// `interactions/NAME` (`#2`.. when it repeats),
     /// `coupling/SCHEME` (friction) or `coupling/SCHEME/spread` and `coupling/SCHEME/carry`
     /// (a scheme that carries the nodes), `integrate/NAME`, `fluid/lb`.
     pub name: String,
@@ -123,14 +132,15 @@ pub struct Plan {
 
 impl Plan {
     /// The plan of `objects` moved by `integrator` (named `integrator`), with `fluid` if the
-    /// scene has one and `coupling` between them. Each object with reductions to compute gets
-    /// `OBJECT/quantities`, then one effect per step of its `ForceSet`, then its walls if it has
-    /// any; the coupling enters only if there are both objects and a fluid; the integrator only
+    /// scene has one, `coupling` between them and `interactions` between the objects. Each
+    /// object with reductions to compute gets `OBJECT/quantities`, then one effect per step of
+    /// its `ForceSet`, then its walls if it has any; then each interaction, if there are two
+    /// objects or more to interact; the coupling enters only if there are both objects and a fluid; the integrator only
     /// if there are particles and no coupling carries them; the fluid only if there is one.
     ///
     /// A step runs, with the integrator (no coupling, or `friction`, ESPResSo's order): drift,
     /// the guard on the moves, zero forces, the reductions, force steps and walls in object
-    /// order, the coupling's exchange, kick, the fluid (when due). With a coupling that carries
+    /// order, the interactions, the coupling's exchange, kick, the fluid (when due). With a coupling that carries
     /// the nodes (`immersed_boundary`, Krüger's order): zero forces, the object effects, the
     /// exchange (spreading), the fluid (when due), the carry (interpolation and move), the
     /// guard on the moves. Set-up runs: zero forces, the object effects (the forces of the
@@ -140,6 +150,7 @@ impl Plan {
         integrator: &str,
         fluid: Option<&FluidState>,
         coupling: Option<&dyn Coupling>,
+        interactions: &[Box<dyn Interaction>],
     ) -> Plan {
         let mut effects: Vec<Effect> = Vec::new();
         for (o, obj) in objects.iter().enumerate() {
@@ -157,13 +168,10 @@ impl Plan {
                 });
             }
             for step in 0..obj.forces.steps().len() {
-                let base = format!("{}/{}", obj.name, obj.forces.step_name(step));
-                let mut name = base.clone();
-                let mut k = 2;
-                while effects.iter().any(|e| e.name == name) {
-                    name = format!("{base}#{k}");
-                    k += 1;
-                }
+                let name = unique_name(
+                    &effects,
+                    format!("{}/{}", obj.name, obj.forces.step_name(step)),
+                );
                 effects.push(Effect {
                     name,
                     kind: EffectKind::Forces { object: o, step },
@@ -173,6 +181,15 @@ impl Plan {
                 effects.push(Effect {
                     name: format!("{}/walls[soft_sphere]", obj.name),
                     kind: EffectKind::Walls { object: o },
+                });
+            }
+        }
+        if objects.len() > 1 {
+            for (index, i) in interactions.iter().enumerate() {
+                let name = unique_name(&effects, format!("interactions/{}", i.name()));
+                effects.push(Effect {
+                    name,
+                    kind: EffectKind::Interaction { index },
                 });
             }
         }
@@ -272,6 +289,17 @@ impl Plan {
     pub fn writes_into_fluid(&self) -> bool {
         self.effects.iter().any(|e| e.kind.writes_into_fluid())
     }
+}
+
+/// `base`, or `base#2`, `base#3`.. if an effect of that name exists already.
+fn unique_name(effects: &[Effect], base: String) -> String {
+    let mut name = base.clone();
+    let mut k = 2;
+    while effects.iter().any(|e| e.name == name) {
+        name = format!("{base}#{k}");
+        k += 1;
+    }
+    name
 }
 
 /// The human-readable list of reductions in `needs`.

@@ -15,6 +15,7 @@
 use crate::error::{MEMBRANE_HINT, Unstable};
 use crate::fluid::{FluidState, SavedFluid};
 use crate::plan::{CouplingHalf, EffectKind, Plan, Stage};
+use oif_core::interaction::{Interaction, InteractionNodes};
 use oif_core::{
     BuildContext, ForceContext, ForceSet, Mesh, Needs, ObjectQuantities, Particles, RestShape,
     SignedDistance, Vec3, geometry,
@@ -116,6 +117,9 @@ fn inside(boundaries: &[Shape], x: &Vec3) -> Option<(usize, f64)> {
 /// What to try when a node reaches or enters a boundary.
 const WALLS_HINT: &str = "keep the nodes off the boundaries: give the object `walls: soft_sphere(a: .., n: .., cutoff: ..)` or a stronger one (larger `a` or `cutoff`), lower the time step or the driving force, or start the object farther from the walls";
 
+/// What to try when two objects' nodes meet.
+const CONTACT_HINT: &str = "keep the objects apart: a stronger contact interaction (larger `a` or `cutoff`), a lower time step or driving force, or objects placed farther apart at the start";
+
 /// Scene steps between two copies of the lattice in the blow-up guard's snapshot, while no
 /// planned effect writes into the fluid.
 ///
@@ -172,8 +176,34 @@ struct State {
     time: f64,
     fluid: Option<FluidState>,
     coupling: Option<Box<dyn Coupling>>,
+    /// The interactions between objects, in scene order.
+    interactions: Vec<Box<dyn Interaction>>,
+    /// The object of each particle, for the interactions.
+    owner: Vec<u32>,
     /// The scene's boundaries: what the walls repel from and what no node may enter.
     boundaries: Vec<Shape>,
+}
+
+/// What a [`Simulation`] is assembled from: the built sections of a scene.
+#[derive(Debug)]
+pub struct Parts {
+    /// Every node of every object.
+    pub particles: Particles,
+    /// The membranes, each with its range of `particles`.
+    pub objects: Vec<Object>,
+    /// How the nodes move (unused when the coupling carries them).
+    pub integrator: Box<dyn Integrator>,
+    /// The time step.
+    pub dt: f64,
+    /// The lattice-Boltzmann fluid, if any.
+    pub fluid: Option<FluidState>,
+    /// The fluid–membrane coupling, if any.
+    pub coupling: Option<Box<dyn Coupling>>,
+    /// The interactions between objects, in scene order.
+    pub interactions: Vec<Box<dyn Interaction>>,
+    /// The scene's solid regions (the fluid's boundaries, in scene coordinates): the objects'
+    /// walls repel from them, and a node found inside one stops the run.
+    pub boundaries: Vec<Shape>,
 }
 
 /// Seconds and runs per effect, in plan order.
@@ -199,25 +229,31 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Assembles a simulation with the plan of its objects, integrator, fluid and coupling
-    /// ([`Plan::new`]) and computes the forces of the initial configuration. `boundaries` are
-    /// the scene's solid regions (the fluid's boundaries, in scene coordinates): the objects'
-    /// walls repel from them, and a node found inside one stops the run.
-    pub fn new(
-        particles: Particles,
-        objects: Vec<Object>,
-        integrator: Box<dyn Integrator>,
-        dt: f64,
-        fluid: Option<FluidState>,
-        coupling: Option<Box<dyn Coupling>>,
-        boundaries: Vec<Shape>,
-    ) -> Result<Self, Unstable> {
+    /// Assembles a simulation from its parts with the plan of its objects, integrator, fluid,
+    /// coupling and interactions ([`Plan::new`]) and computes the forces of the initial
+    /// configuration.
+    pub fn new(parts: Parts) -> Result<Self, Unstable> {
+        let Parts {
+            particles,
+            objects,
+            integrator,
+            dt,
+            fluid,
+            coupling,
+            interactions,
+            boundaries,
+        } = parts;
         let plan = Plan::new(
             &objects,
             integrator.name(),
             fluid.as_ref(),
             coupling.as_deref(),
+            &interactions,
         );
+        let mut owner = vec![0u32; particles.len()];
+        for (o, obj) in objects.iter().enumerate() {
+            owner[obj.range.clone()].fill(o as u32);
+        }
         let n = plan.effects().len();
         // Element passes go parallel from `PARALLEL_MIN_ITEMS` elements of a kind (edges are
         // the most numerous); the lattice from a few 10⁴ cells.
@@ -242,6 +278,8 @@ impl Simulation {
                 time: 0.0,
                 fluid,
                 coupling,
+                interactions,
+                owner,
                 boundaries,
             },
             plan,
@@ -337,6 +375,25 @@ impl Simulation {
     /// The coupling between the objects and the fluid, if the scene has one.
     pub fn coupling(&self) -> Option<&dyn Coupling> {
         self.state.coupling.as_deref()
+    }
+
+    /// The interactions between objects, in scene order.
+    pub fn interactions(&self) -> &[Box<dyn Interaction>] {
+        &self.state.interactions
+    }
+
+    /// The energy of each interaction at the current positions, in scene order. An interaction
+    /// that cannot be evaluated there (the step after it would fail) reports NaN.
+    pub fn interaction_energies(&self) -> Vec<(&'static str, f64)> {
+        let nodes = InteractionNodes {
+            positions: &self.state.particles.positions,
+            owner: &self.state.owner,
+        };
+        self.state
+            .interactions
+            .iter()
+            .map(|i| (i.name(), i.energy(nodes).unwrap_or(f64::NAN)))
+            .collect()
     }
 
     /// The scene's boundaries.
@@ -587,6 +644,36 @@ fn run_stage(
                     fluid: false,
                     detail: e.to_string(),
                     hint: WALLS_HINT.into(),
+                })?;
+            }
+            EffectKind::Interaction { index } => {
+                let n = state.step + 1;
+                let p = &mut state.particles;
+                let interaction = &mut state.interactions[index];
+                let owner = &state.owner;
+                timed(plan, timing, e, true, || {
+                    interaction.add_forces(
+                        InteractionNodes {
+                            positions: &p.positions,
+                            owner,
+                        },
+                        &mut p.forces,
+                    )
+                })
+                .map_err(|err| {
+                    let obj = err.node.map(|i| &state.objects[owner[i] as usize]);
+                    Unstable {
+                        step: n,
+                        object: obj.map_or_else(|| "interactions".into(), |o| o.name.clone()),
+                        fluid: false,
+                        detail: match (err.node, obj) {
+                            (Some(i), Some(o)) => {
+                                format!("node {} (particle {i}): {err}", i - o.range.start)
+                            }
+                            _ => err.to_string(),
+                        },
+                        hint: CONTACT_HINT.into(),
+                    }
                 })?;
             }
             EffectKind::Coupling { half } => {

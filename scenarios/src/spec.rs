@@ -4,7 +4,7 @@
 //! These types are the file format; nothing at run time holds them. `docs/SCENES.md`
 //! documents every field with examples.
 
-use crate::moduli::{CouplingEntry, ModulusEntry};
+use crate::moduli::{CouplingEntry, InteractionEntry, ModulusEntry};
 use serde::Deserialize;
 
 /// A point or vector `(x, y, z)`.
@@ -46,6 +46,10 @@ pub struct SceneSpec {
     /// `immersed_boundary(kernel: roma3)` or `friction(gamma: 1.5)` (needs a fluid and objects).
     #[serde(default)]
     pub coupling: Option<CouplingEntry>,
+    /// Forces between the nodes of different objects (contact), each a registered interaction
+    /// such as `soft_sphere(a: 0.001, n: 1.2, cutoff: 0.3)`, over all objects at once.
+    #[serde(default)]
+    pub interactions: Vec<InteractionEntry>,
     /// Solid boundaries of the fluid (walls, obstacles), in scene coordinates.
     #[serde(default)]
     pub boundaries: Vec<BoundarySpec>,

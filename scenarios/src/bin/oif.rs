@@ -98,6 +98,8 @@ enum ListWhat {
     Moduli,
     /// Registered fluid–membrane couplings.
     Couplings,
+    /// Registered interactions between objects (contact).
+    Interactions,
     /// Built-in scenes.
     Scenes,
     /// Studies.
@@ -341,6 +343,11 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                         println!("{:<26} {}", f.name, f.summary);
                     }
                 }
+                ListWhat::Interactions => {
+                    for f in oif_core::interaction::all() {
+                        println!("{:<26} {}", f.name, f.summary);
+                    }
+                }
                 ListWhat::Scenes => {
                     for n in scene::builtin_names() {
                         println!("{n}");
@@ -439,6 +446,9 @@ fn print_plan(scene: &Scene) {
             }
             plan::EffectKind::Forces { .. } => "forces".to_string(),
             plan::EffectKind::Walls { .. } => "repulsion from the boundaries".to_string(),
+            plan::EffectKind::Interaction { .. } => {
+                "forces between nodes of different objects".to_string()
+            }
             plan::EffectKind::Coupling { half } => {
                 let c = scene
                     .sim

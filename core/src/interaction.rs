@@ -1,0 +1,132 @@
+//! Interactions between objects: forces between the nodes of different membranes (contact),
+//! evaluated once per step over all nodes of all objects, and their registry.
+//!
+//! An interaction sees every node of the scene at once, with the object each belongs to
+//! ([`InteractionNodes`]), because what it computes (which nodes of *other* objects are near)
+//! cannot be split by object without losing the O(N) neighbour search. Like the moduli, each
+//! interaction announces itself with `inventory::submit! { InteractionFactory { .. } }` from the
+//! crate that defines it (`oif-forces` registers `soft_sphere`), and a scene's `interactions`
+//! section finds it by name; the listing and lookup are core's generic [`crate::registry`]
+//! functions.
+//!
+//! ```
+//! use oif_core::interaction::{InteractionBuild, InteractionNodes};
+//! use oif_core::Vec3;
+//! let x = [Vec3::zeros(), Vec3::x()];
+//! let nodes = InteractionNodes { positions: &x, owner: &[0, 1] };
+//! assert_eq!(nodes.positions.len(), nodes.owner.len());
+//! let open = InteractionBuild { periods: [None; 3] };
+//! assert!(open.periods.iter().all(Option::is_none));
+//! ```
+
+use crate::Vec3;
+use serde::de::DeserializeOwned;
+
+/// Every node of the scene, in the particle store's order.
+#[derive(Debug, Clone, Copy)]
+pub struct InteractionNodes<'a> {
+    /// Positions.
+    pub positions: &'a [Vec3],
+    /// The index of the object each node belongs to.
+    pub owner: &'a [u32],
+}
+
+/// What an interaction is built for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InteractionBuild {
+    /// The period of each periodic axis of the scene (the fluid's box), `None` for an open one.
+    pub periods: [Option<f64>; 3],
+}
+
+/// Why an interaction was refused or could not be evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("interaction `{interaction}`: {what}")]
+pub struct InteractionError {
+    /// The registered name.
+    pub interaction: &'static str,
+    /// The node (in the particle store) the failure is about, if one.
+    pub node: Option<usize>,
+    /// What is wrong, with a hint.
+    pub what: String,
+}
+
+/// Forces between nodes of different objects.
+pub trait Interaction: Send + Sync + std::fmt::Debug {
+    /// The registered name.
+    fn name(&self) -> &'static str;
+    /// Adds the interaction's force on every node to `forces` (one entry per node). On an error
+    /// no force has been added.
+    fn add_forces(
+        &mut self,
+        nodes: InteractionNodes<'_>,
+        forces: &mut [Vec3],
+    ) -> Result<(), InteractionError>;
+    /// The interaction's energy at `nodes` (not on the hot path: observers call it when they
+    /// record, so it may allocate).
+    fn energy(&self, nodes: InteractionNodes<'_>) -> Result<f64, InteractionError>;
+}
+
+/// An interaction's parsed, typed parameters.
+pub trait InteractionSpec: Send + Sync + std::fmt::Debug {
+    /// The registered name.
+    fn name(&self) -> &'static str;
+    /// Validates the parameters against the scene and builds the interaction.
+    fn build(&self, ctx: &InteractionBuild) -> Result<Box<dyn Interaction>, InteractionError>;
+}
+
+/// Parses an interaction's parameters from any self-describing format.
+pub type ParseFn = fn(
+    &mut dyn erased_serde::Deserializer<'_>,
+) -> Result<Box<dyn InteractionSpec>, erased_serde::Error>;
+
+/// A registered interaction: its name, a one-line summary and its parameter parser.
+#[derive(Debug)]
+pub struct InteractionFactory {
+    /// The name used in scenes, e.g. `"soft_sphere"`.
+    pub name: &'static str,
+    /// One line: the law and its parameters.
+    pub summary: &'static str,
+    /// Parses the typed parameters (a `deny_unknown_fields` struct).
+    pub parse: ParseFn,
+}
+
+inventory::collect!(InteractionFactory);
+
+impl crate::registry::Entry for InteractionFactory {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn summary(&self) -> &'static str {
+        self.summary
+    }
+}
+
+/// The [`ParseFn`] of a parameter struct `T`.
+pub fn parse_spec<T>(
+    d: &mut dyn erased_serde::Deserializer<'_>,
+) -> Result<Box<dyn InteractionSpec>, erased_serde::Error>
+where
+    T: InteractionSpec + DeserializeOwned + 'static,
+{
+    Ok(Box::new(erased_serde::deserialize::<T>(d)?))
+}
+
+/// Every registered interaction, sorted by name.
+pub fn all() -> Vec<&'static InteractionFactory> {
+    crate::registry::entries()
+}
+
+/// Every registered name, sorted.
+pub fn names() -> Vec<&'static str> {
+    all().iter().map(|f| f.name).collect()
+}
+
+/// The interaction registered as `name`.
+pub fn find(name: &str) -> Option<&'static InteractionFactory> {
+    crate::registry::entry(name)
+}
+
+/// Two interactions that share a name, if any.
+pub fn duplicate() -> Option<[&'static InteractionFactory; 2]> {
+    crate::registry::duplicate()
+}
