@@ -29,6 +29,10 @@ use crate::Vec3;
 
 /// A solid region that can tell how far a point is from its surface.
 ///
+/// The distance must be 1-Lipschitz, |d(x) − d(y)| ≤ |x − y| (exact distances are, and so are
+/// their minima, maxima and negations): a wall interaction relies on it to skip a node that has
+/// not moved far enough since its last evaluation to come within range.
+///
 /// Implementations document where their distance is exact and where it is only a bound (a
 /// composition of shapes by minimum and maximum is exact on one side of the surface and a lower
 /// bound of $|d|$ on the other). An empty solid answers $d = +\infty$ with a zero normal.

@@ -148,6 +148,22 @@ pub(crate) enum Evaluation {
     },
 }
 
+/// What [`SoftSphere::add_forces_cached`] remembers of each node: where it was last evaluated
+/// and how far beyond the interaction's range its nearest boundary was there.
+#[derive(Debug, Clone, Default)]
+pub struct WallsCache {
+    anchor: Vec<Vec3>,
+    clearance: Vec<f64>,
+    evaluated: usize,
+}
+
+impl WallsCache {
+    /// How many nodes the last call evaluated (the others were skipped).
+    pub fn evaluated(&self) -> usize {
+        self.evaluated
+    }
+}
+
 /// What one node feels from one boundary.
 struct Contact {
     /// V(r).
@@ -236,6 +252,18 @@ impl SoftSphere {
         wall: &dyn SignedDistance,
     ) -> Result<Option<Contact>, RepulsionError> {
         let (distance, normal) = wall.distance_and_normal(x);
+        self.contact_at(node, x, boundary, distance, normal)
+    }
+
+    /// [`contact`](Self::contact) with the boundary's distance and normal at `x` given.
+    fn contact_at(
+        &self,
+        node: usize,
+        x: &Vec3,
+        boundary: usize,
+        distance: f64,
+        normal: Vec3,
+    ) -> Result<Option<Contact>, RepulsionError> {
         let position = [x.x, x.y, x.z];
         if distance.is_nan() || !(x.x.is_finite() && x.y.is_finite() && x.z.is_finite()) {
             return Err(RepulsionError::NotFinite {
@@ -296,6 +324,56 @@ impl SoftSphere {
                     *f += c.normal * c.force;
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// [`add_forces`](Self::add_forces) with the same result, to the bit, for nodes that stay
+    /// far from every boundary at a fraction of the cost: `cache` remembers for each node where
+    /// it was last evaluated and how far beyond the interaction's range (`cutoff + offset`) the
+    /// nearest boundary was then. A node that has moved less than that since has no boundary in
+    /// range (the distance is 1-Lipschitz, [`SignedDistance`]), so it gets no force and is not
+    /// evaluated. The cache is valid for any positions of the same nodes against the same
+    /// boundaries (it states a fact about the remembered point, not about a time), so a restored
+    /// earlier state may keep it.
+    pub fn add_forces_cached<W: SignedDistance>(
+        &self,
+        positions: &[Vec3],
+        boundaries: &[W],
+        forces: &mut [Vec3],
+        cache: &mut WallsCache,
+    ) -> Result<(), RepulsionError> {
+        if positions.len() != forces.len() {
+            return Err(RepulsionError::LengthMismatch {
+                positions: positions.len(),
+                forces: forces.len(),
+            });
+        }
+        if cache.anchor.len() != positions.len() {
+            cache.anchor.clear();
+            cache.anchor.resize(positions.len(), Vec3::zeros());
+            cache.clearance.clear();
+            cache.clearance.resize(positions.len(), 0.0);
+        }
+        let range = self.cutoff + self.offset;
+        cache.evaluated = 0;
+        for (node, (x, f)) in positions.iter().zip(forces.iter_mut()).enumerate() {
+            let c = cache.clearance[node];
+            // NOTE: a NaN position fails this test and is evaluated, which reports it.
+            if c > 0.0 && (x - cache.anchor[node]).norm_squared() < c * c {
+                continue;
+            }
+            cache.evaluated += 1;
+            let mut nearest = f64::INFINITY;
+            for (boundary, wall) in boundaries.iter().enumerate() {
+                let (distance, normal) = wall.distance_and_normal(x);
+                nearest = nearest.min(distance);
+                if let Some(c) = self.contact_at(node, x, boundary, distance, normal)? {
+                    *f += c.normal * c.force;
+                }
+            }
+            cache.anchor[node] = *x;
+            cache.clearance[node] = nearest - range;
         }
         Ok(())
     }
@@ -376,6 +454,55 @@ mod tests {
             .unwrap();
         let v = |r: f64| 0.7 * r.powf(-1.2);
         assert!((e - v(0.25) - v(rc)).abs() < 1e-14 * e);
+    }
+
+    #[test]
+    fn the_cache_skips_far_nodes_and_keeps_the_bits() {
+        let s = SoftSphere::new(0.7, 1.2, 0.4, 0.05).unwrap();
+        let walls = [&Floor as &dyn SignedDistance, &Container];
+        // 200 nodes on a random walk inside the container, above the floor.
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = move || {
+            seed ^= seed >> 12;
+            seed ^= seed << 25;
+            seed ^= seed >> 27;
+            (seed.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut x: Vec<Vec3> = (0..200)
+            .map(|_| Vec3::new(uniform() - 0.5, uniform() - 0.5, 0.2 + 1.5 * uniform()))
+            .collect();
+        let mut cache = WallsCache::default();
+        let mut skipped = 0;
+        for step in 0..300 {
+            let mut plain = vec![Vec3::new(0.0, 1.0, 0.0); x.len()];
+            let mut cached = plain.clone();
+            s.add_forces(&x, &walls, &mut plain).unwrap();
+            s.add_forces_cached(&x, &walls, &mut cached, &mut cache)
+                .unwrap();
+            assert_eq!(plain, cached, "step {step}");
+            skipped += x.len() - cache.evaluated();
+            for p in &mut x {
+                // Steps of up to 0.01, kept off the floor's and the container's singularities.
+                let q = *p + Vec3::new(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5) * 0.02;
+                if q.z > 0.06 && q.norm() < 2.9 {
+                    *p = q;
+                }
+            }
+        }
+        assert!(
+            skipped > 200 * 300 / 4,
+            "skipped only {skipped} evaluations"
+        );
+        // A node that becomes NaN is evaluated and reported, whatever the cache says.
+        x[7] = Vec3::new(f64::NAN, 0.0, 1.0);
+        let mut f = vec![Vec3::zeros(); x.len()];
+        let err = s
+            .add_forces_cached(&x, &walls, &mut f, &mut cache)
+            .unwrap_err();
+        assert!(
+            matches!(err, RepulsionError::NotFinite { node: 7, .. }),
+            "{err:?}"
+        );
     }
 
     #[test]

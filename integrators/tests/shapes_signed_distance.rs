@@ -495,3 +495,53 @@ fn stepping_back_along_the_normal_reaches_the_surface() {
         }
     }
 }
+
+/// The wall interaction skips nodes by the bound |d(x) − d(y)| ≤ |x − y| (the contract of
+/// `SignedDistance`): every primitive and composition keeps it, on random pairs of points.
+#[test]
+fn distances_are_one_lipschitz() {
+    let mut rng = Rng(0x5eed_1234_abcd_ef01);
+    let shapes = [
+        ball([1.0, 2.0, 3.0], 2.5),
+        Shape::HalfSpace {
+            normal: Vec3::new(1.0, -2.0, 0.5),
+            offset: 0.3,
+        },
+        Shape::Cuboid {
+            lower: Vec3::new(-1.0, -2.0, 0.0),
+            upper: Vec3::new(2.0, 1.0, 3.0),
+        },
+        Shape::Cylinder {
+            center: Vec3::new(0.0, 1.0, 0.0),
+            axis: Vec3::new(0.3, 1.0, -0.2),
+            radius: 1.5,
+            length: 4.0,
+        },
+        Shape::Complement(Box::new(Shape::Cylinder {
+            center: Vec3::zeros(),
+            axis: Vec3::x(),
+            radius: 3.0,
+            length: f64::INFINITY,
+        })),
+        Shape::Union(vec![ball([0.0, 0.0, 0.0], 1.0), ball([1.5, 0.0, 0.0], 1.0)]),
+        Shape::Difference(
+            Box::new(ball([0.0, 0.0, 0.0], 2.0)),
+            Box::new(ball([0.5, 0.0, 0.0], 1.0)),
+        ),
+    ];
+    for (k, s) in shapes.iter().enumerate() {
+        for _ in 0..4000 {
+            let x = rng.point(-6.0, 6.0);
+            // Pairs near each other and far apart.
+            let scale = if rng.uniform() < 0.5 { 0.05 } else { 5.0 };
+            let y = x + (rng.point(-1.0, 1.0)) * scale;
+            let (dx, dy) = (s.distance(&x), s.distance(&y));
+            let gap = (x - y).norm();
+            assert!(
+                (dx - dy).abs() <= gap * (1.0 + 1e-12) + 1e-12,
+                "shape {k}: |d(x) − d(y)| = {} > |x − y| = {gap} at {x:?}, {y:?}",
+                (dx - dy).abs()
+            );
+        }
+    }
+}

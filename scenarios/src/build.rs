@@ -583,6 +583,7 @@ fn object(
         },
         mass,
         walls,
+        walls_cache: Default::default(),
     })
 }
 

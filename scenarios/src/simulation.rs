@@ -20,7 +20,7 @@ use oif_core::{
     BuildContext, ForceContext, ForceSet, Mesh, Needs, ObjectQuantities, Particles, RestShape,
     SignedDistance, Vec3, geometry,
 };
-use oif_forces::repulsion::SoftSphere;
+use oif_forces::repulsion::{SoftSphere, WallsCache};
 use oif_integrators::coupling::{Coupling, Nodes};
 use oif_integrators::lb::Shape;
 use oif_integrators::{Integrator, IntegratorState};
@@ -53,6 +53,8 @@ pub struct Object {
     pub mass: f64,
     /// The repulsion of its nodes from the scene's boundaries.
     pub walls: Option<SoftSphere>,
+    /// What the walls remember of each node to skip those far from every boundary.
+    pub walls_cache: WallsCache,
 }
 
 impl Object {
@@ -624,18 +626,20 @@ fn run_stage(
             EffectKind::Walls { object } => {
                 let n = state.step + 1;
                 let particles = &mut state.particles;
-                let obj = &state.objects[object];
+                let obj = &mut state.objects[object];
                 let walls = obj
                     .walls
                     .as_ref()
                     .expect("the plan has walls for this object");
                 let boundaries = &state.boundaries;
+                let cache = &mut obj.walls_cache;
+                let r = obj.range.clone();
                 timed(plan, timing, e, true, || {
-                    let r = obj.range.clone();
-                    walls.add_forces(
+                    walls.add_forces_cached(
                         &particles.positions[r.clone()],
                         boundaries,
                         &mut particles.forces[r],
+                        cache,
                     )
                 })
                 .map_err(|e| Unstable {
