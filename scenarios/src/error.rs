@@ -140,16 +140,47 @@ pub enum RunError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// A checkpoint cannot be read or does not fit the scene it names (exit status 2).
+    #[error(transparent)]
+    Checkpoint(#[from] crate::checkpoint::CheckpointError),
+    /// SIGINT or SIGTERM stopped the run; the outputs so far (and, with an output folder, a
+    /// final checkpoint) were written. Exit status 128 + the signal's number: 130 for SIGINT,
+    /// 143 for SIGTERM.
+    #[error("interrupted by {} at step {step}{}", signal_name(*signal), match checkpoint {
+        Some(dir) => format!("; checkpoint written: continue with `oif resume {}`", dir.display()),
+        None => String::new(),
+    })]
+    Interrupted {
+        /// The signal's number.
+        signal: i32,
+        /// The last step taken.
+        step: u64,
+        /// The run folder holding the final checkpoint, if one was written.
+        checkpoint: Option<PathBuf>,
+    },
+}
+
+/// `SIGINT`, `SIGTERM` or `signal N`.
+fn signal_name(signal: i32) -> String {
+    match signal {
+        2 => "SIGINT".into(),
+        15 => "SIGTERM".into(),
+        n => format!("signal {n}"),
+    }
 }
 
 impl RunError {
-    /// The process exit status for this error: 2 invalid input, 3 unstable, 1 otherwise.
+    /// The process exit status for this error: 2 invalid input (a checkpoint that cannot be
+    /// read included), 3 unstable, 128 + signal when interrupted (130 SIGINT, 143 SIGTERM),
+    /// 1 otherwise.
     pub fn exit_code(&self) -> i32 {
         match self {
             RunError::Scene(_) => 2,
             RunError::Unstable(_) => 3,
             RunError::Usage(_) => 2,
             RunError::Write { .. } | RunError::Bench(_) | RunError::Study { .. } => 1,
+            RunError::Checkpoint(_) => 2,
+            RunError::Interrupted { signal, .. } => 128 + signal,
         }
     }
 }

@@ -42,6 +42,18 @@ impl SavedFluid {
     pub fn lb_steps(&self) -> Option<u64> {
         self.snapshot.as_ref().map(|s| s.steps)
     }
+
+    /// The saved lattice state, if any (what a checkpoint writes).
+    pub fn snapshot(&self) -> Option<&FluidSnapshot> {
+        self.snapshot.as_ref()
+    }
+
+    /// A saved state holding `snapshot` (what a checkpoint reads back).
+    pub fn from_snapshot(snapshot: FluidSnapshot) -> Self {
+        Self {
+            snapshot: Some(snapshot),
+        }
+    }
 }
 
 impl FluidState {

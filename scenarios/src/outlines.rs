@@ -173,6 +173,18 @@ impl Outlines {
         &self.frames
     }
 
+    /// How far the recording got: the number of `at` times taken and the frames (what a
+    /// checkpoint saves).
+    pub fn progress(&self) -> (usize, &[Frame]) {
+        (self.next, &self.frames)
+    }
+
+    /// Continues a recording from a checkpoint's [`Outlines::progress`].
+    pub fn resume_from(&mut self, next: usize, frames: Vec<Frame>) {
+        self.next = next.min(self.at.len());
+        self.frames = frames;
+    }
+
     /// The times of `at` not reached (yet).
     pub fn pending(&self) -> &[f64] {
         &self.at[self.next..]

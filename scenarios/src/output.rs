@@ -148,6 +148,11 @@ impl Series {
         Self { text: h }
     }
 
+    /// A series that continues `text` (the header and rows of a checkpoint).
+    pub fn resumed(text: String) -> Self {
+        Self { text }
+    }
+
     /// Appends the row of the current step.
     pub fn record(&mut self, sim: &Simulation) {
         let (f, v) = sim.max_force_and_velocity();
@@ -204,6 +209,9 @@ impl Series {
     }
 }
 
+/// The files of one `.pvd` collection: the (time, file name) of each, in the order written.
+pub type Collection = Vec<(f64, String)>;
+
 /// Writes VTK PolyData files per object and keeps the `.pvd` collections up to date.
 #[derive(Debug)]
 pub struct VtkWriter {
@@ -251,6 +259,25 @@ impl VtkWriter {
             written: vec![Vec::new(); objects],
             fluid: Vec::new(),
         }
+    }
+
+    /// A writer into `dir` that continues the collections of a checkpoint: per object, then
+    /// for the fluid, the (time, file name) of every file written so far.
+    pub fn resumed(
+        dir: PathBuf,
+        written: Vec<Vec<(f64, String)>>,
+        fluid: Vec<(f64, String)>,
+    ) -> Self {
+        Self {
+            dir,
+            written,
+            fluid,
+        }
+    }
+
+    /// The (time, file name) of every file written so far: per object, then the fluid's.
+    pub fn written(&self) -> (&[Collection], &Collection) {
+        (&self.written, &self.fluid)
     }
 
     /// The `.pvd` collections written so far: one per object, then the fluid's.

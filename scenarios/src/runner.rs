@@ -1,10 +1,14 @@
 //! Running a scene to its stop rule, with observers writing the output contract.
 
 use crate::build::Scene;
+use crate::checkpoint::{Checkpointer, OutputState, Outputs};
 use crate::error::{RunError, Unstable};
 use crate::outlines::Outlines;
 use crate::output::{Series, VtkWriter, profile_csv, summary, write_atomic};
+use std::cell::Cell;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// How a run ended.
@@ -34,40 +38,123 @@ pub fn run(
     out: Option<&Path>,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, RunError> {
+    run_with(scene, out, Control::default(), progress)
+}
+
+/// What a run does besides its scene: checkpoints, a start from a checkpoint, and stopping
+/// when a signal arrives.
+#[derive(Debug, Default)]
+pub struct Control<'a> {
+    /// Writes a checkpoint when [`Checkpointer::due`], at the end of a run with periodic
+    /// checkpoints that did not blow up, and when interrupted.
+    pub checkpoint: Option<Checkpointer>,
+    /// The outputs' state of the checkpoint the scene's simulation was restored from
+    /// ([`crate::checkpoint::resume`]): the run continues `series.csv`, the `.pvd`
+    /// collections and the outlines instead of starting them.
+    pub resume: Option<OutputState>,
+    /// Set to a signal's number (non-zero) to stop the run before its next step: the outputs
+    /// so far and a final checkpoint are written and [`RunError::Interrupted`] returned.
+    pub interrupt: Option<&'a AtomicUsize>,
+}
+
+/// [`run`] with checkpoints, a resumed start or interruption ([`Control`]). `series.csv` is
+/// written as the run goes (the header at the start, each row appended and flushed when
+/// recorded) and rewritten whole at the end.
+pub fn run_with(
+    scene: &mut Scene,
+    out: Option<&Path>,
+    control: Control<'_>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Outcome, RunError> {
     let mut outlines = scene.outlines.take();
-    let result = run_recording(scene, out, outlines.as_mut(), progress);
+    let result = run_recording(scene, out, outlines.as_mut(), control, progress);
     scene.outlines = outlines;
     result
+}
+
+/// Appends what `series` holds past `flushed` bytes to the open `series.csv`.
+fn flush_series(
+    file: &mut Option<(std::fs::File, PathBuf)>,
+    series: &Option<Series>,
+    flushed: &mut usize,
+) -> Result<(), RunError> {
+    if let (Some((f, path)), Some(s)) = (file.as_mut(), series) {
+        let text = s.text();
+        if text.len() > *flushed {
+            f.write_all(&text.as_bytes()[*flushed..])
+                .and_then(|()| f.flush())
+                .map_err(|source| RunError::Write {
+                    path: path.clone(),
+                    source,
+                })?;
+            *flushed = text.len();
+        }
+    }
+    Ok(())
 }
 
 fn run_recording(
     scene: &mut Scene,
     out: Option<&Path>,
     mut outlines: Option<&mut Outlines>,
+    control: Control<'_>,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, RunError> {
     let t0 = Instant::now();
     let max = scene.stop.max_steps;
-    let mut series = out.map(|_| Series::new(&scene.sim));
+    let Control {
+        checkpoint: mut checkpointer,
+        resume,
+        interrupt,
+    } = control;
+    let resumed = resume.is_some();
+    let resume = resume.unwrap_or_default();
+    let mut series = out.map(|_| match resume.series.clone() {
+        Some(text) => Series::resumed(text),
+        None => Series::new(&scene.sim),
+    });
     let mut vtk = match out {
-        Some(dir) if scene.record.vtk => {
-            Some(VtkWriter::new(dir.join("vtk"), scene.sim.objects().len()))
-        }
+        Some(dir) if scene.record.vtk => Some(match resume.vtk.clone() {
+            Some((objects, fluid)) => VtkWriter::resumed(dir.join("vtk"), objects, fluid),
+            None => VtkWriter::new(dir.join("vtk"), scene.sim.objects().len()),
+        }),
         _ => None,
     };
-    let mut last_row = None;
-    let mut observe = |scene: &Scene,
-                       series: &mut Option<Series>,
-                       vtk: &mut Option<VtkWriter>,
-                       force_all: bool|
+    if let (Some(o), Some((next, frames))) = (outlines.as_deref_mut(), resume.outlines.clone()) {
+        o.resume_from(next, frames);
+    }
+    if let Some(c) = &checkpointer
+        && !resumed
+    {
+        c.clear()?;
+    }
+    let mut series_file = None;
+    let mut flushed = 0;
+    if let Some(dir) = out
+        && series.is_some()
+    {
+        let path = dir.join("series.csv");
+        let file = std::fs::create_dir_all(dir)
+            .and_then(|()| std::fs::File::create(&path))
+            .map_err(|source| RunError::Write {
+                path: path.clone(),
+                source,
+            })?;
+        series_file = Some((file, path));
+    }
+    let last_row = Cell::new(resume.last_row);
+    let observe = |scene: &Scene,
+                   series: &mut Option<Series>,
+                   vtk: &mut Option<VtkWriter>,
+                   force_all: bool|
      -> Result<(), RunError> {
         let step = scene.sim.step_count();
         if let Some(s) = series
             && (force_all || step.is_multiple_of(scene.record.series_every))
-            && last_row != Some(step)
+            && last_row.get() != Some(step)
         {
             s.record(&scene.sim);
-            last_row = Some(step);
+            last_row.set(Some(step));
         }
         if let Some(w) = vtk
             && (force_all
@@ -80,19 +167,53 @@ fn run_recording(
         }
         Ok(())
     };
-    observe(scene, &mut series, &mut vtk, true)?;
-    if let Some(o) = outlines.as_deref_mut() {
-        o.observe(&scene.sim);
+    // A resumed run's first step was observed by the run that wrote the checkpoint.
+    if !resumed {
+        observe(scene, &mut series, &mut vtk, true)?;
+        if let Some(o) = outlines.as_deref_mut() {
+            o.observe(&scene.sim);
+        }
     }
+    flush_series(&mut series_file, &series, &mut flushed)?;
     let converged_now = |scene: &Scene| {
         let (f, v) = scene.sim.max_force_and_velocity();
         scene.stop.converged(f, v)
     };
     // A velocity-only rule is met by any scene that starts at rest, so it is first checked
-    // after a step; a force tolerance met at the start means equilibrium already.
-    let mut converged = scene.stop.max_force.is_some() && converged_now(scene);
+    // after a step; a force tolerance met at the start means equilibrium already. A resumed
+    // run starts after a step.
+    let mut converged = (resumed || scene.stop.max_force.is_some()) && converged_now(scene);
     let mut unstable: Option<Unstable> = None;
+    let mut interrupted = None;
+    // The checkpoint of the current step, from what the outputs hold before the run's end
+    // forces a last row and VTK file (a resumed run must not see those).
+    let checkpoint_now = |checkpointer: &mut Option<Checkpointer>,
+                          scene: &Scene,
+                          series: &Option<Series>,
+                          vtk: &Option<VtkWriter>,
+                          outlines: Option<&Outlines>|
+     -> Result<(), RunError> {
+        if let Some(c) = checkpointer {
+            c.write(
+                &scene.sim,
+                Outputs {
+                    series: series.as_ref().map(Series::text),
+                    last_row: last_row.get(),
+                    vtk: vtk.as_ref().map(VtkWriter::written),
+                    outlines: outlines.map(Outlines::progress),
+                },
+            )?;
+        }
+        Ok(())
+    };
     while !converged && scene.sim.step_count() < max {
+        if let Some(flag) = interrupt {
+            let signal = flag.load(Ordering::Relaxed);
+            if signal != 0 {
+                interrupted = Some(signal as i32);
+                break;
+            }
+        }
         if let Err(u) = scene.sim.step() {
             unstable = Some(u);
             break;
@@ -102,9 +223,25 @@ fn run_recording(
         if let Some(o) = outlines.as_deref_mut() {
             o.observe(&scene.sim);
         }
+        flush_series(&mut series_file, &series, &mut flushed)?;
+        if checkpointer
+            .as_ref()
+            .is_some_and(|c| c.due(scene.sim.step_count()))
+        {
+            checkpoint_now(&mut checkpointer, scene, &series, &vtk, outlines.as_deref())?;
+        }
         progress(scene.sim.step_count(), max);
     }
+    // A run with periodic checkpoints ends with one (so that it can be continued with
+    // `oif resume --steps`); any run that a signal stopped ends with one.
+    if unstable.is_none()
+        && (interrupted.is_some() || checkpointer.as_ref().is_some_and(Checkpointer::periodic))
+    {
+        checkpoint_now(&mut checkpointer, scene, &series, &vtk, outlines.as_deref())?;
+    }
     observe(scene, &mut series, &mut vtk, true)?;
+    flush_series(&mut series_file, &series, &mut flushed)?;
+    drop(series_file);
     let wall_seconds = t0.elapsed().as_secs_f64();
     let mut files = vtk.as_ref().map(VtkWriter::collections).unwrap_or_default();
     if let Some(dir) = out {
@@ -118,12 +255,22 @@ fn run_recording(
         if let (Some(p), Some(f)) = (&scene.record.profile, scene.sim.fluid()) {
             write_atomic(&dir.join("profile.csv"), profile_csv(f, p).as_bytes())?;
         }
-        let doc = summary(scene, wall_seconds, converged);
+        let mut doc = summary(scene, wall_seconds, converged);
+        if interrupted.is_some() {
+            doc["status"] = serde_json::json!("interrupted");
+        }
         let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
         write_atomic(&dir.join("summary.json"), text.as_bytes())?;
     }
     if let Some(u) = unstable {
         return Err(u.into());
+    }
+    if let Some(signal) = interrupted {
+        return Err(RunError::Interrupted {
+            signal,
+            step: scene.sim.step_count(),
+            checkpoint: checkpointer.map(|c| c.out().to_owned()),
+        });
     }
     Ok(Outcome {
         steps: scene.sim.step_count(),

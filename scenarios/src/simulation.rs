@@ -137,16 +137,18 @@ pub const SNAPSHOT_EVERY: u64 = 32;
 /// change during a run (meshes, masses, pins, the plan) is not saved.
 #[derive(Debug, Default)]
 pub struct Snapshot {
-    step: u64,
-    time: f64,
-    positions: Vec<Vec3>,
-    velocities: Vec<Vec3>,
-    forces: Vec<Vec3>,
-    integrator: IntegratorState,
-    fluid: SavedFluid,
+    // NOTE: crate-visible for `checkpoint`, which writes and reads them as its binary format;
+    // only `Simulation::restore` puts them into a simulation.
+    pub(crate) step: u64,
+    pub(crate) time: f64,
+    pub(crate) positions: Vec<Vec3>,
+    pub(crate) velocities: Vec<Vec3>,
+    pub(crate) forces: Vec<Vec3>,
+    pub(crate) integrator: IntegratorState,
+    pub(crate) fluid: SavedFluid,
     /// LB steps of the state this snapshot stands for; `fluid` may be a copy from fewer
     /// steps ago, which restore replays ([`SNAPSHOT_EVERY`]).
-    lb_steps: u64,
+    pub(crate) lb_steps: u64,
 }
 
 impl Snapshot {

@@ -3,11 +3,15 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use oif_scenarios::build::{LoadOptions, Scene};
+use oif_scenarios::checkpoint::{self, Checkpointer};
 use oif_scenarios::error::{RunError, SceneError};
 use oif_scenarios::outlines::Outlines;
 use oif_scenarios::{SceneSource, plan, runner, scene, studies};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::time::Instant;
 use tracing_subscriber::prelude::*;
 
 // NOTE: moduli register through `inventory`; without this the linker drops them.
@@ -40,6 +44,26 @@ enum Command {
         /// Stop after at most N steps (a shortened run of the scene; outputs as usual).
         #[arg(long, value_name = "N")]
         steps: Option<u64>,
+        /// Write a checkpoint into OUT/checkpoint/ every N steps and at the end, for `oif
+        /// resume` (a run stopped by SIGINT or SIGTERM writes one in any case).
+        #[arg(long, value_name = "N")]
+        checkpoint_every: Option<u64>,
+        /// Print the progress line on stderr even when it is not a terminal.
+        #[arg(long)]
+        progress: bool,
+    },
+    /// Continue a run from its checkpoint, with the same bits as a run never stopped; the
+    /// outputs continue in the run folder. Exit status as `run`.
+    Resume {
+        /// The run folder (the run's --out), or its checkpoint/ folder.
+        dir: PathBuf,
+        /// Take at most M more steps (default: up to the run's own step cap; never past the
+        /// scene's stop rule).
+        #[arg(long, value_name = "M")]
+        steps: Option<u64>,
+        /// Print the progress line on stderr even when it is not a terminal.
+        #[arg(long)]
+        progress: bool,
     },
     /// Validate a scene; print its plan, units and the estimated stable time step.
     Check {
@@ -164,76 +188,227 @@ fn init_tracing(chrome: Option<&std::path::Path>) -> Option<tracing_chrome::Flus
 }
 
 fn load(name: &str, opts: &LoadOptions) -> Result<Scene, SceneError> {
-    let src = SceneSource::find(name)?;
-    let scene = oif_scenarios::load(&src, opts)?;
+    load_source(&SceneSource::find(name)?, opts)
+}
+
+fn load_source(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> {
+    let scene = oif_scenarios::load(src, opts)?;
     for n in &scene.notices {
         eprintln!("notice: {n}");
     }
     Ok(scene)
 }
 
+/// A flag that SIGINT and SIGTERM set to their number, for the run loop to stop at; a second
+/// signal while the first is handled ends the process at once (exit status 128 + signal).
+fn watch_signals() -> Arc<AtomicUsize> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let signal = Arc::new(AtomicUsize::new(0));
+    let seen = Arc::new(AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        // NOTE: the order matters: the shutdown hook looks at `seen` before this signal sets it.
+        let registered =
+            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, seen.clone())
+                .and_then(|_| signal_hook::flag::register(sig, seen.clone()))
+                .and_then(|_| signal_hook::flag::register_usize(sig, signal.clone(), sig as usize));
+        if let Err(e) = registered {
+            eprintln!(
+                "warning: cannot watch signal {sig} ({e}): an interrupted run will not write its outputs"
+            );
+        }
+    }
+    signal
+}
+
+/// The progress line of a run on stderr: a bar when stderr is a terminal, otherwise (with
+/// `--progress`) a plain line every second; the step, the simulated time, steps per second
+/// and the ETA, at most four times a second.
+struct ProgressLine {
+    bar: Option<indicatif::ProgressBar>,
+    plain: bool,
+    name: String,
+    dt: f64,
+    first: u64,
+    t0: Instant,
+    last: Instant,
+}
+
+impl ProgressLine {
+    fn new(scene: &Scene, forced: bool) -> Self {
+        let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+        let now = Instant::now();
+        let bar = tty.then(|| {
+            let bar = indicatif::ProgressBar::with_draw_target(
+                Some(scene.stop.max_steps),
+                indicatif::ProgressDrawTarget::stderr_with_hz(4),
+            );
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} [{bar:30}] {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar.set_position(scene.sim.step_count());
+            bar
+        });
+        Self {
+            bar,
+            plain: !tty && forced,
+            name: scene.name.clone(),
+            dt: scene.sim.dt(),
+            first: scene.sim.step_count(),
+            t0: now,
+            last: now,
+        }
+    }
+
+    fn update(&mut self, step: u64, max: u64) {
+        if self.bar.is_none() && !self.plain {
+            return;
+        }
+        let now = Instant::now();
+        let every = if self.plain { 1.0 } else { 0.25 };
+        if now.duration_since(self.last).as_secs_f64() < every {
+            return;
+        }
+        self.last = now;
+        let rate = (step - self.first) as f64 / now.duration_since(self.t0).as_secs_f64();
+        let eta = max.saturating_sub(step) as f64 / rate;
+        let line = format!(
+            "{}: step {step}/{max}, t = {:.6e}, {rate:.1} steps/s, ETA {}",
+            self.name,
+            step as f64 * self.dt,
+            if eta.is_finite() {
+                format!("{:.0} s", eta.ceil())
+            } else {
+                "?".to_owned()
+            }
+        );
+        match &self.bar {
+            Some(bar) => {
+                bar.set_position(step);
+                bar.set_message(line);
+            }
+            None => eprintln!("{line}"),
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// Runs `scene` into `out` with its checkpoints, stopping at SIGINT or SIGTERM, and prints
+/// how it ended.
+fn run_scene(
+    scene: &mut Scene,
+    out: &std::path::Path,
+    checkpointer: Checkpointer,
+    resume: Option<checkpoint::OutputState>,
+    progress: bool,
+) -> Result<(), RunError> {
+    warn_unstable_dt(scene);
+    if let Some(f) = scene.sim.fluid() {
+        for w in &f.report.warnings {
+            eprintln!("warning: fluid: {w}");
+        }
+    }
+    let signal = watch_signals();
+    let mut line = ProgressLine::new(scene, progress);
+    let result = runner::run_with(
+        scene,
+        Some(out),
+        runner::Control {
+            checkpoint: Some(checkpointer),
+            resume,
+            interrupt: Some(&signal),
+        },
+        &mut |s, max| line.update(s, max),
+    );
+    line.finish();
+    let o = result?;
+    println!(
+        "{}: {} steps, t = {}, {}, {:.2} s wall; outputs in {}",
+        scene.name,
+        o.steps,
+        o.time,
+        if scene.stop.is_convergence() {
+            if o.converged {
+                "converged"
+            } else {
+                "not converged (step cap reached)"
+            }
+        } else {
+            "done"
+        },
+        o.wall_seconds,
+        out.display()
+    );
+    for f in &o.files {
+        println!("  {}", f.display());
+    }
+    if let Some(left) = scene.outlines.as_ref().map(Outlines::pending)
+        && !left.is_empty()
+    {
+        println!("  (outlines: the run ended before t = {left:?})");
+    }
+    Ok(())
+}
+
 fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
     match command {
-        Command::Run { scene, out, steps } => {
+        Command::Run {
+            scene,
+            out,
+            steps,
+            checkpoint_every,
+            progress,
+        } => {
             let name = scene.unwrap_or_else(|| "default".to_owned());
-            let mut scene = load(&name, opts)?;
+            let src = SceneSource::find(&name)?;
+            let mut scene = load_source(&src, opts)?;
             if let Some(n) = steps {
                 if n == 0 {
                     return Err(RunError::Usage("--steps must be ≥ 1".into()));
                 }
                 scene.stop.max_steps = scene.stop.max_steps.min(n);
             }
+            if checkpoint_every == Some(0) {
+                return Err(RunError::Usage("--checkpoint-every must be ≥ 1".into()));
+            }
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
-            warn_unstable_dt(&scene);
-            if let Some(f) = scene.sim.fluid() {
-                for w in &f.report.warnings {
-                    eprintln!("warning: fluid: {w}");
-                }
+            let checkpointer =
+                Checkpointer::new(&out, &src, opts, scene.stop.max_steps, checkpoint_every);
+            run_scene(&mut scene, &out, checkpointer, None, progress)
+        }
+        Command::Resume {
+            dir,
+            steps,
+            progress,
+        } => {
+            if steps == Some(0) {
+                return Err(RunError::Usage("--steps must be ≥ 1".into()));
             }
-            let bar = indicatif::ProgressBar::with_draw_target(
-                Some(scene.stop.max_steps),
-                indicatif::ProgressDrawTarget::stderr(),
-            );
-            bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{spinner} {msg} [{bar:40}] step {pos}/{len} ({elapsed}, ETA {eta})",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            bar.set_message(scene.name.clone());
-            let result = runner::run(&mut scene, Some(&out), &mut |s, _| {
-                if s.is_multiple_of(64) {
-                    bar.set_position(s);
-                }
-            });
-            bar.finish_and_clear();
-            let o = result?;
-            println!(
-                "{}: {} steps, t = {}, {}, {:.2} s wall; outputs in {}",
+            let r = checkpoint::resume(&dir, steps)?;
+            for n in &r.scene.notices {
+                eprintln!("notice: {n}");
+            }
+            let mut scene = r.scene;
+            eprintln!(
+                "resuming `{}` at step {} (t = {}) up to step {}, outputs in {}",
                 scene.name,
-                o.steps,
-                o.time,
-                if scene.stop.is_convergence() {
-                    if o.converged {
-                        "converged"
-                    } else {
-                        "not converged (step cap reached)"
-                    }
-                } else {
-                    "done"
-                },
-                o.wall_seconds,
-                out.display()
+                scene.sim.step_count(),
+                scene.sim.time(),
+                scene.stop.max_steps,
+                r.out.display()
             );
-            for f in &o.files {
-                println!("  {}", f.display());
-            }
-            if let Some(left) = scene.outlines.as_ref().map(Outlines::pending)
-                && !left.is_empty()
-            {
-                println!("  (outlines: the run ended before t = {left:?})");
-            }
-            Ok(())
+            run_scene(
+                &mut scene,
+                &r.out,
+                r.checkpointer,
+                Some(r.outputs),
+                progress,
+            )
         }
         Command::Check { scene } => {
             let scene = load(&scene, opts)?;

@@ -1,0 +1,369 @@
+//! Checkpoints (`scenarios/src/checkpoint.rs`): a run of 2N steps and a run of N steps resumed
+//! for N give the same bits — the final `state.bin`, `series.csv`, the VTK files and their
+//! collections, the outlines and the numbers of `summary.json` — for a membrane alone (with
+//! outlines), a fluid alone, Langevin noise, and the friction and immersed-boundary couplings;
+//! an interrupted run writes its outputs so far and a checkpoint it resumes from with the same
+//! bits; `series.csv` is on disk as the run goes; and a checkpoint of another format version,
+//! a damaged one or one of another scene is refused with a typed error (exit status 2).
+//!
+//! The signals themselves (SIGINT, SIGTERM, `kill -9`) are sent to the `oif` binary in
+//! `scenarios/tests/checkpoint_signals.rs`.
+
+use oif_scenarios::checkpoint::{self, CheckpointError, Checkpointer};
+use oif_scenarios::runner::{self, Control};
+use oif_scenarios::{LoadOptions, RunError, SceneSource, load};
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// A damped membrane with VTK files and outlines (off the series and VTK schedule at N).
+const MEMBRANE: &str = "(objects: [(name: \"cell\", mesh: icosphere(level: 2),
+      deform: [scale(factors: (1.4, 1.0, 0.7))],
+      moduli: [stretching(ks: 1.0), bending(kb: 0.05), local_area_uniform(kal: 1.0), global_area_proportional(kag: 1.0), volume_uniform(kv: 1.0)],
+      mass: 1.0)],
+    integrator: verlet(damping: 0.5), dt: 0.05, stop: steps(1000),
+    record: (series_every: 4, vtk: true, vtk_every: 7, outlines: (normal: z, at: [0.3, 1.2, 2.5])))";
+
+/// A fluid alone: a decaying shear wave between two walls, one of them moving.
+const FLUID: &str =
+    "(fluid: (grid: (4, 10, 4), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 0.1,
+      initial: shear(rate: 0.005, y0: 5.0)),
+    boundaries: [(shape: wall(normal: (0.0, 1.0, 0.0), offset: 1.0)),
+      (shape: wall(normal: (0.0, -1.0, 0.0), offset: -9.0), velocity: (0.05, 0.0, 0.0))],
+    stop: steps(1000), record: (series_every: 3, vtk_every: 5))";
+
+/// Langevin noise on a membrane: the random stream must continue where it stopped.
+const LANGEVIN: &str = "(objects: [(name: \"cell\", mesh: icosphere(level: 2),
+      moduli: [stretching(ks: 1.0), bending(kb: 0.05), volume_uniform(kv: 1.0)], mass: 1.0)],
+    integrator: langevin(gamma: 1.0, kT: 0.01, seed: 42), dt: 0.05, stop: steps(1000),
+    record: (series_every: 2))";
+
+/// A capsule in a periodic box, friction-coupled, the fluid stepping every second step: N odd
+/// stops between the spread and the fluid step that reads it.
+const FRICTION: &str = "(fluid: (grid: (10, 10, 10), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 0.1666666,
+      body_force_density: (0.001, 0.0, 0.0)),
+    coupling: friction(gamma: 0.2), integrator: verlet(damping: 0.0), dt: 0.5,
+    objects: [(name: \"capsule\", mesh: icosphere(level: 2, radius: 2.5),
+      place: (translate: (5.3, 4.8, 5.1)), deform: [scale(factors: (1.3, 1.0, 0.8))],
+      moduli: [stretching(ks: 0.05), bending(kb: 0.005), local_area_proportional(kal: 0.05), volume_uniform(kv: 0.5)], mass: 1.0)],
+    stop: steps(1000), record: (series_every: 2, vtk: true, vtk_every: 4))";
+
+/// The same capsule carried by the fluid (immersed boundary), with outlines.
+const IBM: &str = "(fluid: (grid: (10, 10, 10), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 0.1666666,
+      body_force_density: (0.001, 0.0, 0.0)),
+    coupling: immersed_boundary(kernel: roma3),
+    objects: [(name: \"capsule\", mesh: icosphere(level: 2, radius: 2.5),
+      place: (translate: (5.3, 4.8, 5.1)), deform: [scale(factors: (1.3, 1.0, 0.8))],
+      moduli: [stretching(ks: 0.05), bending(kb: 0.005), local_area_proportional(kal: 0.05), volume_uniform(kv: 0.5)])],
+    stop: steps(1000), record: (series_every: 3, vtk: true, vtk_every: 5, outlines: (normal: z, at: [4.0, 11.0])))";
+
+/// Runs scene `text` afresh into `out` for `steps` steps, a checkpoint every `every`.
+fn run_fresh(
+    text: &str,
+    steps: u64,
+    every: u64,
+    out: &Path,
+    interrupt: Option<&AtomicUsize>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<runner::Outcome, RunError> {
+    let src = SceneSource::from_text("ckpt", text.to_owned());
+    let opts = LoadOptions::default();
+    let mut scene = load(&src, &opts).unwrap_or_else(|e| panic!("{e}"));
+    scene.stop.max_steps = steps;
+    let checkpointer = Checkpointer::new(out, &src, &opts, steps, Some(every));
+    runner::run_with(
+        &mut scene,
+        Some(out),
+        Control {
+            checkpoint: Some(checkpointer),
+            resume: None,
+            interrupt,
+        },
+        progress,
+    )
+}
+
+/// Resumes the run in `out` for at most `steps` more steps.
+fn resume(out: &Path, steps: Option<u64>) -> Result<runner::Outcome, RunError> {
+    let mut r = checkpoint::resume(out, steps)?;
+    runner::run_with(
+        &mut r.scene,
+        Some(&r.out),
+        Control {
+            checkpoint: Some(r.checkpointer),
+            resume: Some(r.outputs),
+            interrupt: None,
+        },
+        &mut |_, _| {},
+    )
+}
+
+/// `summary.json` without what measures the wall clock.
+fn numbers(dir: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let m = v.as_object_mut().unwrap();
+    m.remove("wall_seconds");
+    m.remove("effect_seconds");
+    v
+}
+
+/// Every output file of run folder `a` equals `b`'s, byte for byte (summary.json: its
+/// numbers), and both hold the same files.
+fn same_outputs(a: &Path, b: &Path) {
+    let files = |d: &Path| {
+        let mut v: Vec<String> = walk(d)
+            .into_iter()
+            .map(|p| p.strip_prefix(d).unwrap().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    let (fa, fb) = (files(a), files(b));
+    assert_eq!(fa, fb, "the two runs wrote different files");
+    assert!(fa.iter().any(|f| f.ends_with("state.bin")), "{fa:?}");
+    for f in &fa {
+        if f == "summary.json" {
+            assert_eq!(numbers(a), numbers(b), "summary.json differs");
+        } else if !f.ends_with(".png") {
+            // NOTE: the PNG encoder's bytes are not part of the contract; outlines.csv and
+            // .svg hold the same segments.
+            let (x, y) = (
+                std::fs::read(a.join(f)).unwrap(),
+                std::fs::read(b.join(f)).unwrap(),
+            );
+            assert!(x == y, "{f} differs between the runs");
+        }
+    }
+}
+
+fn walk(d: &Path) -> Vec<std::path::PathBuf> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(d).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            v.extend(walk(&p));
+        } else {
+            v.push(p);
+        }
+    }
+    v
+}
+
+/// A run of 2N steps against a run of N resumed for N.
+fn two_n_equals_n_plus_n(text: &str, n: u64, every: u64) {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, split) = (dir.path().join("whole"), dir.path().join("split"));
+    run_fresh(text, 2 * n, every, &whole, None, &mut |_, _| {}).unwrap();
+    run_fresh(text, n, every, &split, None, &mut |_, _| {}).unwrap();
+    let half = checkpoint::read(&split.join("checkpoint/state.bin")).unwrap();
+    assert_eq!(
+        half.snapshot.step(),
+        n,
+        "the run of N ends with a checkpoint of step N"
+    );
+    let o = resume(&split, Some(n)).unwrap();
+    assert_eq!(o.steps, 2 * n);
+    same_outputs(&whole, &split);
+}
+
+#[test]
+fn membrane_with_vtk_and_outlines_resumes_bit_for_bit() {
+    two_n_equals_n_plus_n(MEMBRANE, 33, 10);
+}
+
+#[test]
+fn fluid_alone_resumes_bit_for_bit() {
+    two_n_equals_n_plus_n(FLUID, 41, 16);
+}
+
+#[test]
+fn langevin_noise_resumes_bit_for_bit() {
+    two_n_equals_n_plus_n(LANGEVIN, 25, 7);
+}
+
+#[test]
+fn friction_coupling_resumes_bit_for_bit_between_fluid_steps() {
+    two_n_equals_n_plus_n(FRICTION, 21, 6);
+}
+
+#[test]
+fn immersed_boundary_resumes_bit_for_bit_with_outlines() {
+    two_n_equals_n_plus_n(IBM, 17, 5);
+}
+
+#[test]
+fn an_interrupted_run_writes_its_outputs_and_a_checkpoint_that_resumes_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
+    run_fresh(LANGEVIN, 40, 10, &whole, None, &mut |_, _| {}).unwrap();
+    // The flag is set after step 13, as a signal handler would: the run stops before step 14.
+    let flag = AtomicUsize::new(0);
+    let mut rows_on_disk = Vec::new();
+    let e = run_fresh(LANGEVIN, 40, 10, &cut, Some(&flag), &mut |s, _| {
+        // series.csv is on disk as the run goes: header, then the rows recorded so far.
+        let text = std::fs::read_to_string(cut.join("series.csv")).unwrap();
+        rows_on_disk.push((s, text.lines().count() - 1));
+        if s == 13 {
+            flag.store(2, Ordering::Relaxed);
+        }
+    })
+    .unwrap_err();
+    // series_every 2: rows at 0, 2, .., the last even step.
+    for &(s, rows) in &rows_on_disk {
+        assert_eq!(
+            rows as u64,
+            s / 2 + 1,
+            "series.csv rows on disk after step {s}"
+        );
+    }
+    assert!(
+        matches!(
+            e,
+            RunError::Interrupted {
+                signal: 2,
+                step: 13,
+                checkpoint: Some(_)
+            }
+        ),
+        "{e:?}"
+    );
+    assert_eq!(e.exit_code(), 130);
+    let summary = numbers(&cut);
+    assert_eq!(summary["status"], "interrupted");
+    assert_eq!(summary["steps"], 13);
+    let series = std::fs::read_to_string(cut.join("series.csv")).unwrap();
+    assert!(
+        series.lines().last().unwrap().starts_with("13,"),
+        "{series}"
+    );
+    // The checkpoint is of step 13; resumed to the run's cap, it is the uninterrupted run.
+    let at = checkpoint::read(&cut.join("checkpoint/state.bin")).unwrap();
+    assert_eq!(at.snapshot.step(), 13);
+    resume(&cut, None).unwrap();
+    same_outputs(&whole, &cut);
+}
+
+/// Rewrites `state.bin` of `out` through `f`.
+fn damage(out: &Path, f: impl FnOnce(&mut Vec<u8>)) {
+    let p = out.join("checkpoint/state.bin");
+    let mut b = std::fs::read(&p).unwrap();
+    f(&mut b);
+    std::fs::write(&p, b).unwrap();
+}
+
+#[test]
+fn another_format_version_a_damaged_file_and_another_scene_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    run_fresh(LANGEVIN, 5, 5, &out, None, &mut |_, _| {}).unwrap();
+    let good = std::fs::read(out.join("checkpoint/state.bin")).unwrap();
+    let restore = || std::fs::write(out.join("checkpoint/state.bin"), &good).unwrap();
+
+    damage(&out, |b| b[8] = 7);
+    let e = resume(&out, Some(1)).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    let msg = e.to_string();
+    assert!(
+        matches!(
+            e,
+            RunError::Checkpoint(CheckpointError::Version {
+                found: 7,
+                expected: 1,
+                ..
+            })
+        ),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("state.bin") && msg.contains("version 7") && msg.contains("version 1"),
+        "{msg}"
+    );
+
+    restore();
+    damage(&out, |b| {
+        let last = b.len() - 3;
+        b[last] ^= 0x10;
+    });
+    let e = resume(&out, Some(1)).unwrap_err();
+    assert!(
+        matches!(e, RunError::Checkpoint(CheckpointError::Checksum { .. })),
+        "{e}"
+    );
+    assert_eq!(e.exit_code(), 2);
+
+    restore();
+    damage(&out, |b| b.truncate(b.len() - 100));
+    let e = resume(&out, Some(1)).unwrap_err();
+    assert!(
+        matches!(e, RunError::Checkpoint(CheckpointError::Damaged { .. })),
+        "{e}"
+    );
+
+    restore();
+    damage(&out, |b| b[0] = b'X');
+    let e = resume(&out, Some(1)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            RunError::Checkpoint(CheckpointError::NotACheckpoint { .. })
+        ),
+        "{e}"
+    );
+
+    // The scene's mesh no longer has the checkpoint's node count.
+    restore();
+    let scene = out.join("checkpoint/scene.ron");
+    let text = std::fs::read_to_string(&scene).unwrap();
+    std::fs::write(
+        &scene,
+        text.replace("icosphere(level: 2)", "icosphere(level: 1)"),
+    )
+    .unwrap();
+    let e = resume(&out, Some(1)).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        matches!(e, RunError::Checkpoint(CheckpointError::Mismatch { .. })),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("162 nodes") && msg.contains("42 nodes"),
+        "{msg}"
+    );
+
+    // A folder without a checkpoint.
+    let e = resume(dir.path(), None).unwrap_err();
+    assert!(
+        matches!(e, RunError::Checkpoint(CheckpointError::Missing { .. })),
+        "{e}"
+    );
+}
+
+#[test]
+fn periodic_checkpoints_replace_each_other_and_a_fresh_run_drops_an_old_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut seen = Vec::new();
+    run_fresh(MEMBRANE, 25, 10, &out, None, &mut |s, _| {
+        if let Ok(c) = checkpoint::read(&out.join("checkpoint/state.bin")) {
+            seen.push((s, c.snapshot.step()));
+        }
+    })
+    .unwrap();
+    // After step s the checkpoint on disk is of the last multiple of 10 at or before s.
+    assert!(!seen.is_empty());
+    for &(s, c) in &seen {
+        assert_eq!(c, s / 10 * 10, "after step {s}");
+    }
+    assert!(!out.join("checkpoint/state.bin.tmp").exists());
+    let last = checkpoint::read(&out.join("checkpoint/state.bin")).unwrap();
+    assert_eq!(last.snapshot.step(), 25, "the run ends with a checkpoint");
+    // A fresh run into the same folder removes the old state before its first checkpoint.
+    let mut before_first = None;
+    run_fresh(LANGEVIN, 3, 10, &out, None, &mut |s, _| {
+        if s == 1 {
+            before_first = Some(out.join("checkpoint/state.bin").exists());
+        }
+    })
+    .unwrap();
+    assert_eq!(before_first, Some(false));
+}
