@@ -78,6 +78,8 @@ pub struct Scene {
     pub sim: Simulation,
     /// Things the user should know (flipped meshes).
     pub notices: Vec<String>,
+    /// The memory the scene was estimated to take before it was built.
+    pub memory: crate::memory::Estimate,
     /// The recorder of `record.outlines`, validated against the built scene; the runner takes
     /// it out for a run and puts it back.
     pub outlines: Option<crate::outlines::Outlines>,
@@ -88,12 +90,16 @@ pub struct Scene {
 pub struct LoadOptions {
     /// The folder `@meshes/` resolves against.
     pub mesh_dir: PathBuf,
+    /// The memory a scene may take ([`crate::memory`]); a scene estimated above it is refused
+    /// before anything is allocated.
+    pub max_memory: crate::memory::Limit,
 }
 
 impl Default for LoadOptions {
     fn default() -> Self {
         Self {
             mesh_dir: Paths::default_mesh_dir(),
+            max_memory: crate::memory::Limit::Available,
         }
     }
 }
@@ -130,6 +136,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
     };
     let placed = |e: BuildError| e.into_scene_error(&src.file, &src.text);
     sections(&spec).map_err(placed)?;
+    let memory = memory(&spec, &paths, opts.max_memory).map_err(placed)?;
     let (fluid, dt, mut notices) = fluid_and_dt(&spec).map_err(placed)?;
     let coupling = coupling(&spec).map_err(placed)?;
     object_requirements(&spec, coupling.as_deref()).map_err(placed)?;
@@ -154,8 +161,10 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
     })
     .map_err(placed)?;
     let outlines = spec.record.outlines;
+    let name = spec.name.unwrap_or_else(|| src.name.clone());
+    scene_name(&name).map_err(placed)?;
     let mut scene = Scene {
-        name: spec.name.unwrap_or_else(|| src.name.clone()),
+        name,
         file: src.file.clone(),
         description: spec.description,
         units: spec.units,
@@ -163,6 +172,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
         record,
         sim,
         notices,
+        memory,
         outlines: None,
     };
     scene.outlines = outlines
@@ -209,6 +219,53 @@ fn sections(spec: &SceneSpec) -> Result<(), BuildError> {
         ));
     }
     Ok(())
+}
+
+/// The scene's name, which `oif run` uses as the output folder `out/NAME`: relative
+/// components separated by `/` (as the built-in `paper/rbc`), none empty, `.` or `..`, so that
+/// the folder stays inside `out/`.
+fn scene_name(name: &str) -> Result<(), BuildError> {
+    let bad = name.is_empty()
+        || name.contains(['\\', '\0'])
+        || name
+            .split('/')
+            .any(|c| c.is_empty() || c == "." || c == "..");
+    if bad {
+        return Err(invalid(
+            Near::Word(vec!["name:"]),
+            format!(
+                "the scene name {name:?} is the output folder `out/NAME` and must stay inside `out/`: relative parts separated by `/`, none empty, `.` or `..`, no `\\`; hint: give `name: \"my-scene\"`"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The memory the scene will take, refused above `limit` before anything is allocated; the
+/// mesh generators are bounded first ([`meshes::check_generator`]), whose message says more.
+fn memory(
+    spec: &SceneSpec,
+    paths: &Paths,
+    limit: crate::memory::Limit,
+) -> Result<crate::memory::Estimate, BuildError> {
+    for o in &spec.objects {
+        meshes::check_generator(&o.mesh).map_err(|e| {
+            invalid(
+                Near::text(format!("\"{}\"", o.name)),
+                format!("object `{}`: {e}", o.name),
+            )
+        })?;
+    }
+    let estimate = crate::memory::estimate(spec, &|p| paths.resolve(p));
+    crate::memory::check(&estimate, limit).map_err(|what| {
+        let near = if spec.fluid.is_some() {
+            Near::Word(vec!["grid:", "fluid:"])
+        } else {
+            Near::text("objects:")
+        };
+        invalid(near, what)
+    })?;
+    Ok(estimate)
 }
 
 /// The `coupling` section: the registered scheme, built.
@@ -400,6 +457,7 @@ fn objects(
     let mut particles = Particles::new();
     let mut objects = Vec::new();
     let mut notices = Vec::new();
+    file_names(spec)?;
     for (k, o) in spec.objects.iter().enumerate() {
         let earlier = spec.objects[..k]
             .iter()
@@ -408,6 +466,28 @@ fn objects(
         objects.push(object(o, earlier, paths, &mut particles, &mut notices)?);
     }
     Ok((particles, objects, notices))
+}
+
+/// Object names that would write the same output files ([`crate::names`]): `"a,b"` and
+/// `"a_b"` are both `vtk/a_b.pvd`; with a fluid, `"Fluid"` is the fluid's `vtk/fluid.pvd` on a
+/// case-insensitive file system.
+fn file_names(spec: &SceneSpec) -> Result<(), BuildError> {
+    let mut names: Vec<&str> = spec.objects.iter().map(|o| o.name.as_str()).collect();
+    if spec.fluid.is_some() {
+        names.push("fluid");
+    }
+    if let Some((i, j)) = crate::names::check_unique(&names) {
+        let stem = crate::names::file_stem(names[i]);
+        let (a, b) = (names[i], names[j]);
+        let point = if j < spec.objects.len() { b } else { a };
+        return Err(invalid(
+            Near::text(format!("\"{point}\"")),
+            format!(
+                "the names `{a}` and `{b}` would write the same output files (`vtk/{stem}.pvd`: a name keeps ASCII letters, digits, `-` and `_` in file names, every other character becomes `_`, and case is ignored); hint: rename one of them"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// One object, after `earlier` objects of the same name (an error unless 0).
@@ -430,7 +510,10 @@ fn object(
     }
     let at = || Near::text(&near);
     let mass = positive(&near, &format!("object `{}`: `mass`", o.name), o.mass)?;
+    // The generators were bounded before the memory estimate (`memory`).
     let raw = meshes::load(&o.mesh, paths)?;
+    meshes::bounded(raw.positions.len() as u64, "the mesh")
+        .map_err(|e| invalid(at(), format!("object `{}`: {e}", o.name)))?;
     let mut positions = raw.positions;
     meshes::place(&mut positions, &o.place)
         .map_err(|e| invalid(at(), format!("object `{}`: {e}", o.name)))?;
@@ -477,6 +560,24 @@ fn object(
         mesh: &mesh,
         rest: &rest,
     };
+    for (j, entry) in o.moduli.iter().enumerate() {
+        let name = entry.0.name();
+        if let Some(i) = o.moduli[..j].iter().position(|e| e.0.name() == name) {
+            return Err(invalid(
+                Near::After {
+                    anchor: near.clone(),
+                    anchor_nth: earlier,
+                    keyword: name,
+                },
+                format!(
+                    "object `{}`: the modulus `{name}` is listed twice, at positions {} and {} of `moduli` (1-based); their energies would share one name in the outputs; hint: merge them into one entry",
+                    o.name,
+                    i + 1,
+                    j + 1
+                ),
+            ));
+        }
+    }
     let mut moduli = Vec::new();
     for entry in &o.moduli {
         let m = entry.0.build(&ctx).map_err(|source| {

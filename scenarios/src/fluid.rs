@@ -224,6 +224,7 @@ pub fn build(
     )
     .with_body_force_density(vec3(spec.body_force_density))
     .with_collision(collision);
+    let mut listed = Vec::with_capacity(boundaries.len());
     for (b, bs) in boundaries.iter().enumerate() {
         let at = |what: String| FluidSpecError {
             near: "shape:",
@@ -237,6 +238,7 @@ pub fn build(
                 bs.velocity
             )));
         }
+        listed.push((s.clone(), bs.velocity));
         params = params.with_boundary(if bs.velocity == [0.0; 3] {
             Boundary::fixed(s)
         } else {
@@ -247,8 +249,10 @@ pub fn build(
         PrecisionSpec::F64 => Precision::F64,
         PrecisionSpec::F32 => Precision::F32,
     };
+    let overlap_warnings = overlaps(spec.grid, spec.agrid, &listed)?;
     let mut lattice = new_fluid(params, precision).map_err(lb_error)?;
     let mut report = lattice.report();
+    report.warnings.extend(overlap_warnings);
     let every = match dt {
         None => 1,
         Some(dt) => {
@@ -353,6 +357,75 @@ pub fn build(
     }
     let dt = dt.unwrap_or(spec.tau);
     Ok((FluidState::new(lattice, every, report), dt))
+}
+
+/// Where boundaries of different velocities overlap. A node inside several boundaries belongs
+/// to the first one listed (`oif_integrators::lb::boundary`), so the others' velocity is lost
+/// there: two moving boundaries of different velocities overlapping are refused (which one
+/// moves the fluid there would be an accident of the order), a moving and a fixed one give a
+/// warning naming both and the nodes. Boundaries of equal velocity overlap freely.
+/// `listed` holds each boundary's shape and velocity; the grid is scanned only if velocities
+/// differ.
+fn overlaps(
+    grid: [usize; 3],
+    agrid: f64,
+    listed: &[(Shape, [f64; 3])],
+) -> Result<Vec<String>, FluidSpecError> {
+    if listed.iter().all(|(_, v)| *v == listed[0].1) {
+        return Ok(Vec::new());
+    }
+    // counts[a][b]: nodes whose first boundary is a and that lie inside b too (a < b).
+    let k = listed.len();
+    let mut counts = vec![0u64; k * k];
+    let [nx, ny, nz] = grid;
+    let mut inside = Vec::with_capacity(k);
+    for z in 0..nz {
+        for y in 0..ny {
+            for x in 0..nx {
+                let p = Vec3::new(
+                    (x as f64 + 0.5) * agrid,
+                    (y as f64 + 0.5) * agrid,
+                    (z as f64 + 0.5) * agrid,
+                );
+                inside.clear();
+                inside.extend((0..k).filter(|&b| listed[b].0.contains(&p)));
+                if let [first, rest @ ..] = inside.as_slice() {
+                    for &b in rest {
+                        counts[first * k + b] += 1;
+                    }
+                }
+            }
+        }
+    }
+    let mut warnings = Vec::new();
+    for a in 0..k {
+        for b in a + 1..k {
+            let n = counts[a * k + b];
+            let (va, vb) = (listed[a].1, listed[b].1);
+            if n == 0 || va == vb {
+                continue;
+            }
+            if va != [0.0; 3] && vb != [0.0; 3] {
+                return Err(FluidSpecError {
+                    near: "shape:",
+                    boundary: Some(b),
+                    what: format!(
+                        "boundaries {a} (velocity {va:?}) and {b} (velocity {vb:?}) overlap at {n} node(s) and move at different velocities; a node belongs to the first boundary listed, so boundary {b} would not move the fluid there; hint: make the shapes disjoint (e.g. `difference(..)`), or give them the same velocity"
+                    ),
+                });
+            }
+            let (moving, v) = if va != [0.0; 3] { (a, va) } else { (b, vb) };
+            warnings.push(format!(
+                "boundaries {a} and {b} overlap at {n} node(s); a node belongs to the first boundary listed, boundary {a}, so {}; hint: make the shapes disjoint, or list the boundary whose velocity should win first",
+                if moving == a {
+                    format!("the fixed boundary {b} moves at boundary {a}'s velocity {v:?} at those nodes")
+                } else {
+                    format!("boundary {b}'s velocity {v:?} vanishes at those nodes (boundary {a} is fixed)")
+                }
+            ));
+        }
+    }
+    Ok(warnings)
 }
 
 /// Points an [`LbError`] at the scene field it comes from.

@@ -11,8 +11,11 @@
 pub mod build;
 pub mod error;
 pub mod fluid;
+pub mod memory;
 pub mod meshes;
 pub mod moduli;
+pub mod names;
+pub mod outdir;
 pub mod outlines;
 pub mod output;
 pub mod plan;

@@ -45,10 +45,40 @@ impl Paths {
     }
 }
 
+/// The most nodes a mesh may have: level 9 of the icosphere generators (2,621,442 nodes) is
+/// the finest accepted. A mesh takes about [`crate::memory::BYTES_PER_MESH_NODE`] per node, and
+/// one step over ten million nodes takes seconds; a level beyond it (12: 168 million nodes) is
+/// refused before it is generated rather than running for minutes and gigabytes.
+pub const MAX_NODES: u64 = 3_000_000;
+
+/// Refuses a mesh of `nodes` nodes above [`MAX_NODES`]; `what` names the source.
+pub fn bounded(nodes: u64, what: &str) -> Result<(), String> {
+    if nodes > MAX_NODES {
+        return Err(format!(
+            "{what} has {nodes} nodes, more than the limit of {MAX_NODES}; hint: use a coarser mesh (level 9 is the finest generated one accepted, 2621442 nodes)"
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses a generator whose level gives more than [`MAX_NODES`] nodes, before it runs.
+pub fn check_generator(spec: &MeshSpec) -> Result<(), String> {
+    match spec {
+        MeshSpec::Icosphere { level, .. }
+        | MeshSpec::Ellipsoid { level, .. }
+        | MeshSpec::Rbc { level, .. } => bounded(
+            crate::memory::icosphere_nodes(*level),
+            &format!("the generated mesh of level {level}"),
+        ),
+        _ => Ok(()),
+    }
+}
+
 /// Evans–Fung coefficients (`MODEL.md` §7).
 const EVANS_FUNG: [f64; 3] = [0.207161, 2.002558, -1.122762];
 
-/// Generates or reads the mesh of `spec`.
+/// Generates or reads the mesh of `spec`. The caller bounds its size first
+/// ([`check_generator`], and [`bounded`] on what a file gave).
 pub fn load(spec: &MeshSpec, paths: &Paths) -> Result<RawMesh, SceneError> {
     let closed = |(positions, triangles): shapes::Shape| RawMesh {
         positions,
@@ -176,6 +206,20 @@ fn read_off(path: &Path) -> Result<RawMesh, SceneError> {
         .map_err(|_| bad(path, at, "expected the counts `nv nf ne`"))?;
     if counts.len() < 2 {
         return Err(bad(path, at, "expected the counts `nv nf ne`"));
+    }
+    // NOTE: the counts are the file's claim; reserving them unchecked lets a header of
+    // 99,999,999,999 vertices abort the process. A vertex line takes at least 6 bytes
+    // (`0 0 0\n`), a face line at least 8 (`3 0 1 2\n`).
+    let len = text.len();
+    let (nv, nf) = (counts[0], counts[1]);
+    if nv.saturating_mul(6).saturating_add(nf.saturating_mul(8)) > len {
+        return Err(bad(
+            path,
+            at,
+            format!(
+                "the header announces {nv} vertices and {nf} faces, more than a file of {len} bytes can hold (at least 6 bytes per vertex, 8 per face); hint: the file is truncated or its counts are wrong"
+            ),
+        ));
     }
     let mut positions = Vec::with_capacity(counts[0]);
     for _ in 0..counts[0] {

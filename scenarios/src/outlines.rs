@@ -235,6 +235,7 @@ impl Outlines {
         for f in &self.frames {
             for (name, segs) in self.names.iter().zip(&f.segments) {
                 for [(a, b), (c, d)] in segs {
+                    let name = crate::names::csv_field(name);
                     writeln!(t, "{},{:e},{name},{a:e},{b:e},{c:e},{d:e}", f.step, f.time).ok();
                 }
             }

@@ -133,15 +133,31 @@ impl Series {
         }
         for o in sim.objects() {
             let n = &o.name;
-            write!(
-                h,
-                ",{n}.area,{n}.volume,{n}.centroid_x,{n}.centroid_y,{n}.centroid_z,{n}.mean_quality,{n}.min_quality,\
-                 {n}.velocity_x,{n}.velocity_y,{n}.velocity_z,{n}.extent_x,{n}.extent_y,{n}.extent_z,\
-                 {n}.area_error,{n}.volume_error"
-            )
-            .ok();
+            // NOTE: a name may hold a comma or a quote: each column is quoted as RFC 4180 says.
+            let mut col = |c: String| {
+                write!(h, ",{}", crate::names::csv_field(&c)).ok();
+            };
+            for q in [
+                "area",
+                "volume",
+                "centroid_x",
+                "centroid_y",
+                "centroid_z",
+                "mean_quality",
+                "min_quality",
+                "velocity_x",
+                "velocity_y",
+                "velocity_z",
+                "extent_x",
+                "extent_y",
+                "extent_z",
+                "area_error",
+                "volume_error",
+            ] {
+                col(format!("{n}.{q}"));
+            }
             for m in o.forces.moduli() {
-                write!(h, ",{n}.energy.{}", m.name()).ok();
+                col(format!("{n}.energy.{}", m.name()));
             }
         }
         h.push('\n');
@@ -230,17 +246,10 @@ fn collection(files: &[(f64, String)]) -> String {
     pvd
 }
 
-/// A file-system-safe version of an object name.
+/// A file-system-safe version of an object name ([`crate::names::file_stem`]; the builder
+/// refuses names that collide in it).
 fn safe(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
+    crate::names::file_stem(name)
 }
 
 impl VtkWriter {

@@ -24,7 +24,8 @@ pub struct Outcome {
 
 /// Runs `scene` to its stop rule. With `out`, writes `summary.json`, `series.csv`, (if the
 /// scene records them) `vtk/`, `profile.csv` and the outline picture (`scene.outlines`, written
-/// at the end, also after an unstable step with the last good state as its final panel).
+/// at the end, also after an unstable step with the last good state as its final panel),
+/// after removing what an earlier run wrote there ([`crate::outdir`]).
 /// `progress(step, max_steps)` is called after every step.
 ///
 /// If the run becomes unstable, the last good state is written and
@@ -34,6 +35,9 @@ pub fn run(
     out: Option<&Path>,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, RunError> {
+    if let Some(dir) = out {
+        crate::outdir::clear_previous(dir)?;
+    }
     let mut outlines = scene.outlines.take();
     let result = run_recording(scene, out, outlines.as_mut(), progress);
     scene.outlines = outlines;

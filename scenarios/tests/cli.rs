@@ -260,3 +260,201 @@ fn bench_lb_prints_mlups_and_bytes_per_cell() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("expected f64 or f32"));
 }
+
+/// What a crash looks like: Rust's panic message, or the status of a panic or an abort.
+fn assert_no_crash(o: &Output) {
+    let t = text(o);
+    assert!(!t.contains("panicked"), "{t}");
+    assert!(
+        matches!(o.status.code(), Some(0..=3)),
+        "status {:?}: {t}",
+        o.status
+    );
+}
+
+#[test]
+fn a_grid_larger_than_the_memory_limit_is_refused_with_the_estimate() {
+    // `grid: (1000, 1000, 1000)` aborted `oif check` on a 152 GB allocation.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("huge.ron"),
+        "(fluid: (grid: (1000, 1000, 1000), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 0.1), stop: steps(1))\n",
+    )
+    .unwrap();
+    for cmd in ["check", "run"] {
+        let o = oif(&[cmd, "huge.ron", "--max-memory", "4G"], dir.path());
+        let t = text(&o);
+        assert_no_crash(&o);
+        assert_eq!(o.status.code(), Some(2), "{t}");
+        assert!(
+            t.contains("the scene needs ≈ 389.3 GiB")
+                && t.contains("1000000000 nodes × 19 × 8 B")
+                && t.contains("more than the limit set by --max-memory or OIF_MAX_MEMORY, 4.0 GiB"),
+            "{t}"
+        );
+    }
+    // The environment variable sets the same limit; a bad size is a usage error.
+    let env = |v: &str| {
+        Command::new(env!("CARGO_BIN_EXE_oif"))
+            .args(["check", "huge.ron"])
+            .env("OIF_MAX_MEMORY", v)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = env("1G");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("1.0 GiB"), "{}", text(&o));
+    let o = env("lots");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("OIF_MAX_MEMORY=`lots`"), "{}", text(&o));
+    // `oif check` prints the estimate of a scene that fits.
+    let o = oif(&["check", "lb/couette"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("memory: ≈ 117.6 KiB (fluid populations: 288 nodes × 19 × 8 B (f64)"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn a_fine_icosphere_and_a_lying_off_header_are_refused_without_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("ico.ron"),
+        "(objects: [(name: \"c\", mesh: icosphere(level: 12), moduli: [])], integrator: overdamped(gamma: 1.0), dt: 0.01, stop: steps(1))\n",
+    )
+    .unwrap();
+    // With the memory check out of the way, the generator's own bound refuses it.
+    let o = oif(&["check", "ico.ron", "--max-memory", "1P"], dir.path());
+    assert_no_crash(&o);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains(
+            "the generated mesh of level 12 has 167772162 nodes, more than the limit of 3000000"
+        ),
+        "{}",
+        text(&o)
+    );
+    std::fs::write(
+        dir.path().join("big.off"),
+        "OFF\n99999999999 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("off.ron"),
+        "(objects: [(name: \"c\", mesh: off(path: \"big.off\"), moduli: [])], integrator: overdamped(gamma: 1.0), dt: 0.01, stop: steps(1))\n",
+    )
+    .unwrap();
+    let o = oif(&["check", "off.ron"], dir.path());
+    assert_no_crash(&o);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("big.off:2: the header announces 99999999999 vertices"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn an_unwritable_chrome_trace_is_an_output_error_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = oif(
+        &["--trace-chrome", "/nonexistent/t.json", "list", "scenes"],
+        dir.path(),
+    );
+    assert_no_crash(&o);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("cannot write /nonexistent/t.json"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_with_status_1() {
+    // `oif list scenes | head -c 0` panicked on the broken pipe. The reader is closed before
+    // the child writes (it is dropped right after the spawn; the child has yet to start).
+    for args in [&["list", "scenes"][..], &["check", "lb/couette"][..]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_oif"))
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!err.contains("error:"), "{err}");
+        // 1 if it wrote after the reader was gone; 0 only if the pipe took it all first.
+        assert!(
+            matches!(o.status.code(), Some(0 | 1)),
+            "{:?}: {err}",
+            o.status
+        );
+    }
+}
+
+#[test]
+fn a_reused_out_folder_keeps_nothing_stale() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    std::fs::create_dir_all(out.join("vtk")).unwrap();
+    for f in [
+        "vtk/gone_00000000.vtp",
+        "vtk/gone.pvd",
+        "outlines.png",
+        "profile.csv",
+    ] {
+        std::fs::write(out.join(f), "stale").unwrap();
+    }
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let o = oif(
+        &[
+            "run",
+            "paper/tetrahedron-uniform",
+            "--out",
+            "o",
+            "--steps",
+            "2",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    for f in [
+        "vtk/gone_00000000.vtp",
+        "vtk/gone.pvd",
+        "outlines.png",
+        "profile.csv",
+    ] {
+        assert!(!out.join(f).exists(), "{f} survived");
+    }
+    assert!(out.join("notes.txt").exists());
+    assert!(out.join("summary.json").exists() && out.join("vtk").exists());
+}
+
+#[test]
+fn a_moving_wall_losing_nodes_to_a_fixed_one_is_a_warning_naming_both() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("ov.ron"),
+        "(fluid: (grid: (4, 10, 4), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 0.1),
+          boundaries: [
+            (shape: wall(normal: (0.0, 1.0, 0.0), offset: 2.0)),
+            (shape: wall(normal: (0.0, 1.0, 0.0), offset: 1.0), velocity: (0.1, 0.0, 0.0)),
+          ],
+          stop: steps(1))\n",
+    )
+    .unwrap();
+    let o = oif(&["check", "ov.ron"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("boundaries 0 and 1 overlap at 16 node(s)")
+            && text(&o).contains("boundary 1's velocity [0.1, 0.0, 0.0] vanishes at those nodes"),
+        "{}",
+        text(&o)
+    );
+}

@@ -1,9 +1,12 @@
-//! Shared helpers for oif's cross-crate integration tests (the tests live in `tests/tests/`).
+//! Shared helpers for oif's cross-crate integration tests (the tests live in `tests/tests/`),
+//! and the input fuzzer ([`fuzz`]; its long run is `cargo run --release -p oif-tests --bin fuzz`).
 
 use oif_core::{
     BuildContext, ForceContext, ForceSet, Law, Mesh, ModulusError, ObjectQuantities, RestShape,
     Surface, Vec3, registry, shapes,
 };
+
+pub mod fuzz;
 
 // The crates whose moduli the tests look up by name must be linked.
 use oif_custom_modulus as _;

@@ -6,9 +6,32 @@ use oif_scenarios::build::{LoadOptions, Scene};
 use oif_scenarios::error::{RunError, SceneError};
 use oif_scenarios::outlines::Outlines;
 use oif_scenarios::{SceneSource, plan, runner, scene, studies};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use tracing_subscriber::prelude::*;
+
+/// `println!` that returns a [`RunError::Write`] from the enclosing function when stdout
+/// cannot be written (a closed pipe: `oif list scenes | head -c 0`) instead of panicking.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        writeln!(std::io::stdout(), $($arg)*).map_err(stdout_error)?
+    };
+}
+
+/// The error of a failed write to stdout.
+fn stdout_error(source: std::io::Error) -> RunError {
+    RunError::Write {
+        path: PathBuf::from("<stdout>"),
+        source,
+    }
+}
+
+/// Whether `e` is a write to stdout that failed because its reader went away.
+fn broken_pipe(e: &RunError) -> bool {
+    matches!(e, RunError::Write { path, source }
+        if path.as_os_str() == "<stdout>" && source.kind() == std::io::ErrorKind::BrokenPipe)
+}
 
 // NOTE: moduli register through `inventory`; without this the linker drops them.
 use oif_forces as _;
@@ -24,6 +47,10 @@ struct Cli {
     /// ../shared/reference/meshes beside the repository).
     #[arg(long, global = true, value_name = "DIR")]
     meshes: Option<PathBuf>,
+    /// Refuse scenes estimated to need more memory than SIZE (bytes, or with K, M, G, T, P;
+    /// default: $OIF_MAX_MEMORY, else the host's available memory).
+    #[arg(long, global = true, value_name = "SIZE")]
+    max_memory: Option<String>,
     #[command(subcommand)]
     command: Command,
 }
@@ -117,15 +144,16 @@ enum BenchWhat {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let _guard = init_tracing(cli.trace_chrome.as_deref());
-    let opts = LoadOptions {
-        mesh_dir: cli
-            .meshes
-            .clone()
-            .unwrap_or_else(oif_scenarios::meshes::Paths::default_mesh_dir),
-    };
-    match execute(cli.command, &opts) {
+    let result = setup(&cli).and_then(|(opts, guard)| {
+        let r = execute(cli.command, &opts);
+        drop(guard);
+        r
+    });
+    match result {
         Ok(()) => ExitCode::SUCCESS,
+        // NOTE: a reader that went away (`| head`) wants no more output, and no message: the
+        // run stops quietly with status 1, where coreutils die of SIGPIPE (which Rust ignores).
+        Err(e) if broken_pipe(&e) => ExitCode::from(1),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code() as u8)
@@ -133,7 +161,28 @@ fn main() -> ExitCode {
     }
 }
 
-fn init_tracing(chrome: Option<&std::path::Path>) -> Option<tracing_chrome::FlushGuard> {
+/// The load options and the tracing of `cli`.
+fn setup(cli: &Cli) -> Result<(LoadOptions, Option<tracing_chrome::FlushGuard>), RunError> {
+    let max_memory = match &cli.max_memory {
+        Some(s) => oif_scenarios::memory::parse_size(s)
+            .map(oif_scenarios::memory::Limit::Bytes)
+            .map_err(|e| RunError::Usage(format!("--max-memory {e}")))?,
+        None => oif_scenarios::memory::Limit::from_env().map_err(RunError::Usage)?,
+    };
+    let guard = init_tracing(cli.trace_chrome.as_deref())?;
+    let opts = LoadOptions {
+        mesh_dir: cli
+            .meshes
+            .clone()
+            .unwrap_or_else(oif_scenarios::meshes::Paths::default_mesh_dir),
+        max_memory,
+    };
+    Ok((opts, guard))
+}
+
+fn init_tracing(
+    chrome: Option<&std::path::Path>,
+) -> Result<Option<tracing_chrome::FlushGuard>, RunError> {
     // Span closes carry their busy time, so `RUST_LOG=oif=debug` lists every effect that ran
     // and what it cost.
     let fmt = tracing_subscriber::fmt::layer()
@@ -146,19 +195,25 @@ fn init_tracing(chrome: Option<&std::path::Path>) -> Option<tracing_chrome::Flus
         );
     match chrome {
         Some(path) => {
+            // NOTE: the builder's own `file` panics when the file cannot be created; opening
+            // it here turns that into an error (exit status 1).
+            let file = std::fs::File::create(path).map_err(|source| RunError::Write {
+                path: path.to_owned(),
+                source,
+            })?;
             let (layer, guard) = tracing_chrome::ChromeLayerBuilder::new()
-                .file(path)
+                .writer(std::io::BufWriter::new(file))
                 .include_args(true)
                 .build();
             tracing_subscriber::registry()
                 .with(fmt)
                 .with(layer.with_filter(tracing_subscriber::filter::LevelFilter::DEBUG))
                 .init();
-            Some(guard)
+            Ok(Some(guard))
         }
         None => {
             tracing_subscriber::registry().with(fmt).init();
-            None
+            Ok(None)
         }
     }
 }
@@ -183,6 +238,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 }
                 scene.stop.max_steps = scene.stop.max_steps.min(n);
             }
+            // The scene's name is checked to stay inside `out/` (`build::scene_name`).
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
             warn_unstable_dt(&scene);
             if let Some(f) = scene.sim.fluid() {
@@ -208,7 +264,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             });
             bar.finish_and_clear();
             let o = result?;
-            println!(
+            say!(
                 "{}: {} steps, t = {}, {}, {:.2} s wall; outputs in {}",
                 scene.name,
                 o.steps,
@@ -226,35 +282,41 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 out.display()
             );
             for f in &o.files {
-                println!("  {}", f.display());
+                say!("  {}", f.display());
             }
             if let Some(left) = scene.outlines.as_ref().map(Outlines::pending)
                 && !left.is_empty()
             {
-                println!("  (outlines: the run ended before t = {left:?})");
+                say!("  (outlines: the run ended before t = {left:?})");
             }
             Ok(())
         }
         Command::Check { scene } => {
             let scene = load(&scene, opts)?;
-            println!("scene `{}` ({}) is valid", scene.name, scene.file);
+            say!("scene `{}` ({}) is valid", scene.name, scene.file);
             if !scene.description.is_empty() {
-                println!("  {}", scene.description);
+                say!("  {}", scene.description);
             }
             let u = &scene.units;
             match scene.sim.fluid() {
-                None => println!(
+                None => say!(
                     "units: length {}, time {}, mass {} (membrane-only scene: no conversion to lattice units)",
-                    u.length, u.time, u.mass
+                    u.length,
+                    u.time,
+                    u.mass
                 ),
                 Some(f) => {
                     let p = f.lattice.params();
                     let (a, t) = (p.agrid, p.tau);
-                    println!(
+                    say!(
                         "units: length {}, time {}, mass {}; the fluid's lattice units: length agrid = {a} {}, time tau = {t} {}, mass kept",
-                        u.length, u.time, u.mass, u.length, u.time
+                        u.length,
+                        u.time,
+                        u.mass,
+                        u.length,
+                        u.time
                     );
-                    println!(
+                    say!(
                         "  x_lb = x / {a}, u_lb = u × {:.6e}, nu_lb = nu × {:.6e}, rho_lb = rho × {:.6e}, f_lb = f × {:.6e} (force density)",
                         t / a,
                         t / (a * a),
@@ -263,15 +325,16 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                     );
                 }
             }
-            print_plan(&scene);
+            print_plan(&scene)?;
+            say!("memory: {}", scene.memory);
             if let Some(f) = scene.sim.fluid() {
-                print!("{}", f.report);
+                write!(std::io::stdout(), "{}", f.report).map_err(stdout_error)?;
                 if !scene.sim.objects().is_empty() {
                     match scene.sim.coupling() {
-                        None => println!(
-                            "  the objects run side by side with the fluid, without coupling"
-                        ),
-                        Some(c) => println!(
+                        None => {
+                            say!("  the objects run side by side with the fluid, without coupling")
+                        }
+                        Some(c) => say!(
                             "  coupling: {}, {} membrane step(s) per LB step (lb_every = tau / dt), each spreading 1/{} of its force",
                             c.label(),
                             f.every,
@@ -280,7 +343,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                     }
                     if let Some(gamma) = scene.sim.coupling().and_then(|c| c.friction()) {
                         for o in scene.sim.objects() {
-                            println!(
+                            say!(
                                 "  object `{}`: γ·dt/m = {:.4} (non-oscillatory below 1, unstable from 2)",
                                 o.name,
                                 gamma * scene.sim.dt() / o.mass
@@ -291,7 +354,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             let carried = scene.sim.coupling().is_some_and(|c| c.carries_nodes());
             for o in scene.sim.objects() {
-                println!(
+                say!(
                     "object `{}`: {} nodes, {} triangles, node stiffness ≈ {:.4e}, {}",
                     o.name,
                     o.mesh.nodes(),
@@ -306,14 +369,14 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             match scene.sim.stable_dt() {
                 None if scene.sim.objects().is_empty() => {
-                    println!("time step: dt = {} (the LB step)", scene.sim.dt())
+                    say!("time step: dt = {} (the LB step)", scene.sim.dt())
                 }
-                None => println!(
+                None => say!(
                     "time step: dt = {}; the nodes are massless and move with the fluid, so no particle-integrator bound applies (the fluid's Mach estimate above and the blow-up guard watch the run)",
                     scene.sim.dt()
                 ),
                 Some(stable) => {
-                    println!(
+                    say!(
                         "time step: dt = {}, estimated stable dt ≈ {:.4e} ({})",
                         scene.sim.dt(),
                         stable,
@@ -326,29 +389,28 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
         }
         Command::Plan { scene } => {
             let scene = load(&scene, opts)?;
-            print_plan(&scene);
-            Ok(())
+            print_plan(&scene)
         }
         Command::List { what } => {
             match what {
                 ListWhat::Moduli => {
                     for f in oif_core::registry::all() {
-                        println!("{:<26} {}", f.name, f.summary);
+                        say!("{:<26} {}", f.name, f.summary);
                     }
                 }
                 ListWhat::Couplings => {
                     for f in oif_integrators::coupling::registry::all() {
-                        println!("{:<26} {}", f.name, f.summary);
+                        say!("{:<26} {}", f.name, f.summary);
                     }
                 }
                 ListWhat::Scenes => {
                     for n in scene::builtin_names() {
-                        println!("{n}");
+                        say!("{n}");
                     }
                 }
                 ListWhat::Studies => {
                     for (n, what) in studies::STUDIES {
-                        println!("{n:<28} {what}");
+                        say!("{n:<28} {what}");
                     }
                 }
             }
@@ -356,7 +418,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
         }
         Command::Study { name, out } => {
             let report = studies::run(&name, &out, opts)?;
-            println!("{report}");
+            say!("{report}");
             Ok(())
         }
         Command::Bench {
@@ -377,7 +439,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             let report = oif_integrators::lb::bench::run(size, precision, threads, steps)
                 .map_err(|e| RunError::Bench(e.to_string()))?;
-            println!("{report}");
+            say!("{report}");
             Ok(())
         }
         Command::Bench {
@@ -390,7 +452,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
         } => {
             let report = oif_integrators::coupling::bench::run(&kernel, nodes, size, steps)
                 .map_err(|e| RunError::Bench(e.to_string()))?;
-            println!("{report}");
+            say!("{report}");
             Ok(())
         }
         Command::Bench {
@@ -410,7 +472,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 })?;
             match oif_forces::bench::ns_per_vertex(level, threads, steps) {
                 Ok(ns) => {
-                    println!(
+                    say!(
                         "icosphere:{level}, {threads} thread(s), all moduli: {ns:.1} ns per vertex per step"
                     );
                     Ok(())
@@ -421,10 +483,10 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
     }
 }
 
-fn print_plan(scene: &Scene) {
-    println!("plan (each step, in order):");
+fn print_plan(scene: &Scene) -> Result<(), RunError> {
+    say!("plan (each step, in order):");
     if !scene.sim.objects().is_empty() {
-        println!("  zero forces");
+        say!("  zero forces");
     }
     let effects = scene.sim.plan().effects();
     // Pass names list their moduli and can be long: align the descriptions past the longest.
@@ -467,18 +529,19 @@ fn print_plan(scene: &Scene) {
                 }
             ),
         };
-        println!("  {:<w$}{what}", e.name);
+        say!("  {:<w$}{what}", e.name);
     }
     let s = &scene.stop;
     match (s.max_force, s.max_velocity) {
-        (None, None) => println!("stop: after {} steps", s.max_steps),
-        (f, v) => println!(
+        (None, None) => say!("stop: after {} steps", s.max_steps),
+        (f, v) => say!(
             "stop: converged when{}{} (at most {} steps)",
             f.map_or(String::new(), |t| format!(" max|F| < {t:e}")),
             v.map_or(String::new(), |t| format!(" max|v| < {t:e}")),
             s.max_steps
         ),
     }
+    Ok(())
 }
 
 fn warn_unstable_dt(scene: &Scene) {
