@@ -24,8 +24,13 @@ use crate::spec::{MeshSpec, PrecisionSpec, SceneSpec};
 use std::fmt;
 
 /// Bytes per membrane node (every array an object holds, over its nodes; a mesh has about
-/// two triangles and three edges and hinges per node). An upper estimate: `oif check` of a
-/// 163,842-node icosphere (level 7) peaks at about 0.5 kB per node.
+/// two triangles and three edges and hinges per node). An upper estimate: `oif run` of a
+/// 163,842-node icosphere (level 7, five moduli, two steps) peaks at 224 MB resident, 1.4 kB
+/// per node.
+///
+/// The fluid's terms were measured the same way: a 60³ box estimated at 63.0 MiB (86.1 MiB
+/// with VTK) peaks at 69.7 MiB (86.0 MiB) resident, a 100³ box estimated at 291.8 MiB at
+/// 297.3 MiB (`/usr/bin/time -f %M oif run`, two steps).
 pub const BYTES_PER_MESH_NODE: u64 = 2048;
 
 /// The fewest bytes a mesh file spends per node: `0 0 0\n` (a node line of three one-digit
