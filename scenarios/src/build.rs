@@ -560,24 +560,6 @@ fn object(
         mesh: &mesh,
         rest: &rest,
     };
-    for (j, entry) in o.moduli.iter().enumerate() {
-        let name = entry.0.name();
-        if let Some(i) = o.moduli[..j].iter().position(|e| e.0.name() == name) {
-            return Err(invalid(
-                Near::After {
-                    anchor: near.clone(),
-                    anchor_nth: earlier,
-                    keyword: name,
-                },
-                format!(
-                    "object `{}`: the modulus `{name}` is listed twice, at positions {} and {} of `moduli` (1-based); their energies would share one name in the outputs; hint: merge them into one entry",
-                    o.name,
-                    i + 1,
-                    j + 1
-                ),
-            ));
-        }
-    }
     let mut moduli = Vec::new();
     for entry in &o.moduli {
         let m = entry.0.build(&ctx).map_err(|source| {

@@ -5,7 +5,8 @@
 //! `outlines.csv`. [`file_stem`] maps it to a portable file name; two names that map to the
 //! same one (`"a,b"` and `"a_b"`, or `"A"` and `"a"` on a case-insensitive file system) would
 //! write the same files, so [`check_unique`] refuses them. [`csv_field`] quotes a field as
-//! RFC 4180 says.
+//! RFC 4180 says. A modulus listed twice in one object acts twice; [`apart`] names its
+//! energies apart in the outputs as the plan names its effects (`volume_proportional#2`).
 
 use std::borrow::Cow;
 
@@ -61,6 +62,29 @@ pub fn csv_field(field: &str) -> Cow<'_, str> {
     } else {
         Cow::Borrowed(field)
     }
+}
+
+/// `names` with every repeat numbered from its second occurrence, as the plan names repeated
+/// effects: `[a, b, a]` → `[a, b, a#2]`. The outputs key an object's energies by these, so that
+/// the energies of a modulus listed twice do not overwrite each other.
+///
+/// ```
+/// let n = oif_scenarios::names::apart(["stretching", "bending", "stretching"]);
+/// assert_eq!(n, ["stretching", "bending", "stretching#2"]);
+/// ```
+pub fn apart<'a>(names: impl IntoIterator<Item = &'a str>) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    let mut seen: Vec<&str> = Vec::new();
+    for n in names {
+        let k = seen.iter().filter(|s| **s == n).count();
+        seen.push(n);
+        out.push(if k == 0 {
+            n.to_owned()
+        } else {
+            format!("{n}#{}", k + 1)
+        });
+    }
+    out
 }
 
 #[cfg(test)]

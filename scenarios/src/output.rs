@@ -42,8 +42,10 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
             let st = sim.object_state(o);
             let d = st.centroid - obj.initial_centroid;
             let mut energies = Map::new();
-            for (name, e) in &st.energies {
-                energies.insert((*name).to_owned(), json!(e));
+            // A modulus listed twice has two energies: named apart (`NAME#2`).
+            let names = crate::names::apart(st.energies.iter().map(|(n, _)| *n));
+            for (name, (_, e)) in names.into_iter().zip(&st.energies) {
+                energies.insert(name, json!(e));
             }
             json!({
                 "name": obj.name,
@@ -156,8 +158,8 @@ impl Series {
             ] {
                 col(format!("{n}.{q}"));
             }
-            for m in o.forces.moduli() {
-                col(format!("{n}.energy.{}", m.name()));
+            for m in crate::names::apart(o.forces.moduli().iter().map(|m| m.name())) {
+                col(format!("{n}.energy.{m}"));
             }
         }
         h.push('\n');

@@ -458,3 +458,39 @@ fn a_moving_wall_losing_nodes_to_a_fixed_one_is_a_warning_naming_both() {
         text(&o)
     );
 }
+
+#[test]
+fn a_modulus_listed_twice_has_both_energies_named_apart() {
+    // Its energies overwrote each other in `summary.json` and shared a `series.csv` column.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("twice.ron"),
+        "(objects: [(name: \"a,b\", mesh: tetrahedron, deform: [scale(factors: (1.2, 1.0, 1.0))], \
+         moduli: [stretching(ks: 1.0), bending(kb: 1.0), stretching(ks: 3.0)])], \
+         integrator: overdamped(gamma: 1.0), dt: 0.01, stop: steps(2), record: (vtk: false))\n",
+    )
+    .unwrap();
+    let o = oif(&["run", "twice.ron", "--out", "o"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("o/summary.json")).unwrap(),
+    )
+    .unwrap();
+    let e = &summary["objects"][0]["energies"];
+    let (one, three) = (
+        e["stretching"].as_f64().unwrap(),
+        e["stretching#2"].as_f64().unwrap(),
+    );
+    assert!(one > 0.0 && (three / one - 3.0).abs() < 1e-9, "{e}");
+    // The name's comma is quoted: the header has as many fields as a row.
+    let series = std::fs::read_to_string(dir.path().join("o/series.csv")).unwrap();
+    let header = series.lines().next().unwrap();
+    assert!(
+        header.contains("\"a,b.energy.stretching\",\"a,b.energy.bending\",\"a,b.energy.stretching#2\""),
+        "{header}"
+    );
+    let fields = |l: &str| l.split(',').count();
+    let row = series.lines().nth(1).unwrap();
+    // Unquoted, every `"a,b.` field splits in two at its comma.
+    assert_eq!(fields(header) - header.matches("\"a,b.").count(), fields(row));
+}
