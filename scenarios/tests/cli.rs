@@ -472,10 +472,9 @@ fn a_modulus_listed_twice_has_both_energies_named_apart() {
     .unwrap();
     let o = oif(&["run", "twice.ron", "--out", "o"], dir.path());
     assert!(o.status.success(), "{}", text(&o));
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("o/summary.json")).unwrap(),
-    )
-    .unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("o/summary.json")).unwrap())
+            .unwrap();
     let e = &summary["objects"][0]["energies"];
     let (one, three) = (
         e["stretching"].as_f64().unwrap(),
@@ -486,11 +485,16 @@ fn a_modulus_listed_twice_has_both_energies_named_apart() {
     let series = std::fs::read_to_string(dir.path().join("o/series.csv")).unwrap();
     let header = series.lines().next().unwrap();
     assert!(
-        header.contains("\"a,b.energy.stretching\",\"a,b.energy.bending\",\"a,b.energy.stretching#2\""),
+        header.contains(
+            "\"a,b.energy.stretching\",\"a,b.energy.bending\",\"a,b.energy.stretching#2\""
+        ),
         "{header}"
     );
     let fields = |l: &str| l.split(',').count();
     let row = series.lines().nth(1).unwrap();
     // Unquoted, every `"a,b.` field splits in two at its comma.
-    assert_eq!(fields(header) - header.matches("\"a,b.").count(), fields(row));
+    assert_eq!(
+        fields(header) - header.matches("\"a,b.").count(),
+        fields(row)
+    );
 }
