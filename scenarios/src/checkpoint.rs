@@ -901,7 +901,12 @@ fn locate(dir: &Path) -> Result<(PathBuf, PathBuf), CheckpointError> {
 /// `steps = Some(m)` the run goes on for at most `m` more steps, otherwise to the step cap
 /// it had; never past the scene's own stop rule. The VTK files that the stopped run wrote
 /// after its checkpoint are removed (the resumed run writes them again).
-pub fn resume(dir: &Path, steps: Option<u64>) -> Result<Resumed, RunError> {
+/// `max_memory` bounds the rebuilt scene as `--max-memory` bounds a new run.
+pub fn resume(
+    dir: &Path,
+    steps: Option<u64>,
+    max_memory: crate::memory::Limit,
+) -> Result<Resumed, RunError> {
     let (folder, out) = locate(dir)?;
     let read_text = |name: &str| {
         let path = folder.join(name);
@@ -936,6 +941,7 @@ pub fn resume(dir: &Path, steps: Option<u64>) -> Result<Resumed, RunError> {
     };
     let opts = LoadOptions {
         mesh_dir: info.mesh_dir.clone(),
+        max_memory,
     };
     let mut scene = crate::build::load(&src, &opts)?;
     let ckpt = read(&state_path)?;

@@ -84,7 +84,7 @@ fn run_fresh(
 
 /// Resumes the run in `out` for at most `steps` more steps.
 fn resume(out: &Path, steps: Option<u64>) -> Result<runner::Outcome, RunError> {
-    let mut r = checkpoint::resume(out, steps)?;
+    let mut r = checkpoint::resume(out, steps, Default::default())?;
     runner::run_with(
         &mut r.scene,
         Some(&r.out),
