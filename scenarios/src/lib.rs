@@ -9,10 +9,14 @@
 //! steps it while the observers of [`output`] write the output contract.
 
 pub mod build;
+pub mod checkpoint;
 pub mod error;
 pub mod fluid;
+pub mod memory;
 pub mod meshes;
 pub mod moduli;
+pub mod names;
+pub mod outdir;
 pub mod outlines;
 pub mod output;
 pub mod plan;

@@ -42,8 +42,10 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
             let st = sim.object_state(o);
             let d = st.centroid - obj.initial_centroid;
             let mut energies = Map::new();
-            for (name, e) in &st.energies {
-                energies.insert((*name).to_owned(), json!(e));
+            // A modulus listed twice has two energies: named apart (`NAME#2`).
+            let names = crate::names::apart(st.energies.iter().map(|(n, _)| *n));
+            for (name, (_, e)) in names.into_iter().zip(&st.energies) {
+                energies.insert(name, json!(e));
             }
             json!({
                 "name": obj.name,
@@ -74,6 +76,11 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
         "effect_seconds": effect_seconds,
         "objects": objects,
         "fluid": sim.fluid().map(fluid_summary),
+        "interactions": sim
+            .interaction_energies()
+            .into_iter()
+            .map(|(name, e)| json!({"name": name, "energy": e}))
+            .collect::<Vec<_>>(),
     })
 }
 
@@ -133,19 +140,43 @@ impl Series {
         }
         for o in sim.objects() {
             let n = &o.name;
-            write!(
-                h,
-                ",{n}.area,{n}.volume,{n}.centroid_x,{n}.centroid_y,{n}.centroid_z,{n}.mean_quality,{n}.min_quality,\
-                 {n}.velocity_x,{n}.velocity_y,{n}.velocity_z,{n}.extent_x,{n}.extent_y,{n}.extent_z,\
-                 {n}.area_error,{n}.volume_error"
-            )
-            .ok();
-            for m in o.forces.moduli() {
-                write!(h, ",{n}.energy.{}", m.name()).ok();
+            // NOTE: a name may hold a comma or a quote: each column is quoted as RFC 4180 says.
+            let mut col = |c: String| {
+                write!(h, ",{}", crate::names::csv_field(&c)).ok();
+            };
+            for q in [
+                "area",
+                "volume",
+                "centroid_x",
+                "centroid_y",
+                "centroid_z",
+                "mean_quality",
+                "min_quality",
+                "velocity_x",
+                "velocity_y",
+                "velocity_z",
+                "extent_x",
+                "extent_y",
+                "extent_z",
+                "area_error",
+                "volume_error",
+            ] {
+                col(format!("{n}.{q}"));
             }
+            for m in crate::names::apart(o.forces.moduli().iter().map(|m| m.name())) {
+                col(format!("{n}.energy.{m}"));
+            }
+        }
+        for i in sim.interactions() {
+            write!(h, ",interactions.energy.{}", i.name()).ok();
         }
         h.push('\n');
         Self { text: h }
+    }
+
+    /// A series that continues `text` (the header and rows of a checkpoint).
+    pub fn resumed(text: String) -> Self {
+        Self { text }
     }
 
     /// Appends the row of the current step.
@@ -195,6 +226,9 @@ impl Series {
                 write!(t, ",{e:e}").ok();
             }
         }
+        for (_, e) in sim.interaction_energies() {
+            write!(t, ",{e:e}").ok();
+        }
         t.push('\n');
     }
 
@@ -203,6 +237,9 @@ impl Series {
         &self.text
     }
 }
+
+/// The files of one `.pvd` collection: the (time, file name) of each, in the order written.
+pub type Collection = Vec<(f64, String)>;
 
 /// Writes VTK PolyData files per object and keeps the `.pvd` collections up to date.
 #[derive(Debug)]
@@ -230,17 +267,10 @@ fn collection(files: &[(f64, String)]) -> String {
     pvd
 }
 
-/// A file-system-safe version of an object name.
+/// A file-system-safe version of an object name ([`crate::names::file_stem`]; the builder
+/// refuses names that collide in it).
 fn safe(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
+    crate::names::file_stem(name)
 }
 
 impl VtkWriter {
@@ -251,6 +281,25 @@ impl VtkWriter {
             written: vec![Vec::new(); objects],
             fluid: Vec::new(),
         }
+    }
+
+    /// A writer into `dir` that continues the collections of a checkpoint: per object, then
+    /// for the fluid, the (time, file name) of every file written so far.
+    pub fn resumed(
+        dir: PathBuf,
+        written: Vec<Vec<(f64, String)>>,
+        fluid: Vec<(f64, String)>,
+    ) -> Self {
+        Self {
+            dir,
+            written,
+            fluid,
+        }
+    }
+
+    /// The (time, file name) of every file written so far: per object, then the fluid's.
+    pub fn written(&self) -> (&[Collection], &Collection) {
+        (&self.written, &self.fluid)
     }
 
     /// The `.pvd` collections written so far: one per object, then the fluid's.

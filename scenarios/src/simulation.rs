@@ -15,11 +15,12 @@
 use crate::error::{MEMBRANE_HINT, Unstable};
 use crate::fluid::{FluidState, SavedFluid};
 use crate::plan::{CouplingHalf, EffectKind, Plan, Stage};
+use oif_core::interaction::{Interaction, InteractionNodes};
 use oif_core::{
     BuildContext, ForceContext, ForceSet, Mesh, Needs, ObjectQuantities, Particles, RestShape,
     SignedDistance, Vec3, geometry,
 };
-use oif_forces::repulsion::SoftSphere;
+use oif_forces::repulsion::{SoftSphere, WallsCache};
 use oif_integrators::coupling::{Coupling, Nodes};
 use oif_integrators::lb::Shape;
 use oif_integrators::{Integrator, IntegratorState};
@@ -52,6 +53,8 @@ pub struct Object {
     pub mass: f64,
     /// The repulsion of its nodes from the scene's boundaries.
     pub walls: Option<SoftSphere>,
+    /// What the walls remember of each node to skip those far from every boundary.
+    pub walls_cache: WallsCache,
 }
 
 impl Object {
@@ -116,6 +119,9 @@ fn inside(boundaries: &[Shape], x: &Vec3) -> Option<(usize, f64)> {
 /// What to try when a node reaches or enters a boundary.
 const WALLS_HINT: &str = "keep the nodes off the boundaries: give the object `walls: soft_sphere(a: .., n: .., cutoff: ..)` or a stronger one (larger `a` or `cutoff`), lower the time step or the driving force, or start the object farther from the walls";
 
+/// What to try when two objects' nodes meet.
+const CONTACT_HINT: &str = "keep the objects apart: a stronger contact interaction (larger `a` or `cutoff`), a lower time step or driving force, or objects placed farther apart at the start";
+
 /// Scene steps between two copies of the lattice in the blow-up guard's snapshot, while no
 /// planned effect writes into the fluid.
 ///
@@ -137,16 +143,18 @@ pub const SNAPSHOT_EVERY: u64 = 32;
 /// change during a run (meshes, masses, pins, the plan) is not saved.
 #[derive(Debug, Default)]
 pub struct Snapshot {
-    step: u64,
-    time: f64,
-    positions: Vec<Vec3>,
-    velocities: Vec<Vec3>,
-    forces: Vec<Vec3>,
-    integrator: IntegratorState,
-    fluid: SavedFluid,
+    // NOTE: crate-visible for `checkpoint`, which writes and reads them as its binary format;
+    // only `Simulation::restore` puts them into a simulation.
+    pub(crate) step: u64,
+    pub(crate) time: f64,
+    pub(crate) positions: Vec<Vec3>,
+    pub(crate) velocities: Vec<Vec3>,
+    pub(crate) forces: Vec<Vec3>,
+    pub(crate) integrator: IntegratorState,
+    pub(crate) fluid: SavedFluid,
     /// LB steps of the state this snapshot stands for; `fluid` may be a copy from fewer
     /// steps ago, which restore replays ([`SNAPSHOT_EVERY`]).
-    lb_steps: u64,
+    pub(crate) lb_steps: u64,
 }
 
 impl Snapshot {
@@ -172,8 +180,34 @@ struct State {
     time: f64,
     fluid: Option<FluidState>,
     coupling: Option<Box<dyn Coupling>>,
+    /// The interactions between objects, in scene order.
+    interactions: Vec<Box<dyn Interaction>>,
+    /// The object of each particle, for the interactions.
+    owner: Vec<u32>,
     /// The scene's boundaries: what the walls repel from and what no node may enter.
     boundaries: Vec<Shape>,
+}
+
+/// What a [`Simulation`] is assembled from: the built sections of a scene.
+#[derive(Debug)]
+pub struct Parts {
+    /// Every node of every object.
+    pub particles: Particles,
+    /// The membranes, each with its range of `particles`.
+    pub objects: Vec<Object>,
+    /// How the nodes move (unused when the coupling carries them).
+    pub integrator: Box<dyn Integrator>,
+    /// The time step.
+    pub dt: f64,
+    /// The lattice-Boltzmann fluid, if any.
+    pub fluid: Option<FluidState>,
+    /// The fluid–membrane coupling, if any.
+    pub coupling: Option<Box<dyn Coupling>>,
+    /// The interactions between objects, in scene order.
+    pub interactions: Vec<Box<dyn Interaction>>,
+    /// The scene's solid regions (the fluid's boundaries, in scene coordinates): the objects'
+    /// walls repel from them, and a node found inside one stops the run.
+    pub boundaries: Vec<Shape>,
 }
 
 /// Seconds and runs per effect, in plan order.
@@ -199,25 +233,31 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Assembles a simulation with the plan of its objects, integrator, fluid and coupling
-    /// ([`Plan::new`]) and computes the forces of the initial configuration. `boundaries` are
-    /// the scene's solid regions (the fluid's boundaries, in scene coordinates): the objects'
-    /// walls repel from them, and a node found inside one stops the run.
-    pub fn new(
-        particles: Particles,
-        objects: Vec<Object>,
-        integrator: Box<dyn Integrator>,
-        dt: f64,
-        fluid: Option<FluidState>,
-        coupling: Option<Box<dyn Coupling>>,
-        boundaries: Vec<Shape>,
-    ) -> Result<Self, Unstable> {
+    /// Assembles a simulation from its parts with the plan of its objects, integrator, fluid,
+    /// coupling and interactions ([`Plan::new`]) and computes the forces of the initial
+    /// configuration.
+    pub fn new(parts: Parts) -> Result<Self, Unstable> {
+        let Parts {
+            particles,
+            objects,
+            integrator,
+            dt,
+            fluid,
+            coupling,
+            interactions,
+            boundaries,
+        } = parts;
         let plan = Plan::new(
             &objects,
             integrator.name(),
             fluid.as_ref(),
             coupling.as_deref(),
+            &interactions,
         );
+        let mut owner = vec![0u32; particles.len()];
+        for (o, obj) in objects.iter().enumerate() {
+            owner[obj.range.clone()].fill(o as u32);
+        }
         let n = plan.effects().len();
         // Element passes go parallel from `PARALLEL_MIN_ITEMS` elements of a kind (edges are
         // the most numerous); the lattice from a few 10⁴ cells.
@@ -242,6 +282,8 @@ impl Simulation {
                 time: 0.0,
                 fluid,
                 coupling,
+                interactions,
+                owner,
                 boundaries,
             },
             plan,
@@ -337,6 +379,25 @@ impl Simulation {
     /// The coupling between the objects and the fluid, if the scene has one.
     pub fn coupling(&self) -> Option<&dyn Coupling> {
         self.state.coupling.as_deref()
+    }
+
+    /// The interactions between objects, in scene order.
+    pub fn interactions(&self) -> &[Box<dyn Interaction>] {
+        &self.state.interactions
+    }
+
+    /// The energy of each interaction at the current positions, in scene order. An interaction
+    /// that cannot be evaluated there (the step after it would fail) reports NaN.
+    pub fn interaction_energies(&self) -> Vec<(&'static str, f64)> {
+        let nodes = InteractionNodes {
+            positions: &self.state.particles.positions,
+            owner: &self.state.owner,
+        };
+        self.state
+            .interactions
+            .iter()
+            .map(|i| (i.name(), i.energy(nodes).unwrap_or(f64::NAN)))
+            .collect()
     }
 
     /// The scene's boundaries.
@@ -624,18 +685,20 @@ fn run_stage(
             EffectKind::Walls { object } => {
                 let n = state.step + 1;
                 let particles = &mut state.particles;
-                let obj = &state.objects[object];
+                let obj = &mut state.objects[object];
                 let walls = obj
                     .walls
                     .as_ref()
                     .expect("the plan has walls for this object");
                 let boundaries = &state.boundaries;
+                let cache = &mut obj.walls_cache;
+                let r = obj.range.clone();
                 timed(plan, timing, e, true, || {
-                    let r = obj.range.clone();
-                    walls.add_forces(
+                    walls.add_forces_cached(
                         &particles.positions[r.clone()],
                         boundaries,
                         &mut particles.forces[r],
+                        cache,
                     )
                 })
                 .map_err(|e| Unstable {
@@ -644,6 +707,36 @@ fn run_stage(
                     fluid: false,
                     detail: e.to_string(),
                     hint: WALLS_HINT.into(),
+                })?;
+            }
+            EffectKind::Interaction { index } => {
+                let n = state.step + 1;
+                let p = &mut state.particles;
+                let interaction = &mut state.interactions[index];
+                let owner = &state.owner;
+                timed(plan, timing, e, true, || {
+                    interaction.add_forces(
+                        InteractionNodes {
+                            positions: &p.positions,
+                            owner,
+                        },
+                        &mut p.forces,
+                    )
+                })
+                .map_err(|err| {
+                    let obj = err.node.map(|i| &state.objects[owner[i] as usize]);
+                    Unstable {
+                        step: n,
+                        object: obj.map_or_else(|| "interactions".into(), |o| o.name.clone()),
+                        fluid: false,
+                        detail: match (err.node, obj) {
+                            (Some(i), Some(o)) => {
+                                format!("node {} (particle {i}): {err}", i - o.range.start)
+                            }
+                            _ => err.to_string(),
+                        },
+                        hint: CONTACT_HINT.into(),
+                    }
                 })?;
             }
             EffectKind::Coupling { half } => {

@@ -116,7 +116,11 @@ fn check_plan_and_list_describe_scenes() {
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     assert!(t.contains("estimated stable dt"), "{t}");
-    assert!(t.contains("warning: dt = 0.4 is above"), "{t}");
+    // The cheap per-node bound (≈ 0.18) would warn about dt = 0.4; the stability analysis
+    // predicts ≈ 0.51 (docs/STABILITY.md: bisected 0.49) and replaces that warning.
+    assert!(t.contains("stability analysis"), "{t}");
+    assert!(t.contains("scene: predicted stable dt"), "{t}");
+    assert!(!t.contains("warning: dt = 0.4 is above"), "{t}");
     assert!(t.contains("sphere393/quantities") && t.contains("reductions: area, volume"));
 
     let o = oif(&["plan", "paper/tetrahedron-uniform"], dir.path());
@@ -259,4 +263,242 @@ fn bench_lb_prints_mlups_and_bytes_per_cell() {
     let o = oif(&["bench", "lb", "--precision", "f16"], dir.path());
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("expected f64 or f32"));
+}
+
+/// What a crash looks like: Rust's panic message, or the status of a panic or an abort.
+fn assert_no_crash(o: &Output) {
+    let t = text(o);
+    assert!(!t.contains("panicked"), "{t}");
+    assert!(
+        matches!(o.status.code(), Some(0..=3)),
+        "status {:?}: {t}",
+        o.status
+    );
+}
+
+#[test]
+fn a_grid_larger_than_the_memory_limit_is_refused_with_the_estimate() {
+    // `grid: (1000, 1000, 1000)` aborted `oif check` on a 152 GB allocation.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("huge.ron"),
+        "(fluid: (grid: (1000, 1000, 1000), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 0.1), stop: steps(1))\n",
+    )
+    .unwrap();
+    for cmd in ["check", "run"] {
+        let o = oif(&[cmd, "huge.ron", "--max-memory", "4G"], dir.path());
+        let t = text(&o);
+        assert_no_crash(&o);
+        assert_eq!(o.status.code(), Some(2), "{t}");
+        assert!(
+            t.contains("the scene needs ≈ 389.3 GiB")
+                && t.contains("1000000000 nodes × 19 × 8 B")
+                && t.contains("more than the limit set by --max-memory or OIF_MAX_MEMORY, 4.0 GiB"),
+            "{t}"
+        );
+    }
+    // The environment variable sets the same limit; a bad size is a usage error.
+    let env = |v: &str| {
+        Command::new(env!("CARGO_BIN_EXE_oif"))
+            .args(["check", "huge.ron"])
+            .env("OIF_MAX_MEMORY", v)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = env("1G");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("1.0 GiB"), "{}", text(&o));
+    let o = env("lots");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("OIF_MAX_MEMORY=`lots`"), "{}", text(&o));
+    // `oif check` prints the estimate of a scene that fits.
+    let o = oif(&["check", "lb/couette"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("memory: ≈ 117.6 KiB (fluid populations: 288 nodes × 19 × 8 B (f64)"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn a_fine_icosphere_and_a_lying_off_header_are_refused_without_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("ico.ron"),
+        "(objects: [(name: \"c\", mesh: icosphere(level: 12), moduli: [])], integrator: overdamped(gamma: 1.0), dt: 0.01, stop: steps(1))\n",
+    )
+    .unwrap();
+    // With the memory check out of the way, the generator's own bound refuses it.
+    let o = oif(&["check", "ico.ron", "--max-memory", "1P"], dir.path());
+    assert_no_crash(&o);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains(
+            "the generated mesh of level 12 has 167772162 nodes, more than the limit of 3000000"
+        ),
+        "{}",
+        text(&o)
+    );
+    std::fs::write(
+        dir.path().join("big.off"),
+        "OFF\n99999999999 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("off.ron"),
+        "(objects: [(name: \"c\", mesh: off(path: \"big.off\"), moduli: [])], integrator: overdamped(gamma: 1.0), dt: 0.01, stop: steps(1))\n",
+    )
+    .unwrap();
+    let o = oif(&["check", "off.ron"], dir.path());
+    assert_no_crash(&o);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("big.off:2: the header announces 99999999999 vertices"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn an_unwritable_chrome_trace_is_an_output_error_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = oif(
+        &["--trace-chrome", "/nonexistent/t.json", "list", "scenes"],
+        dir.path(),
+    );
+    assert_no_crash(&o);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("cannot write /nonexistent/t.json"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_with_status_1() {
+    // `oif list scenes | head -c 0` panicked on the broken pipe. The reader is closed before
+    // the child writes (it is dropped right after the spawn; the child has yet to start).
+    for args in [&["list", "scenes"][..], &["check", "lb/couette"][..]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_oif"))
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!err.contains("error:"), "{err}");
+        // 1 if it wrote after the reader was gone; 0 only if the pipe took it all first.
+        assert!(
+            matches!(o.status.code(), Some(0 | 1)),
+            "{:?}: {err}",
+            o.status
+        );
+    }
+}
+
+#[test]
+fn a_reused_out_folder_keeps_nothing_stale() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    std::fs::create_dir_all(out.join("vtk")).unwrap();
+    for f in [
+        "vtk/gone_00000000.vtp",
+        "vtk/gone.pvd",
+        "outlines.png",
+        "profile.csv",
+    ] {
+        std::fs::write(out.join(f), "stale").unwrap();
+    }
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let o = oif(
+        &[
+            "run",
+            "paper/tetrahedron-uniform",
+            "--out",
+            "o",
+            "--steps",
+            "2",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    for f in [
+        "vtk/gone_00000000.vtp",
+        "vtk/gone.pvd",
+        "outlines.png",
+        "profile.csv",
+    ] {
+        assert!(!out.join(f).exists(), "{f} survived");
+    }
+    assert!(out.join("notes.txt").exists());
+    assert!(out.join("summary.json").exists() && out.join("vtk").exists());
+}
+
+#[test]
+fn a_moving_wall_losing_nodes_to_a_fixed_one_is_a_warning_naming_both() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("ov.ron"),
+        "(fluid: (grid: (4, 10, 4), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 0.1),
+          boundaries: [
+            (shape: wall(normal: (0.0, 1.0, 0.0), offset: 2.0)),
+            (shape: wall(normal: (0.0, 1.0, 0.0), offset: 1.0), velocity: (0.1, 0.0, 0.0)),
+          ],
+          stop: steps(1))\n",
+    )
+    .unwrap();
+    let o = oif(&["check", "ov.ron"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("boundaries 0 and 1 overlap at 16 node(s)")
+            && text(&o).contains("boundary 1's velocity [0.1, 0.0, 0.0] vanishes at those nodes"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn a_modulus_listed_twice_has_both_energies_named_apart() {
+    // Its energies overwrote each other in `summary.json` and shared a `series.csv` column.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("twice.ron"),
+        "(objects: [(name: \"a,b\", mesh: tetrahedron, deform: [scale(factors: (1.2, 1.0, 1.0))], \
+         moduli: [stretching(ks: 1.0), bending(kb: 1.0), stretching(ks: 3.0)])], \
+         integrator: overdamped(gamma: 1.0), dt: 0.01, stop: steps(2), record: (vtk: false))\n",
+    )
+    .unwrap();
+    let o = oif(&["run", "twice.ron", "--out", "o"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("o/summary.json")).unwrap())
+            .unwrap();
+    let e = &summary["objects"][0]["energies"];
+    let (one, three) = (
+        e["stretching"].as_f64().unwrap(),
+        e["stretching#2"].as_f64().unwrap(),
+    );
+    assert!(one > 0.0 && (three / one - 3.0).abs() < 1e-9, "{e}");
+    // The name's comma is quoted: the header has as many fields as a row.
+    let series = std::fs::read_to_string(dir.path().join("o/series.csv")).unwrap();
+    let header = series.lines().next().unwrap();
+    assert!(
+        header.contains(
+            "\"a,b.energy.stretching\",\"a,b.energy.bending\",\"a,b.energy.stretching#2\""
+        ),
+        "{header}"
+    );
+    let fields = |l: &str| l.split(',').count();
+    let row = series.lines().nth(1).unwrap();
+    // Unquoted, every `"a,b.` field splits in two at its comma.
+    assert_eq!(
+        fields(header) - header.matches("\"a,b.").count(),
+        fields(row)
+    );
 }

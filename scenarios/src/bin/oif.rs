@@ -3,12 +3,39 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use oif_scenarios::build::{LoadOptions, Scene};
+use oif_scenarios::checkpoint::{self, Checkpointer};
 use oif_scenarios::error::{RunError, SceneError};
 use oif_scenarios::outlines::Outlines;
 use oif_scenarios::{SceneSource, plan, runner, scene, stability, studies};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::time::Instant;
 use tracing_subscriber::prelude::*;
+
+/// `println!` that returns a [`RunError::Write`] from the enclosing function when stdout
+/// cannot be written (a closed pipe: `oif list scenes | head -c 0`) instead of panicking.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        writeln!(std::io::stdout(), $($arg)*).map_err(stdout_error)?
+    };
+}
+
+/// The error of a failed write to stdout.
+fn stdout_error(source: std::io::Error) -> RunError {
+    RunError::Write {
+        path: PathBuf::from("<stdout>"),
+        source,
+    }
+}
+
+/// Whether `e` is a write to stdout that failed because its reader went away.
+fn broken_pipe(e: &RunError) -> bool {
+    matches!(e, RunError::Write { path, source }
+        if path.as_os_str() == "<stdout>" && source.kind() == std::io::ErrorKind::BrokenPipe)
+}
 
 // NOTE: moduli register through `inventory`; without this the linker drops them.
 use oif_forces as _;
@@ -24,6 +51,10 @@ struct Cli {
     /// ../shared/reference/meshes beside the repository).
     #[arg(long, global = true, value_name = "DIR")]
     meshes: Option<PathBuf>,
+    /// Refuse scenes estimated to need more memory than SIZE (bytes, or with K, M, G, T, P;
+    /// default: $OIF_MAX_MEMORY, else the host's available memory).
+    #[arg(long, global = true, value_name = "SIZE")]
+    max_memory: Option<String>,
     #[command(subcommand)]
     command: Command,
 }
@@ -40,6 +71,26 @@ enum Command {
         /// Stop after at most N steps (a shortened run of the scene; outputs as usual).
         #[arg(long, value_name = "N")]
         steps: Option<u64>,
+        /// Write a checkpoint into OUT/checkpoint/ every N steps and at the end, for `oif
+        /// resume` (a run stopped by SIGINT or SIGTERM writes one in any case).
+        #[arg(long, value_name = "N")]
+        checkpoint_every: Option<u64>,
+        /// Print the progress line on stderr even when it is not a terminal.
+        #[arg(long)]
+        progress: bool,
+    },
+    /// Continue a run from its checkpoint, with the same bits as a run never stopped; the
+    /// outputs continue in the run folder. Exit status as `run`.
+    Resume {
+        /// The run folder (the run's --out), or its checkpoint/ folder.
+        dir: PathBuf,
+        /// Take at most M more steps (default: up to the run's own step cap; never past the
+        /// scene's stop rule).
+        #[arg(long, value_name = "M")]
+        steps: Option<u64>,
+        /// Print the progress line on stderr even when it is not a terminal.
+        #[arg(long)]
+        progress: bool,
     },
     /// Validate a scene; print its plan, units and the estimated stable time step.
     Check {
@@ -114,6 +165,8 @@ enum ListWhat {
     Moduli,
     /// Registered fluid–membrane couplings.
     Couplings,
+    /// Registered interactions between objects (contact).
+    Interactions,
     /// Built-in scenes.
     Scenes,
     /// Studies.
@@ -133,15 +186,16 @@ enum BenchWhat {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let _guard = init_tracing(cli.trace_chrome.as_deref());
-    let opts = LoadOptions {
-        mesh_dir: cli
-            .meshes
-            .clone()
-            .unwrap_or_else(oif_scenarios::meshes::Paths::default_mesh_dir),
-    };
-    match execute(cli.command, &opts) {
+    let result = setup(&cli).and_then(|(opts, guard)| {
+        let r = execute(cli.command, &opts);
+        drop(guard);
+        r
+    });
+    match result {
         Ok(()) => ExitCode::SUCCESS,
+        // NOTE: a reader that went away (`| head`) wants no more output, and no message: the
+        // run stops quietly with status 1, where coreutils die of SIGPIPE (which Rust ignores).
+        Err(e) if broken_pipe(&e) => ExitCode::from(1),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code() as u8)
@@ -149,7 +203,28 @@ fn main() -> ExitCode {
     }
 }
 
-fn init_tracing(chrome: Option<&std::path::Path>) -> Option<tracing_chrome::FlushGuard> {
+/// The load options and the tracing of `cli`.
+fn setup(cli: &Cli) -> Result<(LoadOptions, Option<tracing_chrome::FlushGuard>), RunError> {
+    let max_memory = match &cli.max_memory {
+        Some(s) => oif_scenarios::memory::parse_size(s)
+            .map(oif_scenarios::memory::Limit::Bytes)
+            .map_err(|e| RunError::Usage(format!("--max-memory {e}")))?,
+        None => oif_scenarios::memory::Limit::from_env().map_err(RunError::Usage)?,
+    };
+    let guard = init_tracing(cli.trace_chrome.as_deref())?;
+    let opts = LoadOptions {
+        mesh_dir: cli
+            .meshes
+            .clone()
+            .unwrap_or_else(oif_scenarios::meshes::Paths::default_mesh_dir),
+        max_memory,
+    };
+    Ok((opts, guard))
+}
+
+fn init_tracing(
+    chrome: Option<&std::path::Path>,
+) -> Result<Option<tracing_chrome::FlushGuard>, RunError> {
     // Span closes carry their busy time, so `RUST_LOG=oif=debug` lists every effect that ran
     // and what it cost.
     let fmt = tracing_subscriber::fmt::layer()
@@ -162,115 +237,279 @@ fn init_tracing(chrome: Option<&std::path::Path>) -> Option<tracing_chrome::Flus
         );
     match chrome {
         Some(path) => {
+            // NOTE: the builder's own `file` panics when the file cannot be created; opening
+            // it here turns that into an error (exit status 1).
+            let file = std::fs::File::create(path).map_err(|source| RunError::Write {
+                path: path.to_owned(),
+                source,
+            })?;
             let (layer, guard) = tracing_chrome::ChromeLayerBuilder::new()
-                .file(path)
+                .writer(std::io::BufWriter::new(file))
                 .include_args(true)
                 .build();
             tracing_subscriber::registry()
                 .with(fmt)
                 .with(layer.with_filter(tracing_subscriber::filter::LevelFilter::DEBUG))
                 .init();
-            Some(guard)
+            Ok(Some(guard))
         }
         None => {
             tracing_subscriber::registry().with(fmt).init();
-            None
+            Ok(None)
         }
     }
 }
 
 fn load(name: &str, opts: &LoadOptions) -> Result<Scene, SceneError> {
-    let src = SceneSource::find(name)?;
-    let scene = oif_scenarios::load(&src, opts)?;
+    load_source(&SceneSource::find(name)?, opts)
+}
+
+fn load_source(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> {
+    let scene = oif_scenarios::load(src, opts)?;
     for n in &scene.notices {
         eprintln!("notice: {n}");
     }
     Ok(scene)
 }
 
+/// A flag that SIGINT and SIGTERM set to their number, for the run loop to stop at; a second
+/// signal while the first is handled ends the process at once (exit status 128 + signal).
+fn watch_signals() -> Arc<AtomicUsize> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let signal = Arc::new(AtomicUsize::new(0));
+    let seen = Arc::new(AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        // NOTE: the order matters: the shutdown hook looks at `seen` before this signal sets it.
+        let registered =
+            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, seen.clone())
+                .and_then(|_| signal_hook::flag::register(sig, seen.clone()))
+                .and_then(|_| signal_hook::flag::register_usize(sig, signal.clone(), sig as usize));
+        if let Err(e) = registered {
+            eprintln!(
+                "warning: cannot watch signal {sig} ({e}): an interrupted run will not write its outputs"
+            );
+        }
+    }
+    signal
+}
+
+/// The progress line of a run on stderr: a bar when stderr is a terminal, otherwise (with
+/// `--progress`) a plain line every second; the step, the simulated time, steps per second
+/// and the ETA, at most four times a second.
+struct ProgressLine {
+    bar: Option<indicatif::ProgressBar>,
+    plain: bool,
+    name: String,
+    dt: f64,
+    first: u64,
+    t0: Instant,
+    last: Instant,
+}
+
+impl ProgressLine {
+    fn new(scene: &Scene, forced: bool) -> Self {
+        let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+        let now = Instant::now();
+        let bar = tty.then(|| {
+            let bar = indicatif::ProgressBar::with_draw_target(
+                Some(scene.stop.max_steps),
+                indicatif::ProgressDrawTarget::stderr_with_hz(4),
+            );
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} [{bar:30}] {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar.set_position(scene.sim.step_count());
+            bar
+        });
+        Self {
+            bar,
+            plain: !tty && forced,
+            name: scene.name.clone(),
+            dt: scene.sim.dt(),
+            first: scene.sim.step_count(),
+            t0: now,
+            last: now,
+        }
+    }
+
+    fn update(&mut self, step: u64, max: u64) {
+        if self.bar.is_none() && !self.plain {
+            return;
+        }
+        let now = Instant::now();
+        let every = if self.plain { 1.0 } else { 0.25 };
+        if now.duration_since(self.last).as_secs_f64() < every {
+            return;
+        }
+        self.last = now;
+        let rate = (step - self.first) as f64 / now.duration_since(self.t0).as_secs_f64();
+        let eta = max.saturating_sub(step) as f64 / rate;
+        let line = format!(
+            "{}: step {step}/{max}, t = {:.6e}, {rate:.1} steps/s, ETA {}",
+            self.name,
+            step as f64 * self.dt,
+            if eta.is_finite() {
+                format!("{:.0} s", eta.ceil())
+            } else {
+                "?".to_owned()
+            }
+        );
+        match &self.bar {
+            Some(bar) => {
+                bar.set_position(step);
+                bar.set_message(line);
+            }
+            None => eprintln!("{line}"),
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// Runs `scene` into `out` with its checkpoints, stopping at SIGINT or SIGTERM, and prints
+/// how it ended.
+fn run_scene(
+    scene: &mut Scene,
+    out: &std::path::Path,
+    checkpointer: Checkpointer,
+    resume: Option<checkpoint::OutputState>,
+    progress: bool,
+) -> Result<(), RunError> {
+    warn_unstable_dt(scene);
+    if let Some(f) = scene.sim.fluid() {
+        for w in &f.report.warnings {
+            eprintln!("warning: fluid: {w}");
+        }
+    }
+    let signal = watch_signals();
+    let mut line = ProgressLine::new(scene, progress);
+    let result = runner::run_with(
+        scene,
+        Some(out),
+        runner::Control {
+            checkpoint: Some(checkpointer),
+            resume,
+            interrupt: Some(&signal),
+        },
+        &mut |s, max| line.update(s, max),
+    );
+    line.finish();
+    let o = result?;
+    say!(
+        "{}: {} steps, t = {}, {}, {:.2} s wall; outputs in {}",
+        scene.name,
+        o.steps,
+        o.time,
+        if scene.stop.is_convergence() {
+            if o.converged {
+                "converged"
+            } else {
+                "not converged (step cap reached)"
+            }
+        } else {
+            "done"
+        },
+        o.wall_seconds,
+        out.display()
+    );
+    for f in &o.files {
+        say!("  {}", f.display());
+    }
+    if let Some(left) = scene.outlines.as_ref().map(Outlines::pending)
+        && !left.is_empty()
+    {
+        say!("  (outlines: the run ended before t = {left:?})");
+    }
+    Ok(())
+}
+
 fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
     match command {
-        Command::Run { scene, out, steps } => {
+        Command::Run {
+            scene,
+            out,
+            steps,
+            checkpoint_every,
+            progress,
+        } => {
             let name = scene.unwrap_or_else(|| "default".to_owned());
-            let mut scene = load(&name, opts)?;
+            let src = SceneSource::find(&name)?;
+            let mut scene = load_source(&src, opts)?;
             if let Some(n) = steps {
                 if n == 0 {
                     return Err(RunError::Usage("--steps must be ≥ 1".into()));
                 }
                 scene.stop.max_steps = scene.stop.max_steps.min(n);
             }
+            // The scene's name is checked to stay inside `out/` (`build::scene_name`).
+            if checkpoint_every == Some(0) {
+                return Err(RunError::Usage("--checkpoint-every must be ≥ 1".into()));
+            }
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
-            warn_unstable_dt(&scene);
-            if let Some(f) = scene.sim.fluid() {
-                for w in &f.report.warnings {
-                    eprintln!("warning: fluid: {w}");
-                }
+            let checkpointer =
+                Checkpointer::new(&out, &src, opts, scene.stop.max_steps, checkpoint_every);
+            run_scene(&mut scene, &out, checkpointer, None, progress)
+        }
+        Command::Resume {
+            dir,
+            steps,
+            progress,
+        } => {
+            if steps == Some(0) {
+                return Err(RunError::Usage("--steps must be ≥ 1".into()));
             }
-            let bar = indicatif::ProgressBar::with_draw_target(
-                Some(scene.stop.max_steps),
-                indicatif::ProgressDrawTarget::stderr(),
-            );
-            bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{spinner} {msg} [{bar:40}] step {pos}/{len} ({elapsed}, ETA {eta})",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            bar.set_message(scene.name.clone());
-            let result = runner::run(&mut scene, Some(&out), &mut |s, _| {
-                if s.is_multiple_of(64) {
-                    bar.set_position(s);
-                }
-            });
-            bar.finish_and_clear();
-            let o = result?;
-            println!(
-                "{}: {} steps, t = {}, {}, {:.2} s wall; outputs in {}",
+            let r = checkpoint::resume(&dir, steps, opts.max_memory)?;
+            for n in &r.scene.notices {
+                eprintln!("notice: {n}");
+            }
+            let mut scene = r.scene;
+            eprintln!(
+                "resuming `{}` at step {} (t = {}) up to step {}, outputs in {}",
                 scene.name,
-                o.steps,
-                o.time,
-                if scene.stop.is_convergence() {
-                    if o.converged {
-                        "converged"
-                    } else {
-                        "not converged (step cap reached)"
-                    }
-                } else {
-                    "done"
-                },
-                o.wall_seconds,
-                out.display()
+                scene.sim.step_count(),
+                scene.sim.time(),
+                scene.stop.max_steps,
+                r.out.display()
             );
-            for f in &o.files {
-                println!("  {}", f.display());
-            }
-            if let Some(left) = scene.outlines.as_ref().map(Outlines::pending)
-                && !left.is_empty()
-            {
-                println!("  (outlines: the run ended before t = {left:?})");
-            }
-            Ok(())
+            run_scene(
+                &mut scene,
+                &r.out,
+                r.checkpointer,
+                Some(r.outputs),
+                progress,
+            )
         }
         Command::Check { scene: name } => {
             let mut scene = load(&name, opts)?;
-            println!("scene `{}` ({}) is valid", scene.name, scene.file);
+            say!("scene `{}` ({}) is valid", scene.name, scene.file);
             if !scene.description.is_empty() {
-                println!("  {}", scene.description);
+                say!("  {}", scene.description);
             }
             let u = &scene.units;
             match scene.sim.fluid() {
-                None => println!(
+                None => say!(
                     "units: length {}, time {}, mass {} (membrane-only scene: no conversion to lattice units)",
-                    u.length, u.time, u.mass
+                    u.length,
+                    u.time,
+                    u.mass
                 ),
                 Some(f) => {
                     let p = f.lattice.params();
                     let (a, t) = (p.agrid, p.tau);
-                    println!(
+                    say!(
                         "units: length {}, time {}, mass {}; the fluid's lattice units: length agrid = {a} {}, time tau = {t} {}, mass kept",
-                        u.length, u.time, u.mass, u.length, u.time
+                        u.length,
+                        u.time,
+                        u.mass,
+                        u.length,
+                        u.time
                     );
-                    println!(
+                    say!(
                         "  x_lb = x / {a}, u_lb = u × {:.6e}, nu_lb = nu × {:.6e}, rho_lb = rho × {:.6e}, f_lb = f × {:.6e} (force density)",
                         t / a,
                         t / (a * a),
@@ -279,15 +518,16 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                     );
                 }
             }
-            print_plan(&scene);
+            print_plan(&scene)?;
+            say!("memory: {}", scene.memory);
             if let Some(f) = scene.sim.fluid() {
-                print!("{}", f.report);
+                write!(std::io::stdout(), "{}", f.report).map_err(stdout_error)?;
                 if !scene.sim.objects().is_empty() {
                     match scene.sim.coupling() {
-                        None => println!(
-                            "  the objects run side by side with the fluid, without coupling"
-                        ),
-                        Some(c) => println!(
+                        None => {
+                            say!("  the objects run side by side with the fluid, without coupling")
+                        }
+                        Some(c) => say!(
                             "  coupling: {}, {} membrane step(s) per LB step (lb_every = tau / dt), each spreading 1/{} of its force",
                             c.label(),
                             f.every,
@@ -296,7 +536,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                     }
                     if let Some(gamma) = scene.sim.coupling().and_then(|c| c.friction()) {
                         for o in scene.sim.objects() {
-                            println!(
+                            say!(
                                 "  object `{}`: γ·dt/m = {:.4} (non-oscillatory below 1, unstable from 2)",
                                 o.name,
                                 gamma * scene.sim.dt() / o.mass
@@ -307,7 +547,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             let carried = scene.sim.coupling().is_some_and(|c| c.carries_nodes());
             for o in scene.sim.objects() {
-                println!(
+                say!(
                     "object `{}`: {} nodes, {} triangles, node stiffness ≈ {:.4e}, {}",
                     o.name,
                     o.mesh.nodes(),
@@ -322,20 +562,20 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             match scene.sim.stable_dt() {
                 None if scene.sim.objects().is_empty() => {
-                    println!("time step: dt = {} (the LB step)", scene.sim.dt())
+                    say!("time step: dt = {} (the LB step)", scene.sim.dt())
                 }
-                None => println!(
+                None => say!(
                     "time step: dt = {}; the nodes are massless and move with the fluid, so no particle-integrator bound applies (the fluid's Mach estimate above and the blow-up guard watch the run)",
                     scene.sim.dt()
                 ),
                 Some(stable) => {
-                    println!(
+                    say!(
                         "time step: dt = {}, estimated stable dt ≈ {:.4e} ({})",
                         scene.sim.dt(),
                         stable,
                         scene.sim.integrator().name()
                     );
-                    if !check_stability(&mut scene, &name, opts) {
+                    if !check_stability(&mut scene, &name, opts)? {
                         warn_unstable_dt(&scene);
                     }
                 }
@@ -350,29 +590,33 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
         } => stability(&name, bisect, steps, tolerance, opts),
         Command::Plan { scene } => {
             let scene = load(&scene, opts)?;
-            print_plan(&scene);
-            Ok(())
+            print_plan(&scene)
         }
         Command::List { what } => {
             match what {
                 ListWhat::Moduli => {
                     for f in oif_core::registry::all() {
-                        println!("{:<26} {}", f.name, f.summary);
+                        say!("{:<26} {}", f.name, f.summary);
                     }
                 }
                 ListWhat::Couplings => {
                     for f in oif_integrators::coupling::registry::all() {
+                        say!("{:<26} {}", f.name, f.summary);
+                    }
+                }
+                ListWhat::Interactions => {
+                    for f in oif_core::interaction::all() {
                         println!("{:<26} {}", f.name, f.summary);
                     }
                 }
                 ListWhat::Scenes => {
                     for n in scene::builtin_names() {
-                        println!("{n}");
+                        say!("{n}");
                     }
                 }
                 ListWhat::Studies => {
                     for (n, what) in studies::STUDIES {
-                        println!("{n:<28} {what}");
+                        say!("{n:<28} {what}");
                     }
                 }
             }
@@ -380,7 +624,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
         }
         Command::Study { name, out } => {
             let report = studies::run(&name, &out, opts)?;
-            println!("{report}");
+            say!("{report}");
             Ok(())
         }
         Command::Bench {
@@ -401,7 +645,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             let report = oif_integrators::lb::bench::run(size, precision, threads, steps)
                 .map_err(|e| RunError::Bench(e.to_string()))?;
-            println!("{report}");
+            say!("{report}");
             Ok(())
         }
         Command::Bench {
@@ -414,7 +658,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
         } => {
             let report = oif_integrators::coupling::bench::run(&kernel, nodes, size, steps)
                 .map_err(|e| RunError::Bench(e.to_string()))?;
-            println!("{report}");
+            say!("{report}");
             Ok(())
         }
         Command::Bench {
@@ -434,7 +678,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 })?;
             match oif_forces::bench::ns_per_vertex(level, threads, steps) {
                 Ok(ns) => {
-                    println!(
+                    say!(
                         "icosphere:{level}, {threads} thread(s), all moduli: {ns:.1} ns per vertex per step"
                     );
                     Ok(())
@@ -445,10 +689,10 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
     }
 }
 
-fn print_plan(scene: &Scene) {
-    println!("plan (each step, in order):");
+fn print_plan(scene: &Scene) -> Result<(), RunError> {
+    say!("plan (each step, in order):");
     if !scene.sim.objects().is_empty() {
-        println!("  zero forces");
+        say!("  zero forces");
     }
     let effects = scene.sim.plan().effects();
     // Pass names list their moduli and can be long: align the descriptions past the longest.
@@ -463,6 +707,9 @@ fn print_plan(scene: &Scene) {
             }
             plan::EffectKind::Forces { .. } => "forces".to_string(),
             plan::EffectKind::Walls { .. } => "repulsion from the boundaries".to_string(),
+            plan::EffectKind::Interaction { .. } => {
+                "forces between nodes of different objects".to_string()
+            }
             plan::EffectKind::Coupling { half } => {
                 let c = scene
                     .sim
@@ -491,42 +738,43 @@ fn print_plan(scene: &Scene) {
                 }
             ),
         };
-        println!("  {:<w$}{what}", e.name);
+        say!("  {:<w$}{what}", e.name);
     }
     let s = &scene.stop;
     match (s.max_force, s.max_velocity) {
-        (None, None) => println!("stop: after {} steps", s.max_steps),
-        (f, v) => println!(
+        (None, None) => say!("stop: after {} steps", s.max_steps),
+        (f, v) => say!(
             "stop: converged when{}{} (at most {} steps)",
             f.map_or(String::new(), |t| format!(" max|F| < {t:e}")),
             v.map_or(String::new(), |t| format!(" max|v| < {t:e}")),
             s.max_steps
         ),
     }
+    Ok(())
 }
 
 /// Prints the stability analysis's lines and warnings for `oif check`; whether it replaced
 /// the cheap bound's warning (false: no analysis, the cheap bound's warning stands).
-fn check_stability(scene: &mut Scene, name: &str, load: &LoadOptions) -> bool {
+fn check_stability(scene: &mut Scene, name: &str, load: &LoadOptions) -> Result<bool, RunError> {
     let opts = stability::Options::default();
     let src = SceneSource::find(name).ok();
     match stability::report::check(&mut scene.sim, name, src.as_ref().map(|s| (s, load)), &opts) {
         Ok(Some(summary)) => {
-            println!(
+            say!(
                 "stability analysis (the linearised dynamics' spectrum; the estimate above is the cheap per-node bound):"
             );
             for line in &summary.lines {
-                println!("  {line}");
+                say!("  {line}");
             }
             for w in &summary.warnings {
                 eprintln!("warning: {w}");
             }
-            summary.dt.is_some() || !summary.warnings.is_empty()
+            Ok(summary.dt.is_some() || !summary.warnings.is_empty())
         }
-        Ok(None) => false,
+        Ok(None) => Ok(false),
         Err(e) => {
             eprintln!("warning: {e}; the cheap bound above stands");
-            false
+            Ok(false)
         }
     }
 }
@@ -561,7 +809,7 @@ fn stability(
             message: e.to_string(),
         })?
     else {
-        println!(
+        say!(
             "scene `{}`: no integrator moves the nodes (none, or a coupling carries them); nothing to analyse",
             scene.name
         );
@@ -574,7 +822,12 @@ fn stability(
                 message: e.to_string(),
             }
         })?;
-    print!("{}", stability::report::details(&reports));
+    write!(
+        std::io::stdout(),
+        "{}",
+        stability::report::details(&reports)
+    )
+    .map_err(stdout_error)?;
     let predicted = reports
         .iter()
         .map(|r| r.dt())
@@ -586,11 +839,11 @@ fn stability(
         .map(|a| a.seconds)
         .sum();
     match predicted {
-        Some(dt) => println!(
+        Some(dt) => say!(
             "scene `{}`: predicted stable dt {dt:.4e} (analysis {seconds:.2} s: both states and the relaxation samples)",
             scene.name
         ),
-        None => println!(
+        None => say!(
             "scene `{}`: no finite predicted stable dt (analysis {seconds:.2} s)",
             scene.name
         ),
@@ -601,7 +854,7 @@ fn stability(
             .unwrap_or(scene.sim.dt());
         let b = stability::bisect::bisect(&src, opts, start, steps, tolerance)?;
         for t in &b.trials {
-            println!(
+            say!(
                 "  trial dt = {:.4e}: {} ({})",
                 t.dt,
                 if t.stable { "stable" } else { "unstable" },
@@ -609,7 +862,7 @@ fn stability(
             );
         }
         let fmt = |d: Option<f64>| d.map_or("-".to_string(), |d| format!("{d:.4e}"));
-        println!(
+        say!(
             "bisection ({steps} steps per trial, {} trials, {:.1} s): largest stable dt {}, smallest unstable {}{}",
             b.trials.len(),
             b.seconds,
