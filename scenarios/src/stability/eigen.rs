@@ -492,6 +492,58 @@ mod tests {
     }
 
     #[test]
+    fn dense_eigenvalues_of_a_companion_matrix_and_of_a_non_finite_one() {
+        // nalgebra issue 611: the companion matrix of z¹¹ − c, on which an uncapped `schur()`
+        // looped in 2019. Its eigenvalues are the 11 roots of c.
+        let c = 1.774_809_211_101_797_7_f64;
+        let mut a = DMatrix::<f64>::zeros(11, 11);
+        a[(0, 10)] = c;
+        for i in 1..11 {
+            a[(i, i - 1)] = 1.0;
+        }
+        let values = dense_eigenvalues(&a).unwrap();
+        for z in values.iter() {
+            assert!((z.norm() - c.powf(1.0 / 11.0)).abs() < 1e-8, "{z}");
+        }
+        // A matrix that is not finite is refused before any sweep.
+        a[(3, 2)] = f64::NAN;
+        let e = dense_eigenvalues(&a).unwrap_err();
+        assert!(e.to_string().contains("not finite"), "{e}");
+        let e = symmetric_eigen(&(&a + a.transpose())).unwrap_err();
+        assert!(e.to_string().contains("not finite"), "{e}");
+    }
+
+    #[test]
+    fn dense_eigenvalues_deflate_the_hessenberg_nalgebra_stalls_on() {
+        // The 60 × 60 Hessenberg matrix of Arnoldi on K (stretching, bending, volume_uniform
+        // on the deformed icosphere 1 at its rest shape, rigid motions projected out: one
+        // eigenvalue at rounding level), written with `{:e}` (exact digits). At ε nalgebra's
+        // Schur form never finishes on it: the first version of the analysis hung here.
+        let text = include_str!("testdata/stalled-hessenberg-60.txt");
+        let rows: Vec<Vec<f64>> = text
+            .lines()
+            .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
+            .collect();
+        let h = DMatrix::from_fn(60, 60, |i, j| rows[i][j]);
+        assert!(
+            Schur::try_new(h.clone(), f64::EPSILON, 20_000).is_none(),
+            "nalgebra now deflates this matrix at ε: the fallbacks may be dropped"
+        );
+        let values = dense_eigenvalues(&h).unwrap();
+        let largest = values.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        let smallest = values
+            .iter()
+            .map(|z| z.norm())
+            .fold(f64::INFINITY, f64::min);
+        // numpy.linalg.eigvals (LAPACK dhseqr) of the same file: 26.099270109550083, 3.5e-17.
+        assert!(
+            (largest - 26.099_270_109_550_083).abs() < 1e-9 * largest,
+            "{largest}"
+        );
+        assert!(smallest < 1e-10 * largest, "{smallest}");
+    }
+
+    #[test]
     fn restarted_arnoldi_converges_with_few_vectors() {
         let mut a = DMatrix::<f64>::zeros(200, 200);
         for i in 0..200 {
