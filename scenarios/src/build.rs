@@ -12,7 +12,8 @@ use crate::meshes::{self, Paths};
 use crate::scene::SceneSource;
 use crate::simulation::{Object, Simulation};
 use crate::spec::{
-    DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec, WallsSpec,
+    DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec, VtkFormat,
+    WallsSpec,
 };
 use oif_core::{BuildContext, ForceSet, Mesh, ObjectQuantities, Particles, RestShape, Vec3};
 use oif_forces::repulsion::SoftSphere;
@@ -55,6 +56,8 @@ pub struct Record {
     pub vtk: bool,
     /// VTK cadence in steps (first and last always).
     pub vtk_every: Option<u64>,
+    /// Binary (compressed, appended) or ASCII VTK files.
+    pub vtk_format: VtkFormat,
     /// The fluid velocity profile written to `profile.csv`.
     pub profile: Option<ProfileSpec>,
 }
@@ -630,6 +633,7 @@ fn record(spec: &SceneSpec, has_fluid: bool) -> Result<Record, BuildError> {
         series_every: spec.record.series_every,
         vtk: spec.record.vtk,
         vtk_every: spec.record.vtk_every,
+        vtk_format: spec.record.vtk_format,
         profile: spec.record.profile,
     })
 }

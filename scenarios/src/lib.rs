@@ -22,6 +22,9 @@ pub mod scene;
 pub mod simulation;
 pub mod spec;
 pub mod studies;
+pub mod units;
+pub mod vtk;
+pub mod vtk_bench;
 
 pub use build::{LoadOptions, Scene, load};
 pub use error::{RunError, SceneError, Unstable};

@@ -5,7 +5,9 @@ use crate::build::Scene;
 use crate::error::RunError;
 use crate::fluid::FluidState;
 use crate::simulation::Simulation;
-use crate::spec::ProfileSpec;
+use crate::spec::{ProfileSpec, VtkFormat};
+use crate::units::{ONE, Units};
+use crate::vtk::{Document, Values};
 use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -64,8 +66,11 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
             })
         })
         .collect();
+    let units = Units::new(&scene.units);
     json!({
         "scene": scene.name,
+        "units": units.json(),
+        "quantity_units": quantity_units(&units),
         "steps": sim.step_count(),
         "time": sim.time(),
         "wall_seconds": wall_seconds,
@@ -75,6 +80,45 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
         "objects": objects,
         "fluid": sim.fluid().map(fluid_summary),
     })
+}
+
+/// The `quantity_units` object of `summary.json`: the unit of every number it reports, keyed
+/// by its path (`objects.area` is the `area` of every entry of `objects`).
+fn quantity_units(u: &Units) -> Value {
+    let one = ONE.to_owned();
+    let pairs = [
+        ("time", u.time()),
+        ("wall_seconds", "s".to_owned()),
+        ("effect_seconds", "s".to_owned()),
+        ("objects.centroid", u.length()),
+        ("objects.centroid_displacement", u.length()),
+        ("objects.velocity", u.velocity()),
+        ("objects.extent", u.length()),
+        ("objects.area", u.area()),
+        ("objects.volume", u.volume()),
+        ("objects.area_error", one.clone()),
+        ("objects.volume_error", one.clone()),
+        ("objects.mean_quality", one.clone()),
+        ("objects.min_quality", one.clone()),
+        ("objects.mean_sphere_distance", u.length()),
+        ("objects.energies", u.energy()),
+        ("fluid.agrid", u.length()),
+        ("fluid.tau", u.time()),
+        ("fluid.density", u.density()),
+        ("fluid.kinematic_viscosity", u.kinematic_viscosity()),
+        ("fluid.body_force_density", u.force_density()),
+        ("fluid.tau_plus", one.clone()),
+        ("fluid.tau_minus", one.clone()),
+        ("fluid.mass", u.mass()),
+        ("fluid.initial_mass", u.mass()),
+        ("fluid.max_velocity", u.velocity()),
+        ("fluid.mach_estimate", one),
+    ];
+    let mut m = Map::new();
+    for (k, v) in pairs {
+        m.insert(k.to_owned(), json!(v));
+    }
+    Value::Object(m)
 }
 
 /// The `fluid` object of `summary.json` (scene units).
@@ -122,30 +166,72 @@ pub fn profile_csv(f: &FluidState, p: &ProfileSpec) -> String {
 #[derive(Debug, Default)]
 pub struct Series {
     text: String,
+    /// Every column's name and unit, in column order.
+    columns: Vec<(String, String)>,
+}
+
+/// The `series.csv` columns of `sim` with their units.
+fn series_columns(sim: &Simulation, u: &Units) -> Vec<(String, String)> {
+    let mut c = vec![
+        ("step".to_owned(), ONE.to_owned()),
+        ("time".to_owned(), u.time()),
+        ("max_force".to_owned(), u.force()),
+        ("max_velocity".to_owned(), u.velocity()),
+    ];
+    if sim.fluid().is_some() {
+        c.push(("fluid.mass".to_owned(), u.mass()));
+        c.push(("fluid.max_velocity".to_owned(), u.velocity()));
+    }
+    for o in sim.objects() {
+        let n = &o.name;
+        let (l, v) = (u.length(), u.velocity());
+        let per_object = [
+            ("area", u.area()),
+            ("volume", u.volume()),
+            ("centroid_x", l.clone()),
+            ("centroid_y", l.clone()),
+            ("centroid_z", l.clone()),
+            ("mean_quality", ONE.to_owned()),
+            ("min_quality", ONE.to_owned()),
+            ("velocity_x", v.clone()),
+            ("velocity_y", v.clone()),
+            ("velocity_z", v),
+            ("extent_x", l.clone()),
+            ("extent_y", l.clone()),
+            ("extent_z", l),
+            ("area_error", ONE.to_owned()),
+            ("volume_error", ONE.to_owned()),
+        ];
+        for (q, unit) in per_object {
+            c.push((format!("{n}.{q}"), unit));
+        }
+        for m in o.forces.moduli() {
+            c.push((format!("{n}.energy.{}", m.name()), u.energy()));
+        }
+    }
+    c
 }
 
 impl Series {
-    /// A series with its header row.
-    pub fn new(sim: &Simulation) -> Self {
-        let mut h = String::from("step,time,max_force,max_velocity");
-        if sim.fluid().is_some() {
-            h.push_str(",fluid.mass,fluid.max_velocity");
-        }
-        for o in sim.objects() {
-            let n = &o.name;
-            write!(
-                h,
-                ",{n}.area,{n}.volume,{n}.centroid_x,{n}.centroid_y,{n}.centroid_z,{n}.mean_quality,{n}.min_quality,\
-                 {n}.velocity_x,{n}.velocity_y,{n}.velocity_z,{n}.extent_x,{n}.extent_y,{n}.extent_z,\
-                 {n}.area_error,{n}.volume_error"
-            )
-            .ok();
-            for m in o.forces.moduli() {
-                write!(h, ",{n}.energy.{}", m.name()).ok();
-            }
-        }
+    /// A series with its header row; `units` gives the unit of each column.
+    pub fn new(sim: &Simulation, units: &Units) -> Self {
+        let columns = series_columns(sim, units);
+        let mut h = columns
+            .iter()
+            .map(|(c, _)| c.as_str())
+            .collect::<Vec<_>>()
+            .join(",");
         h.push('\n');
-        Self { text: h }
+        Self { text: h, columns }
+    }
+
+    /// The `series.units.json` document: an object mapping every column to its unit.
+    pub fn units(&self) -> Value {
+        let mut m = Map::new();
+        for (c, u) in &self.columns {
+            m.insert(c.clone(), json!(u));
+        }
+        Value::Object(m)
     }
 
     /// Appends the row of the current step.
@@ -208,6 +294,8 @@ impl Series {
 #[derive(Debug)]
 pub struct VtkWriter {
     dir: PathBuf,
+    format: VtkFormat,
+    units: Units,
     /// Per object: (time, file name) of every file written.
     written: Vec<Vec<(f64, String)>>,
     /// The fluid's files.
@@ -244,10 +332,13 @@ fn safe(name: &str) -> String {
 }
 
 impl VtkWriter {
-    /// A writer into `dir` (created on first write).
-    pub fn new(dir: PathBuf, objects: usize) -> Self {
+    /// A writer into `dir` (created on first write) of files in `format`, whose arrays are
+    /// labelled with `units`.
+    pub fn new(dir: PathBuf, objects: usize, format: VtkFormat, units: Units) -> Self {
         Self {
             dir,
+            format,
+            units,
             written: vec![Vec::new(); objects],
             fluid: Vec::new(),
         }
@@ -280,7 +371,10 @@ impl VtkWriter {
                 continue;
             }
             let file = format!("{}_{:08}.vtp", safe(&obj.name), sim.step_count());
-            write_atomic(&self.dir.join(&file), polydata(sim, o).as_bytes())?;
+            write_atomic(
+                &self.dir.join(&file),
+                &polydata(sim, o, self.format, &self.units),
+            )?;
             self.written[o].push((sim.time(), file));
             write_atomic(
                 &self.dir.join(format!("{}.pvd", safe(&obj.name))),
@@ -291,7 +385,10 @@ impl VtkWriter {
             && self.fluid.last().is_none_or(|(t, _)| *t != sim.time())
         {
             let file = format!("fluid_{:08}.vti", sim.step_count());
-            write_atomic(&self.dir.join(&file), image_data(f).as_bytes())?;
+            write_atomic(
+                &self.dir.join(&file),
+                &image_data(f, self.format, &self.units),
+            )?;
             self.fluid.push((sim.time(), file));
             write_atomic(
                 &self.dir.join("fluid.pvd"),
@@ -302,108 +399,120 @@ impl VtkWriter {
     }
 }
 
-/// The `.vti` XML ImageData (ASCII) of the fluid: one point per node (origin at the centre of
-/// node (0,0,0), spacing agrid), with point data `velocity` (3 components), `density` and
-/// `boundary` (0 fluid, 1 + b inside boundary b), x fastest.
-pub fn image_data(f: &FluidState) -> String {
+/// The `.vti` XML ImageData of the fluid in `format`: one point per node (origin at the centre
+/// of node (0,0,0), spacing agrid), with point data `velocity` (3 components), `density` and
+/// `boundary` (0 fluid, 1 + b inside boundary b), x fastest; the field data `units` maps each
+/// array (and `points`, the coordinates) to its unit as `NAME=UNIT`.
+pub fn image_data(f: &FluidState, format: VtkFormat, units: &Units) -> Vec<u8> {
     let l = &f.lattice;
     let [nx, ny, nz] = l.grid();
     let (o, a) = l.image_geometry();
-    let n = nx * ny * nz;
-    let mut s = String::with_capacity(80 * n + 1024);
-    writeln!(
-        s,
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <ImageData WholeExtent=\"0 {} 0 {} 0 {}\" Origin=\"{:e} {:e} {:e}\" Spacing=\"{a:e} {a:e} {a:e}\">\n    <Piece Extent=\"0 {} 0 {} 0 {}\">\n      <PointData Scalars=\"density\" Vectors=\"velocity\">",
-        nx - 1,
-        ny - 1,
-        nz - 1,
-        o.x,
-        o.y,
-        o.z,
-        nx - 1,
-        ny - 1,
-        nz - 1,
-    )
-    .ok();
-    s.push_str("        <DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" format=\"ascii\">\n");
-    for u in l.velocity_field() {
-        writeln!(s, "          {:e} {:e} {:e}", u[0], u[1], u[2]).ok();
-    }
-    s.push_str("        </DataArray>\n        <DataArray type=\"Float64\" Name=\"density\" format=\"ascii\">\n");
-    for r in l.density_field() {
-        writeln!(s, "          {r:e}").ok();
-    }
-    s.push_str("        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"boundary\" format=\"ascii\">\n");
-    for row in l.flags().chunks(nx.max(1)) {
-        s.push_str("         ");
-        for b in row {
-            write!(s, " {b}").ok();
-        }
-        s.push('\n');
-    }
-    s.push_str("        </DataArray>\n      </PointData>\n      <CellData>\n      </CellData>\n    </Piece>\n  </ImageData>\n</VTKFile>\n");
-    s
+    let extent = format!("0 {} 0 {} 0 {}", nx - 1, ny - 1, nz - 1);
+    let mut d = Document::new("ImageData", format);
+    d.line(&format!(
+        "  <ImageData WholeExtent=\"{extent}\" Origin=\"{:e} {:e} {:e}\" Spacing=\"{a:e} {a:e} {a:e}\">",
+        o.x, o.y, o.z
+    ));
+    d.line("    <FieldData>");
+    d.string_array(
+        "      ",
+        "units",
+        &[
+            format!("points={}", units.length()),
+            format!("velocity={}", units.velocity()),
+            format!("density={}", units.density()),
+            format!("boundary={ONE}"),
+        ],
+    );
+    d.line("    </FieldData>");
+    d.line(&format!("    <Piece Extent=\"{extent}\">"));
+    d.line("      <PointData Scalars=\"density\" Vectors=\"velocity\">");
+    let indent = "        ";
+    d.array(
+        indent,
+        "velocity",
+        3,
+        Values::F64(l.velocity_field().as_flattened()),
+    );
+    d.array(indent, "density", 1, Values::F64(&l.density_field()));
+    d.array(indent, "boundary", 1, Values::U8(l.flags()));
+    d.line("      </PointData>");
+    d.line("      <CellData>");
+    d.line("      </CellData>");
+    d.line("    </Piece>");
+    d.line("  </ImageData>");
+    d.finish()
 }
 
-/// The `.vtp` XML PolyData (ASCII) of object `o`: points, triangles, per-vertex force and
-/// velocity, per-triangle quality Q_T and area.
-pub fn polydata(sim: &Simulation, o: usize) -> String {
+/// The `.vtp` XML PolyData of object `o` in `format`: points, triangles, per-vertex force and
+/// velocity, per-triangle quality Q_T and area; the field data `units` maps each array (and
+/// `points`) to its unit as `NAME=UNIT`.
+pub fn polydata(sim: &Simulation, o: usize, format: VtkFormat, units: &Units) -> Vec<u8> {
     let obj = &sim.objects()[o];
     let x = &sim.particles().positions[obj.range.clone()];
     let f = &sim.particles().forces[obj.range.clone()];
     let v = &sim.particles().velocities[obj.range.clone()];
     let tris = obj.mesh.triangles();
-    let mut s = String::with_capacity(200 * x.len());
-    writeln!(
-        s,
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <PolyData>\n    <Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{}\">",
+    let flat = |data: &[oif_core::Vec3]| -> Vec<f64> {
+        data.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
+    };
+    let mut d = Document::new("PolyData", format);
+    d.line("  <PolyData>");
+    d.line("    <FieldData>");
+    d.string_array(
+        "      ",
+        "units",
+        &[
+            format!("points={}", units.length()),
+            format!("force={}", units.force()),
+            format!("velocity={}", units.velocity()),
+            format!("quality={ONE}"),
+            format!("area={}", units.area()),
+        ],
+    );
+    d.line("    </FieldData>");
+    d.line(&format!(
+        "    <Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{}\">",
         x.len(),
         tris.len()
-    )
-    .ok();
-    let vectors = |s: &mut String, name: &str, data: &[oif_core::Vec3]| {
-        writeln!(
-            s,
-            "        <DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">"
-        )
-        .ok();
-        for p in data {
-            writeln!(s, "          {:e} {:e} {:e}", p.x, p.y, p.z).ok();
-        }
-        s.push_str("        </DataArray>\n");
+    ));
+    let indent = "        ";
+    d.line("      <PointData Vectors=\"force\">");
+    d.array(indent, "force", 3, Values::F64(&flat(f)));
+    d.array(indent, "velocity", 3, Values::F64(&flat(v)));
+    d.line("      </PointData>");
+    d.line("      <CellData Scalars=\"quality\">");
+    let per_triangle = |g: fn(&oif_core::Vec3, &oif_core::Vec3, &oif_core::Vec3) -> f64| {
+        tris.iter()
+            .map(|t| {
+                let [a, b, c] = t.0;
+                g(&x[a], &x[b], &x[c])
+            })
+            .collect::<Vec<f64>>()
     };
-    s.push_str("      <PointData Vectors=\"force\">\n");
-    vectors(&mut s, "force", f);
-    vectors(&mut s, "velocity", v);
-    s.push_str("      </PointData>\n      <CellData Scalars=\"quality\">\n");
-    for (name, value) in [("quality", 0usize), ("area", 1usize)] {
-        writeln!(
-            s,
-            "        <DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">"
-        )
-        .ok();
-        for t in tris {
-            let [a, b, c] = t.0;
-            let q = if value == 0 {
-                oif_core::geometry::quality(&x[a], &x[b], &x[c])
-            } else {
-                oif_core::geometry::area(&x[a], &x[b], &x[c])
-            };
-            writeln!(s, "          {q:e}").ok();
-        }
-        s.push_str("        </DataArray>\n");
-    }
-    s.push_str("      </CellData>\n      <Points>\n");
-    vectors(&mut s, "points", x);
-    s.push_str("      </Points>\n      <Polys>\n");
-    s.push_str("        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
-    for t in tris {
-        writeln!(s, "          {} {} {}", t.0[0], t.0[1], t.0[2]).ok();
-    }
-    s.push_str("        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
-    for (i, _) in tris.iter().enumerate() {
-        writeln!(s, "          {}", 3 * (i + 1)).ok();
-    }
-    s.push_str("        </DataArray>\n      </Polys>\n    </Piece>\n  </PolyData>\n</VTKFile>\n");
-    s
+    d.array(
+        indent,
+        "quality",
+        1,
+        Values::F64(&per_triangle(oif_core::geometry::quality)),
+    );
+    d.array(
+        indent,
+        "area",
+        1,
+        Values::F64(&per_triangle(oif_core::geometry::area)),
+    );
+    d.line("      </CellData>");
+    d.line("      <Points>");
+    d.array(indent, "points", 3, Values::F64(&flat(x)));
+    d.line("      </Points>");
+    d.line("      <Polys>");
+    let connectivity: Vec<i64> = tris.iter().flat_map(|t| t.0.map(|i| i as i64)).collect();
+    let offsets: Vec<i64> = (1..=tris.len() as i64).map(|i| 3 * i).collect();
+    d.array(indent, "connectivity", 1, Values::I64(&connectivity));
+    d.array(indent, "offsets", 1, Values::I64(&offsets));
+    d.line("      </Polys>");
+    d.line("    </Piece>");
+    d.line("  </PolyData>");
+    d.finish()
 }

@@ -4,6 +4,7 @@ use crate::build::Scene;
 use crate::error::{RunError, Unstable};
 use crate::outlines::Outlines;
 use crate::output::{Series, VtkWriter, profile_csv, summary, write_atomic};
+use crate::units::Units;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -22,9 +23,10 @@ pub struct Outcome {
     pub files: Vec<PathBuf>,
 }
 
-/// Runs `scene` to its stop rule. With `out`, writes `summary.json`, `series.csv`, (if the
-/// scene records them) `vtk/`, `profile.csv` and the outline picture (`scene.outlines`, written
-/// at the end, also after an unstable step with the last good state as its final panel).
+/// Runs `scene` to its stop rule. With `out`, writes `summary.json`, `series.csv` with the
+/// units of its columns in `series.units.json`, (if the scene records them) `vtk/`,
+/// `profile.csv` and the outline picture (`scene.outlines`, written at the end, also after an
+/// unstable step with the last good state as its final panel).
 /// `progress(step, max_steps)` is called after every step.
 ///
 /// If the run becomes unstable, the last good state is written and
@@ -48,11 +50,15 @@ fn run_recording(
 ) -> Result<Outcome, RunError> {
     let t0 = Instant::now();
     let max = scene.stop.max_steps;
-    let mut series = out.map(|_| Series::new(&scene.sim));
+    let units = Units::new(&scene.units);
+    let mut series = out.map(|_| Series::new(&scene.sim, &units));
     let mut vtk = match out {
-        Some(dir) if scene.record.vtk => {
-            Some(VtkWriter::new(dir.join("vtk"), scene.sim.objects().len()))
-        }
+        Some(dir) if scene.record.vtk => Some(VtkWriter::new(
+            dir.join("vtk"),
+            scene.sim.objects().len(),
+            scene.record.vtk_format,
+            units.clone(),
+        )),
         _ => None,
     };
     let mut last_row = None;
@@ -114,6 +120,8 @@ fn run_recording(
         }
         if let Some(s) = &series {
             write_atomic(&dir.join("series.csv"), s.text().as_bytes())?;
+            let text = serde_json::to_string_pretty(&s.units()).unwrap_or_default();
+            write_atomic(&dir.join("series.units.json"), text.as_bytes())?;
         }
         if let (Some(p), Some(f)) = (&scene.record.profile, scene.sim.fluid()) {
             write_atomic(&dir.join("profile.csv"), profile_csv(f, p).as_bytes())?;

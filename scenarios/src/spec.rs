@@ -332,12 +332,27 @@ pub struct RecordSpec {
     /// VTK cadence in steps.
     #[serde(default)]
     pub vtk_every: Option<u64>,
+    /// How the VTK files store their arrays: `binary` (appended raw, zlib-compressed; the
+    /// default) or `ascii` (readable text, about ten times larger and slower to write).
+    #[serde(default)]
+    pub vtk_format: VtkFormat,
     /// A fluid velocity profile written to `profile.csv` at the end of the run.
     #[serde(default)]
     pub profile: Option<ProfileSpec>,
     /// The objects' outlines in a plane, drawn at chosen times into `outlines.png`/`.svg`.
     #[serde(default)]
     pub outlines: Option<OutlinesSpec>,
+}
+
+/// How the `.vtp` and `.vti` files store their arrays.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VtkFormat {
+    /// Appended raw data, zlib-compressed (`vtkZLibDataCompressor`, UInt64 headers).
+    #[default]
+    Binary,
+    /// Numbers as text inside each `DataArray`.
+    Ascii,
 }
 
 /// The outline picture: each object cut by the plane normal to `normal` through the object's
@@ -411,6 +426,7 @@ impl Default for RecordSpec {
             series_every: hundred(),
             vtk: true,
             vtk_every: None,
+            vtk_format: VtkFormat::default(),
             profile: None,
             outlines: None,
         }

@@ -1,5 +1,7 @@
 //! The output contract of DESIGN.md: `summary.json` keys, `series.csv`, `vtk/` with `.vtp`
 //! per object per output step and a `.pvd` series, all well-formed; no temporary file left.
+//! These scenes ask for ASCII VTK, which the checks here read as text; the default binary
+//! files are read back by VTK itself in `scenarios/tests/python_readers.rs`.
 
 use oif_scenarios::{LoadOptions, SceneSource, load, runner};
 use serde_json::Value;
@@ -8,7 +10,7 @@ use std::path::Path;
 const SCENE: &str = "(name: \"outputs\", objects: [\
     (name: \"a\", mesh: icosphere(level: 1), deform: [scale(factors: (1.3, 1.0, 0.8))], moduli: [local_area_proportional(kal: 1.0), volume_uniform(kv: 1.0)]), \
     (name: \"b\", mesh: tetrahedron, place: (translate: (3.0, 0.0, 0.0)), moduli: [stretching(ks: 1.0)])], \
-    integrator: verlet(damping: 1.0), dt: 0.01, stop: steps(25), record: (series_every: 10, vtk_every: 10))";
+    integrator: verlet(damping: 1.0), dt: 0.01, stop: steps(25), record: (series_every: 10, vtk_every: 10, vtk_format: ascii))";
 
 /// A minimal XML well-formedness check: balanced tags, quoted attributes, one root.
 fn check_xml(text: &str) -> Result<String, String> {
@@ -268,7 +270,7 @@ fn a_fluid_run_writes_image_data_and_the_fluid_summary() {
         boundaries: [(shape: wall(normal: (0.0, 1.0, 0.0), offset: 0.5)), \
                      (shape: wall(normal: (0.0, -1.0, 0.0), offset: -3.0), velocity: (0.2, 0.0, 0.0)), \
                      (shape: sphere(center: (1.25, 1.75, 0.75), radius: 0.3))], \
-        stop: steps(30), record: (series_every: 10, vtk_every: 20))";
+        stop: steps(30), record: (series_every: 10, vtk_every: 20, vtk_format: ascii))";
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let mut scene = load(

@@ -113,6 +113,10 @@ enum BenchWhat {
     /// Interpolation of the fluid velocity at membrane nodes and spreading of their forces
     /// (ns per node per step; threads from RAYON_NUM_THREADS, not --threads).
     Coupling,
+    /// Bytes and seconds per VTK frame, ASCII against binary, of a 642-node cell and an N³
+    /// fluid (--size), and the share of wall time spent writing frames in the default scene
+    /// (--steps steps, a frame every tenth of them).
+    Vtk,
 }
 
 fn main() -> ExitCode {
@@ -391,6 +395,22 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             let report = oif_integrators::coupling::bench::run(&kernel, nodes, size, steps)
                 .map_err(|e| RunError::Bench(e.to_string()))?;
             println!("{report}");
+            Ok(())
+        }
+        Command::Bench {
+            what: BenchWhat::Vtk,
+            size,
+            steps,
+            ..
+        } => {
+            if size < 2 || steps < 10 {
+                return Err(RunError::Usage(
+                    "bench vtk: --size must be ≥ 2 and --steps ≥ 10".into(),
+                ));
+            }
+            let steps = steps as u64;
+            let report = oif_scenarios::vtk_bench::run(size, 5, steps, steps / 10)?;
+            print!("{report}");
             Ok(())
         }
         Command::Bench {
