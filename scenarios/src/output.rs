@@ -290,7 +290,13 @@ impl Series {
     }
 }
 
-/// Writes VTK PolyData files per object and keeps the `.pvd` collections up to date.
+/// Writes VTK PolyData files per object and ImageData files of the fluid, and keeps the
+/// `.pvd` collections up to date.
+///
+/// A frame's arrays are copied out of the simulation on the caller's thread; a writer thread
+/// encodes and writes them (each file temp + rename, the frame's files before the collections
+/// that list them) while the run goes on. One frame is in flight at most: the next `write`, and
+/// [`VtkWriter::finish`], wait for it and return its error, if any.
 #[derive(Debug)]
 pub struct VtkWriter {
     dir: PathBuf,
@@ -300,6 +306,76 @@ pub struct VtkWriter {
     written: Vec<Vec<(f64, String)>>,
     /// The fluid's files.
     fluid: Vec<(f64, String)>,
+    /// The frame being written.
+    pending: Option<std::thread::JoinHandle<Result<(), RunError>>>,
+}
+
+/// One file of a frame, to be encoded and written by the writer thread.
+#[derive(Debug)]
+enum FileJob {
+    Cell(CellFrame),
+    Fluid(FluidFrame),
+    Text(String),
+}
+
+/// The arrays of one object at one step, copied out of the simulation.
+#[derive(Debug, Clone)]
+pub struct CellFrame {
+    /// Node positions.
+    pub positions: Vec<oif_core::Vec3>,
+    /// Node forces.
+    pub forces: Vec<oif_core::Vec3>,
+    /// Node velocities.
+    pub velocities: Vec<oif_core::Vec3>,
+    /// Triangles (node indices into `positions`).
+    pub triangles: Vec<[usize; 3]>,
+}
+
+impl CellFrame {
+    /// Object `o` of `sim` now.
+    pub fn of(sim: &Simulation, o: usize) -> Self {
+        let obj = &sim.objects()[o];
+        let p = sim.particles();
+        Self {
+            positions: p.positions[obj.range.clone()].to_vec(),
+            forces: p.forces[obj.range.clone()].to_vec(),
+            velocities: p.velocities[obj.range.clone()].to_vec(),
+            triangles: obj.mesh.triangles().iter().map(|t| t.0).collect(),
+        }
+    }
+}
+
+/// The arrays of the fluid at one step, copied out of the lattice.
+#[derive(Debug, Clone)]
+pub struct FluidFrame {
+    /// Nodes along x, y, z.
+    pub grid: [usize; 3],
+    /// Centre of node (0, 0, 0).
+    pub origin: oif_core::Vec3,
+    /// Node spacing.
+    pub spacing: f64,
+    /// Velocity of every node, x fastest.
+    pub velocity: Vec<[f64; 3]>,
+    /// Density of every node, x fastest.
+    pub density: Vec<f64>,
+    /// Boundary flag of every node (0 fluid, 1 + b boundary b), x fastest.
+    pub flags: Vec<u8>,
+}
+
+impl FluidFrame {
+    /// The fluid now.
+    pub fn of(f: &FluidState) -> Self {
+        let l = &f.lattice;
+        let (origin, spacing) = l.image_geometry();
+        Self {
+            grid: l.grid(),
+            origin,
+            spacing,
+            velocity: l.velocity_field(),
+            density: l.density_field(),
+            flags: l.flags().to_vec(),
+        }
+    }
 }
 
 /// The `.pvd` collection of `files` (time, file name).
@@ -341,6 +417,20 @@ impl VtkWriter {
             units,
             written: vec![Vec::new(); objects],
             fluid: Vec::new(),
+            pending: None,
+        }
+    }
+
+    /// Waits for the frame in flight and returns its error, if any.
+    pub fn finish(&mut self) -> Result<(), RunError> {
+        match self.pending.take() {
+            None => Ok(()),
+            Some(h) => h.join().unwrap_or_else(|_| {
+                Err(RunError::Write {
+                    path: self.dir.clone(),
+                    source: std::io::Error::other("the VTK writer thread panicked"),
+                })
+            }),
         }
     }
 
@@ -361,8 +451,11 @@ impl VtkWriter {
         v
     }
 
-    /// Writes every object (and the fluid) at the current step, then the `.pvd` collections.
+    /// Writes every object (and the fluid) at the current step, then the `.pvd` collections:
+    /// copies the arrays now, waits for the previous frame (returning its error) and hands
+    /// this one to the writer thread.
     pub fn write(&mut self, sim: &Simulation) -> Result<(), RunError> {
+        let mut jobs: Vec<(PathBuf, FileJob)> = Vec::new();
         for (o, obj) in sim.objects().iter().enumerate() {
             if self.written[o]
                 .last()
@@ -371,42 +464,66 @@ impl VtkWriter {
                 continue;
             }
             let file = format!("{}_{:08}.vtp", safe(&obj.name), sim.step_count());
-            write_atomic(
-                &self.dir.join(&file),
-                &polydata(sim, o, self.format, &self.units),
-            )?;
+            jobs.push((self.dir.join(&file), FileJob::Cell(CellFrame::of(sim, o))));
             self.written[o].push((sim.time(), file));
-            write_atomic(
-                &self.dir.join(format!("{}.pvd", safe(&obj.name))),
-                collection(&self.written[o]).as_bytes(),
-            )?;
+            jobs.push((
+                self.dir.join(format!("{}.pvd", safe(&obj.name))),
+                FileJob::Text(collection(&self.written[o])),
+            ));
         }
         if let Some(f) = sim.fluid()
             && self.fluid.last().is_none_or(|(t, _)| *t != sim.time())
         {
             let file = format!("fluid_{:08}.vti", sim.step_count());
-            write_atomic(
-                &self.dir.join(&file),
-                &image_data(f, self.format, &self.units),
-            )?;
+            jobs.push((self.dir.join(&file), FileJob::Fluid(FluidFrame::of(f))));
             self.fluid.push((sim.time(), file));
-            write_atomic(
-                &self.dir.join("fluid.pvd"),
-                collection(&self.fluid).as_bytes(),
-            )?;
+            jobs.push((
+                self.dir.join("fluid.pvd"),
+                FileJob::Text(collection(&self.fluid)),
+            ));
         }
+        self.finish()?;
+        if jobs.is_empty() {
+            return Ok(());
+        }
+        let (format, units) = (self.format, self.units.clone());
+        let work = move || -> Result<(), RunError> {
+            for (path, job) in jobs {
+                let bytes = match job {
+                    FileJob::Cell(c) => polydata(&c, format, &units),
+                    FileJob::Fluid(f) => image_data(&f, format, &units),
+                    FileJob::Text(t) => t.into_bytes(),
+                };
+                write_atomic(&path, &bytes)?;
+            }
+            Ok(())
+        };
+        let handle = std::thread::Builder::new()
+            .name("oif-vtk".into())
+            .spawn(work)
+            .map_err(|source| RunError::Write {
+                path: self.dir.clone(),
+                source,
+            })?;
+        self.pending = Some(handle);
         Ok(())
     }
 }
 
-/// The `.vti` XML ImageData of the fluid in `format`: one point per node (origin at the centre
+impl Drop for VtkWriter {
+    /// A run that stopped on an error still leaves its last frame whole.
+    fn drop(&mut self) {
+        self.finish().ok();
+    }
+}
+
+/// The `.vti` XML ImageData of a fluid frame in `format`: one point per node (origin at the centre
 /// of node (0,0,0), spacing agrid), with point data `velocity` (3 components), `density` and
 /// `boundary` (0 fluid, 1 + b inside boundary b), x fastest; the field data `units` maps each
 /// array (and `points`, the coordinates) to its unit as `NAME=UNIT`.
-pub fn image_data(f: &FluidState, format: VtkFormat, units: &Units) -> Vec<u8> {
-    let l = &f.lattice;
-    let [nx, ny, nz] = l.grid();
-    let (o, a) = l.image_geometry();
+pub fn image_data(f: &FluidFrame, format: VtkFormat, units: &Units) -> Vec<u8> {
+    let [nx, ny, nz] = f.grid;
+    let (o, a) = (f.origin, f.spacing);
     let extent = format!("0 {} 0 {} 0 {}", nx - 1, ny - 1, nz - 1);
     let mut d = Document::new("ImageData", format);
     d.line(&format!(
@@ -432,10 +549,10 @@ pub fn image_data(f: &FluidState, format: VtkFormat, units: &Units) -> Vec<u8> {
         indent,
         "velocity",
         3,
-        Values::F64(l.velocity_field().as_flattened()),
+        Values::F64(f.velocity.as_flattened()),
     );
-    d.array(indent, "density", 1, Values::F64(&l.density_field()));
-    d.array(indent, "boundary", 1, Values::U8(l.flags()));
+    d.array(indent, "density", 1, Values::F64(&f.density));
+    d.array(indent, "boundary", 1, Values::U8(&f.flags));
     d.line("      </PointData>");
     d.line("      <CellData>");
     d.line("      </CellData>");
@@ -444,15 +561,12 @@ pub fn image_data(f: &FluidState, format: VtkFormat, units: &Units) -> Vec<u8> {
     d.finish()
 }
 
-/// The `.vtp` XML PolyData of object `o` in `format`: points, triangles, per-vertex force and
+/// The `.vtp` XML PolyData of a cell's frame in `format`: points, triangles, per-vertex force and
 /// velocity, per-triangle quality Q_T and area; the field data `units` maps each array (and
 /// `points`) to its unit as `NAME=UNIT`.
-pub fn polydata(sim: &Simulation, o: usize, format: VtkFormat, units: &Units) -> Vec<u8> {
-    let obj = &sim.objects()[o];
-    let x = &sim.particles().positions[obj.range.clone()];
-    let f = &sim.particles().forces[obj.range.clone()];
-    let v = &sim.particles().velocities[obj.range.clone()];
-    let tris = obj.mesh.triangles();
+pub fn polydata(cell: &CellFrame, format: VtkFormat, units: &Units) -> Vec<u8> {
+    let (x, f, v) = (&cell.positions, &cell.forces, &cell.velocities);
+    let tris = &cell.triangles;
     let flat = |data: &[oif_core::Vec3]| -> Vec<f64> {
         data.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
     };
@@ -485,7 +599,7 @@ pub fn polydata(sim: &Simulation, o: usize, format: VtkFormat, units: &Units) ->
     let per_triangle = |g: fn(&oif_core::Vec3, &oif_core::Vec3, &oif_core::Vec3) -> f64| {
         tris.iter()
             .map(|t| {
-                let [a, b, c] = t.0;
+                let [a, b, c] = *t;
                 g(&x[a], &x[b], &x[c])
             })
             .collect::<Vec<f64>>()
@@ -507,7 +621,7 @@ pub fn polydata(sim: &Simulation, o: usize, format: VtkFormat, units: &Units) ->
     d.array(indent, "points", 3, Values::F64(&flat(x)));
     d.line("      </Points>");
     d.line("      <Polys>");
-    let connectivity: Vec<i64> = tris.iter().flat_map(|t| t.0.map(|i| i as i64)).collect();
+    let connectivity: Vec<i64> = tris.iter().flat_map(|t| t.map(|i| i as i64)).collect();
     let offsets: Vec<i64> = (1..=tris.len() as i64).map(|i| 3 * i).collect();
     d.array(indent, "connectivity", 1, Values::I64(&connectivity));
     d.array(indent, "offsets", 1, Values::I64(&offsets));

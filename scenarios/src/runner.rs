@@ -111,6 +111,9 @@ fn run_recording(
         progress(scene.sim.step_count(), max);
     }
     observe(scene, &mut series, &mut vtk, true)?;
+    if let Some(w) = vtk.as_mut() {
+        w.finish()?;
+    }
     let wall_seconds = t0.elapsed().as_secs_f64();
     let mut files = vtk.as_ref().map(VtkWriter::collections).unwrap_or_default();
     if let Some(dir) = out {

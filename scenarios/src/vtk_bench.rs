@@ -5,10 +5,12 @@
 //! Taylor–Green vortex (so that the arrays are not constant). Each frame is encoded and
 //! written (temp + rename) into a temporary folder `repeats` times per format, the formats
 //! alternating, and the median seconds reported. The run: the default scene for `steps` steps
-//! with a frame every `every` steps, timing the steps and the frames apart.
+//! with a frame every `every` steps, timing the steps apart from the time the step loop waits
+//! for the frames (copying the arrays, and any wait for the writer thread's previous frame;
+//! the final wait included).
 
 use crate::error::RunError;
-use crate::output::{VtkWriter, image_data, polydata, write_atomic};
+use crate::output::{CellFrame, FluidFrame, VtkWriter, image_data, polydata, write_atomic};
 use crate::scene::SceneSource;
 use crate::spec::VtkFormat;
 use crate::units::Units;
@@ -80,7 +82,7 @@ pub fn run(n: usize, repeats: usize, steps: u64, every: u64) -> Result<String, R
     let cell = loaded("bench-cell", CELL.into())?;
     let units = Units::new(&cell.units);
     let rows = time_frames(&dir.join("cell.vtp"), repeats, &|f| {
-        polydata(&cell.sim, 0, f, &units)
+        polydata(&CellFrame::of(&cell.sim, 0), f, &units)
     })?;
     let nodes = cell.sim.objects()[0].mesh.nodes();
     for (f, (b, s)) in FORMATS.iter().zip(rows) {
@@ -98,7 +100,7 @@ pub fn run(n: usize, repeats: usize, steps: u64, every: u64) -> Result<String, R
         .fluid()
         .ok_or_else(|| RunError::Bench("the fluid scene has no fluid".into()))?;
     let rows = time_frames(&dir.join("fluid.vti"), repeats, &|f| {
-        image_data(lattice, f, &units)
+        image_data(&FluidFrame::of(lattice), f, &units)
     })?;
     for (f, (b, s)) in FORMATS.iter().zip(rows) {
         writeln!(
@@ -156,6 +158,9 @@ fn stall(
             frames += 1;
         }
     }
+    let t = Instant::now();
+    w.finish()?;
+    write_s += t.elapsed().as_secs_f64();
     Ok((step_s, write_s, frames))
 }
 
