@@ -333,7 +333,7 @@ pub struct RecordSpec {
     #[serde(default)]
     pub vtk_every: Option<u64>,
     /// How the VTK files store their arrays: `binary` (appended raw, zlib-compressed; the
-    /// default) or `ascii` (readable text, about ten times larger and slower to write).
+    /// default) or `ascii` (readable text, 11–15 times the bytes; docs/PERFORMANCE.md).
     #[serde(default)]
     pub vtk_format: VtkFormat,
     /// A fluid velocity profile written to `profile.csv` at the end of the run.

@@ -377,3 +377,23 @@ fn a_membrane_run_has_a_null_fluid() {
     assert!(s["fluid"].is_null());
     runner::run(&mut scene, None, &mut |_, _| {}).unwrap();
 }
+
+#[test]
+fn a_vtk_write_error_on_the_writer_thread_is_the_runs_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    std::fs::create_dir_all(&out).unwrap();
+    // A file where the `vtk/` folder should go: every frame's write fails.
+    std::fs::write(out.join("vtk"), "not a folder").unwrap();
+    let mut scene = load(
+        &SceneSource::from_text("outputs", SCENE.into()),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let e = runner::run(&mut scene, Some(&out), &mut |_, _| {}).unwrap_err();
+    assert!(
+        matches!(&e, oif_scenarios::RunError::Write { path, .. } if path.starts_with(out.join("vtk"))),
+        "{e}"
+    );
+    assert_eq!(e.exit_code(), 1);
+}
