@@ -12,7 +12,8 @@ use crate::meshes::{self, Paths};
 use crate::scene::SceneSource;
 use crate::simulation::{Object, Parts, Simulation};
 use crate::spec::{
-    DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec, WallsSpec,
+    DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec, VtkFormat,
+    WallsSpec,
 };
 use oif_core::interaction::{Interaction, InteractionBuild};
 use oif_core::{BuildContext, ForceSet, Mesh, ObjectQuantities, Particles, RestShape, Vec3};
@@ -56,6 +57,8 @@ pub struct Record {
     pub vtk: bool,
     /// VTK cadence in steps (first and last always).
     pub vtk_every: Option<u64>,
+    /// Binary (compressed, appended) or ASCII VTK files.
+    pub vtk_format: VtkFormat,
     /// The fluid velocity profile written to `profile.csv`.
     pub profile: Option<ProfileSpec>,
 }
@@ -767,6 +770,7 @@ fn record(spec: &SceneSpec, has_fluid: bool) -> Result<Record, BuildError> {
         series_every: spec.record.series_every,
         vtk: spec.record.vtk,
         vtk_every: spec.record.vtk_every,
+        vtk_format: spec.record.vtk_format,
         profile: spec.record.profile,
     })
 }

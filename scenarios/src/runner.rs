@@ -5,6 +5,7 @@ use crate::checkpoint::{Checkpointer, OutputState, Outputs};
 use crate::error::{RunError, Unstable};
 use crate::outlines::Outlines;
 use crate::output::{Series, VtkWriter, profile_csv, summary, write_atomic};
+use crate::units::Units;
 use std::cell::Cell;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -26,10 +27,11 @@ pub struct Outcome {
     pub files: Vec<PathBuf>,
 }
 
-/// Runs `scene` to its stop rule. With `out`, writes `summary.json`, `series.csv`, (if the
-/// scene records them) `vtk/`, `profile.csv` and the outline picture (`scene.outlines`, written
-/// at the end, also after an unstable step with the last good state as its final panel),
-/// after removing what an earlier run wrote there ([`crate::outdir`]).
+/// Runs `scene` to its stop rule. With `out`, writes `summary.json`, `series.csv` with the
+/// units of its columns in `series.units.json`, (if the scene records them) `vtk/`,
+/// `profile.csv` and the outline picture (`scene.outlines`, written at the end, also after an
+/// unstable step with the last good state as its final panel), after removing what an earlier
+/// run wrote there ([`crate::outdir`]).
 /// `progress(step, max_steps)` is called after every step.
 ///
 /// If the run becomes unstable, the last good state is written and
@@ -117,14 +119,23 @@ fn run_recording(
     } = control;
     let resumed = resume.is_some();
     let resume = resume.unwrap_or_default();
+    let units = Units::new(&scene.units);
     let mut series = out.map(|_| match resume.series.clone() {
-        Some(text) => Series::resumed(text),
-        None => Series::new(&scene.sim),
+        Some(text) => Series::resumed(text, &scene.sim, &units),
+        None => Series::new(&scene.sim, &units),
     });
+    let format = scene.record.vtk_format;
     let mut vtk = match out {
         Some(dir) if scene.record.vtk => Some(match resume.vtk.clone() {
-            Some((objects, fluid)) => VtkWriter::resumed(dir.join("vtk"), objects, fluid),
-            None => VtkWriter::new(dir.join("vtk"), scene.sim.objects().len()),
+            Some((objects, fluid)) => {
+                VtkWriter::resumed(dir.join("vtk"), objects, fluid, format, units.clone())
+            }
+            None => VtkWriter::new(
+                dir.join("vtk"),
+                scene.sim.objects().len(),
+                format,
+                units.clone(),
+            ),
         }),
         _ => None,
     };
@@ -198,10 +209,14 @@ fn run_recording(
     let checkpoint_now = |checkpointer: &mut Option<Checkpointer>,
                           scene: &Scene,
                           series: &Option<Series>,
-                          vtk: &Option<VtkWriter>,
+                          vtk: &mut Option<VtkWriter>,
                           outlines: Option<&Outlines>|
      -> Result<(), RunError> {
         if let Some(c) = checkpointer {
+            // The files a checkpoint lists must be on disk: the frame in flight first.
+            if let Some(w) = vtk.as_mut() {
+                w.finish()?;
+            }
             c.write(
                 &scene.sim,
                 Outputs {
@@ -236,7 +251,13 @@ fn run_recording(
             .as_ref()
             .is_some_and(|c| c.due(scene.sim.step_count()))
         {
-            checkpoint_now(&mut checkpointer, scene, &series, &vtk, outlines.as_deref())?;
+            checkpoint_now(
+                &mut checkpointer,
+                scene,
+                &series,
+                &mut vtk,
+                outlines.as_deref(),
+            )?;
         }
         progress(scene.sim.step_count(), max);
     }
@@ -245,11 +266,20 @@ fn run_recording(
     if unstable.is_none()
         && (interrupted.is_some() || checkpointer.as_ref().is_some_and(Checkpointer::periodic))
     {
-        checkpoint_now(&mut checkpointer, scene, &series, &vtk, outlines.as_deref())?;
+        checkpoint_now(
+            &mut checkpointer,
+            scene,
+            &series,
+            &mut vtk,
+            outlines.as_deref(),
+        )?;
     }
     observe(scene, &mut series, &mut vtk, true)?;
     flush_series(&mut series_file, &series, &mut flushed)?;
     drop(series_file);
+    if let Some(w) = vtk.as_mut() {
+        w.finish()?;
+    }
     let wall_seconds = t0.elapsed().as_secs_f64();
     let mut files = vtk.as_ref().map(VtkWriter::collections).unwrap_or_default();
     if let Some(dir) = out {
@@ -259,6 +289,8 @@ fn run_recording(
         }
         if let Some(s) = &series {
             write_atomic(&dir.join("series.csv"), s.text().as_bytes())?;
+            let text = serde_json::to_string_pretty(&s.units()).unwrap_or_default();
+            write_atomic(&dir.join("series.units.json"), text.as_bytes())?;
         }
         if let (Some(p), Some(f)) = (&scene.record.profile, scene.sim.fluid()) {
             write_atomic(&dir.join("profile.csv"), profile_csv(f, p).as_bytes())?;
