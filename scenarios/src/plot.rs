@@ -1,7 +1,8 @@
 //! Line plots of study results and the outline picture of a run, as PNG and SVG (plotters).
 //!
-//! Text needs a TrueType font: the first of `OIF_FONT` or a few common system paths is
-//! registered. Without one the plots are drawn without text rather than not at all.
+//! Text is drawn with DejaVu Sans embedded in the binary (`scenarios/fonts/`), registered with
+//! plotters' `ab_glyph` backend: no system font is looked up, so a bare machine draws the
+//! same labels.
 
 use crate::error::RunError;
 use plotters::prelude::*;
@@ -32,30 +33,16 @@ pub struct Figure<'a> {
     pub curves: Vec<Curve>,
 }
 
+/// DejaVu Sans 2.37 (Bitstream Vera licence, `scenarios/fonts/LICENSE-DejaVu.txt`), the one
+/// font of every plot.
+const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
+
+/// Registers the embedded font as `sans-serif` (plotters' `ab_glyph` backend looks up only
+/// registered fonts, never the system's). False only if the embedded bytes do not parse.
 fn font_available() -> bool {
     static OK: OnceLock<bool> = OnceLock::new();
     *OK.get_or_init(|| {
-        let mut candidates: Vec<std::path::PathBuf> = Vec::new();
-        if let Some(p) = std::env::var_os("OIF_FONT") {
-            candidates.push(p.into());
-        }
-        for p in [
-            "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-            "/usr/share/fonts/TTF/DejaVuSans.ttf",
-            "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-            "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-        ] {
-            candidates.push(p.into());
-        }
-        for c in candidates {
-            if let Ok(bytes) = std::fs::read(&c) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
-                    return true;
-                }
-            }
-        }
-        false
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok()
     })
 }
 
@@ -366,4 +353,56 @@ fn write_drawing(stem: &Path, fig: &impl Drawing) -> Result<(), RunError> {
     })
     .map_err(|w| fail(&stem.with_extension("svg"), w))?;
     crate::output::write_atomic(&stem.with_extension("svg"), svg.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pixels darker than the light grey of the fine grid in rows `rows` of the PNG at `path`.
+    fn ink(path: &Path, rows: std::ops::Range<u32>) -> usize {
+        let img = image::open(path).unwrap().to_rgb8();
+        rows.flat_map(|y| (0..img.width()).map(move |x| (x, y)))
+            .filter(|&(x, y)| img.get_pixel(x, y).0.iter().any(|&c| c < 200))
+            .count()
+    }
+
+    #[test]
+    fn the_embedded_font_draws_the_axis_labels_on_any_machine() {
+        assert!(font_available(), "the embedded font registers");
+        let dir = tempfile::tempdir().unwrap();
+        let fig = |x_label| Figure {
+            title: "",
+            x_label,
+            y_label: "",
+            curves: vec![Curve {
+                label: "c".into(),
+                points: vec![(0.0, 0.0), (1.0, 1.0)],
+                markers: false,
+            }],
+        };
+        write(
+            &dir.path().join("with"),
+            &fig("time t / µs (the membrane, γ̇ t)"),
+        )
+        .unwrap();
+        write(&dir.path().join("without"), &fig("")).unwrap();
+        // The 900 × 600 figure: a 15 px margin and the 45 px x-label area above it hold the
+        // tick numbers (rows ≈ 545–555) and, below them, the axis label (rows ≈ 572–584).
+        let band = 562..598;
+        let with = ink(&dir.path().join("with.png"), band.clone());
+        let without = ink(&dir.path().join("without.png"), band.clone());
+        assert!(
+            with > without + 150,
+            "label band: {with} dark pixels with the label, {without} without"
+        );
+        // The tick numbers are text too: without a font they would be missing.
+        let ticks = ink(&dir.path().join("without.png"), 542..560);
+        assert!(ticks > 150, "tick numbers: {ticks} dark pixels");
+        let svg = std::fs::read_to_string(dir.path().join("with.svg")).unwrap();
+        assert!(
+            svg.contains("time t / µs"),
+            "the SVG carries the label as text"
+        );
+    }
 }
