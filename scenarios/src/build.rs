@@ -19,7 +19,6 @@ use oif_forces::repulsion::SoftSphere;
 use oif_integrators::coupling::Coupling;
 use oif_integrators::lb::Shape;
 use oif_integrators::{Integrator, Langevin, Overdamped, Verlet};
-use std::path::PathBuf;
 
 /// When a run ends, in runtime form.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,8 +85,9 @@ pub struct Scene {
 /// Options of loading.
 #[derive(Debug, Clone)]
 pub struct LoadOptions {
-    /// The folder `@meshes/` resolves against.
-    pub mesh_dir: PathBuf,
+    /// The folder `@meshes/` resolves against, decided at run time
+    /// ([`crate::meshes::MeshDir::locate`]); a `PathBuf` converts with `.into()`.
+    pub mesh_dir: crate::meshes::MeshDir,
 }
 
 impl Default for LoadOptions {

@@ -48,6 +48,14 @@ pub enum SceneError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// A scene names `@meshes/…` and no reference mesh folder was given or found.
+    #[error("{file}: no reference mesh folder for `@meshes/`: --meshes is not given, $OIF_MESHES is not set, and the search found none of:{}\nhint: pass `--meshes DIR` or set `OIF_MESHES=DIR` (the folder of ESPResSo's nodes.dat/triangles.dat files)", searched.iter().map(|p| format!("\n  {}", p.display())).collect::<String>())]
+    NoMeshDir {
+        /// The path written in the scene.
+        file: String,
+        /// Every place the search tried, in order.
+        searched: Vec<PathBuf>,
+    },
     /// A mesh file is malformed.
     #[error("{}:{line}: {message}", path.display())]
     MeshFile {
@@ -66,6 +74,9 @@ pub enum SceneError {
         /// The built-in names.
         known: Vec<&'static str>,
     },
+    /// A `--set PATH=VALUE` does not apply to the scene.
+    #[error(transparent)]
+    Override(#[from] crate::overrides::OverrideError),
     /// The scene file could not be read.
     #[error("cannot read scene {}: {source}; hint: give the path of a .ron file, or a built-in scene name (`oif list scenes`)", path.display())]
     ReadScene {

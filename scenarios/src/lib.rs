@@ -15,6 +15,7 @@ pub mod meshes;
 pub mod moduli;
 pub mod outlines;
 pub mod output;
+pub mod overrides;
 pub mod plan;
 pub mod plot;
 pub mod runner;

@@ -23,24 +23,126 @@ pub struct Paths {
     /// Folder of the scene file (built-in scenes: the current folder).
     pub scene_dir: PathBuf,
     /// The reference mesh folder that `@meshes/` names.
-    pub mesh_dir: PathBuf,
+    pub mesh_dir: MeshDir,
 }
 
-impl Paths {
-    /// The default reference mesh folder: `OIF_MESHES`, else `../shared/reference/meshes`
-    /// relative to the repository root.
-    pub fn default_mesh_dir() -> PathBuf {
-        match std::env::var_os("OIF_MESHES") {
-            Some(dir) => PathBuf::from(dir),
-            None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/reference/meshes"),
+/// Where a [`MeshDir`] came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshDirSource {
+    /// `--meshes DIR` (or a folder given by the caller).
+    Given,
+    /// `$OIF_MESHES`.
+    Env,
+    /// The search of [`MeshDir::SEARCH`].
+    Search,
+}
+
+/// The reference mesh folder that `@meshes/` resolves against, decided at run time: `--meshes
+/// DIR`, else `$OIF_MESHES`, else the first existing `shared/reference/meshes` in the current
+/// folder or one of its ancestors, then in the executable's folder or one of its ancestors.
+/// (So a checkout `repo/` with `shared/` beside it is found from anywhere inside `repo/`, and
+/// from `repo/target/release/oif` wherever it is run.) When none is found, the places searched
+/// are kept for the error of a scene that needs the folder; scenes without `@meshes/` never
+/// ask.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MeshDir {
+    /// The folder, if one was given or found.
+    pub dir: Option<PathBuf>,
+    /// How it was decided.
+    pub source: MeshDirSource,
+    /// The places the search tried, in order (empty when given or set by the environment).
+    pub searched: Vec<PathBuf>,
+}
+
+impl From<PathBuf> for MeshDir {
+    fn from(dir: PathBuf) -> Self {
+        Self {
+            dir: Some(dir),
+            source: MeshDirSource::Given,
+            searched: Vec::new(),
+        }
+    }
+}
+
+impl MeshDir {
+    /// The folder searched for below each candidate directory.
+    pub const SEARCH: &'static str = "shared/reference/meshes";
+
+    /// `given` (`--meshes`), else `$OIF_MESHES`, else the search.
+    pub fn locate(given: Option<PathBuf>) -> Self {
+        if let Some(dir) = given {
+            return dir.into();
+        }
+        if let Some(dir) = std::env::var_os("OIF_MESHES").filter(|d| !d.is_empty()) {
+            return Self {
+                dir: Some(dir.into()),
+                source: MeshDirSource::Env,
+                searched: Vec::new(),
+            };
+        }
+        let cwd = std::env::current_dir().ok();
+        let exe = std::env::current_exe()
+            .ok()
+            .and_then(|e| e.parent().map(Path::to_owned));
+        Self::search(cwd.as_deref(), exe.as_deref())
+    }
+
+    /// The search alone: `shared/reference/meshes` in `cwd` and its ancestors, then in `exe_dir`
+    /// and its ancestors; the first folder that exists.
+    pub fn search(cwd: Option<&Path>, exe_dir: Option<&Path>) -> Self {
+        let mut searched: Vec<PathBuf> = Vec::new();
+        for start in [cwd, exe_dir].into_iter().flatten() {
+            for dir in start.ancestors() {
+                let candidate = dir.join(Self::SEARCH);
+                if searched.contains(&candidate) {
+                    continue;
+                }
+                if candidate.is_dir() {
+                    return Self {
+                        dir: Some(candidate),
+                        source: MeshDirSource::Search,
+                        searched,
+                    };
+                }
+                searched.push(candidate);
+            }
+        }
+        Self {
+            dir: None,
+            source: MeshDirSource::Search,
+            searched,
         }
     }
 
-    /// Resolves a path written in a scene.
-    pub fn resolve(&self, p: &str) -> PathBuf {
+    /// One line for `oif check`: the folder and how it was decided.
+    pub fn describe(&self) -> String {
+        match (&self.dir, self.source) {
+            (Some(d), MeshDirSource::Given) => format!("{} (--meshes)", d.display()),
+            (Some(d), MeshDirSource::Env) => format!("{} ($OIF_MESHES)", d.display()),
+            (Some(d), MeshDirSource::Search) => format!("{} (found by the search)", d.display()),
+            (None, _) => "none found".to_string(),
+        }
+    }
+}
+
+impl Paths {
+    /// The default reference mesh folder, [`MeshDir::locate`] without `--meshes`.
+    pub fn default_mesh_dir() -> MeshDir {
+        MeshDir::locate(None)
+    }
+
+    /// Resolves a path written in a scene; `@meshes/…` when no mesh folder was found is the
+    /// error that names every place searched.
+    pub fn resolve(&self, p: &str) -> Result<PathBuf, SceneError> {
         match p.strip_prefix("@meshes/") {
-            Some(rest) => self.mesh_dir.join(rest),
-            None => self.scene_dir.join(p),
+            Some(rest) => match &self.mesh_dir.dir {
+                Some(d) => Ok(d.join(rest)),
+                None => Err(SceneError::NoMeshDir {
+                    file: p.to_owned(),
+                    searched: self.mesh_dir.searched.clone(),
+                }),
+            },
+            None => Ok(self.scene_dir.join(p)),
         }
     }
 }
@@ -86,8 +188,8 @@ pub fn load(spec: &MeshSpec, paths: &Paths) -> Result<RawMesh, SceneError> {
             closed((p, t))
         }
         MeshSpec::Espresso { nodes, triangles } => {
-            let np = paths.resolve(nodes);
-            let tp = paths.resolve(triangles);
+            let np = paths.resolve(nodes)?;
+            let tp = paths.resolve(triangles)?;
             let positions = read_rows::<f64>(&np, 3)?
                 .into_iter()
                 .map(|r| Vec3::new(r[0], r[1], r[2]))
@@ -102,8 +204,8 @@ pub fn load(spec: &MeshSpec, paths: &Paths) -> Result<RawMesh, SceneError> {
                 surface: Surface::Closed,
             }
         }
-        MeshSpec::Off { path } => read_off(&paths.resolve(path))?,
-        MeshSpec::Obj { path } => read_obj(&paths.resolve(path))?,
+        MeshSpec::Off { path } => read_off(&paths.resolve(path)?)?,
+        MeshSpec::Obj { path } => read_obj(&paths.resolve(path)?)?,
     })
 }
 
@@ -378,7 +480,7 @@ mod tests {
         .unwrap();
         let p = Paths {
             scene_dir: dir.path().to_owned(),
-            mesh_dir: dir.path().to_owned(),
+            mesh_dir: dir.path().to_owned().into(),
         };
         let a = load(
             &MeshSpec::Off {
@@ -405,7 +507,7 @@ mod tests {
         std::fs::write(dir.path().join("n.dat"), "0 0 0\n1 0\n").unwrap();
         let p = Paths {
             scene_dir: dir.path().to_owned(),
-            mesh_dir: dir.path().to_owned(),
+            mesh_dir: dir.path().to_owned().into(),
         };
         let e = load(
             &MeshSpec::Espresso {

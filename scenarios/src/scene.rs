@@ -2,6 +2,7 @@
 //! `scenarios/scenes/**/*.ron`.
 
 use crate::error::{SceneError, snippet};
+use crate::overrides::{self, Edit, Override, OverrideError};
 use crate::spec::SceneSpec;
 use ron::extensions::Extensions;
 use std::path::{Path, PathBuf};
@@ -128,6 +129,76 @@ impl SceneSource {
         })
     }
 
+    /// The scene with `overrides` applied to its text, in order (`--set`, a sweep's members;
+    /// [`crate::overrides`]). The result is the text that [`Self::parse`] reads and `oif show`
+    /// prints; a value of the wrong type is left for the parse to report. A path that runs past
+    /// the text adds the fields it names; when the schema has no such field the error is
+    /// [`OverrideError::NoSuchPath`] with the schema's fields at that level.
+    pub fn with_overrides(&self, overrides: &[Override]) -> Result<Self, SceneError> {
+        let mut out = self.clone();
+        let mut added: Vec<(Override, Edit)> = Vec::new();
+        for ov in overrides {
+            let (text, edit) = overrides::apply(&out.text, ov)?;
+            // Spans of earlier additions move by what this edit inserted before them.
+            let old_len = out.text.len();
+            for (_, e) in &mut added {
+                if edit.span.start <= e.span.start {
+                    let grow = text.len() as isize - old_len as isize;
+                    e.span = (e.span.start as isize + grow) as usize
+                        ..(e.span.end as isize + grow) as usize;
+                }
+            }
+            out.text = text;
+            if edit.added.is_some() {
+                added.push((ov.clone(), edit));
+            }
+        }
+        if added.is_empty() {
+            return Ok(out);
+        }
+        if let Err(e) = ron_options().from_str::<SceneSpec>(&out.text) {
+            let at = offset_of(&out.text, e.span.start.line, e.span.start.col);
+            let found = match &e.code {
+                ron::Error::NoSuchStructField {
+                    expected, found, ..
+                } => Some((
+                    found.clone(),
+                    expected.iter().map(|s| s.to_string()).collect(),
+                )),
+                // A registered entry's own parser reports through a message:
+                // "in `stretching`: Unexpected field named `kss`, expected `ks`".
+                ron::Error::Message(m) => unknown_field_in_message(m),
+                _ => None,
+            };
+            if let Some((found, valid)) = found
+                && let Some((ov, edit)) = added
+                    .iter()
+                    .find(|(_, ed)| ed.span.start <= at && at <= ed.span.end)
+                && let Some(a) = &edit.added
+                && a.fields.contains(&found)
+            {
+                let k = a.fields.iter().position(|f| *f == found).unwrap_or(0);
+                let at = if k == 0 {
+                    a.at.clone()
+                } else {
+                    let before = ov.path.0.len() - (a.fields.len() - k);
+                    format!(
+                        "`{}`",
+                        crate::overrides::FieldPath(ov.path.0[..before].to_vec())
+                    )
+                };
+                return Err(OverrideError::NoSuchPath {
+                    arg: ov.to_string(),
+                    missing: found,
+                    at,
+                    valid,
+                }
+                .into());
+            }
+        }
+        Ok(out)
+    }
+
     /// Parses the text against the schema; errors carry file:line:column and a snippet.
     pub fn parse(&self) -> Result<SceneSpec, SceneError> {
         ron_options()
@@ -151,4 +222,37 @@ pub fn ron_options() -> ron::Options {
     ron::Options::default()
         .with_default_extension(Extensions::UNWRAP_VARIANT_NEWTYPES)
         .with_default_extension(Extensions::IMPLICIT_SOME)
+}
+
+/// The byte offset of 1-based `line` and `col` (characters) in `text`.
+fn offset_of(text: &str, line: usize, col: usize) -> usize {
+    let mut off = 0;
+    for (i, l) in text.split_inclusive('\n').enumerate() {
+        if i + 1 == line {
+            return off
+                + l.char_indices()
+                    .nth(col.saturating_sub(1))
+                    .map_or(l.len(), |(b, _)| b);
+        }
+        off += l.len();
+    }
+    text.len()
+}
+
+/// `(found, expected)` from a message "… Unexpected field named `x`, expected `a`, `b` …".
+fn unknown_field_in_message(m: &str) -> Option<(String, Vec<String>)> {
+    let rest = &m[m.find("Unexpected field named `")? + "Unexpected field named `".len()..];
+    let found = rest[..rest.find('`')?].to_owned();
+    let valid = rest
+        .find("expected")
+        .map(|i| {
+            rest[i..]
+                .split('`')
+                .skip(1)
+                .step_by(2)
+                .map(str::to_owned)
+                .collect()
+        })
+        .unwrap_or_default();
+    Some((found, valid))
 }

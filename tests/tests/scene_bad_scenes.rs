@@ -16,7 +16,7 @@ fn every_bad_scene_is_refused_with_its_expected_message() {
     files.sort();
     assert!(files.len() >= 10, "only {} bad scenes", files.len());
     let opts = LoadOptions {
-        mesh_dir: dir.clone(),
+        mesh_dir: dir.clone().into(),
     };
     let mut failures = Vec::new();
     for path in &files {
@@ -73,7 +73,13 @@ fn a_refusal_from_a_lower_layer_carries_its_error_as_the_source() {
         text: std::fs::read_to_string(dir.join(file)).unwrap(),
         dir: dir.clone(),
     };
-    let err = load(&src, &LoadOptions { mesh_dir: dir }).unwrap_err();
+    let err = load(
+        &src,
+        &LoadOptions {
+            mesh_dir: dir.into(),
+        },
+    )
+    .unwrap_err();
     let source = std::error::Error::source(&err).expect("a source");
     assert!(
         err.to_string().contains(&source.to_string()),

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use oif_scenarios::build::{LoadOptions, Scene};
 use oif_scenarios::error::{RunError, SceneError};
 use oif_scenarios::outlines::Outlines;
+use oif_scenarios::overrides::Override;
 use oif_scenarios::{SceneSource, plan, runner, scene, studies};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,8 +21,9 @@ struct Cli {
     /// Write a Chrome trace (chrome://tracing, Perfetto) of every effect span to FILE.
     #[arg(long, global = true, value_name = "FILE")]
     trace_chrome: Option<PathBuf>,
-    /// Folder that `@meshes/` in scenes resolves against (default: $OIF_MESHES, else
-    /// ../shared/reference/meshes beside the repository).
+    /// Folder that `@meshes/` in scenes resolves against (default: $OIF_MESHES, else the first
+    /// shared/reference/meshes in the current folder or an ancestor, then beside the
+    /// executable or an ancestor of its folder).
     #[arg(long, global = true, value_name = "DIR")]
     meshes: Option<PathBuf>,
     #[command(subcommand)]
@@ -40,16 +42,33 @@ enum Command {
         /// Stop after at most N steps (a shortened run of the scene; outputs as usual).
         #[arg(long, value_name = "N")]
         steps: Option<u64>,
+        /// Override one field of the scene, e.g. `dt=0.1`, `objects[0].mass=2.0` (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
     },
     /// Validate a scene; print its plan, units and the estimated stable time step.
     Check {
         /// Scene file or built-in name.
         scene: String,
+        /// Override one field of the scene (repeatable; see `oif run --help`).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
     },
     /// Print the effects one step of a scene runs, in order.
     Plan {
         /// Scene file or built-in name.
         scene: String,
+        /// Override one field of the scene (repeatable; see `oif run --help`).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+    },
+    /// Print a scene's RON (a built-in's or a file's), ready to copy and edit.
+    Show {
+        /// Scene file or built-in name.
+        scene: String,
+        /// Override one field first and print the modified scene (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
     },
     /// List registered moduli or built-in scenes.
     List {
@@ -119,10 +138,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let _guard = init_tracing(cli.trace_chrome.as_deref());
     let opts = LoadOptions {
-        mesh_dir: cli
-            .meshes
-            .clone()
-            .unwrap_or_else(oif_scenarios::meshes::Paths::default_mesh_dir),
+        mesh_dir: oif_scenarios::meshes::MeshDir::locate(cli.meshes.clone()),
     };
     match execute(cli.command, &opts) {
         Ok(()) => ExitCode::SUCCESS,
@@ -163,8 +179,8 @@ fn init_tracing(chrome: Option<&std::path::Path>) -> Option<tracing_chrome::Flus
     }
 }
 
-fn load(name: &str, opts: &LoadOptions) -> Result<Scene, SceneError> {
-    let src = SceneSource::find(name)?;
+fn load(name: &str, set: &[String], opts: &LoadOptions) -> Result<Scene, SceneError> {
+    let src = source(name, set)?;
     let scene = oif_scenarios::load(&src, opts)?;
     for n in &scene.notices {
         eprintln!("notice: {n}");
@@ -172,11 +188,26 @@ fn load(name: &str, opts: &LoadOptions) -> Result<Scene, SceneError> {
     Ok(scene)
 }
 
+/// The scene's source with the `--set` overrides applied.
+fn source(name: &str, set: &[String]) -> Result<SceneSource, SceneError> {
+    let src = SceneSource::find(name)?;
+    let overrides = set
+        .iter()
+        .map(|a| Override::parse(a))
+        .collect::<Result<Vec<_>, _>>()?;
+    src.with_overrides(&overrides)
+}
+
 fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
     match command {
-        Command::Run { scene, out, steps } => {
+        Command::Run {
+            scene,
+            out,
+            steps,
+            set,
+        } => {
             let name = scene.unwrap_or_else(|| "default".to_owned());
-            let mut scene = load(&name, opts)?;
+            let mut scene = load(&name, &set, opts)?;
             if let Some(n) = steps {
                 if n == 0 {
                     return Err(RunError::Usage("--steps must be ≥ 1".into()));
@@ -235,9 +266,13 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             Ok(())
         }
-        Command::Check { scene } => {
-            let scene = load(&scene, opts)?;
+        Command::Check { scene, set } => {
+            let uses_meshes = source(&scene, &set)?.text.contains("@meshes/");
+            let scene = load(&scene, &set, opts)?;
             println!("scene `{}` ({}) is valid", scene.name, scene.file);
+            if uses_meshes {
+                println!("meshes: @meshes/ is {}", opts.mesh_dir.describe());
+            }
             if !scene.description.is_empty() {
                 println!("  {}", scene.description);
             }
@@ -324,9 +359,17 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             Ok(())
         }
-        Command::Plan { scene } => {
-            let scene = load(&scene, opts)?;
+        Command::Plan { scene, set } => {
+            let scene = load(&scene, &set, opts)?;
             print_plan(&scene);
+            Ok(())
+        }
+        Command::Show { scene, set } => {
+            let src = source(&scene, &set)?;
+            print!("{}", src.text);
+            if !src.text.ends_with('\n') {
+                println!();
+            }
             Ok(())
         }
         Command::List { what } => {

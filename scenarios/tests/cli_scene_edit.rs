@@ -1,0 +1,345 @@
+//! `oif show`, `--set PATH=VALUE` and the run-time location of `@meshes/`, end to end through
+//! the binary. The mesh folder depends on the environment, the current folder and the
+//! executable's place, so those tests spawn the binary with their own (never touching this
+//! process's environment, which parallel tests share).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn oif_at(exe: &Path, args: &[&str], cwd: &Path, env: &[(&str, &Path)]) -> Output {
+    let mut c = Command::new(exe);
+    c.args(args).current_dir(cwd).env_remove("OIF_MESHES");
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    // NOTE: a binary just linked or copied can be briefly busy (ETXTBSY) while another test
+    // thread forks; retry a few times.
+    for _ in 0..20 {
+        match c.output() {
+            Ok(o) => return o,
+            Err(e) if e.raw_os_error() == Some(26) => {
+                std::thread::sleep(std::time::Duration::from_millis(50))
+            }
+            Err(e) => panic!("{} does not run: {e}", exe.display()),
+        }
+    }
+    panic!("{} stays busy", exe.display())
+}
+
+fn oif(args: &[&str], cwd: &Path) -> Output {
+    oif_at(Path::new(env!("CARGO_BIN_EXE_oif")), args, cwd, &[])
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", stdout(o), String::from_utf8_lossy(&o.stderr))
+}
+
+fn builtins(cwd: &Path) -> Vec<String> {
+    let o = oif(&["list", "scenes"], cwd);
+    assert!(o.status.success(), "{}", text(&o));
+    stdout(&o).lines().map(str::to_owned).collect()
+}
+
+/// `oif check` output without its first line (which names the file) and the mesh folder line.
+fn check_body(o: &Output) -> String {
+    assert!(o.status.success(), "{}", text(o));
+    stdout(o)
+        .lines()
+        .skip(1)
+        .filter(|l| !l.starts_with("meshes:"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn show_prints_every_builtin_scene_as_a_file_that_builds_to_the_same_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let names = builtins(dir.path());
+    assert!(names.len() >= 10, "{names:?}");
+    for name in &names {
+        let o = oif(&["show", name], dir.path());
+        assert!(o.status.success(), "{name}: {}", text(&o));
+        let ron = stdout(&o);
+        let file = dir.path().join(format!("{}.ron", name.replace('/', "-")));
+        std::fs::write(&file, &ron).unwrap();
+        let f = file.to_str().unwrap();
+        for cmd in ["check", "plan"] {
+            let builtin = oif(&[cmd, name], dir.path());
+            let copy = oif(&[cmd, f], dir.path());
+            let (a, b) = if cmd == "check" {
+                (check_body(&builtin), check_body(&copy))
+            } else {
+                (stdout(&builtin), stdout(&copy))
+            };
+            assert!(builtin.status.success() && copy.status.success(), "{name}");
+            assert_eq!(a, b, "`oif {cmd}` of {name} and of its `oif show` copy");
+        }
+    }
+    let o = oif(&["show", "no/such-scene"], dir.path());
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+}
+
+#[test]
+fn set_overrides_fields_on_check_plan_run_and_show() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = oif(
+        &[
+            "check",
+            "paper/triangle",
+            "--set",
+            "objects[triangle].mass=2.5",
+            "--set",
+            "stop.max_steps=7",
+        ],
+        d,
+    );
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("mass 2.5"), "{t}");
+    assert!(t.contains("(at most 7 steps)"), "{t}");
+    // A field the scene leaves out (its default) is added.
+    let o = oif(
+        &["plan", "paper/capsule-shear", "--set", "stop=steps(3)"],
+        d,
+    );
+    assert!(stdout(&o).contains("stop: after 3 steps"), "{}", text(&o));
+    let o = oif(
+        &[
+            "show",
+            "espresso/sphere393-ks",
+            "--set",
+            "objects[0].moduli[stretching].ks=2.0",
+            "--set",
+            "record.vtk=false",
+        ],
+        d,
+    );
+    let shown = stdout(&o);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(shown.contains("stretching(ks: 2.0),"), "{shown}");
+    assert!(
+        shown.contains("record: (series_every: 10, vtk: false)"),
+        "{shown}"
+    );
+    assert!(shown.contains("// The 1.5× stretch"), "comments are kept");
+    let o = oif(
+        &[
+            "run",
+            "paper/triangle",
+            "--out",
+            "o",
+            "--set",
+            "stop=steps(4)",
+            "--set",
+            "dt=0.01",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("o/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 4);
+    let t = summary["time"].as_f64().unwrap();
+    assert!((t - 0.04).abs() < 1e-12, "time {t}");
+}
+
+#[test]
+fn a_bad_set_exits_2_naming_what_does_not_exist() {
+    let dir = tempfile::tempdir().unwrap();
+    let refused = |args: &[&str], needles: &[&str]| {
+        let o = oif(args, dir.path());
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {t}");
+        for n in needles {
+            assert!(t.contains(n), "{args:?}: `{n}` not in\n{t}");
+        }
+    };
+    refused(
+        &["check", "paper/triangle", "--set", "objects[cell].mass=1"],
+        &["`[cell]` does not exist in `objects`", "[0], [triangle]"],
+    );
+    refused(
+        &["run", "paper/triangle", "--set", "objects[0].mas=1"],
+        &[
+            "`mas` does not exist in `objects[0]`",
+            "name, mesh, place, deform, moduli, mass",
+        ],
+    );
+    refused(
+        &["plan", "default", "--set", "fluid.grid.x=1"],
+        &["`x` does not exist in `fluid.grid`; valid here: [0]..[2]"],
+    );
+    // Past the text the schema decides: `fluid` and its `grid` exist, a tuple has no `x`.
+    refused(
+        &["plan", "paper/triangle", "--set", "fluid.grid.x=1"],
+        &["fluid: (grid: (x: 1))", "Expected integer"],
+    );
+    refused(
+        &[
+            "check",
+            "default",
+            "--set",
+            "objects[uniform].moduli[stretching].kss=1",
+        ],
+        &[
+            "`kss` does not exist in `objects[uniform].moduli[stretching]`",
+            "valid here: ks",
+        ],
+    );
+    refused(
+        &["show", "default", "--set", "dtt=1"],
+        &["`dtt` does not exist in the scene", "dt"],
+    );
+    refused(
+        &["check", "paper/triangle", "--set", "dt"],
+        &["expected PATH=VALUE"],
+    );
+    refused(
+        &["check", "paper/triangle", "--set", "dt=1, x: 2"],
+        &["not one RON value"],
+    );
+    // A value of the wrong type is the scene's usual typed error, in the modified text.
+    refused(
+        &["check", "paper/triangle", "--set", "dt=\"fast\""],
+        &["builtin:paper/triangle:", "dt: \"fast\"", "Expected float"],
+    );
+    refused(
+        &[
+            "check",
+            "paper/triangle",
+            "--set",
+            "objects[0].moduli[0].kal=-1",
+        ],
+        &["parameter `kal` = -1 must be finite and ≥ 0"],
+    );
+}
+
+/// A scene whose one object reads `@meshes/m.off`.
+const MESH_SCENE: &str = r#"(
+    objects: [(name: "m", mesh: off(path: "@meshes/m.off"), moduli: [stretching(ks: 1.0)])],
+    integrator: overdamped(gamma: 1.0),
+    dt: 0.01,
+    stop: steps(1),
+)"#;
+
+/// A mesh folder holding `m.off`: a tetrahedron (4 nodes) or a triangular bipyramid (5).
+fn mesh_dir(at: &Path, nodes: usize) -> PathBuf {
+    std::fs::create_dir_all(at).unwrap();
+    let off = match nodes {
+        4 => "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n",
+        5 => {
+            "OFF\n5 6 0\n1 0 0\n-0.5 0.866 0\n-0.5 -0.866 0\n0 0 1\n0 0 -1\n\
+             3 0 1 3\n3 1 2 3\n3 2 0 3\n3 1 0 4\n3 2 1 4\n3 0 2 4\n"
+        }
+        _ => unreachable!(),
+    };
+    std::fs::write(at.join("m.off"), off).unwrap();
+    at.to_owned()
+}
+
+/// The node count `oif check` reports, or the failure.
+fn nodes_seen(o: &Output) -> Result<usize, String> {
+    let t = text(o);
+    if !o.status.success() {
+        return Err(t);
+    }
+    let l = t
+        .lines()
+        .find(|l| l.starts_with("object `m`"))
+        .ok_or_else(|| t.clone())?;
+    Ok(l.split(": ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap())
+}
+
+/// A copy (hard link where it can) of the binary in `dir`, away from any checkout.
+fn exe_in(dir: &Path) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let exe = dir.join("oif");
+    if std::fs::hard_link(env!("CARGO_BIN_EXE_oif"), &exe).is_err() {
+        std::fs::copy(env!("CARGO_BIN_EXE_oif"), &exe).unwrap();
+    }
+    exe
+}
+
+#[test]
+fn meshes_resolve_from_the_flag_then_the_environment_then_the_search() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let flag = mesh_dir(&t.join("flag"), 4);
+    let env = mesh_dir(&t.join("env"), 5);
+    // The search's find: `shared/reference/meshes` in the working folder's parent.
+    let work = t.join("checkout/sub");
+    std::fs::create_dir_all(&work).unwrap();
+    mesh_dir(&t.join("checkout/shared/reference/meshes"), 4);
+    std::fs::write(work.join("s.ron"), MESH_SCENE).unwrap();
+    let exe = exe_in(&t.join("bin"));
+    let run = |args: &[&str], cwd: &Path, vars: &[(&str, &Path)]| {
+        oif_at(&exe, &[&["check", "s.ron"], args].concat(), cwd, vars)
+    };
+    let f = flag.to_str().unwrap();
+    // --meshes before $OIF_MESHES.
+    let o = run(&["--meshes", f], &work, &[("OIF_MESHES", &env)]);
+    assert_eq!(nodes_seen(&o), Ok(4));
+    assert!(
+        text(&o).contains(&format!("meshes: @meshes/ is {f} (--meshes)")),
+        "{}",
+        text(&o)
+    );
+    // $OIF_MESHES before the search.
+    let o = run(&[], &work, &[("OIF_MESHES", &env)]);
+    assert_eq!(nodes_seen(&o), Ok(5));
+    assert!(text(&o).contains("($OIF_MESHES)"), "{}", text(&o));
+    // The search, from an ancestor of the working folder.
+    let o = run(&[], &work, &[]);
+    assert_eq!(nodes_seen(&o), Ok(4), "{}", text(&o));
+    assert!(
+        text(&o).contains("checkout/shared/reference/meshes (found by the search)"),
+        "{}",
+        text(&o)
+    );
+
+    // Nothing anywhere: the error names every place searched and both settings.
+    let alone = t.join("alone");
+    std::fs::create_dir_all(&alone).unwrap();
+    std::fs::write(alone.join("s.ron"), MESH_SCENE).unwrap();
+    let o = run(&[], &alone, &[]);
+    let msg = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    for place in [
+        alone.join("shared/reference/meshes"),
+        t.join("shared/reference/meshes"),
+        t.join("bin/shared/reference/meshes"),
+    ] {
+        assert!(
+            msg.contains(&place.display().to_string()),
+            "{} not in\n{msg}",
+            place.display()
+        );
+    }
+    assert!(
+        msg.contains("@meshes/m.off")
+            && msg.contains("--meshes DIR")
+            && msg.contains("OIF_MESHES=DIR"),
+        "{msg}"
+    );
+    // A scene without `@meshes/` does not need the folder.
+    let o = oif_at(&exe, &["check", "paper/triangle"], &alone, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+
+    // The search beside the executable: `shared/` in an ancestor of its folder.
+    let exe2 = exe_in(&t.join("install/bin"));
+    mesh_dir(&t.join("install/shared/reference/meshes"), 5);
+    let o = oif_at(&exe2, &["check", "s.ron"], &alone, &[]);
+    assert_eq!(nodes_seen(&o), Ok(5), "{}", text(&o));
+}
