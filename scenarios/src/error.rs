@@ -41,7 +41,7 @@ pub enum SceneError {
         source: Option<Box<dyn std::error::Error + Send + Sync>>,
     },
     /// A mesh file could not be read.
-    #[error("cannot read mesh file {}: {source}; hint: check the path (`@meshes/` resolves against --meshes or OIF_MESHES)", path.display())]
+    #[error("cannot read mesh file {}: {source}; hint: check the path (`@meshes/` resolves against --meshes, else $OIF_MESHES, else the search of docs/SCENES.md; `oif check` prints the folder used)", path.display())]
     Io {
         /// The path tried.
         path: PathBuf,

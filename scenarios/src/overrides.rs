@@ -925,5 +925,12 @@ mod tests {
             }
             e => panic!("{e}"),
         }
+        // An addition still found after a later override inserted text before it.
+        let two = ["dtt=1", "objects[0].mass=2"].map(|a| Override::parse(a).unwrap());
+        let e = base.with_overrides(&two).unwrap_err().to_string();
+        assert!(
+            e.contains("--set dtt=1: `dtt` does not exist in the scene"),
+            "{e}"
+        );
     }
 }

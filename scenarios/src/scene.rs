@@ -139,13 +139,15 @@ impl SceneSource {
         let mut added: Vec<(Override, Edit)> = Vec::new();
         for ov in overrides {
             let (text, edit) = overrides::apply(&out.text, ov)?;
-            // Spans of earlier additions move by what this edit inserted before them.
-            let old_len = out.text.len();
+            // Earlier additions move by what this edit inserted before them, or grow when it
+            // replaced a value inside them.
+            let grow = text.len() as isize - out.text.len() as isize;
+            let moved = |x: usize| x.saturating_add_signed(grow);
             for (_, e) in &mut added {
-                if edit.span.start <= e.span.start {
-                    let grow = text.len() as isize - old_len as isize;
-                    e.span = (e.span.start as isize + grow) as usize
-                        ..(e.span.end as isize + grow) as usize;
+                if edit.span.start < e.span.start {
+                    e.span = moved(e.span.start)..moved(e.span.end);
+                } else if edit.span.start < e.span.end {
+                    e.span.end = moved(e.span.end);
                 }
             }
             out.text = text;
