@@ -21,7 +21,6 @@ use oif_forces::repulsion::SoftSphere;
 use oif_integrators::coupling::Coupling;
 use oif_integrators::lb::Shape;
 use oif_integrators::{Integrator, Langevin, Overdamped, Verlet};
-use std::path::PathBuf;
 
 /// When a run ends, in runtime form.
 #[derive(Debug, Clone, PartialEq)]
@@ -92,8 +91,9 @@ pub struct Scene {
 /// Options of loading.
 #[derive(Debug, Clone)]
 pub struct LoadOptions {
-    /// The folder `@meshes/` resolves against.
-    pub mesh_dir: PathBuf,
+    /// The folder `@meshes/` resolves against, decided at run time
+    /// ([`crate::meshes::MeshDir::locate`]); a `PathBuf` converts with `.into()`.
+    pub mesh_dir: crate::meshes::MeshDir,
     /// The memory a scene may take ([`crate::memory`]); a scene estimated above it is refused
     /// before anything is allocated.
     pub max_memory: crate::memory::Limit,
@@ -268,7 +268,12 @@ fn memory(
             )
         })?;
     }
-    let estimate = crate::memory::estimate(spec, &|p| paths.resolve(p));
+    // NOTE: a path that does not resolve counts as its text; loading the mesh reports it.
+    let estimate = crate::memory::estimate(spec, &|p| {
+        paths
+            .resolve(p)
+            .unwrap_or_else(|_| std::path::PathBuf::from(p))
+    });
     crate::memory::check(&estimate, limit).map_err(|what| {
         let near = if spec.fluid.is_some() {
             Near::Word(vec!["grid:", "fluid:"])

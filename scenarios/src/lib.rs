@@ -19,6 +19,7 @@ pub mod names;
 pub mod outdir;
 pub mod outlines;
 pub mod output;
+pub mod overrides;
 pub mod plan;
 pub mod plot;
 pub mod runner;

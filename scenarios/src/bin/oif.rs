@@ -6,6 +6,7 @@ use oif_scenarios::build::{LoadOptions, Scene};
 use oif_scenarios::checkpoint::{self, Checkpointer};
 use oif_scenarios::error::{RunError, SceneError};
 use oif_scenarios::outlines::Outlines;
+use oif_scenarios::overrides::Override;
 use oif_scenarios::{SceneSource, plan, runner, scene, studies};
 use std::io::Write;
 use std::path::PathBuf;
@@ -47,8 +48,9 @@ struct Cli {
     /// Write a Chrome trace (chrome://tracing, Perfetto) of every effect span to FILE.
     #[arg(long, global = true, value_name = "FILE")]
     trace_chrome: Option<PathBuf>,
-    /// Folder that `@meshes/` in scenes resolves against (default: $OIF_MESHES, else
-    /// ../shared/reference/meshes beside the repository).
+    /// Folder that `@meshes/` in scenes resolves against (default: $OIF_MESHES, else the first
+    /// shared/reference/meshes in the current folder or an ancestor, then beside the
+    /// executable or an ancestor of its folder).
     #[arg(long, global = true, value_name = "DIR")]
     meshes: Option<PathBuf>,
     /// Refuse scenes estimated to need more memory than SIZE (bytes, or with K, M, G, T, P;
@@ -78,6 +80,9 @@ enum Command {
         /// Print the progress line on stderr even when it is not a terminal.
         #[arg(long)]
         progress: bool,
+        /// Override one field of the scene, e.g. `dt=0.1`, `objects[0].mass=2.0` (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
     },
     /// Continue a run from its checkpoint, with the same bits as a run never stopped; the
     /// outputs continue in the run folder. Exit status as `run`.
@@ -96,11 +101,25 @@ enum Command {
     Check {
         /// Scene file or built-in name.
         scene: String,
+        /// Override one field of the scene (repeatable; see `oif run --help`).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
     },
     /// Print the effects one step of a scene runs, in order.
     Plan {
         /// Scene file or built-in name.
         scene: String,
+        /// Override one field of the scene (repeatable; see `oif run --help`).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+    },
+    /// Print a scene's RON (a built-in's or a file's), ready to copy and edit.
+    Show {
+        /// Scene file or built-in name.
+        scene: String,
+        /// Override one field first and print the modified scene (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
     },
     /// List registered moduli or built-in scenes.
     List {
@@ -201,10 +220,7 @@ fn setup(cli: &Cli) -> Result<(LoadOptions, Option<tracing_chrome::FlushGuard>),
     };
     let guard = init_tracing(cli.trace_chrome.as_deref())?;
     let opts = LoadOptions {
-        mesh_dir: cli
-            .meshes
-            .clone()
-            .unwrap_or_else(oif_scenarios::meshes::Paths::default_mesh_dir),
+        mesh_dir: oif_scenarios::meshes::MeshDir::locate(cli.meshes.clone()),
         max_memory,
     };
     Ok((opts, guard))
@@ -248,8 +264,8 @@ fn init_tracing(
     }
 }
 
-fn load(name: &str, opts: &LoadOptions) -> Result<Scene, SceneError> {
-    load_source(&SceneSource::find(name)?, opts)
+fn load(name: &str, set: &[String], opts: &LoadOptions) -> Result<Scene, SceneError> {
+    load_source(&source(name, set)?, opts)
 }
 
 fn load_source(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> {
@@ -416,6 +432,16 @@ fn run_scene(
     Ok(())
 }
 
+/// The scene's source with the `--set` overrides applied.
+fn source(name: &str, set: &[String]) -> Result<SceneSource, SceneError> {
+    let src = SceneSource::find(name)?;
+    let overrides = set
+        .iter()
+        .map(|a| Override::parse(a))
+        .collect::<Result<Vec<_>, _>>()?;
+    src.with_overrides(&overrides)
+}
+
 fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
     match command {
         Command::Run {
@@ -424,9 +450,10 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             steps,
             checkpoint_every,
             progress,
+            set,
         } => {
             let name = scene.unwrap_or_else(|| "default".to_owned());
-            let src = SceneSource::find(&name)?;
+            let src = source(&name, &set)?;
             let mut scene = load_source(&src, opts)?;
             if let Some(n) = steps {
                 if n == 0 {
@@ -472,9 +499,13 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 progress,
             )
         }
-        Command::Check { scene } => {
-            let scene = load(&scene, opts)?;
+        Command::Check { scene, set } => {
+            let uses_meshes = source(&scene, &set)?.text.contains("@meshes/");
+            let scene = load(&scene, &set, opts)?;
             say!("scene `{}` ({}) is valid", scene.name, scene.file);
+            if uses_meshes {
+                say!("meshes: @meshes/ is {}", opts.mesh_dir.describe());
+            }
             if !scene.description.is_empty() {
                 say!("  {}", scene.description);
             }
@@ -568,9 +599,17 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             Ok(())
         }
-        Command::Plan { scene } => {
-            let scene = load(&scene, opts)?;
+        Command::Plan { scene, set } => {
+            let scene = load(&scene, &set, opts)?;
             print_plan(&scene)
+        }
+        Command::Show { scene, set } => {
+            let src = source(&scene, &set)?;
+            write!(std::io::stdout(), "{}", src.text).map_err(stdout_error)?;
+            if !src.text.ends_with('\n') {
+                say!();
+            }
+            Ok(())
         }
         Command::List { what } => {
             match what {
@@ -586,7 +625,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 }
                 ListWhat::Interactions => {
                     for f in oif_core::interaction::all() {
-                        println!("{:<26} {}", f.name, f.summary);
+                        say!("{:<26} {}", f.name, f.summary);
                     }
                 }
                 ListWhat::Scenes => {
@@ -654,7 +693,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             let steps = steps as u64;
             let report = oif_scenarios::vtk_bench::run(size, 5, steps, steps / 10)?;
-            print!("{report}");
+            write!(std::io::stdout(), "{report}").map_err(stdout_error)?;
             Ok(())
         }
         Command::Bench {
