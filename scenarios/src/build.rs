@@ -12,7 +12,8 @@ use crate::meshes::{self, Paths};
 use crate::scene::SceneSource;
 use crate::simulation::{Object, Parts, Simulation};
 use crate::spec::{
-    DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec, WallsSpec,
+    DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec, VtkFormat,
+    WallsSpec,
 };
 use oif_core::interaction::{Interaction, InteractionBuild};
 use oif_core::{BuildContext, ForceSet, Mesh, ObjectQuantities, Particles, RestShape, Vec3};
@@ -20,7 +21,6 @@ use oif_forces::repulsion::SoftSphere;
 use oif_integrators::coupling::Coupling;
 use oif_integrators::lb::Shape;
 use oif_integrators::{Integrator, Langevin, Overdamped, Verlet};
-use std::path::PathBuf;
 
 /// When a run ends, in runtime form.
 #[derive(Debug, Clone, PartialEq)]
@@ -56,6 +56,8 @@ pub struct Record {
     pub vtk: bool,
     /// VTK cadence in steps (first and last always).
     pub vtk_every: Option<u64>,
+    /// Binary (compressed, appended) or ASCII VTK files.
+    pub vtk_format: VtkFormat,
     /// The fluid velocity profile written to `profile.csv`.
     pub profile: Option<ProfileSpec>,
 }
@@ -89,8 +91,9 @@ pub struct Scene {
 /// Options of loading.
 #[derive(Debug, Clone)]
 pub struct LoadOptions {
-    /// The folder `@meshes/` resolves against.
-    pub mesh_dir: PathBuf,
+    /// The folder `@meshes/` resolves against, decided at run time
+    /// ([`crate::meshes::MeshDir::locate`]); a `PathBuf` converts with `.into()`.
+    pub mesh_dir: crate::meshes::MeshDir,
     /// The memory a scene may take ([`crate::memory`]); a scene estimated above it is refused
     /// before anything is allocated.
     pub max_memory: crate::memory::Limit,
@@ -265,7 +268,12 @@ fn memory(
             )
         })?;
     }
-    let estimate = crate::memory::estimate(spec, &|p| paths.resolve(p));
+    // NOTE: a path that does not resolve counts as its text; loading the mesh reports it.
+    let estimate = crate::memory::estimate(spec, &|p| {
+        paths
+            .resolve(p)
+            .unwrap_or_else(|_| std::path::PathBuf::from(p))
+    });
     crate::memory::check(&estimate, limit).map_err(|what| {
         let near = if spec.fluid.is_some() {
             Near::Word(vec!["grid:", "fluid:"])
@@ -767,6 +775,7 @@ fn record(spec: &SceneSpec, has_fluid: bool) -> Result<Record, BuildError> {
         series_every: spec.record.series_every,
         vtk: spec.record.vtk,
         vtk_every: spec.record.vtk_every,
+        vtk_format: spec.record.vtk_format,
         profile: spec.record.profile,
     })
 }

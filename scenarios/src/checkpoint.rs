@@ -809,7 +809,9 @@ impl Checkpointer {
                 name: src.name.clone(),
                 file: src.file.clone(),
                 dir: abs(&src.dir),
-                mesh_dir: abs(&opts.mesh_dir),
+                // NOTE: a run without a mesh folder uses no `@meshes/` path, so none is needed
+                // on resume either.
+                mesh_dir: opts.mesh_dir.dir.as_deref().map(abs).unwrap_or_default(),
                 max_steps,
                 checkpoint_every: every,
             },
@@ -940,7 +942,7 @@ pub fn resume(
         dir: info.dir.clone(),
     };
     let opts = LoadOptions {
-        mesh_dir: info.mesh_dir.clone(),
+        mesh_dir: info.mesh_dir.clone().into(),
         max_memory,
     };
     let mut scene = crate::build::load(&src, &opts)?;

@@ -41,12 +41,20 @@ pub enum SceneError {
         source: Option<Box<dyn std::error::Error + Send + Sync>>,
     },
     /// A mesh file could not be read.
-    #[error("cannot read mesh file {}: {source}; hint: check the path (`@meshes/` resolves against --meshes or OIF_MESHES)", path.display())]
+    #[error("cannot read mesh file {}: {source}; hint: check the path (`@meshes/` resolves against --meshes, else $OIF_MESHES, else the search of docs/SCENES.md; `oif check` prints the folder used)", path.display())]
     Io {
         /// The path tried.
         path: PathBuf,
         /// The I/O error.
         source: std::io::Error,
+    },
+    /// A scene names `@meshes/…` and no reference mesh folder was given or found.
+    #[error("{file}: no reference mesh folder for `@meshes/`: --meshes is not given, $OIF_MESHES is not set, and the search found none of:{}\nhint: pass `--meshes DIR` or set `OIF_MESHES=DIR` (the folder of ESPResSo's nodes.dat/triangles.dat files)", searched.iter().map(|p| format!("\n  {}", p.display())).collect::<String>())]
+    NoMeshDir {
+        /// The path written in the scene.
+        file: String,
+        /// Every place the search tried, in order.
+        searched: Vec<PathBuf>,
     },
     /// A mesh file is malformed.
     #[error("{}:{line}: {message}", path.display())]
@@ -66,6 +74,9 @@ pub enum SceneError {
         /// The built-in names.
         known: Vec<&'static str>,
     },
+    /// A `--set PATH=VALUE` does not apply to the scene.
+    #[error(transparent)]
+    Override(#[from] crate::overrides::OverrideError),
     /// The scene file could not be read.
     #[error("cannot read scene {}: {source}; hint: give the path of a .ron file, or a built-in scene name (`oif list scenes`)", path.display())]
     ReadScene {

@@ -19,6 +19,7 @@ pub mod names;
 pub mod outdir;
 pub mod outlines;
 pub mod output;
+pub mod overrides;
 pub mod plan;
 pub mod plot;
 pub mod runner;
@@ -27,6 +28,9 @@ pub mod simulation;
 pub mod spec;
 pub mod stability;
 pub mod studies;
+pub mod units;
+pub mod vtk;
+pub mod vtk_bench;
 
 pub use build::{LoadOptions, Scene, load};
 pub use error::{RunError, SceneError, Unstable};

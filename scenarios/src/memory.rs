@@ -12,15 +12,16 @@
 //! - the boundary flags (one byte per node, and a transient copy in the set-up report);
 //! - with a coupling, the dense force fields the coupling spreads into (the pending and the
 //!   last step's, 3 × f64 and a mark each) and their copies in the snapshot;
-//! - with VTK recording, the fluid's `.vti` text (about 80 bytes per node) and the velocity
-//!   and density fields it is written from;
+//! - with VTK recording, the velocity, density and flag fields a frame is written from (33
+//!   bytes per node: the frame in flight on the writer thread, the next one and the encoded
+//!   bytes), or for ASCII frames the `.vti` text (about 80 bytes per node) and the fields;
 //! - per membrane node, [`BYTES_PER_MESH_NODE`] (positions, velocities, forces, the rest shape,
 //!   the element tables and the snapshot); a mesh file counts the most nodes its size can hold.
 //!
 //! It is an estimate of what dominates, not an accounting of every allocation: small tables
 //! (the wall links, the runs of fluid nodes) are left out.
 
-use crate::spec::{MeshSpec, PrecisionSpec, SceneSpec};
+use crate::spec::{MeshSpec, PrecisionSpec, SceneSpec, VtkFormat};
 use std::fmt;
 
 /// Bytes per membrane node (every array an object holds, over its nodes; a mesh has about
@@ -193,10 +194,18 @@ pub fn estimate(spec: &SceneSpec, resolve: &dyn Fn(&str) -> std::path::PathBuf) 
             );
         }
         if spec.record.vtk {
-            e.add(
-                format!("fluid VTK: {n} nodes × (80 B of text + 32 B of fields)"),
-                n.saturating_mul(112),
-            );
+            match spec.record.vtk_format {
+                VtkFormat::Ascii => e.add(
+                    format!("fluid VTK: {n} nodes × (80 B of text + 32 B of fields)"),
+                    n.saturating_mul(112),
+                ),
+                // The frame in flight on the writer thread, the next one copied out, and the
+                // encoded bytes before compression: 33 B of fields per node each.
+                VtkFormat::Binary => e.add(
+                    format!("fluid VTK: {n} nodes × 3 × 33 B of fields (binary frames)"),
+                    n.saturating_mul(99),
+                ),
+            }
         }
     }
     let nodes = spec

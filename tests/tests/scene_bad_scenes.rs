@@ -17,7 +17,7 @@ fn every_bad_scene_is_refused_with_its_expected_message() {
     assert!(files.len() >= 10, "only {} bad scenes", files.len());
     // A fixed memory limit: whether a huge grid is refused must not depend on the host.
     let opts = LoadOptions {
-        mesh_dir: dir.clone(),
+        mesh_dir: dir.clone().into(),
         max_memory: oif_scenarios::memory::Limit::Bytes(8 << 30),
     };
     let mut failures = Vec::new();
@@ -78,7 +78,7 @@ fn a_refusal_from_a_lower_layer_carries_its_error_as_the_source() {
     let err = load(
         &src,
         &LoadOptions {
-            mesh_dir: dir,
+            mesh_dir: dir.into(),
             ..LoadOptions::default()
         },
     )

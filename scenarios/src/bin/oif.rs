@@ -6,6 +6,7 @@ use oif_scenarios::build::{LoadOptions, Scene};
 use oif_scenarios::checkpoint::{self, Checkpointer};
 use oif_scenarios::error::{RunError, SceneError};
 use oif_scenarios::outlines::Outlines;
+use oif_scenarios::overrides::Override;
 use oif_scenarios::{SceneSource, plan, runner, scene, stability, studies};
 use std::io::Write;
 use std::path::PathBuf;
@@ -47,8 +48,9 @@ struct Cli {
     /// Write a Chrome trace (chrome://tracing, Perfetto) of every effect span to FILE.
     #[arg(long, global = true, value_name = "FILE")]
     trace_chrome: Option<PathBuf>,
-    /// Folder that `@meshes/` in scenes resolves against (default: $OIF_MESHES, else
-    /// ../shared/reference/meshes beside the repository).
+    /// Folder that `@meshes/` in scenes resolves against (default: $OIF_MESHES, else the first
+    /// shared/reference/meshes in the current folder or an ancestor, then beside the
+    /// executable or an ancestor of its folder).
     #[arg(long, global = true, value_name = "DIR")]
     meshes: Option<PathBuf>,
     /// Refuse scenes estimated to need more memory than SIZE (bytes, or with K, M, G, T, P;
@@ -78,6 +80,9 @@ enum Command {
         /// Print the progress line on stderr even when it is not a terminal.
         #[arg(long)]
         progress: bool,
+        /// Override one field of the scene, e.g. `dt=0.1`, `objects[0].mass=2.0` (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
     },
     /// Continue a run from its checkpoint, with the same bits as a run never stopped; the
     /// outputs continue in the run folder. Exit status as `run`.
@@ -96,6 +101,9 @@ enum Command {
     Check {
         /// Scene file or built-in name.
         scene: String,
+        /// Override one field of the scene (repeatable; see `oif run --help`).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
     },
     /// The stability analysis of a scene's membranes in detail: the extreme eigenvalues of
     /// the linearised dynamics, the stable dt, and for a dynamically unstable object each
@@ -103,6 +111,9 @@ enum Command {
     Stability {
         /// Scene file or built-in name.
         scene: String,
+        /// Override one field of the scene (repeatable; see `oif run --help`).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
         /// Also bisect the largest stable dt by running the scene (docs/STABILITY.md).
         #[arg(long)]
         bisect: bool,
@@ -117,6 +128,17 @@ enum Command {
     Plan {
         /// Scene file or built-in name.
         scene: String,
+        /// Override one field of the scene (repeatable; see `oif run --help`).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+    },
+    /// Print a scene's RON (a built-in's or a file's), ready to copy and edit.
+    Show {
+        /// Scene file or built-in name.
+        scene: String,
+        /// Override one field first and print the modified scene (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
     },
     /// List registered moduli or built-in scenes.
     List {
@@ -182,6 +204,10 @@ enum BenchWhat {
     /// Interpolation of the fluid velocity at membrane nodes and spreading of their forces
     /// (ns per node per step; threads from RAYON_NUM_THREADS, not --threads).
     Coupling,
+    /// Bytes and seconds per VTK frame, ASCII against binary, of a 642-node cell and an N³
+    /// fluid (--size), and the share of wall time spent writing frames in the default scene
+    /// (--steps steps, a frame every tenth of them).
+    Vtk,
 }
 
 fn main() -> ExitCode {
@@ -213,10 +239,7 @@ fn setup(cli: &Cli) -> Result<(LoadOptions, Option<tracing_chrome::FlushGuard>),
     };
     let guard = init_tracing(cli.trace_chrome.as_deref())?;
     let opts = LoadOptions {
-        mesh_dir: cli
-            .meshes
-            .clone()
-            .unwrap_or_else(oif_scenarios::meshes::Paths::default_mesh_dir),
+        mesh_dir: oif_scenarios::meshes::MeshDir::locate(cli.meshes.clone()),
         max_memory,
     };
     Ok((opts, guard))
@@ -260,8 +283,8 @@ fn init_tracing(
     }
 }
 
-fn load(name: &str, opts: &LoadOptions) -> Result<Scene, SceneError> {
-    load_source(&SceneSource::find(name)?, opts)
+fn load(name: &str, set: &[String], opts: &LoadOptions) -> Result<Scene, SceneError> {
+    load_source(&source(name, set)?, opts)
 }
 
 fn load_source(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> {
@@ -428,6 +451,16 @@ fn run_scene(
     Ok(())
 }
 
+/// The scene's source with the `--set` overrides applied.
+fn source(name: &str, set: &[String]) -> Result<SceneSource, SceneError> {
+    let src = SceneSource::find(name)?;
+    let overrides = set
+        .iter()
+        .map(|a| Override::parse(a))
+        .collect::<Result<Vec<_>, _>>()?;
+    src.with_overrides(&overrides)
+}
+
 fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
     match command {
         Command::Run {
@@ -436,9 +469,10 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             steps,
             checkpoint_every,
             progress,
+            set,
         } => {
             let name = scene.unwrap_or_else(|| "default".to_owned());
-            let src = SceneSource::find(&name)?;
+            let src = source(&name, &set)?;
             let mut scene = load_source(&src, opts)?;
             if let Some(n) = steps {
                 if n == 0 {
@@ -484,9 +518,14 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 progress,
             )
         }
-        Command::Check { scene: name } => {
-            let mut scene = load(&name, opts)?;
+        Command::Check { scene: name, set } => {
+            let src = source(&name, &set)?;
+            let uses_meshes = src.text.contains("@meshes/");
+            let mut scene = load_source(&src, opts)?;
             say!("scene `{}` ({}) is valid", scene.name, scene.file);
+            if uses_meshes {
+                say!("meshes: @meshes/ is {}", opts.mesh_dir.describe());
+            }
             if !scene.description.is_empty() {
                 say!("  {}", scene.description);
             }
@@ -575,7 +614,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                         stable,
                         scene.sim.integrator().name()
                     );
-                    if !check_stability(&mut scene, &name, opts)? {
+                    if !check_stability(&mut scene, &name, &src, opts)? {
                         warn_unstable_dt(&scene);
                     }
                 }
@@ -584,13 +623,22 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
         }
         Command::Stability {
             scene: name,
+            set,
             bisect,
             steps,
             tolerance,
-        } => stability(&name, bisect, steps, tolerance, opts),
-        Command::Plan { scene } => {
-            let scene = load(&scene, opts)?;
+        } => stability(&name, &set, bisect, steps, tolerance, opts),
+        Command::Plan { scene, set } => {
+            let scene = load(&scene, &set, opts)?;
             print_plan(&scene)
+        }
+        Command::Show { scene, set } => {
+            let src = source(&scene, &set)?;
+            write!(std::io::stdout(), "{}", src.text).map_err(stdout_error)?;
+            if !src.text.ends_with('\n') {
+                say!();
+            }
+            Ok(())
         }
         Command::List { what } => {
             match what {
@@ -606,7 +654,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 }
                 ListWhat::Interactions => {
                     for f in oif_core::interaction::all() {
-                        println!("{:<26} {}", f.name, f.summary);
+                        say!("{:<26} {}", f.name, f.summary);
                     }
                 }
                 ListWhat::Scenes => {
@@ -659,6 +707,22 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             let report = oif_integrators::coupling::bench::run(&kernel, nodes, size, steps)
                 .map_err(|e| RunError::Bench(e.to_string()))?;
             say!("{report}");
+            Ok(())
+        }
+        Command::Bench {
+            what: BenchWhat::Vtk,
+            size,
+            steps,
+            ..
+        } => {
+            if size < 2 || steps < 10 {
+                return Err(RunError::Usage(
+                    "bench vtk: --size must be ≥ 2 and --steps ≥ 10".into(),
+                ));
+            }
+            let steps = steps as u64;
+            let report = oif_scenarios::vtk_bench::run(size, 5, steps, steps / 10)?;
+            write!(std::io::stdout(), "{report}").map_err(stdout_error)?;
             Ok(())
         }
         Command::Bench {
@@ -755,10 +819,14 @@ fn print_plan(scene: &Scene) -> Result<(), RunError> {
 
 /// Prints the stability analysis's lines and warnings for `oif check`; whether it replaced
 /// the cheap bound's warning (false: no analysis, the cheap bound's warning stands).
-fn check_stability(scene: &mut Scene, name: &str, load: &LoadOptions) -> Result<bool, RunError> {
+fn check_stability(
+    scene: &mut Scene,
+    name: &str,
+    src: &SceneSource,
+    load: &LoadOptions,
+) -> Result<bool, RunError> {
     let opts = stability::Options::default();
-    let src = SceneSource::find(name).ok();
-    match stability::report::check(&mut scene.sim, name, src.as_ref().map(|s| (s, load)), &opts) {
+    match stability::report::check(&mut scene.sim, name, Some((src, load)), &opts) {
         Ok(Some(summary)) => {
             say!(
                 "stability analysis (the linearised dynamics' spectrum; the estimate above is the cheap per-node bound):"
@@ -782,6 +850,7 @@ fn check_stability(scene: &mut Scene, name: &str, load: &LoadOptions) -> Result<
 /// `oif stability`: the details, and the bisection when asked.
 fn stability(
     name: &str,
+    set: &[String],
     bisect: bool,
     steps: u64,
     tolerance: f64,
@@ -797,8 +866,8 @@ fn stability(
             "--steps must be at least 10, found {steps}"
         )));
     }
-    let src = SceneSource::find(name)?;
-    let mut scene = load(name, opts)?;
+    let src = source(name, set)?;
+    let mut scene = load_source(&src, opts)?;
     let sopts = stability::Options {
         max_nodes: usize::MAX,
         ..Default::default()
