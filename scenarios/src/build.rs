@@ -81,6 +81,8 @@ pub struct Scene {
     /// The recorder of `record.outlines`, validated against the built scene; the runner takes
     /// it out for a run and puts it back.
     pub outlines: Option<crate::outlines::Outlines>,
+    /// The run checks of the `checks` section (`crate::checks`), which the runner applies.
+    pub checks: crate::checks::Checks,
 }
 
 /// Options of loading.
@@ -153,6 +155,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
         )
     })
     .map_err(placed)?;
+    let checks = crate::checks::Checks::new(&spec, &sim, &record).map_err(placed)?;
     let outlines = spec.record.outlines;
     let mut scene = Scene {
         name: spec.name.unwrap_or_else(|| src.name.clone()),
@@ -164,6 +167,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
         sim,
         notices,
         outlines: None,
+        checks,
     };
     scene.outlines = outlines
         .map(|o| crate::outlines::Outlines::new(&o, &scene))
@@ -471,6 +475,31 @@ fn object(
                 o.name
             ),
         ));
+    }
+    if let Some(v0) = rest.volume {
+        let v = ObjectQuantities::compute(
+            &mesh,
+            &positions,
+            oif_core::Needs {
+                volume: true,
+                ..Default::default()
+            },
+        )
+        .volume();
+        if v.is_nan() || v <= 0.0 {
+            let near = Near::After {
+                anchor: near.clone(),
+                anchor_nth: earlier,
+                keyword: "deform",
+            };
+            return Err(invalid(
+                near,
+                format!(
+                    "object `{}`: the deformations turn the mesh inside out (signed volume {v:.4e}, rest volume {v0:.4e}); hint: a scale with an odd number of negative factors mirrors the object and inverts its orientation; mirror it in `place` instead (the rest shape is then taken mirrored and oriented outward), or use positive factors",
+                    o.name
+                ),
+            ));
+        }
     }
     let ctx = BuildContext {
         object: &o.name,

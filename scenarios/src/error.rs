@@ -89,6 +89,45 @@ pub struct Unstable {
     pub detail: String,
     /// What to change.
     pub hint: String,
+    /// Which kind of failure it is, for the diagnosis in `summary.json` and the tests.
+    pub kind: UnstableKind,
+}
+
+/// The diagnosis of an unstable run: what kind of failure stopped it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum UnstableKind {
+    /// The blow-up guard: a non-finite value, a node moving too far in one step, a node inside
+    /// a boundary, a non-positive fluid density.
+    #[default]
+    BlowUp,
+    /// An oscillation at the step's frequency (the run checks, `crate::checks`): the time
+    /// step is too large for the stiffest mode.
+    DtTooLarge,
+    /// The stored energy grew under damping without driving at a dt well below the
+    /// estimated stable step: the laws are dynamically unstable here, whatever the dt.
+    LawsUnstable,
+    /// The energy grew under damping at a dt near or above the estimate: lowering dt comes
+    /// first.
+    EnergyGrowth,
+    /// The mesh degenerated: min Q_T collapsed, a hinge folded, the surface crossed itself, or
+    /// the volume vanished or turned inside out.
+    MeshDegenerate,
+    /// The fluid's measured Mach number is above the limit.
+    FlowTooFast,
+}
+
+impl UnstableKind {
+    /// The diagnosis as written in `summary.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            UnstableKind::BlowUp => "blow_up",
+            UnstableKind::DtTooLarge => "dt_too_large",
+            UnstableKind::LawsUnstable => "laws_unstable",
+            UnstableKind::EnergyGrowth => "energy_growth",
+            UnstableKind::MeshDegenerate => "mesh_degenerate",
+            UnstableKind::FlowTooFast => "flow_too_fast",
+        }
+    }
 }
 
 impl std::fmt::Display for Unstable {

@@ -7,7 +7,7 @@
 //! back to its last good snapshot ([`FluidState::save_state`], [`FluidState::restore_state`]),
 //! which the runner then writes out (exit status 3).
 
-use crate::error::Unstable;
+use crate::error::{Unstable, UnstableKind};
 use crate::spec::{CollisionSpec, FluidSpec, InitialSpec, PrecisionSpec, ShapeSpec};
 use oif_core::Vec3;
 use oif_core::fluid::FluidSnapshot;
@@ -94,6 +94,7 @@ impl FluidState {
                        lower the body force, the wall speeds or the initial velocity, or \
                        refine agrid with a larger tau+ (see `oif check` for the Mach estimate)"
                     .into(),
+                kind: UnstableKind::BlowUp,
             }
         })
     }

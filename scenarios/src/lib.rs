@@ -9,6 +9,7 @@
 //! steps it while the observers of [`output`] write the output contract.
 
 pub mod build;
+pub mod checks;
 pub mod error;
 pub mod fluid;
 pub mod meshes;

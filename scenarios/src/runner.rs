@@ -20,6 +20,8 @@ pub struct Outcome {
     pub wall_seconds: f64,
     /// The ParaView collections (`vtk/*.pvd`) and pictures (`outlines.png`, `.svg`) written.
     pub files: Vec<PathBuf>,
+    /// What the run checks warned of (`crate::checks`), also in `summary.json`.
+    pub warnings: Vec<String>,
 }
 
 /// Runs `scene` to its stop rule. With `out`, writes `summary.json`, `series.csv`, (if the
@@ -97,6 +99,13 @@ fn run_recording(
             unstable = Some(u);
             break;
         }
+        // A failed check puts back the last state that passed one, which every output
+        // written so far precedes or equals.
+        if let Err(u) = scene.checks.after_step(&scene.sim) {
+            scene.sim.restore(scene.checks.last_passed());
+            unstable = Some(u);
+            break;
+        }
         converged = converged_now(scene);
         observe(scene, &mut series, &mut vtk, false)?;
         if let Some(o) = outlines.as_deref_mut() {
@@ -118,7 +127,22 @@ fn run_recording(
         if let (Some(p), Some(f)) = (&scene.record.profile, scene.sim.fluid()) {
             write_atomic(&dir.join("profile.csv"), profile_csv(f, p).as_bytes())?;
         }
-        let doc = summary(scene, wall_seconds, converged);
+        let mut doc = summary(scene, wall_seconds, converged);
+        doc["status"] = serde_json::json!(match (&unstable, converged) {
+            (Some(_), _) => "unstable",
+            (None, true) => "converged",
+            (None, false) => "done",
+        });
+        doc["diagnosis"] = unstable.as_ref().map_or(serde_json::Value::Null, |u| {
+            serde_json::json!({
+                "kind": u.kind.name(),
+                "step": u.step,
+                "object": u.object,
+                "detail": u.detail,
+                "hint": u.hint,
+            })
+        });
+        doc["warnings"] = serde_json::json!(scene.checks.warnings());
         let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
         write_atomic(&dir.join("summary.json"), text.as_bytes())?;
     }
@@ -131,5 +155,6 @@ fn run_recording(
         converged,
         wall_seconds,
         files,
+        warnings: scene.checks.warnings().to_vec(),
     })
 }

@@ -12,7 +12,7 @@
 //! The dynamic state is saved and restored as one [`Snapshot`]: the blow-up guard keeps one of
 //! the last good step and restores it when a step fails.
 
-use crate::error::{MEMBRANE_HINT, Unstable};
+use crate::error::{MEMBRANE_HINT, Unstable, UnstableKind};
 use crate::fluid::{FluidState, SavedFluid};
 use crate::plan::{CouplingHalf, EffectKind, Plan, Stage};
 use oif_core::{
@@ -191,6 +191,19 @@ pub struct Simulation {
     timing: Timing,
     /// The blow-up guard's snapshot of the last good step.
     last_good: Snapshot,
+    /// The snapshot from before the last step in which the fluid advanced, while
+    /// `before_fluid_valid`: what a fluid failure restores.
+    ///
+    /// NOTE: the lattice finds a non-positive density or a NaN while it streams the
+    /// populations in, so an LB step reports the bad state that the previous LB step made;
+    /// the state before the current step already holds it. A fluid failure therefore goes back
+    /// to before the previous LB step, which the failing step's read has checked.
+    before_fluid: Snapshot,
+    /// Whether `before_fluid` holds the state before the last fluid step of this run.
+    before_fluid_valid: bool,
+    /// Whether `last_good` holds the state before the last step taken (false after set-up, a
+    /// restore or a change through [`Simulation::fluid_mut`]).
+    last_good_is_previous: bool,
     /// LB steps between two lattice copies in `last_good` (1 when the plan writes into the
     /// fluid).
     fluid_copy_every: u64,
@@ -250,6 +263,9 @@ impl Simulation {
                 runs: vec![0; n],
             },
             last_good: Snapshot::default(),
+            before_fluid: Snapshot::default(),
+            before_fluid_valid: false,
+            last_good_is_previous: false,
             fluid_copy_every,
             worth_a_worker,
         };
@@ -267,6 +283,7 @@ impl Simulation {
                             x.x, x.y, x.z
                         ),
                         hint: WALLS_HINT.into(),
+                        kind: UnstableKind::BlowUp,
                     });
                 }
             }
@@ -350,6 +367,9 @@ impl Simulation {
     /// lattice instead of replaying from an older copy that lacks the change.
     pub fn fluid_mut(&mut self) -> Option<&mut FluidState> {
         self.last_good.fluid = SavedFluid::default();
+        self.before_fluid.fluid = SavedFluid::default();
+        self.before_fluid_valid = false;
+        self.last_good_is_previous = false;
         self.state.fluid.as_mut()
     }
 
@@ -371,6 +391,8 @@ impl Simulation {
         self.state.restore(from);
         // The guard's lattice copy may belong to the abandoned future: start afresh.
         self.state.save(&mut self.last_good, None);
+        self.before_fluid_valid = false;
+        self.last_good_is_previous = false;
     }
 
     /// Takes one step. On failure the state is reset to the last good step, which the caller
@@ -395,6 +417,18 @@ impl Simulation {
 
     fn step_on_this_thread(&mut self) -> Result<(), Unstable> {
         let _step = tracing::trace_span!(target: "oif", "step", n = self.state.step + 1).entered();
+        // The previous step advanced the fluid: its snapshot is what a fluid failure in the
+        // next fluid step restores ([`Simulation::before_fluid`]).
+        let previous_advanced_fluid = self.state.step > 0
+            && self
+                .state
+                .fluid
+                .as_ref()
+                .is_some_and(|f| self.state.step.is_multiple_of(f.every));
+        if self.last_good_is_previous && previous_advanced_fluid {
+            std::mem::swap(&mut self.last_good, &mut self.before_fluid);
+            self.before_fluid_valid = true;
+        }
         self.state
             .save(&mut self.last_good, Some(self.fluid_copy_every));
         let result = self.plan.stages().iter().try_for_each(|&stage| {
@@ -410,10 +444,21 @@ impl Simulation {
             Ok(()) => {
                 self.state.step += 1;
                 self.state.time = self.state.step as f64 * self.state.dt;
+                self.last_good_is_previous = true;
                 Ok(())
             }
-            Err(e) => {
-                self.state.restore(&self.last_good);
+            Err(mut e) => {
+                self.last_good_is_previous = false;
+                if e.fluid && self.before_fluid_valid {
+                    self.state.restore(&self.before_fluid);
+                    self.before_fluid_valid = false;
+                    e.detail.push_str(&format!(
+                        "; the previous LB step made it, so the state kept is the one before step {}",
+                        self.state.step + 1
+                    ));
+                } else {
+                    self.state.restore(&self.last_good);
+                }
                 Err(e)
             }
         }
@@ -562,6 +607,7 @@ fn run_stage(
                     fluid: false,
                     detail: e.to_string(),
                     hint: MEMBRANE_HINT.into(),
+                    kind: UnstableKind::BlowUp,
                 })?;
             }
             EffectKind::Walls { object } => {
@@ -587,6 +633,7 @@ fn run_stage(
                     fluid: false,
                     detail: e.to_string(),
                     hint: WALLS_HINT.into(),
+                    kind: UnstableKind::BlowUp,
                 })?;
             }
             EffectKind::Coupling { half } => {
@@ -745,6 +792,7 @@ impl State {
                     fluid: false,
                     detail,
                     hint: MEMBRANE_HINT.into(),
+                    kind: UnstableKind::BlowUp,
                 };
                 if !x.iter().all(|c| c.is_finite()) {
                     return Err(fail(format!("node {local} has a non-finite position")));

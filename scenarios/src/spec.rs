@@ -49,6 +49,10 @@ pub struct SceneSpec {
     /// Solid boundaries of the fluid (walls, obstacles), in scene coordinates.
     #[serde(default)]
     pub boundaries: Vec<BoundarySpec>,
+    /// The run checks that stop a physically bad run with exit status 3 (`crate::checks`),
+    /// each on by default.
+    #[serde(default)]
+    pub checks: ChecksSpec,
 }
 
 /// The unit system a scene is written in.
@@ -572,4 +576,185 @@ pub enum ShapeSpec {
     Difference(Box<ShapeSpec>, Box<ShapeSpec>),
     /// Outside the shape (a pipe is the complement of a cylinder).
     Complement(Box<ShapeSpec>),
+}
+
+/// The run checks (`crate::checks`, docs/SCENES.md "checks"): each is on by default with the
+/// threshold its type documents, `off` turns one off, `on(..)` changes its thresholds.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChecksSpec {
+    /// Steps between two checks (default: the `series_every` of `record`); the checks also run
+    /// at every step that writes an output, before writing it.
+    #[serde(default)]
+    pub every: Option<u64>,
+    /// Nodes reversing their motion every step: an oscillation at the step's frequency.
+    #[serde(default)]
+    pub oscillation: Toggle<OscillationSpec>,
+    /// Stored energy growing under damping with nothing driving the object.
+    #[serde(default)]
+    pub energy_growth: Toggle<EnergyGrowthSpec>,
+    /// The smallest triangle quality Q_T collapsing.
+    #[serde(default)]
+    pub min_quality: Toggle<MinQualitySpec>,
+    /// Hinges folded beyond an angle between their triangles' normals.
+    #[serde(default)]
+    pub folds: Toggle<FoldsSpec>,
+    /// An object's surface crossing itself (edge–triangle crossings).
+    #[serde(default)]
+    pub self_intersection: Toggle<SelfIntersectionSpec>,
+    /// The enclosed volume turning inside out or vanishing.
+    #[serde(default)]
+    pub volume: Toggle<VolumeSpec>,
+    /// The fluid's measured Mach number.
+    #[serde(default)]
+    pub mach: Toggle<MachSpec>,
+}
+
+/// A run check, on (with its thresholds) or off.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Toggle<T> {
+    /// Not checked.
+    Off,
+    /// Checked with these thresholds.
+    On(T),
+}
+
+impl<T: Default> Default for Toggle<T> {
+    fn default() -> Self {
+        Toggle::On(T::default())
+    }
+}
+
+impl<T: Copy> Toggle<T> {
+    /// The thresholds when on.
+    pub fn on(&self) -> Option<T> {
+        match self {
+            Toggle::Off => None,
+            Toggle::On(t) => Some(*t),
+        }
+    }
+}
+
+/// `oscillation`: fails when over `window` consecutive steps the objects' node displacements
+/// reverse every step (the correlation of two successive displacements below −0.5) without
+/// decaying (the last displacement at least `keep` times the first).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OscillationSpec {
+    /// Steps watched before each check (default 16, at least 3).
+    pub window: u64,
+    /// Smallest ratio of the last to the first displacement of the window (default 0.5).
+    pub keep: f64,
+}
+
+impl Default for OscillationSpec {
+    fn default() -> Self {
+        Self {
+            window: 16,
+            keep: 0.5,
+        }
+    }
+}
+
+/// `energy_growth`: fails when an object's energy (stored elastic energy plus, with inertia,
+/// kinetic energy) rose at each of the last `window` checks and is above `factor` times its
+/// lowest value of the run, under a damping integrator with nothing driving the object (no
+/// fluid coupling, no thermal noise, no walls).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnergyGrowthSpec {
+    /// Checks in a row with a rise (default 3).
+    pub window: u64,
+    /// The factor over the lowest energy (default 2).
+    pub factor: f64,
+}
+
+impl Default for EnergyGrowthSpec {
+    fn default() -> Self {
+        Self {
+            window: 3,
+            factor: 2.0,
+        }
+    }
+}
+
+/// `min_quality`: fails when an object's smallest triangle quality Q_T is below `below` and
+/// below `fall` times its value at the start.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MinQualitySpec {
+    /// Absolute limit (default 0.02; an equilateral triangle has Q_T = 1).
+    pub below: f64,
+    /// Limit relative to the start (default 0.1).
+    pub fall: f64,
+}
+
+impl Default for MinQualitySpec {
+    fn default() -> Self {
+        Self {
+            below: 0.02,
+            fall: 0.1,
+        }
+    }
+}
+
+/// `folds`: fails when the normals of a hinge's two triangles make an angle above `degrees`
+/// and above the hinge's rest angle.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FoldsSpec {
+    /// The limit in degrees (default 150; 0 is flat, 180 folded flat onto itself).
+    pub degrees: f64,
+}
+
+impl Default for FoldsSpec {
+    fn default() -> Self {
+        Self { degrees: 150.0 }
+    }
+}
+
+/// `self_intersection`: fails when more than `max_crossings` edges of an object cross one of
+/// its triangles (edges and triangles sharing a node do not count).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SelfIntersectionSpec {
+    /// Crossings tolerated (default 0).
+    pub max_crossings: u64,
+}
+
+/// `volume`: fails when a closed object's signed volume is ≤ 0 (inside out), or, for an
+/// object with a volume law, below `below` times its rest volume.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VolumeSpec {
+    /// Fraction of the rest volume (default 0.5).
+    pub below: f64,
+}
+
+impl Default for VolumeSpec {
+    fn default() -> Self {
+        Self { below: 0.5 }
+    }
+}
+
+/// `mach`: the fluid's largest speed in lattice units over the speed of sound c_s = 1/√3;
+/// warns above `warn` (once, in the outcome and `summary.json`), fails above `fail`. (A
+/// non-positive or non-finite density fails every check step, whether `mach` is on or off.)
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MachSpec {
+    /// Warning limit (default 0.2, |u| ≈ 0.115 lattice units).
+    pub warn: f64,
+    /// Failure limit (default 0.5, |u| ≈ 0.29 lattice units).
+    pub fail: f64,
+}
+
+impl Default for MachSpec {
+    fn default() -> Self {
+        Self {
+            warn: 0.2,
+            fail: 0.5,
+        }
+    }
 }

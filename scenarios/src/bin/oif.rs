@@ -208,6 +208,9 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             });
             bar.finish_and_clear();
             let o = result?;
+            for w in &o.warnings {
+                eprintln!("warning: {w}");
+            }
             println!(
                 "{}: {} steps, t = {}, {}, {:.2} s wall; outputs in {}",
                 scene.name,
