@@ -33,7 +33,7 @@ use crate::build::Record;
 use crate::error::{BuildError, Near, Unstable, UnstableKind};
 use crate::simulation::{Simulation, Snapshot};
 use crate::spec::{ChecksSpec, IntegratorSpec, SceneSpec};
-use oif_core::{Mesh, Vec3, geometry};
+use oif_core::{Mesh, Vec3};
 
 /// A threshold that decays more slowly than this per window is not an oscillation that dies.
 const REVERSAL: f64 = -0.5;
@@ -273,18 +273,18 @@ impl Checks {
                 t.delta.clear();
                 t.delta.resize(x.len(), Vec3::zeros());
             }
-            let (mut dot, mut now2, mut before2) = (0.0, 0.0, 0.0);
+            let (mut along, mut now2, mut before2) = (0.0, 0.0, 0.0);
             for (i, xi) in x.iter().enumerate() {
                 let d = xi - t.previous[i];
-                dot += geometry::dot(&d, &t.delta[i]);
-                before2 += geometry::norm_squared(&t.delta[i]);
-                now2 += geometry::norm_squared(&d);
+                along += dot(&d, &t.delta[i]);
+                before2 += norm2(&t.delta[i]);
+                now2 += norm2(&d);
                 t.delta[i] = d;
                 t.previous[i] = *xi;
             }
             let amplitude = now2.sqrt();
             if t.watched >= 2 && before2 > 0.0 && now2 > 0.0 {
-                let corr = dot / (before2.sqrt() * amplitude);
+                let corr = along / (before2.sqrt() * amplitude);
                 if corr < REVERSAL {
                     if t.reversals == 0 {
                         t.first_amplitude = t.last_amplitude;
@@ -560,6 +560,32 @@ impl Checks {
     }
 }
 
+// NOTE: plain products, not `oif_core::geometry`'s fused multiply-adds: the checks need no
+// lane-for-lane bits, and without the FMA target feature `mul_add` is a library call.
+fn dot(u: &Vec3, v: &Vec3) -> f64 {
+    u.x * v.x + u.y * v.y + u.z * v.z
+}
+
+fn norm2(u: &Vec3) -> f64 {
+    dot(u, u)
+}
+
+fn norm(u: &Vec3) -> f64 {
+    norm2(u).sqrt()
+}
+
+fn cross(u: &Vec3, v: &Vec3) -> Vec3 {
+    Vec3::new(
+        u.y * v.z - u.z * v.y,
+        u.z * v.x - u.x * v.z,
+        u.x * v.y - u.y * v.x,
+    )
+}
+
+fn double_area(a: &Vec3, b: &Vec3, c: &Vec3) -> Vec3 {
+    cross(&(b - a), &(c - a))
+}
+
 /// The hint of a degenerate mesh.
 fn degenerate_hint(dt: f64, stable: Option<f64>) -> String {
     let dt_part = match stable {
@@ -577,7 +603,7 @@ fn degenerate_hint(dt: f64, stable: Option<f64>) -> String {
 fn kinetic(sim: &Simulation, o: usize) -> f64 {
     let obj = &sim.objects()[o];
     let v = &sim.particles().velocities[obj.range.clone()];
-    0.5 * obj.mass * v.iter().map(geometry::norm_squared).sum::<f64>()
+    0.5 * obj.mass * v.iter().map(norm2).sum::<f64>()
 }
 
 /// The cosine of the angle between the normals of each hinge's triangles.
@@ -589,14 +615,10 @@ fn hinge_cosines(mesh: &Mesh, x: &[Vec3]) -> Vec<f64> {
 }
 
 fn hinge_cosine(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> f64 {
-    let n1 = geometry::double_area_vector(a, b, c);
-    let n2 = geometry::double_area_vector(b, a, d);
-    let l = geometry::norm(&n1) * geometry::norm(&n2);
-    if l > 0.0 {
-        geometry::dot(&n1, &n2) / l
-    } else {
-        1.0
-    }
+    let n1 = double_area(a, b, c);
+    let n2 = double_area(b, a, d);
+    let l = norm(&n1) * norm(&n2);
+    if l > 0.0 { dot(&n1, &n2) / l } else { 1.0 }
 }
 
 /// The first hinge whose normals' angle exceeds its limit (`limits` as cosines), with the
@@ -713,15 +735,15 @@ pub fn self_crossings(mesh: &Mesh, x: &[Vec3]) -> (u64, Option<(usize, usize)>) 
 
 /// Whether the segment p–q passes through the interior of triangle a b c.
 fn segment_crosses(p: &Vec3, q: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> bool {
-    let n = geometry::double_area_vector(a, b, c);
-    let dp = geometry::dot(&n, &(p - a));
-    let dq = geometry::dot(&n, &(q - a));
+    let n = double_area(a, b, c);
+    let dp = dot(&n, &(p - a));
+    let dq = dot(&n, &(q - a));
     if dp * dq >= 0.0 {
         return false;
     }
     let s = dp / (dp - dq);
     let y = p + (q - p) * s;
-    let side = |u: &Vec3, v: &Vec3| geometry::dot(&n, &geometry::cross(&(v - u), &(y - u)));
+    let side = |u: &Vec3, v: &Vec3| dot(&n, &cross(&(v - u), &(y - u)));
     side(a, b) > 0.0 && side(b, c) > 0.0 && side(c, a) > 0.0
 }
 
