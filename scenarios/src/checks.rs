@@ -359,8 +359,10 @@ impl Checks {
                     t.rises = 0;
                 }
                 t.energy_last = energy;
+                // NOTE: near rest the energy is small and Verlet's discretisation alone moves it
+                // by more than a factor; a rise counts only beyond 1 % of the starting energy.
                 let grown = energy - t.energy_min > (g.factor - 1.0) * t.energy_min.max(0.0)
-                    && energy - t.energy_min > t.energy_floor;
+                    && energy - t.energy_min > t.energy_floor + 1e-2 * t.energy_start.abs();
                 if t.rises >= g.window && grown {
                     return Err(self.energy_failure(sim, o, energy, &st.energies));
                 }

@@ -659,7 +659,7 @@ impl Default for OscillationSpec {
 
 /// `energy_growth`: fails when an object's energy (stored elastic energy plus, with inertia,
 /// kinetic energy) rose at each of the last `window` checks and is above `factor` times its
-/// lowest value of the run, under a damping integrator with nothing driving the object (no
+/// lowest value of the run (and above it by more than 1 % of the starting energy), under a damping integrator with nothing driving the object (no
 /// fluid coupling, no thermal noise, no walls).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
