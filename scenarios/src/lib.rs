@@ -10,6 +10,7 @@
 
 pub mod build;
 pub mod checkpoint;
+pub mod checks;
 pub mod error;
 pub mod fluid;
 pub mod memory;
