@@ -150,12 +150,14 @@ fn a_fluid_that_blows_up_stops_with_exit_3_naming_node_and_step() {
         )) && msg.contains("hint:"),
         "{msg}"
     );
-    // The last good state: the step before, with finite numbers and the mass of the start.
+    // The last good state, with finite numbers and the mass of the start: the lattice finds a
+    // bad density while it streams in the populations that the previous LB step made, so the
+    // state kept is the one before that step, two steps before the failing one.
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
             .unwrap();
-    assert_eq!(summary["steps"], u.step - 1);
-    assert_eq!(summary["fluid"]["lb_steps"], u.step - 1);
+    assert_eq!(summary["steps"], u.step - 2);
+    assert_eq!(summary["fluid"]["lb_steps"], u.step - 2);
     assert!(finite_numbers(&summary), "{summary}");
     let (m, m0) = (
         summary["fluid"]["mass"].as_f64().unwrap(),

@@ -114,7 +114,10 @@ fn the_guard_restores_the_fluid_of_the_last_good_step_bit_for_bit() {
     let RunError::Unstable(u) = err else {
         panic!("expected Unstable, got {err}")
     };
-    let good = u.step - 1;
+    // The state kept is the one before the LB step that made the bad density, two steps
+    // before the failing one (`Simulation::before_fluid`).
+    let good = u.step - 2;
+    assert_eq!(s.sim.step_count(), good);
     assert!(
         good % 32 != 0,
         "the test must exercise a replay (step {good})"

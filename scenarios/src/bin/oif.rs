@@ -423,6 +423,9 @@ fn run_scene(
     );
     line.finish();
     let o = result?;
+    for w in &o.warnings {
+        eprintln!("warning: {w}");
+    }
     say!(
         "{}: {} steps, t = {}, {}, {:.2} s wall; outputs in {}",
         scene.name,
