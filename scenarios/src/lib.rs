@@ -27,6 +27,7 @@ pub mod runner;
 pub mod scene;
 pub mod simulation;
 pub mod spec;
+pub mod stability;
 pub mod studies;
 pub mod units;
 pub mod vtk;

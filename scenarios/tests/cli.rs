@@ -116,7 +116,11 @@ fn check_plan_and_list_describe_scenes() {
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     assert!(t.contains("estimated stable dt"), "{t}");
-    assert!(t.contains("warning: dt = 0.4 is above"), "{t}");
+    // The cheap per-node bound (≈ 0.18) would warn about dt = 0.4; the stability analysis
+    // predicts ≈ 0.51 (docs/STABILITY.md: bisected 0.49) and replaces that warning.
+    assert!(t.contains("stability analysis"), "{t}");
+    assert!(t.contains("scene: predicted stable dt"), "{t}");
+    assert!(!t.contains("warning: dt = 0.4 is above"), "{t}");
     assert!(t.contains("sphere393/quantities") && t.contains("reductions: area, volume"));
 
     let o = oif(&["plan", "paper/tetrahedron-uniform"], dir.path());

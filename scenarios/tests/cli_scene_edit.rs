@@ -44,15 +44,29 @@ fn builtins(cwd: &Path) -> Vec<String> {
     stdout(&o).lines().map(str::to_owned).collect()
 }
 
-/// `oif check` output without its first line (which names the file) and the mesh folder line.
+/// `oif check` output without its first line (which names the file), the mesh folder line
+/// and the stability analysis's wall-clock seconds (`…force evaluations, 1.54 s)`).
 fn check_body(o: &Output) -> String {
     assert!(o.status.success(), "{}", text(o));
     stdout(o)
         .lines()
         .skip(1)
         .filter(|l| !l.starts_with("meshes:"))
+        .map(without_seconds)
         .collect::<Vec<_>>()
         .join("\n")
+}
+
+fn without_seconds(line: &str) -> String {
+    const EVALS: &str = " force evaluations";
+    match line.find(EVALS) {
+        Some(i) => {
+            let head = &line[..i + EVALS.len()];
+            let tail = line[i..].find(" s)").map_or("", |j| &line[i + j + 2..]);
+            format!("{head}{tail}")
+        }
+        None => line.to_owned(),
+    }
 }
 
 #[test]

@@ -7,7 +7,7 @@ use oif_scenarios::checkpoint::{self, Checkpointer};
 use oif_scenarios::error::{RunError, SceneError};
 use oif_scenarios::outlines::Outlines;
 use oif_scenarios::overrides::Override;
-use oif_scenarios::{SceneSource, plan, runner, scene, studies};
+use oif_scenarios::{SceneSource, plan, runner, scene, stability, studies};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -104,6 +104,25 @@ enum Command {
         /// Override one field of the scene (repeatable; see `oif run --help`).
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
+    },
+    /// The stability analysis of a scene's membranes in detail: the extreme eigenvalues of
+    /// the linearised dynamics, the stable dt, and for a dynamically unstable object each
+    /// modulus removed in turn; with `--bisect`, the largest stable dt found by running it.
+    Stability {
+        /// Scene file or built-in name.
+        scene: String,
+        /// Override one field of the scene (repeatable; see `oif run --help`).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Also bisect the largest stable dt by running the scene (docs/STABILITY.md).
+        #[arg(long)]
+        bisect: bool,
+        /// Steps per bisection trial.
+        #[arg(long, default_value_t = 3000)]
+        steps: u64,
+        /// Relative width at which the bisection stops.
+        #[arg(long, default_value_t = 0.01)]
+        tolerance: f64,
     },
     /// Print the effects one step of a scene runs, in order.
     Plan {
@@ -502,9 +521,10 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 progress,
             )
         }
-        Command::Check { scene, set } => {
-            let uses_meshes = source(&scene, &set)?.text.contains("@meshes/");
-            let scene = load(&scene, &set, opts)?;
+        Command::Check { scene: name, set } => {
+            let src = source(&name, &set)?;
+            let uses_meshes = src.text.contains("@meshes/");
+            let mut scene = load_source(&src, opts)?;
             say!("scene `{}` ({}) is valid", scene.name, scene.file);
             if uses_meshes {
                 say!("meshes: @meshes/ is {}", opts.mesh_dir.describe());
@@ -597,11 +617,20 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                         stable,
                         scene.sim.integrator().name()
                     );
-                    warn_unstable_dt(&scene);
+                    if !check_stability(&mut scene, &name, &src, opts)? {
+                        warn_unstable_dt(&scene);
+                    }
                 }
             }
             Ok(())
         }
+        Command::Stability {
+            scene: name,
+            set,
+            bisect,
+            steps,
+            tolerance,
+        } => stability(&name, &set, bisect, steps, tolerance, opts),
         Command::Plan { scene, set } => {
             let scene = load(&scene, &set, opts)?;
             print_plan(&scene)
@@ -787,6 +816,135 @@ fn print_plan(scene: &Scene) -> Result<(), RunError> {
             v.map_or(String::new(), |t| format!(" max|v| < {t:e}")),
             s.max_steps
         ),
+    }
+    Ok(())
+}
+
+/// Prints the stability analysis's lines and warnings for `oif check`; whether it replaced
+/// the cheap bound's warning (false: no analysis, the cheap bound's warning stands).
+fn check_stability(
+    scene: &mut Scene,
+    name: &str,
+    src: &SceneSource,
+    load: &LoadOptions,
+) -> Result<bool, RunError> {
+    let opts = stability::Options::default();
+    match stability::report::check(&mut scene.sim, name, Some((src, load)), &opts) {
+        Ok(Some(summary)) => {
+            say!(
+                "stability analysis (the linearised dynamics' spectrum; the estimate above is the cheap per-node bound):"
+            );
+            for line in &summary.lines {
+                say!("  {line}");
+            }
+            for w in &summary.warnings {
+                eprintln!("warning: {w}");
+            }
+            Ok(summary.dt.is_some() || !summary.warnings.is_empty())
+        }
+        Ok(None) => Ok(false),
+        Err(e) => {
+            eprintln!("warning: {e}; the cheap bound above stands");
+            Ok(false)
+        }
+    }
+}
+
+/// `oif stability`: the details, and the bisection when asked.
+fn stability(
+    name: &str,
+    set: &[String],
+    bisect: bool,
+    steps: u64,
+    tolerance: f64,
+    opts: &LoadOptions,
+) -> Result<(), RunError> {
+    if !(tolerance > 0.0 && tolerance < 1.0) {
+        return Err(RunError::Usage(format!(
+            "--tolerance must be in (0, 1), found {tolerance}"
+        )));
+    }
+    if steps < 10 {
+        return Err(RunError::Usage(format!(
+            "--steps must be at least 10, found {steps}"
+        )));
+    }
+    let src = source(name, set)?;
+    let mut scene = load_source(&src, opts)?;
+    let sopts = stability::Options {
+        max_nodes: usize::MAX,
+        ..Default::default()
+    };
+    let Some(reports) =
+        stability::analyse(&mut scene.sim, &sopts, true).map_err(|e| RunError::Study {
+            study: "stability".into(),
+            message: e.to_string(),
+        })?
+    else {
+        say!(
+            "scene `{}`: no integrator moves the nodes (none, or a coupling carries them); nothing to analyse",
+            scene.name
+        );
+        return Ok(());
+    };
+    let reports =
+        stability::report::with_path(reports, Some((&src, opts)), &sopts).map_err(|e| {
+            RunError::Study {
+                study: "stability".into(),
+                message: e.to_string(),
+            }
+        })?;
+    write!(
+        std::io::stdout(),
+        "{}",
+        stability::report::details(&reports)
+    )
+    .map_err(stdout_error)?;
+    let predicted = reports
+        .iter()
+        .map(|r| r.dt())
+        .try_fold(f64::INFINITY, |m, d| d.map(|d| m.min(d)))
+        .filter(|d| d.is_finite());
+    let seconds: f64 = reports
+        .iter()
+        .flat_map(|r| r.states.iter().chain(&r.path))
+        .map(|a| a.seconds)
+        .sum();
+    match predicted {
+        Some(dt) => say!(
+            "scene `{}`: predicted stable dt {dt:.4e} (analysis {seconds:.2} s: both states and the relaxation samples)",
+            scene.name
+        ),
+        None => say!(
+            "scene `{}`: no finite predicted stable dt (analysis {seconds:.2} s)",
+            scene.name
+        ),
+    }
+    if bisect {
+        let start = predicted
+            .or_else(|| scene.sim.stable_dt())
+            .unwrap_or(scene.sim.dt());
+        let b = stability::bisect::bisect(&src, opts, start, steps, tolerance)?;
+        for t in &b.trials {
+            say!(
+                "  trial dt = {:.4e}: {} ({})",
+                t.dt,
+                if t.stable { "stable" } else { "unstable" },
+                t.detail
+            );
+        }
+        let fmt = |d: Option<f64>| d.map_or("-".to_string(), |d| format!("{d:.4e}"));
+        say!(
+            "bisection ({steps} steps per trial, {} trials, {:.1} s): largest stable dt {}, smallest unstable {}{}",
+            b.trials.len(),
+            b.seconds,
+            fmt(b.stable),
+            fmt(b.unstable),
+            match (predicted, b.stable) {
+                (Some(p), Some(s)) => format!("; predicted / bisected = {:.3}", p / s),
+                _ => String::new(),
+            }
+        );
     }
     Ok(())
 }
