@@ -387,35 +387,22 @@ fn rigid_motions(x: &[Vec3]) -> Vec<Vec<f64>> {
     out
 }
 
-/// K as an operator.
-struct Stiffness<'l, 'a>(&'l mut Linearised<'a>);
-
-impl Operator for Stiffness<'_, '_> {
-    type Error = StabilityError;
-    fn dim(&self) -> usize {
-        self.0.n()
-    }
-    fn apply(&mut self, x: &[f64], y: &mut [f64]) -> Result<(), StabilityError> {
-        self.0.jvp(x, y, false)
-    }
-    fn project(&self, x: &mut [f64]) {
-        self.0.project(x)
-    }
+/// K (`velocities: false`, ∂F/∂x) or C (`velocities: true`, ∂F/∂v) as an operator.
+struct Jacobian<'l, 'a> {
+    lin: &'l mut Linearised<'a>,
+    velocities: bool,
 }
 
-/// C as an operator.
-struct Viscous<'l, 'a>(&'l mut Linearised<'a>);
-
-impl Operator for Viscous<'_, '_> {
+impl Operator for Jacobian<'_, '_> {
     type Error = StabilityError;
     fn dim(&self) -> usize {
-        self.0.n()
+        self.lin.n()
     }
     fn apply(&mut self, x: &[f64], y: &mut [f64]) -> Result<(), StabilityError> {
-        self.0.jvp(x, y, true)
+        self.lin.jvp(x, y, self.velocities)
     }
     fn project(&self, x: &mut [f64]) {
-        self.0.project(x)
+        self.lin.project(x)
     }
 }
 
@@ -687,7 +674,10 @@ pub fn analyse_object(
 
     let k = solved(
         eigen::arnoldi(
-            &mut Stiffness(&mut lin),
+            &mut Jacobian {
+                lin: &mut lin,
+                velocities: false,
+            },
             opts.krylov,
             opts.restarts,
             Want::LargestModulus,
@@ -710,7 +700,10 @@ pub fn analyse_object(
     let lanczos = if asymmetry < 1e-6 {
         let l = solved(
             eigen::lanczos(
-                &mut Stiffness(&mut lin),
+                &mut Jacobian {
+                    lin: &mut lin,
+                    velocities: false,
+                },
                 opts.krylov * (opts.restarts + 1),
                 1e-8,
             ),
@@ -725,7 +718,10 @@ pub fn analyse_object(
     let viscosity = if viscous {
         let c = solved(
             eigen::arnoldi(
-                &mut Viscous(&mut lin),
+                &mut Jacobian {
+                    lin: &mut lin,
+                    velocities: true,
+                },
                 opts.krylov,
                 opts.restarts,
                 Want::LargestModulus,
@@ -749,7 +745,10 @@ pub fn analyse_object(
                 let only: Vec<bool> = (0..names.len()).map(|i| i == m).collect();
                 let saved = lin.mask.replace(only);
                 let q = rayleigh(
-                    &mut Stiffness(&mut lin),
+                    &mut Jacobian {
+                        lin: &mut lin,
+                        velocities: false,
+                    },
                     (&top.vector.0, &top.vector.1),
                     kmax,
                 )?;
