@@ -7,7 +7,7 @@ use oif_scenarios::checkpoint::{self, Checkpointer};
 use oif_scenarios::error::{RunError, SceneError};
 use oif_scenarios::outlines::Outlines;
 use oif_scenarios::overrides::Override;
-use oif_scenarios::{SceneSource, plan, runner, scene, stability, studies};
+use oif_scenarios::{SceneSource, plan, runner, scene, stability, studies, sweep};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -152,6 +152,54 @@ enum Command {
         /// Output folder.
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
+    },
+    /// Run a scene for every combination of values of some of its fields and put each run's
+    /// observables, errors and cost side by side (sweep.csv, sweep.md, error-vs-seconds
+    /// plots; docs/ACCURACY.md). Exit status 2 for a bad --vary or --observe; a member that
+    /// fails is a row with its status.
+    Sweep {
+        /// Scene file or built-in name.
+        scene: String,
+        /// A field and its values, PATH=V1,V2,… (any `--set` path, or the derived knobs
+        /// `fluid.resolution` and `mesh.level`); repeatable: every combination runs.
+        #[arg(long = "vary", value_name = "PATH=V1,V2,...", required = true)]
+        vary: Vec<String>,
+        /// An observable: a summary.json path (`fluid.max_velocity`, `objects.0.volume`),
+        /// `series:COLUMN` (its last value) or `rate:COLUMN` (its fitted exponential rate);
+        /// repeatable.
+        #[arg(long = "observe", value_name = "KEY", required = true)]
+        observe: Vec<String>,
+        /// The exact value of an observable, KEY=V: errors are taken against it (otherwise
+        /// against Richardson's extrapolation when one knob has ≥ 3 values in geometric ratio).
+        #[arg(long = "exact", value_name = "KEY=V")]
+        exact: Vec<String>,
+        /// Output folder.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Print the cheapest measured setting whose relative errors are all at most E.
+        #[arg(long, value_name = "E")]
+        target_error: Option<f64>,
+        /// Members run at once (default 1: serial, for clean timings).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Stop every member after at most N steps.
+        #[arg(long, value_name = "N")]
+        steps: Option<u64>,
+    },
+    /// One member of a sweep (internal: `oif sweep` starts it).
+    #[command(hide = true)]
+    SweepMember {
+        /// Scene file or built-in name.
+        scene: String,
+        /// Output folder.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Overrides.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Stop after at most N steps.
+        #[arg(long, value_name = "N")]
+        steps: Option<u64>,
     },
     /// Benchmarks: `forces` (all moduli on one mesh) or `lb` (the fluid's stream–collide).
     Bench {
@@ -673,6 +721,67 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             Ok(())
         }
+        Command::Sweep {
+            scene,
+            vary,
+            observe,
+            exact,
+            out,
+            target_error,
+            jobs,
+            steps,
+        } => {
+            let exe = std::env::current_exe().map_err(|e| {
+                RunError::Usage(format!("oif sweep: cannot find its own binary: {e}"))
+            })?;
+            let mut global = Vec::new();
+            // The members resolve `@meshes/` where this process did.
+            if let Some(m) = &opts.mesh_dir.dir {
+                global.extend(["--meshes".to_owned(), m.display().to_string()]);
+            }
+            if let oif_scenarios::memory::Limit::Bytes(b) = opts.max_memory {
+                global.extend(["--max-memory".to_owned(), b.to_string()]);
+            }
+            let options = sweep::Options {
+                scene,
+                vary,
+                observe,
+                exact,
+                out: out.clone(),
+                target_error,
+                jobs,
+                steps,
+                launcher: sweep::member::Launcher { exe, global },
+            };
+            let s = sweep::run(&options)?;
+            say!(
+                "sweep of `{}`: {} runs; {}; outputs in {} (sweep.csv, sweep.md, error-*.png/.svg)",
+                s.scene,
+                s.rows.len(),
+                sweep::report::timing_note(s.jobs),
+                out.display()
+            );
+            for b in &s.bases {
+                say!("  {}: errors against {}", b.key, b.basis);
+                for g in &b.groups {
+                    say!("    {}", g.describe(b.ladder.as_deref().unwrap_or("")));
+                }
+            }
+            let bad = s.rows.iter().filter(|r| !sweep::usable(r)).count();
+            if bad > 0 {
+                say!("  {bad} run(s) without usable results (see sweep.md)");
+            }
+            if let Some(line) = sweep::report::target_line(&s) {
+                say!("{line}");
+            }
+            Ok(())
+        }
+        Command::SweepMember {
+            scene,
+            out,
+            set,
+            steps,
+        } => sweep::member::run_child(&scene, &set, &out, steps, opts),
         Command::Study { name, out } => {
             let report = studies::run(&name, &out, opts)?;
             say!("{report}");
