@@ -346,7 +346,7 @@ mod tests {
                 "fluid.grid=(8, 22, 8)",
                 "fluid.agrid=0.5",
                 "fluid.tau=0.025",
-                "stop.0=1800",
+                "stop[0]=1800",
                 "record.series_every=40"
             ]
         );

@@ -14,9 +14,9 @@
 //! - [`report`]: `sweep.csv`, `sweep.md` and the plots of error against seconds.
 //!
 //! Before the members, every value is applied to the scene's text and parsed (a bad path or
-//! value is exit status 2 naming the knob), and the first combination runs one step
-//! (`preflight/`, removed afterwards) so that an `--observe` key that the run does not write is
-//! exit status 2 with the keys it does, before the sweep spends its time.
+//! value is exit status 2 naming the knob), and the first combination that builds runs one
+//! step (`preflight/`, removed afterwards) so that an `--observe` key that the run does not
+//! write is exit status 2 with the keys it does, before the sweep spends its time.
 
 pub mod estimate;
 pub mod knobs;
@@ -262,7 +262,7 @@ pub fn run(opts: &Options) -> Result<Sweep, RunError> {
         source,
     };
     std::fs::create_dir_all(&opts.out).map_err(|e| write(&opts.out, e))?;
-    preflight(opts, &sets[0], &observables)?;
+    preflight(opts, &sets, &observables)?;
     let runs = opts.out.join("runs");
     if runs.exists() {
         std::fs::remove_dir_all(&runs).map_err(|e| write(&runs, e))?;
@@ -334,36 +334,35 @@ pub fn describe(knobs: &[Knob], choice: &[usize]) -> String {
         .join(", ")
 }
 
-/// Runs the first combination for one step and checks that every observable's key exists.
+/// Runs the first combination that builds for one step and checks that every observable's
+/// key exists in what it wrote (a combination that does not build is tried no further: its
+/// member will be an `invalid` row).
 fn preflight(
     opts: &Options,
-    set: &[crate::overrides::Override],
+    sets: &[Vec<crate::overrides::Override>],
     observables: &[Observable],
 ) -> Result<(), RunError> {
     let dir = opts.out.join("preflight");
-    let f = opts.launcher.run(&opts.scene, set, &dir, Some(1))?;
-    let files = RunFiles::read(&dir);
     let mut bad = None;
-    for o in observables {
-        if let Err(Missing::NoKey(valid)) = o.read(&files) {
-            bad = Some(usage(format!(
-                "--observe {o}: the runs of `{}` do not write it; valid: {}",
-                opts.scene,
-                o.valid_keys(&valid).join(", ")
-            )));
-            break;
+    for set in sets {
+        let f = opts.launcher.run(&opts.scene, set, &dir, Some(1))?;
+        let files = RunFiles::read(&dir);
+        std::fs::remove_dir_all(&dir).ok();
+        if f.exit_code == Some(2) {
+            continue;
         }
+        for o in observables {
+            if let Err(Missing::NoKey(valid)) = o.read(&files) {
+                bad = Some(usage(format!(
+                    "--observe {o}: the runs of `{}` do not write it; valid: {}",
+                    opts.scene,
+                    o.valid_keys(&valid).join(", ")
+                )));
+                break;
+            }
+        }
+        break;
     }
-    if f.exit_code == Some(2) {
-        // The scene does not build with these values: every member would say so.
-        bad = bad.or_else(|| {
-            Some(usage(format!(
-                "the first combination does not build: {}",
-                f.error.unwrap_or_default()
-            )))
-        });
-    }
-    std::fs::remove_dir_all(&dir).ok();
     bad.map_or(Ok(()), Err)
 }
 

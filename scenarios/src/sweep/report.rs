@@ -195,7 +195,7 @@ pub fn markdown(s: &Sweep) -> String {
                 super::describe(&s.knobs, &r.choice),
                 r.dir,
                 r.status,
-                r.diagnosis
+                r.diagnosis.lines().next().unwrap_or("")
             );
         }
     }
