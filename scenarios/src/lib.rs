@@ -23,6 +23,7 @@ pub mod output;
 pub mod overrides;
 pub mod plan;
 pub mod plot;
+pub mod predict;
 pub mod runner;
 pub mod scene;
 pub mod simulation;

@@ -7,7 +7,7 @@ use oif_scenarios::checkpoint::{self, Checkpointer};
 use oif_scenarios::error::{RunError, SceneError};
 use oif_scenarios::outlines::Outlines;
 use oif_scenarios::overrides::Override;
-use oif_scenarios::{SceneSource, plan, runner, scene, stability, studies};
+use oif_scenarios::{SceneSource, plan, predict, runner, scene, stability, studies};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -622,7 +622,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                     }
                 }
             }
-            Ok(())
+            print_prediction(&mut scene)
         }
         Command::Stability {
             scene: name,
@@ -754,6 +754,23 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
         }
     }
+}
+
+/// The run-time prediction of `oif check` ([`predict`]): a probe of the scene's first steps,
+/// run last because it advances the simulation. A probe step that goes unstable is a warning
+/// here (the scene is valid; its run would stop there too).
+fn print_prediction(scene: &mut Scene) -> Result<(), RunError> {
+    match predict::predict(&mut scene.sim, scene.stop.max_steps) {
+        Ok(p) => write!(std::io::stdout(), "{p}").map_err(stdout_error)?,
+        Err(u) => say!(
+            "predicted run time: none; warning: the probe run became unstable at step {} ({}): {} (hint: {})",
+            u.step,
+            u.object,
+            u.detail,
+            u.hint
+        ),
+    }
+    Ok(())
 }
 
 fn print_plan(scene: &Scene) -> Result<(), RunError> {
