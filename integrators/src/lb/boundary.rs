@@ -27,6 +27,14 @@ pub(crate) struct Link {
     pub boundary: usize,
     /// $6 w_q \rho_0 (c_q\cdot u_w)$.
     pub term: f64,
+    /// Slot $\bar q$ of the fluid node, `OPP[q] * n + fluid`: where an even step leaves
+    /// $f^*_q$ and where an odd step's bounce-back writes.
+    pub own: usize,
+    /// Slot $q$ of the boundary node, `q * n + solid`: where an odd step leaves $f^*_q$ and
+    /// where an even step's bounce-back writes.
+    pub across: usize,
+    /// $c_q$ as floats, for the momentum.
+    pub c: [f64; 3],
 }
 
 /// Flags of every node: [`FLUID`] or `1 + b` for boundary `b`.
@@ -87,6 +95,9 @@ pub(crate) fn links(d: &Dims, flags: &[u8], wall_velocity: &[[f64; 3]], rho0: f6
                     q,
                     boundary: b,
                     term: 6.0 * W[q] * rho0 * cu,
+                    own: OPP[q] * d.n() + idx,
+                    across: q * d.n() + nb,
+                    c: c.map(f64::from),
                 });
             }
         }
@@ -102,7 +113,6 @@ pub(crate) fn links(d: &Dims, flags: &[u8], wall_velocity: &[[f64; 3]], rho0: f6
 /// of $x + c_q$ and must be found in slot $\bar q$ of $x$.
 pub(crate) fn bounce_back<T: Real>(
     pops: &mut [T],
-    n: usize,
     links: &[Link],
     odd: bool,
     momentum: &mut [[f64; 3]],
@@ -110,19 +120,25 @@ pub(crate) fn bounce_back<T: Real>(
     for m in momentum.iter_mut() {
         *m = [0.0; 3];
     }
-    for l in links {
-        let (src, dst) = if odd {
-            (l.q * n + l.solid, OPP[l.q] * n + l.fluid)
-        } else {
-            (OPP[l.q] * n + l.fluid, l.q * n + l.solid)
-        };
+    // NOTE: the slots are worked out once, at set-up (`Link::own`, `Link::across`), and the
+    // parity is a branch outside the loop: the index arithmetic per link cost more than the
+    // bounce-back itself.
+    let each = |pops: &mut [T], momentum: &mut [[f64; 3]], src: usize, dst: usize, l: &Link| {
         let post = pops[src].to_f64();
         pops[dst] = T::from_f64(post - l.term);
         let dm = 2.0 * post - l.term;
-        let c = C[l.q];
         let m = &mut momentum[l.boundary];
         for a in 0..3 {
-            m[a] += dm * c[a] as f64;
+            m[a] += dm * l.c[a];
+        }
+    };
+    if odd {
+        for l in links {
+            each(pops, momentum, l.across, l.own, l);
+        }
+    } else {
+        for l in links {
+            each(pops, momentum, l.own, l.across, l);
         }
     }
 }

@@ -208,8 +208,8 @@ impl<T: Real> LbFluid<T> {
             let st = K::stencil(x, spacing, grid);
             let u = K::interpolate(&st, |i, j, k| {
                 cache.velocity(dims.index(i, j, k), |idx| match which {
-                    NodeVelocity::HalfForce => self.node_state_lb(idx).1,
-                    NodeVelocity::Populations => self.node_population_velocity_lb(idx),
+                    NodeVelocity::HalfForce => self.node_state_at(idx, [i, j, k]).1,
+                    NodeVelocity::Populations => self.node_population_velocity_at(idx, [i, j, k]),
                 })
             });
             *o = Vec3::new(

@@ -235,23 +235,43 @@ impl<T: Real> LbFluid<T> {
     /// half force: the last step's velocity plus half its force, ESPResSo's stored velocity);
     /// boundary nodes report their wall velocity.
     pub fn node_population_velocity_lb(&self, idx: usize) -> [f64; 3] {
+        self.node_population_velocity_at(idx, self.dims.coords(idx))
+    }
+
+    /// [`LbFluid::node_population_velocity_lb`] of node `idx` at `ijk` (its coordinates,
+    /// which the exchange's stencils know: no division to find them).
+    #[inline]
+    pub(super) fn node_population_velocity_at(&self, idx: usize, ijk: [usize; 3]) -> [f64; 3] {
         if self.flags[idx] != FLUID {
             return self.wall_velocity[(self.flags[idx] - 1) as usize];
         }
-        let (rho, j) = super::lattice::moments(&self.populations(idx));
+        let (rho, j) = super::lattice::moments(&self.populations_at(ijk));
         [j[0] / rho, j[1] / rho, j[2] / rho]
+    }
+
+    /// The populations of node `ijk`, as [`LbFluid::populations`].
+    #[inline]
+    fn populations_at(&self, ijk: [usize; 3]) -> [f64; Q] {
+        let at = stream::locations_at(&self.dims, ijk, self.odd());
+        std::array::from_fn(|q| self.pops[at[q]].to_f64())
     }
 
     /// Density and velocity of node `idx` in lattice units, $u = (\sum f c + F/2)/\rho$.
     /// Boundary nodes report the reference density and their wall velocity.
     pub fn node_state_lb(&self, idx: usize) -> (f64, [f64; 3]) {
+        self.node_state_at(idx, self.dims.coords(idx))
+    }
+
+    /// [`LbFluid::node_state_lb`] of node `idx` at `ijk`.
+    #[inline]
+    pub(super) fn node_state_at(&self, idx: usize, ijk: [usize; 3]) -> (f64, [f64; 3]) {
         if self.flags[idx] != FLUID {
             return (
                 self.rho0,
                 self.wall_velocity[(self.flags[idx] - 1) as usize],
             );
         }
-        let f = self.populations(idx);
+        let f = self.populations_at(ijk);
         let (rho, j) = super::lattice::moments(&f);
         let force = self.node_force_lb(idx);
         (
@@ -316,7 +336,6 @@ impl<T: Real> LbFluid<T> {
             stream::stream_collide(&mut self.pops, &self.dims, &self.runs, odd, &op, &force);
         boundary::bounce_back(
             &mut self.pops,
-            self.dims.n(),
             &self.links,
             odd,
             &mut self.boundary_momentum,

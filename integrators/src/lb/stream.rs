@@ -218,12 +218,16 @@ impl RowBases {
         let mut wr = [0; Q];
         let y = (row % d.ny) as isize;
         let z = (row / d.ny) as isize;
+        // the rows y - 1, y, y + 1 and planes z - 1, z, z + 1, wrapped, indexed by 1 + c
+        // (the nine neighbour rows once, not two wraps per direction)
+        let ys = [-1, 0, 1].map(|c| wrap(y + c, d.ny));
+        let zs = [-1, 0, 1].map(|c| d.ny * wrap(z + c, d.nz));
         for q in 0..Q {
             if ODD {
-                let cy = C[q][1] as isize;
-                let cz = C[q][2] as isize;
-                let rrow = wrap(y - cy, d.ny) + d.ny * wrap(z - cz, d.nz);
-                let wrow = wrap(y + cy, d.ny) + d.ny * wrap(z + cz, d.nz);
+                let cy = C[q][1];
+                let cz = C[q][2];
+                let rrow = ys[(1 - cy) as usize] + zs[(1 - cz) as usize];
+                let wrow = ys[(1 + cy) as usize] + zs[(1 + cz) as usize];
                 rd[q] = OPP[q] * n + rrow * d.nx;
                 wr[q] = q * n + wrow * d.nx;
             } else {
@@ -446,29 +450,42 @@ fn dispatch<T: Real, const ODD: bool, const FORCED: bool>(
     // NOTE: the CPU's features are read in one place for the whole workspace, the engine's
     // dispatch; AVX-512F there implies AVX2 and FMA.
     let level = simd::level();
+    let one = |(i, run): (usize, &Run)| {
+        let bad = match level {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `simd::level` found AVX-512F on this CPU.
+            Level::Avx512F => unsafe { run_one_avx512::<T, ODD, FORCED>(p, d, *run, op, force) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `simd::level` found AVX2 (and FMA) on this CPU.
+            Level::Avx2Fma => unsafe { run_one_avx2::<T, ODD, FORCED>(p, d, *run, op, force) },
+            _ => run_one::<T, ODD, FORCED>(p, d, *run, op, force),
+        };
+        bad.map(|(x, rho)| Failure {
+            run: i,
+            node: run.row * d.nx + x,
+            rho,
+        })
+    };
+    let nodes: usize = runs.iter().map(|r| r.x1 - r.x0).sum();
+    if nodes < PARALLEL_MIN_NODES || rayon::current_num_threads() == 1 {
+        // the first failure in run order, as the parallel reduction below picks it
+        return runs.iter().enumerate().filter_map(one).reduce(|a, _| a);
+    }
     runs.par_iter()
         .enumerate()
         .with_min_len(8)
-        .filter_map(|(i, run)| {
-            let bad = match level {
-                #[cfg(target_arch = "x86_64")]
-                // SAFETY: `simd::level` found AVX-512F on this CPU.
-                Level::Avx512F => unsafe {
-                    run_one_avx512::<T, ODD, FORCED>(p, d, *run, op, force)
-                },
-                #[cfg(target_arch = "x86_64")]
-                // SAFETY: `simd::level` found AVX2 (and FMA) on this CPU.
-                Level::Avx2Fma => unsafe { run_one_avx2::<T, ODD, FORCED>(p, d, *run, op, force) },
-                _ => run_one::<T, ODD, FORCED>(p, d, *run, op, force),
-            };
-            bad.map(|(x, rho)| Failure {
-                run: i,
-                node: run.row * d.nx + x,
-                rho,
-            })
-        })
+        .filter_map(one)
         .reduce_with(|a, b| if a.run <= b.run { a } else { b })
 }
+
+/// Fluid nodes below which a step streams and collides on the calling thread: a parallel
+/// region costs a hand-over to the pool and back, and on a loaded host a wait for a worker
+/// to be scheduled, against a few µs of work per thousand nodes.
+///
+/// NOTE: the ESPResSo motivation scene (3,100 fluid nodes) ran its LB steps at 0.56 ms with a
+/// parallel region each on a loaded host, against the 0.1 ms of its instructions; the serial
+/// path gives the same bits (every node's update is independent of the order).
+pub(crate) const PARALLEL_MIN_NODES: usize = 1 << 14;
 
 /// The first node (in memory order) whose density was not positive and finite.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -522,13 +539,31 @@ pub(crate) fn location(d: &Dims, idx: usize, q: usize, odd: bool) -> usize {
 /// neighbours along each axis are worked out once instead of once per $q$ (the same slots).
 #[inline]
 pub(crate) fn locations(d: &Dims, idx: usize, odd: bool) -> [usize; Q] {
-    let n = d.n();
     if !odd {
+        let n = d.n();
         return std::array::from_fn(|q| q * n + idx);
     }
-    let [i, j, k] = d.coords(idx);
+    locations_at(d, d.coords(idx), odd)
+}
+
+/// [`locations`] of node `(i, j, k)`, for callers that know its coordinates (the exchange's
+/// stencils): no division at all.
+#[inline]
+pub(crate) fn locations_at(d: &Dims, [i, j, k]: [usize; 3], odd: bool) -> [usize; Q] {
+    let n = d.n();
+    if !odd {
+        let idx = d.index(i, j, k);
+        return std::array::from_fn(|q| q * n + idx);
+    }
     // [v - 1, v, v + 1] wrapped, indexed by 1 - c for the node x - c
-    let around = |v: usize, len: usize| [(v + len - 1) % len, v, (v + 1) % len];
+    // NOTE: compares, not `%`: an integer division per neighbour cost more than the moments.
+    let around = |v: usize, len: usize| {
+        [
+            if v == 0 { len - 1 } else { v - 1 },
+            v,
+            if v + 1 == len { 0 } else { v + 1 },
+        ]
+    };
     let (xs, ys, zs) = (around(i, d.nx), around(j, d.ny), around(k, d.nz));
     std::array::from_fn(|q| {
         let c = C[q];

@@ -57,9 +57,9 @@ impl Kernel for Trilinear {
         let mut out = [[(0usize, 0.0f64, 0.0f64); 2]; 3];
         for a in 0..3 {
             let s = x[a] / spacing - 0.5;
-            let fl = s.floor();
+            let fl = floor(s);
             let t = s - fl;
-            let i0 = (fl as i64).rem_euclid(grid[a] as i64) as usize;
+            let i0 = wrap(fl as i64, grid[a]);
             let i1 = if i0 + 1 == grid[a] { 0 } else { i0 + 1 };
             out[a] = [(i0, 1.0 - t, t), (i1, t, 1.0 - t)];
         }
@@ -98,6 +98,38 @@ impl Kernel for Trilinear {
                 }
             }
         }
+    }
+}
+
+/// `s.floor()` without the library call that baseline x86-64 (no SSE4.1 rounding) makes:
+/// truncation, one down for a negative non-integer; `f64::floor` itself beyond 2⁵², where
+/// every value is an integer, and for NaN and infinities. The same value for every input.
+#[inline]
+pub(crate) fn floor(s: f64) -> f64 {
+    if s.abs() < 4_503_599_627_370_496.0 {
+        let t = (s as i64) as f64;
+        if t > s {
+            t - 1.0
+        } else if s == 0.0 {
+            s // keeps the sign of −0
+        } else {
+            t
+        }
+    } else {
+        s.floor()
+    }
+}
+
+/// `v.rem_euclid(n)`, without the division when `v` is already in `0..n` or one period below.
+#[inline]
+pub(crate) fn wrap(v: i64, n: usize) -> usize {
+    let n = n as i64;
+    if (0..n).contains(&v) {
+        v as usize
+    } else if (-n..0).contains(&v) {
+        (v + n) as usize
+    } else {
+        v.rem_euclid(n) as usize
     }
 }
 
@@ -178,6 +210,40 @@ mod tests {
             for a in 0..3 {
                 assert_eq!(v[a].to_bits(), w[a].to_bits(), "node {n:?}");
             }
+        }
+    }
+
+    #[test]
+    fn floor_and_wrap_are_the_library_ones() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            -1e-300,
+            1e-300,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            -4_503_599_627_370_497.0,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+        ];
+        xs.extend((0..2000).map(|k| (k as f64 - 1000.0) * 0.0137 + (k as f64 * 0.618).fract()));
+        for x in xs {
+            assert_eq!(floor(x).to_bits(), x.floor().to_bits(), "{x:e}");
+        }
+        for n in [1usize, 2, 7, 22] {
+            for v in -100i64..100 {
+                assert_eq!(wrap(v, n), v.rem_euclid(n as i64) as usize, "{v} {n}");
+            }
+            assert_eq!(wrap(i64::MIN, n), i64::MIN.rem_euclid(n as i64) as usize);
         }
     }
 
