@@ -204,6 +204,7 @@ fn wrap(v: isize, n: usize) -> usize {
 
 /// Per-run precomputed row bases for reading and writing each direction; `rdi`/`wri` already
 /// include the x-shift $\mp c_{qx}$ valid away from the row ends.
+#[derive(Debug, PartialEq)]
 struct RowBases {
     rd: [usize; Q],
     wr: [usize; Q],
@@ -212,7 +213,27 @@ struct RowBases {
 }
 
 impl RowBases {
+    #[inline]
     fn new<const ODD: bool>(d: &Dims, row: usize) -> Self {
+        let (y, z) = (row % d.ny, row / d.ny);
+        if !(ODD && y >= 1 && y + 1 < d.ny && z >= 1 && z + 1 < d.nz) {
+            return Self::wrapped::<ODD>(d, row);
+        }
+        // an inner row of an odd step: its neighbour rows need no wrap, row ∓ (c_y + ny c_z)
+        // (the same bases as `wrapped`, for a fifth of the instructions)
+        let n = d.n();
+        let base = (row * d.nx) as isize;
+        let shift =
+            |q: usize| (C[q][1] as isize + d.ny as isize * C[q][2] as isize) * d.nx as isize;
+        let rd: [usize; Q] = std::array::from_fn(|q| OPP[q] * n + (base - shift(q)) as usize);
+        let wr: [usize; Q] = std::array::from_fn(|q| q * n + (base + shift(q)) as usize);
+        let rdi = std::array::from_fn(|q| (rd[q] as isize - C[q][0] as isize) as usize);
+        let wri = std::array::from_fn(|q| (wr[q] as isize + C[q][0] as isize) as usize);
+        Self { rd, wr, rdi, wri }
+    }
+
+    /// The bases of any row, wrapping its neighbour rows periodically.
+    fn wrapped<const ODD: bool>(d: &Dims, row: usize) -> Self {
         let n = d.n();
         let mut rd = [0; Q];
         let mut wr = [0; Q];
@@ -570,4 +591,27 @@ pub(crate) fn locations_at(d: &Dims, [i, j, k]: [usize; 3], odd: bool) -> [usize
         let at = |s: &[usize; 3], ca: i32| s[(1 - ca) as usize];
         OPP[q] * n + d.index(at(&xs, c[0]), at(&ys, c[1]), at(&zs, c[2]))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inner_row_bases_are_the_wrapped_ones() {
+        for (nx, ny, nz) in [(5, 4, 6), (3, 3, 3), (22, 14, 15), (1, 2, 1), (4, 1, 5)] {
+            let d = Dims { nx, ny, nz };
+            for row in 0..ny * nz {
+                assert_eq!(
+                    RowBases::new::<true>(&d, row),
+                    RowBases::wrapped::<true>(&d, row),
+                    "{d:?} row {row}"
+                );
+                assert_eq!(
+                    RowBases::new::<false>(&d, row),
+                    RowBases::wrapped::<false>(&d, row)
+                );
+            }
+        }
+    }
 }
