@@ -109,8 +109,9 @@ fn run_in_pool(threads: usize, collision: Collision) -> Vec<u64> {
         .build()
         .unwrap();
     pool.install(|| {
-        // a box large enough to split into many runs
-        let params = FluidParams::new([37, 14, 12], 1.0, 1.0, 1.0, 0.05)
+        // a box large enough to split into many runs, and with more fluid nodes than the
+        // stream kernel's serial threshold (16,384), so that two threads take the parallel path
+        let params = FluidParams::new([37, 14, 48], 1.0, 1.0, 1.0, 0.05)
             .with_collision(collision)
             .with_body_force_density(Vec3::new(1e-5, 0.0, 0.0))
             .with_boundary(Boundary::fixed(Shape::slab(1, 1.0, 13.0)))
@@ -121,6 +122,7 @@ fn run_in_pool(threads: usize, collision: Collision) -> Vec<u64> {
                 length: f64::INFINITY,
             }));
         let mut fluid = LbFluid::new(params).unwrap();
+        assert!(fluid.fluid_nodes() >= 16_384, "{}", fluid.fluid_nodes());
         for s in 0..41 {
             fluid.spread(
                 &[Vec3::new(5.0 + 0.3 * s as f64, 6.2, 3.3)],
