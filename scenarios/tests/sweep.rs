@@ -65,6 +65,9 @@ fn two_time_steps_of_a_tiny_membrane_scene_are_two_rows_with_their_costs() {
         assert!(x.is_finite() && f > 0.0, "{r}");
         assert!(r["wall_seconds"].as_f64().unwrap() > 0.0);
         assert!(r["peak_rss_bytes"].as_u64().unwrap() > 1 << 20, "{r}");
+        // The prediction of `oif check` beside the run's own seconds.
+        assert!(r["predicted_seconds"].as_f64().unwrap() > 0.0, "{r}");
+        assert!(r["run_seconds"].as_f64().unwrap() > 0.0, "{r}");
         // Each member ran its own scene: 300 steps of its own dt.
         let s = read_json(&out.join(r["dir"].as_str().unwrap()).join("summary.json"));
         assert_eq!(s["steps"], 300);
@@ -80,6 +83,7 @@ fn two_time_steps_of_a_tiny_membrane_scene_are_two_rows_with_their_costs() {
     let header = csv.lines().next().unwrap();
     assert!(header.contains("seconds:integrate/overdamped"), "{header}");
     assert!(header.contains("peak_rss_mib"), "{header}");
+    assert!(header.contains("predicted_seconds"), "{header}");
     assert_eq!(csv.lines().count(), 3);
     assert!(out.join("sweep.md").exists());
     // Two levels and no exact value: no errors, and the sweep says why.

@@ -32,10 +32,20 @@ pub fn run_child(
         source,
     })?;
     let result = run_scene(scene, set, out, steps, opts);
+    let peak = peak_rss_bytes();
+    let t0 = Instant::now();
+    // A member that did not build has nothing to probe; one whose probe goes unstable has no
+    // prediction (its run said why).
+    let predicted = load_scene(scene, set, steps, opts)
+        .ok()
+        .and_then(|mut s| crate::predict::predict(&mut s.sim, s.stop.max_steps).ok())
+        .map(|p| p.seconds);
     let doc = serde_json::json!({
         "exit_code": result.as_ref().map_or_else(|e| e.exit_code(), |()| 0),
         "error": result.as_ref().err().map(ToString::to_string),
-        "peak_rss_bytes": peak_rss_bytes(),
+        "peak_rss_bytes": peak,
+        "predicted_seconds": predicted,
+        "probe_wall_seconds": t0.elapsed().as_secs_f64(),
     });
     let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
     write_atomic(&out.join("member.json"), text.as_bytes())?;
@@ -49,6 +59,17 @@ fn run_scene(
     steps: Option<u64>,
     opts: &LoadOptions,
 ) -> Result<(), RunError> {
+    let mut scene = load_scene(scene, set, steps, opts)?;
+    crate::runner::run(&mut scene, Some(out), &mut |_, _| {})?;
+    Ok(())
+}
+
+fn load_scene(
+    scene: &str,
+    set: &[String],
+    steps: Option<u64>,
+    opts: &LoadOptions,
+) -> Result<crate::Scene, RunError> {
     let overrides = set
         .iter()
         .map(|a| Override::parse(a))
@@ -59,8 +80,7 @@ fn run_scene(
     if let Some(n) = steps {
         scene.stop.max_steps = scene.stop.max_steps.min(n.max(1));
     }
-    crate::runner::run(&mut scene, Some(out), &mut |_, _| {})?;
-    Ok(())
+    Ok(scene)
 }
 
 /// `VmHWM` of `/proc/self/status` in bytes (module docs).
@@ -91,8 +111,10 @@ pub struct Launcher {
 pub struct Finished {
     /// The child's exit status (None: killed by a signal or not started).
     pub exit_code: Option<i32>,
-    /// Wall seconds from spawn to exit.
+    /// Wall seconds from spawn to exit, less the prediction's probe.
     pub wall_seconds: f64,
+    /// `member.json`'s predicted seconds of the run ([`crate::predict`]).
+    pub predicted_seconds: Option<f64>,
     /// `member.json`'s peak resident memory.
     pub peak_rss_bytes: Option<u64>,
     /// The error's message (`member.json`, else the last line of stderr, else why the child
@@ -157,9 +179,16 @@ impl Launcher {
             .as_ref()
             .and_then(|m| m["error"].as_str().map(str::to_owned))
             .or_else(|| (!status.success()).then_some(last_line).flatten());
+        let probe = member
+            .as_ref()
+            .and_then(|m| m["probe_wall_seconds"].as_f64())
+            .unwrap_or(0.0);
         Ok(Finished {
             exit_code: status.code(),
-            wall_seconds,
+            wall_seconds: (wall_seconds - probe).max(0.0),
+            predicted_seconds: member
+                .as_ref()
+                .and_then(|m| m["predicted_seconds"].as_f64()),
             peak_rss_bytes: member.as_ref().and_then(|m| m["peak_rss_bytes"].as_u64()),
             error,
         })

@@ -74,6 +74,9 @@ pub struct Row {
     pub wall_seconds: f64,
     /// `summary.json`'s `wall_seconds`: the step loop and the outputs.
     pub run_seconds: Option<f64>,
+    /// The run time `oif check` predicts for the member ([`crate::predict`]: the step loop,
+    /// outputs and run checks not included), to set beside `run_seconds`.
+    pub predicted_seconds: Option<f64>,
     /// Peak resident memory in bytes.
     pub peak_rss_bytes: Option<u64>,
     /// `summary.json`'s `effect_seconds`.
@@ -405,6 +408,7 @@ fn row(
         exit_code: f.exit_code,
         wall_seconds: f.wall_seconds,
         run_seconds: s.and_then(|s| s["wall_seconds"].as_f64()),
+        predicted_seconds: f.predicted_seconds,
         peak_rss_bytes: f.peak_rss_bytes,
         effect_seconds,
         values: observables

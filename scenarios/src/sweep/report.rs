@@ -50,6 +50,7 @@ pub fn csv(s: &Sweep) -> String {
             "exit_code",
             "wall_seconds",
             "run_seconds",
+            "predicted_seconds",
             "peak_rss_mib",
         ]
         .map(String::from),
@@ -79,6 +80,7 @@ pub fn csv(s: &Sweep) -> String {
         f.push(r.exit_code.map_or(String::new(), |c| c.to_string()));
         f.push(num(r.wall_seconds));
         f.push(r.run_seconds.map_or(String::new(), num));
+        f.push(r.predicted_seconds.map_or(String::new(), num));
         f.push(mib(r.peak_rss_bytes));
         for o in 0..s.observables.len() {
             f.push(num(r.values[o]));
@@ -151,11 +153,11 @@ pub fn markdown(s: &Sweep) -> String {
     let _ = writeln!(t, "# Sweep of `{}`\n", s.scene);
     let _ = writeln!(
         t,
-        "{}; wall seconds from the member's start to its exit (building the scene and writing its files included); peak memory is the member process's resident high-water mark (VmHWM).\n",
+        "{}; wall seconds from the member's start to its exit (building the scene and writing its files included); run s is the run's own `wall_seconds` (the step loop and the outputs), predicted s what `oif check` predicts for it (the step loop alone, from a probe of its first steps); peak memory is the member process's resident high-water mark (VmHWM).\n",
         timing_note(s.jobs)
     );
     let mut head: Vec<String> = s.knobs.iter().map(|k| format!("`{}`", k.name)).collect();
-    head.extend(["status", "wall s", "peak MiB"].map(String::from));
+    head.extend(["status", "wall s", "run s", "predicted s", "peak MiB"].map(String::from));
     for o in &s.observables {
         head.push(format!("`{o}`"));
         head.push("rel. error".into());
@@ -171,6 +173,9 @@ pub fn markdown(s: &Sweep) -> String {
             .collect();
         f.push(r.status.clone());
         f.push(format!("{:.3}", r.wall_seconds));
+        let opt = |x: Option<f64>| x.map_or("–".to_string(), |x| format!("{x:.3}"));
+        f.push(opt(r.run_seconds));
+        f.push(opt(r.predicted_seconds));
         f.push(mib(r.peak_rss_bytes));
         for o in 0..s.observables.len() {
             f.push(sig(r.values[o]));
@@ -265,6 +270,8 @@ pub fn json(s: &Sweep) -> serde_json::Value {
                 "status": r.status,
                 "exit_code": r.exit_code,
                 "wall_seconds": jnum(r.wall_seconds),
+                "run_seconds": r.run_seconds.map(jnum),
+                "predicted_seconds": r.predicted_seconds.map(jnum),
                 "peak_rss_bytes": r.peak_rss_bytes,
                 "observed": r.values.iter().map(|&x| jnum(x)).collect::<Vec<_>>(),
                 "errors": r.errors.iter().map(|&x| jnum(x)).collect::<Vec<_>>(),
