@@ -12,15 +12,17 @@ use crate::meshes::{self, Paths};
 use crate::scene::SceneSource;
 use crate::simulation::{Object, Parts, Simulation};
 use crate::spec::{
-    DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, UnitsSpec, VtkFormat,
-    WallsSpec,
+    DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, TemplateSpec,
+    UnitsSpec, VtkFormat, WallsSpec,
 };
+use oif_core::engine::Layout;
 use oif_core::interaction::{Interaction, InteractionBuild};
 use oif_core::{BuildContext, ForceSet, Mesh, ObjectQuantities, Particles, RestShape, Vec3};
 use oif_forces::repulsion::SoftSphere;
 use oif_integrators::coupling::Coupling;
 use oif_integrators::lb::Shape;
 use oif_integrators::{Integrator, Langevin, Overdamped, Verlet};
+use std::sync::Arc;
 
 /// When a run ends, in runtime form.
 #[derive(Debug, Clone, PartialEq)]
@@ -141,9 +143,12 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
         mesh_dir: opts.mesh_dir.clone(),
     };
     let placed = |e: BuildError| e.into_scene_error(&src.file, &src.text);
+    let mut spec = spec;
+    let seeded = crate::seeding::expand(&mut spec, &paths).map_err(placed)?;
     sections(&spec).map_err(placed)?;
     let memory = memory(&spec, &paths, opts.max_memory).map_err(placed)?;
     let (fluid, dt, mut notices) = fluid_and_dt(&spec).map_err(placed)?;
+    notices.extend(seeded);
     let coupling = coupling(&spec).map_err(placed)?;
     object_requirements(&spec, coupling.as_deref()).map_err(placed)?;
     let (particles, objects, object_notices) = objects(&spec, &paths).map_err(placed)?;
@@ -265,7 +270,9 @@ fn memory(
     limit: crate::memory::Limit,
 ) -> Result<crate::memory::Estimate, BuildError> {
     for o in &spec.objects {
-        meshes::check_generator(&o.mesh).map_err(|e| {
+        // NOTE: `seeding::expand` gave every object its mesh (or refused the scene).
+        let Some(mesh) = &o.mesh else { continue };
+        meshes::check_generator(mesh).map_err(|e| {
             invalid(
                 Near::text(format!("\"{}\"", o.name)),
                 format!("object `{}`: {e}", o.name),
@@ -523,12 +530,25 @@ fn objects(
     let mut objects = Vec::new();
     let mut notices = Vec::new();
     file_names(spec)?;
-    for (k, o) in spec.objects.iter().enumerate() {
-        let earlier = spec.objects[..k]
-            .iter()
-            .filter(|p| p.name == o.name)
-            .count();
-        objects.push(object(o, earlier, paths, &mut particles, &mut notices)?);
+    let mut shared = Shared::default();
+    let mut seen: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    for o in &spec.objects {
+        let earlier = seen.entry(o.name.as_str()).or_default();
+        let template = o.template.as_ref().and_then(|t| {
+            spec.templates
+                .get_key_value(t)
+                .map(|(name, t)| (name.as_str(), t))
+        });
+        objects.push(object(
+            o,
+            *earlier,
+            template,
+            &mut shared,
+            paths,
+            &mut particles,
+            &mut notices,
+        )?);
+        *earlier += 1;
     }
     Ok((particles, objects, notices))
 }
@@ -555,10 +575,29 @@ fn file_names(spec: &SceneSpec) -> Result<(), BuildError> {
     Ok(())
 }
 
-/// One object, after `earlier` objects of the same name (an error unless 0).
+/// What the copies of one template at one scale share: the mesh as loaded (before placement),
+/// its topology and the engine's layout of it. Placements that differ in rotation and
+/// translation only keep the topology valid and the orientation outward, so one `Mesh` serves
+/// them all; a different scale (which may mirror) gets its own.
+#[derive(Default)]
+struct Shared {
+    meshes: std::collections::HashMap<(String, [u64; 3]), SharedMesh>,
+}
+
+struct SharedMesh {
+    raw: meshes::RawMesh,
+    mesh: Arc<Mesh>,
+    layout: Arc<Layout>,
+}
+
+/// One object, after `earlier` objects of the same name (an error unless 0); a copy of
+/// `template` (its name and spec) takes its mesh and moduli from it and shares the topology
+/// and layout in `shared` with the other copies at the same scale.
 fn object(
     o: &ObjectSpec,
     earlier: usize,
+    template: Option<(&str, &TemplateSpec)>,
+    shared: &mut Shared,
     paths: &Paths,
     particles: &mut Particles,
     notices: &mut Vec<String>,
@@ -574,22 +613,74 @@ fn object(
         ));
     }
     let at = || Near::text(&near);
-    let mass = positive(&near, &format!("object `{}`: `mass`", o.name), o.mass)?;
-    // The generators were bounded before the memory estimate (`memory`).
-    let raw = meshes::load(&o.mesh, paths)?;
-    meshes::bounded(raw.positions.len() as u64, "the mesh")
-        .map_err(|e| invalid(at(), format!("object `{}`: {e}", o.name)))?;
-    let mut positions = raw.positions;
-    meshes::place(&mut positions, &o.place)
-        .map_err(|e| invalid(at(), format!("object `{}`: {e}", o.name)))?;
+    let mass = positive(
+        &near,
+        &format!("object `{}`: `mass`", o.name),
+        o.mass.unwrap_or(1.0),
+    )?;
+    let Some(mesh_spec) = &o.mesh else {
+        return Err(invalid(
+            at(),
+            format!(
+                "object `{}` has no `mesh`; hint: give `mesh` and `moduli`, or `template`",
+                o.name
+            ),
+        ));
+    };
     let mesh_err = |source: oif_core::MeshError| {
         BuildError::caused(at(), format!("object `{}`: {source}", o.name), source)
     };
-    let (mesh, mesh_notices) =
-        Mesh::new(&positions, &raw.triangles, raw.surface).map_err(mesh_err)?;
-    for n in mesh_notices {
-        notices.push(format!("object `{}`: {n}", o.name));
-    }
+    let key = template.map(|(t, _)| (t.to_owned(), o.place.scale.map(f64::to_bits)));
+    let (mut positions, mesh, layout) = match key.as_ref().and_then(|k| shared.meshes.get(k)) {
+        Some(s) => {
+            let mut positions = s.raw.positions.clone();
+            meshes::place(&mut positions, &o.place)
+                .map_err(|e| invalid(at(), format!("object `{}`: {e}", o.name)))?;
+            if let Some(node) = positions
+                .iter()
+                .position(|p| !p.iter().all(|c| c.is_finite()))
+            {
+                return Err(invalid(
+                    at(),
+                    format!(
+                        "object `{}`: node {node} is not finite after its placement",
+                        o.name
+                    ),
+                ));
+            }
+            (positions, s.mesh.clone(), Some(s.layout.clone()))
+        }
+        None => {
+            // The generators were bounded before the memory estimate (`memory`).
+            let raw = meshes::load(mesh_spec, paths)?;
+            meshes::bounded(raw.positions.len() as u64, "the mesh")
+                .map_err(|e| invalid(at(), format!("object `{}`: {e}", o.name)))?;
+            let mut positions = raw.positions.clone();
+            meshes::place(&mut positions, &o.place)
+                .map_err(|e| invalid(at(), format!("object `{}`: {e}", o.name)))?;
+            let (mesh, mesh_notices) =
+                Mesh::new(&positions, &raw.triangles, raw.surface).map_err(mesh_err)?;
+            for n in mesh_notices {
+                notices.push(format!("object `{}`: {n}", o.name));
+            }
+            let mesh = Arc::new(mesh);
+            match key {
+                Some(k) => {
+                    let layout = Arc::new(Layout::new(&mesh));
+                    shared.meshes.insert(
+                        k,
+                        SharedMesh {
+                            raw,
+                            mesh: mesh.clone(),
+                            layout: layout.clone(),
+                        },
+                    );
+                    (positions, mesh, Some(layout))
+                }
+                None => (positions, mesh, None),
+            }
+        }
+    };
     let rest = RestShape::new(&mesh, &positions).map_err(mesh_err)?;
     let mut pinned = Vec::new();
     for d in &o.deform {
@@ -651,13 +742,17 @@ fn object(
         rest: &rest,
     };
     let mut moduli = Vec::new();
-    for entry in &o.moduli {
+    let entries = template.map_or(&o.moduli[..], |(_, t)| &t.moduli[..]);
+    for entry in entries {
         let m = entry.0.build(&ctx).map_err(|source| {
             BuildError::caused(at(), format!("object `{}`: {source}", o.name), source)
         })?;
         moduli.push(m);
     }
-    let forces = ForceSet::new(moduli, &mesh);
+    let forces = match layout {
+        Some(layout) => ForceSet::with_layout(moduli, &mesh, layout),
+        None => ForceSet::new(moduli, &mesh),
+    };
     let walls = match o.walls {
         None => None,
         Some(WallsSpec::SoftSphere {

@@ -25,6 +25,7 @@ pub mod plan;
 pub mod plot;
 pub mod runner;
 pub mod scene;
+pub mod seeding;
 pub mod simulation;
 pub mod spec;
 pub mod stability;

@@ -210,10 +210,9 @@ pub fn estimate(spec: &SceneSpec, resolve: &dyn Fn(&str) -> std::path::PathBuf) 
             }
         }
     }
-    let nodes = spec
-        .objects
-        .iter()
-        .fold(0u64, |a, o| a.saturating_add(mesh_nodes(&o.mesh, resolve)));
+    let nodes = spec.objects.iter().fold(0u64, |a, o| {
+        a.saturating_add(o.mesh.as_ref().map_or(0, |m| mesh_nodes(m, resolve)))
+    });
     if nodes > 0 {
         e.add(
             format!(

@@ -25,6 +25,7 @@ use oif_integrators::coupling::{Coupling, Nodes};
 use oif_integrators::lb::Shape;
 use oif_integrators::{Integrator, IntegratorState};
 use std::ops::Range;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// One membrane in the simulation.
@@ -32,8 +33,8 @@ use std::time::Instant;
 pub struct Object {
     /// Unique name.
     pub name: String,
-    /// Topology.
-    pub mesh: Mesh,
+    /// Topology, shared by the copies of one template (`crate::seeding`).
+    pub mesh: Arc<Mesh>,
     /// Rest geometry.
     pub rest: RestShape,
     /// Its particles in the store.

@@ -6,6 +6,7 @@
 
 use crate::moduli::{CouplingEntry, InteractionEntry, ModulusEntry};
 use serde::Deserialize;
+use std::collections::BTreeMap;
 
 /// A point or vector `(x, y, z)`.
 pub type Triple = [f64; 3];
@@ -24,9 +25,18 @@ pub struct SceneSpec {
     /// lattice units, membranes use them as they are).
     #[serde(default)]
     pub units: UnitsSpec,
+    /// Cell types by name, each defined once (mesh, moduli, mass, walls), which objects and
+    /// `seeding` place copies of; the copies share the mesh's topology and the engine's layout
+    /// (`crate::seeding`, docs/SCENES.md "Templates and seeding").
+    #[serde(default)]
+    pub templates: BTreeMap<String, TemplateSpec>,
     /// The membranes (may be empty when the scene has a fluid).
     #[serde(default)]
     pub objects: Vec<ObjectSpec>,
+    /// Copies of templates placed at random without overlaps, after `objects`
+    /// (`crate::seeding`).
+    #[serde(default)]
+    pub seeding: Vec<SeedSpec>,
     /// How particles move (required when there are objects).
     #[serde(default)]
     pub integrator: Option<IntegratorSpec>,
@@ -88,25 +98,33 @@ impl Default for UnitsSpec {
     }
 }
 
-/// One membrane.
+/// One membrane: written out (`mesh` and `moduli`), or a copy of a template (`template`,
+/// which gives the mesh, moduli, mass, walls and `max_step_move`).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectSpec {
     /// Unique name, used in outputs.
     pub name: String,
-    /// Where its triangulation comes from.
-    pub mesh: MeshSpec,
+    /// The template it is a copy of (a key of the scene's `templates`).
+    #[serde(default)]
+    pub template: Option<String>,
+    /// Where its triangulation comes from (required without a template; with one, taken from
+    /// it when the scene is built).
+    #[serde(default)]
+    pub mesh: Option<MeshSpec>,
     /// Placement applied before the rest shape is taken.
     #[serde(default)]
     pub place: PlaceSpec,
     /// Deformations applied after the rest shape is taken, in order.
     #[serde(default)]
     pub deform: Vec<DeformSpec>,
-    /// Elastic laws by registered name, e.g. `local_area_proportional(kal: 1.0)`.
+    /// Elastic laws by registered name, e.g. `local_area_proportional(kal: 1.0)` (required
+    /// without a template, the template's with one).
+    #[serde(default)]
     pub moduli: Vec<ModulusEntry>,
-    /// Mass of every node (mass unit).
-    #[serde(default = "one")]
-    pub mass: f64,
+    /// Mass of every node (mass unit), default 1 (a copy takes its template's).
+    #[serde(default)]
+    pub mass: Option<f64>,
     /// The blow-up guard: the farthest a node may move in one step before the run stops as
     /// unstable (length unit; default half the shortest rest edge).
     #[serde(default)]
@@ -115,6 +133,80 @@ pub struct ObjectSpec {
     /// `soft_sphere(a: 1e-4, n: 1.2, cutoff: 0.1)`.
     #[serde(default)]
     pub walls: Option<WallsSpec>,
+}
+
+/// A cell type: what every copy of it shares. A copy is placed by its object's `place`
+/// (scale, rotation, translation) and may be deformed by its `deform`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TemplateSpec {
+    /// Where its triangulation comes from.
+    pub mesh: MeshSpec,
+    /// Elastic laws by registered name, built for each copy from the copy's rest shape.
+    pub moduli: Vec<ModulusEntry>,
+    /// Mass of every node (mass unit).
+    #[serde(default = "one")]
+    pub mass: f64,
+    /// The blow-up guard of each copy (length unit; default half the shortest rest edge).
+    #[serde(default)]
+    pub max_step_move: Option<f64>,
+    /// The repulsion of each copy's nodes from the scene's boundaries.
+    #[serde(default)]
+    pub walls: Option<WallsSpec>,
+}
+
+/// Copies of a template placed at random in a region: uniform positions, uniformly random
+/// orientations, no two cells (seeded or written out) closer than `gap`, from `seed`
+/// (`crate::seeding`). Exactly one of `count` and `volume_fraction`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeedSpec {
+    /// The template placed.
+    pub template: String,
+    /// Names are `PREFIX_0001`, `PREFIX_0002`, ... (default: the template's name).
+    #[serde(default)]
+    pub prefix: Option<String>,
+    /// How many cells.
+    #[serde(default)]
+    pub count: Option<u64>,
+    /// Or the fraction of the region's volume the cells' rest volume fills.
+    #[serde(default)]
+    pub volume_fraction: Option<f64>,
+    /// Where the cells go.
+    pub region: RegionSpec,
+    /// The smallest distance between nodes of two cells and between a node and the region's
+    /// surface (length unit), default 0; a distance below what rules out crossing surfaces
+    /// (2/√3 of the longest rest edge) is raised to it.
+    #[serde(default)]
+    pub gap: f64,
+    /// The scale of every copy (per axis), default (1, 1, 1).
+    #[serde(default = "ones")]
+    pub scale: Triple,
+    /// The seed of the random placement.
+    #[serde(default)]
+    pub seed: u64,
+    /// Placement attempts per cell before giving up (default 1000).
+    #[serde(default = "thousand")]
+    pub attempts: u64,
+}
+
+fn thousand() -> u64 {
+    1000
+}
+
+/// Where seeded cells go.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum RegionSpec {
+    /// An axis-aligned box, lower ≤ x ≤ upper.
+    Box {
+        /// Lower corner.
+        lower: Triple,
+        /// Upper corner.
+        upper: Triple,
+    },
+    /// The fluid's domain: inside the lattice's box and outside every boundary.
+    Fluid,
 }
 
 /// How an object's nodes are kept out of the scene's boundaries.

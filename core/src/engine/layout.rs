@@ -1,5 +1,6 @@
 //! The engine's layout of one object's mesh: its elements in lane order and its chunks in
-//! colors, built once per object from the [`Mesh`] (whose topology it never changes).
+//! colors, built once per mesh from the [`Mesh`] (whose topology it never changes) and shared by
+//! the objects of one mesh (the copies of a template, `ForceSet::with_layout`).
 
 use super::lanes::{self, LANES};
 use crate::mesh::Mesh;
@@ -14,6 +15,7 @@ pub const PASS_CHUNK: usize = 128;
 /// The lane tables ([`lanes::index_table`]) and chunk colors of every element kind of a mesh.
 #[derive(Debug, Clone)]
 pub struct Layout {
+    nodes: usize,
     edge_lanes: Vec<[[u32; LANES]; 2]>,
     triangle_lanes: Vec<[[u32; LANES]; 3]>,
     hinge_lanes: Vec<[[u32; LANES]; 4]>,
@@ -38,6 +40,7 @@ impl Layout {
                 .collect::<Vec<_>>(),
         );
         Layout {
+            nodes,
             edge_colors: ChunkColors::new(&edge_lanes, nodes),
             triangle_colors: ChunkColors::new(&triangle_lanes, nodes),
             hinge_colors: ChunkColors::new(&hinge_lanes, nodes),
@@ -45,6 +48,10 @@ impl Layout {
             triangle_lanes,
             hinge_lanes,
         }
+    }
+    /// The number of nodes of the mesh it was built for.
+    pub fn nodes(&self) -> usize {
+        self.nodes
     }
     /// Edge ends `a, b` in lane order, for lane kernels.
     pub fn edge_lanes(&self) -> &[[[u32; LANES]; 2]] {

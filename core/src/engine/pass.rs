@@ -32,6 +32,7 @@ use crate::modulus::{ForceContext, Needs, ObjectQuantities};
 use crate::topology::ElementKind;
 use crate::{Vec3, parallel};
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// One chunk of an element pass, as a law sees it.
 #[derive(Debug, Clone, Copy)]
@@ -86,7 +87,9 @@ pub enum ForceStep {
 #[derive(Debug)]
 pub struct ForceSet {
     moduli: Vec<Law>,
-    layout: Layout,
+    // NOTE: shared between the copies of one template (`ForceSet::with_layout`): the lane
+    // tables and chunk colors depend on the topology alone.
+    layout: Arc<Layout>,
     steps: Vec<ForceStep>,
     needs: Needs,
     nodes: usize,
@@ -101,6 +104,14 @@ impl ForceSet {
     /// there is one, after its hinge laws: that spares a corner gather and a scatter per edge
     /// and per triangle.
     pub fn new(moduli: Vec<Law>, mesh: &Mesh) -> ForceSet {
+        ForceSet::with_layout(moduli, mesh, Arc::new(Layout::new(mesh)))
+    }
+
+    /// [`ForceSet::new`] with the layout of `mesh` built before ([`Layout::new`]), which the
+    /// copies of one mesh share. `layout` must be the layout of `mesh` (the node count is
+    /// checked).
+    pub fn with_layout(moduli: Vec<Law>, mesh: &Mesh, layout: Arc<Layout>) -> ForceSet {
+        assert_eq!(layout.nodes(), mesh.nodes(), "the layout of another mesh");
         let has = |kind| moduli.iter().any(|m| m.kind() == Some(kind));
         let edges_in_hinges = mesh.hinges().len() == mesh.edges().len()
             && has(ElementKind::Edge)
@@ -149,7 +160,7 @@ impl ForceSet {
             steps,
             needs,
             nodes: mesh.nodes(),
-            layout: Layout::new(mesh),
+            layout,
         }
     }
 
@@ -169,6 +180,11 @@ impl ForceSet {
 
     /// The engine's layout of the object's mesh.
     pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// The layout as shared: copies of one template hold the same one.
+    pub fn shared_layout(&self) -> &Arc<Layout> {
         &self.layout
     }
 
