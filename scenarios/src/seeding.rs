@@ -73,8 +73,11 @@ pub fn expand(spec: &mut SceneSpec, paths: &Paths) -> Result<Vec<String>, BuildE
         return Ok(notices);
     }
     let mut seeder = Seeder::new(spec, paths)?;
+    // NOTE: errors of entry k point at occurrence `copies + k` of `template:`, which is the
+    // entry's when the copies written out come before the `seeding` section.
+    let copies = spec.objects.iter().filter(|o| o.template.is_some()).count();
     for (k, s) in spec.seeding.clone().iter().enumerate() {
-        let (cells, notice) = seeder.seed(spec, paths, k, s)?;
+        let (cells, notice) = seeder.seed(spec, paths, (k, copies + k), s)?;
         notices.push(notice);
         spec.objects.extend(cells);
     }
@@ -255,15 +258,15 @@ impl Seeder {
         d
     }
 
-    /// Places the cells of entry `k`.
+    /// Places the cells of entry `k`, whose `template:` is occurrence `nth` in the text.
     fn seed(
         &mut self,
         spec: &SceneSpec,
         paths: &Paths,
-        k: usize,
+        (k, nth): (usize, usize),
         s: &SeedSpec,
     ) -> Result<(Vec<ObjectSpec>, String), BuildError> {
-        let at = || Near::Nth("template:".into(), k);
+        let at = || Near::Nth("template:".into(), nth);
         let bad = |what: String| BuildError::invalid(at(), format!("seeding {k}: {what}"));
         let Some(t) = spec.templates.get(&s.template) else {
             return Err(BuildError::invalid(

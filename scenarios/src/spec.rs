@@ -105,9 +105,6 @@ impl Default for UnitsSpec {
 pub struct ObjectSpec {
     /// Unique name, used in outputs.
     pub name: String,
-    /// The template it is a copy of (a key of the scene's `templates`).
-    #[serde(default)]
-    pub template: Option<String>,
     /// Where its triangulation comes from (required without a template; with one, taken from
     /// it when the scene is built).
     #[serde(default)]
@@ -133,6 +130,9 @@ pub struct ObjectSpec {
     /// `soft_sphere(a: 1e-4, n: 1.2, cutoff: 0.1)`.
     #[serde(default)]
     pub walls: Option<WallsSpec>,
+    /// The template it is a copy of (a key of the scene's `templates`).
+    #[serde(default)]
+    pub template: Option<String>,
 }
 
 /// A cell type: what every copy of it shares. A copy is placed by its object's `place`
