@@ -26,6 +26,7 @@ pub mod plot;
 pub mod predict;
 pub mod runner;
 pub mod scene;
+pub mod seeding;
 pub mod simulation;
 pub mod spec;
 pub mod stability;
