@@ -10,9 +10,9 @@
 //! Each axis is either open (the cells cover the points' bounding box) or periodic with a
 //! period L (the cells tile [0, L), points are wrapped into it and displacements take the
 //! minimum image). A period must be at least twice the cutoff, so that a pair interacts
-//! through one image only. The number of cells is capped at about twice the number of points
-//! (sparse points far apart get larger cells, which only costs distance tests), so memory stays
-//! O(N) whatever the spread.
+//! through one image only. The number of cells is capped at [`CELLS_PER_POINT`] times the number
+//! of points (sparse points far apart get larger cells, which only costs distance tests), so
+//! memory stays O(N) whatever the spread.
 //!
 //! ```
 //! use oif_core::Vec3;
@@ -61,6 +61,16 @@ pub enum NeighborError {
     #[error("neighbour search: {0} points, more than the 2^32 − 1 a cell list indexes")]
     TooMany(usize),
 }
+
+/// The most cells per point a rebuild makes: 8 bytes of tables each.
+///
+/// NOTE: membrane nodes lie on surfaces, so a suspension's nodes fill a small part of its box:
+/// at 11.4 % volume fraction of 642-node cells of radius 3.91 (`oif bench suspension`) there
+/// are 0.29 nodes per µm³, and a cap of 2 cells per point coarsened a 0.5 cutoff to cells of
+/// side 2, whose 27-cell stencils hold ≈ 150 nodes to test, where cells of side 0.79 (8 per
+/// point, the sides grown by 2^(1/3) at a time) hold ≈ 25; the contact's share of the step fell
+/// from 85 % (docs/PERFORMANCE.md, § Suspension).
+pub const CELLS_PER_POINT: usize = 8;
 
 /// Points binned into cells of side ≥ the cutoff (see the module documentation).
 #[derive(Debug, Clone)]
@@ -141,7 +151,7 @@ impl CellList {
             }
         }
         // Cells per axis at the finest allowed side, then coarsened until the count is O(N).
-        let cap = (2 * points.len()).max(27);
+        let cap = (CELLS_PER_POINT * points.len()).max(27);
         let mut side = [self.cutoff; 3];
         loop {
             for a in 0..3 {
@@ -173,8 +183,10 @@ impl CellList {
             if count <= cap {
                 break;
             }
+            // Twice the volume per cell at a time, not eight times: the cells stay close to
+            // the finest the cap allows.
             for s in &mut side {
-                *s *= 2.0;
+                *s *= 2f64.cbrt();
             }
         }
         let cells = self.dims[0] * self.dims[1] * self.dims[2];
@@ -253,7 +265,7 @@ impl CellList {
         let mut d = a - b;
         for axis in 0..3 {
             if let Some(period) = self.periods[axis] {
-                d[axis] -= period * (d[axis] / period).round();
+                d[axis] -= period * nearest_integer(d[axis] / period);
             }
         }
         d
@@ -308,10 +320,54 @@ impl CellList {
     }
 }
 
+/// `x` rounded to the nearest integer, ties to even.
+///
+/// NOTE: without SSE4.1 (the build targets baseline x86-64) `f64::round` is a library call of
+/// some forty instructions, and the minimum image takes three per candidate pair: in
+/// `oif bench suspension` they were a quarter of the contact's instructions (callgrind). Adding
+/// and subtracting 1.5 · 2^52 rounds in two additions for |x| < 2^51. It differs from `round`
+/// only at exact ties (x = k + ½), which the minimum image meets only at half a period, beyond
+/// the cutoff (a period is at least twice it): the displacement of every pair within the cutoff
+/// keeps its bits.
+#[inline(always)]
+fn nearest_integer(x: f64) -> f64 {
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
+    if x.abs() < 2_251_799_813_685_248.0 {
+        // 2^51
+        (x + SHIFT) - SHIFT
+    } else {
+        x.round()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn nearest_integer_is_round_except_at_ties() {
+        for &x in &[
+            0.0,
+            -0.0,
+            0.3,
+            -0.3,
+            0.7,
+            -0.7,
+            1.49,
+            -1.51,
+            2.5e9 + 0.2,
+            -7.9,
+            1e300,
+            -3e17,
+        ] {
+            assert_eq!(nearest_integer(x), x.round(), "{x}");
+        }
+        // Ties go to even where `round` goes away from zero.
+        assert_eq!(nearest_integer(0.5), 0.0);
+        assert_eq!(nearest_integer(1.5), 2.0);
+        assert_eq!(nearest_integer(-2.5), -2.0);
+    }
 
     fn brute(points: &[Vec3], cells: &CellList, i: usize) -> Vec<usize> {
         let rc2 = cells.cutoff() * cells.cutoff();

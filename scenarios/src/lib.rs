@@ -29,6 +29,7 @@ pub mod simulation;
 pub mod spec;
 pub mod stability;
 pub mod studies;
+pub mod suspension_bench;
 pub mod units;
 pub mod vtk;
 pub mod vtk_bench;

@@ -27,6 +27,9 @@ use oif_integrators::{Integrator, IntegratorState};
 use std::ops::Range;
 use std::time::Instant;
 
+mod objects;
+pub use objects::PARALLEL_MIN_OBJECT_NODES;
+
 /// One membrane in the simulation.
 #[derive(Debug)]
 pub struct Object {
@@ -243,6 +246,12 @@ pub struct Simulation {
     fluid_copy_every: u64,
     /// Whether a step has enough parallel work to run on a rayon worker ([`Simulation::step`]).
     worth_a_worker: bool,
+    /// The stages of a step that run in parallel over objects, when there are enough objects
+    /// ([`objects`]).
+    objects_block: Option<objects::ObjectBlock>,
+    /// Wall seconds spent in the parallel regions over objects (their effects' own seconds
+    /// add up the time of every thread).
+    objects_wall_seconds: f64,
 }
 
 impl Simulation {
@@ -280,6 +289,8 @@ impl Simulation {
             || fluid
                 .as_ref()
                 .is_some_and(|f| f.lattice.grid().iter().product::<usize>() >= 1 << 15);
+        let objects_block = objects::ObjectBlock::plan(&plan, &objects);
+        let worth_a_worker = worth_a_worker || objects_block.is_some();
         let fluid_copy_every = if plan.writes_into_fluid() {
             1
         } else {
@@ -310,6 +321,8 @@ impl Simulation {
             last_good_is_previous: false,
             fluid_copy_every,
             worth_a_worker,
+            objects_block,
+            objects_wall_seconds: 0.0,
         };
         for obj in &sim.state.objects {
             let boundaries = sim.state.boundaries_of(obj);
@@ -492,15 +505,25 @@ impl Simulation {
         }
         self.state
             .save(&mut self.last_good, Some(self.fluid_copy_every));
-        let result = self.plan.stages().iter().try_for_each(|&stage| {
-            run_stage(
-                stage,
+        let result = match &self.objects_block {
+            Some(block) => run_stages_with_block(
+                block,
                 &self.plan,
                 &mut self.state,
                 &mut self.timing,
                 &self.last_good,
-            )
-        });
+                &mut self.objects_wall_seconds,
+            ),
+            None => self.plan.stages().iter().try_for_each(|&stage| {
+                run_stage(
+                    stage,
+                    &self.plan,
+                    &mut self.state,
+                    &mut self.timing,
+                    &self.last_good,
+                )
+            }),
+        };
         match result {
             Ok(()) => {
                 self.state.step += 1;
@@ -675,6 +698,83 @@ impl Simulation {
         }
         Ok(())
     }
+}
+
+impl Simulation {
+    /// Whether a step runs its objects' effects in parallel over objects ([`objects`]).
+    pub fn parallel_objects(&self) -> bool {
+        self.objects_block.is_some()
+    }
+
+    /// Wall seconds the steps spent in their parallel regions over objects, 0 while the objects
+    /// run one after another. There the objects' effects overlap in time, so the sum of their
+    /// [`Simulation::effect_seconds`] is thread time, not wall time.
+    pub fn objects_wall_seconds(&self) -> f64 {
+        self.objects_wall_seconds
+    }
+
+    /// Runs the objects' effects of a step in parallel over objects (`true`, when the plan
+    /// allows it, whatever the work size) or one object after another (`false`); the bits are
+    /// the same either way. For benchmarks and tests: by default a scene chooses by its work
+    /// size ([`PARALLEL_MIN_OBJECT_NODES`]).
+    pub fn set_parallel_objects(&mut self, on: bool) {
+        self.objects_block = if on {
+            objects::ObjectBlock::of(&self.plan, &self.state.objects)
+        } else {
+            None
+        };
+        if self.objects_block.is_some() {
+            self.worth_a_worker = true;
+        }
+    }
+}
+
+/// Runs the stages of a step, those of `block` as one region in parallel over objects.
+fn run_stages_with_block(
+    block: &objects::ObjectBlock,
+    plan: &Plan,
+    state: &mut State,
+    timing: &mut Timing,
+    last_good: &Snapshot,
+    wall_seconds: &mut f64,
+) -> Result<(), Unstable> {
+    let stages = plan.stages();
+    for &stage in &stages[..block.stages.start] {
+        run_stage(stage, plan, state, timing, last_good)?;
+    }
+    if let (Some(first), Some(last)) = (state.objects.first(), state.objects.last()) {
+        let (from, to) = (first.range.start, last.range.end);
+        let (e_from, e_to) = (
+            block.effects[0].start,
+            block.effects[block.effects.len() - 1].end,
+        );
+        let p = &mut state.particles;
+        let shared = objects::Shared {
+            plan,
+            positions: &p.positions,
+            velocities: &p.velocities,
+            boundaries: &state.boundaries,
+            effects: &block.effects,
+            step: state.step + 1,
+        };
+        let t0 = Instant::now();
+        let result = objects::run(
+            &shared,
+            &mut state.objects,
+            0,
+            &mut p.forces[from..to],
+            from,
+            &mut timing.seconds[e_from..e_to],
+            &mut timing.runs[e_from..e_to],
+            e_from,
+        );
+        *wall_seconds += t0.elapsed().as_secs_f64();
+        result?;
+    }
+    for &stage in &stages[block.stages.end..] {
+        run_stage(stage, plan, state, timing, last_good)?;
+    }
+    Ok(())
 }
 
 /// Runs one stage of the plan: one arm per stage, one per kind of effect.

@@ -178,6 +178,13 @@ enum Command {
         /// Steps to time.
         #[arg(long, default_value_t = 100)]
         steps: usize,
+        /// Cells of the suspension (suspension).
+        #[arg(long, default_value_t = 10)]
+        cells: usize,
+        /// Run the membranes one object after another instead of in parallel over objects
+        /// (suspension; the same bits, for comparison).
+        #[arg(long)]
+        serial_objects: bool,
     },
 }
 
@@ -208,6 +215,11 @@ enum BenchWhat {
     /// fluid (--size), and the share of wall time spent writing frames in the default scene
     /// (--steps steps, a frame every tenth of them).
     Vtk,
+    /// A suspension of --cells 642-node cells at 11.4 % volume fraction in a periodic box
+    /// growing with the cells (immersed boundary, soft-sphere contact): ms per step split into
+    /// LB, membrane forces, coupling and contact, per cell, and memory per cell (--steps
+    /// steps, --threads threads).
+    Suspension,
 }
 
 fn main() -> ExitCode {
@@ -725,6 +737,19 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             }
             let steps = steps as u64;
             let report = oif_scenarios::vtk_bench::run(size, 5, steps, steps / 10)?;
+            write!(std::io::stdout(), "{report}").map_err(stdout_error)?;
+            Ok(())
+        }
+        Command::Bench {
+            what: BenchWhat::Suspension,
+            cells,
+            steps,
+            threads,
+            serial_objects,
+            ..
+        } => {
+            let report =
+                oif_scenarios::suspension_bench::run(cells, steps as u64, threads, serial_objects)?;
             write!(std::io::stdout(), "{report}").map_err(stdout_error)?;
             Ok(())
         }
