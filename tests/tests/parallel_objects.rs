@@ -14,7 +14,8 @@ fn scene(text: &str) -> Scene {
     .unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Four cells (162 nodes each) carried by a body-force flow between two walls, each with its
+/// Four cells (162 nodes each, together below the threshold: the test asks for the parallel
+/// region) carried by a body-force flow between two walls, each with its
 /// walls, touching each other through the contact interaction.
 fn coupled() -> String {
     let cell = |i: usize, x: f64, y: f64| {
@@ -60,7 +61,7 @@ fn pressed() -> String {
     )
 }
 
-type State = (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Option<Vec<Vec3>>);
+type State = (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Option<Vec<[f64; 3]>>);
 
 /// The state after `steps` steps on `threads` threads, the objects in parallel or not.
 fn run(text: &str, steps: usize, threads: usize, parallel: bool) -> State {
@@ -70,10 +71,6 @@ fn run(text: &str, steps: usize, threads: usize, parallel: bool) -> State {
         .unwrap()
         .install(|| {
             let mut s = scene(text);
-            assert!(
-                s.sim.parallel_objects(),
-                "four cells of this size run in parallel over objects by default"
-            );
             s.sim.set_parallel_objects(parallel);
             assert_eq!(s.sim.parallel_objects(), parallel);
             for _ in 0..steps {
@@ -98,7 +95,12 @@ fn same_bits(a: &State, b: &State) -> bool {
     bits(&a.0) == bits(&b.0)
         && bits(&a.1) == bits(&b.1)
         && bits(&a.2) == bits(&b.2)
-        && a.3.as_deref().map(bits) == b.3.as_deref().map(bits)
+        && a.3
+            .as_ref()
+            .map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>())
+            == b.3
+                .as_ref()
+                .map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>())
 }
 
 #[test]
@@ -131,6 +133,10 @@ fn coupled_cells_with_walls_and_contact_give_the_same_bits_for_any_threads_and_o
 #[test]
 fn pressed_cells_give_the_same_bits_for_any_threads_and_order() {
     let text = pressed();
+    assert!(
+        scene(&text).sim.parallel_objects(),
+        "four 642-node cells run in parallel over objects by default"
+    );
     let serial = run(&text, 150, 1, false);
     let two = run(&text, 150, 2, true);
     let one = run(&text, 150, 1, true);

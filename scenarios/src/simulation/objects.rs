@@ -27,11 +27,11 @@ use std::time::Instant;
 
 /// Membrane nodes (over all objects) from which the objects of a step run in parallel.
 ///
-/// NOTE: measured with `oif bench suspension` and its `--serial-objects` twin
-/// (docs/PERFORMANCE.md, § Suspension): two 642-node cells already gain from a second
-/// thread; a region over objects costs a few microseconds (one `rayon::join` per object),
-/// against ≈ 60 µs of force work per 642-node cell. Below a few hundred nodes in all the
-/// region is not worth it.
+/// NOTE: a region over objects costs a few microseconds (one `rayon::join` per object) against
+/// ≈ 60 µs of force work per 642-node cell (docs/PERFORMANCE.md, § Membrane forces), so two
+/// such cells qualify. This is an estimate, not a measured crossover: on the saturated host of
+/// its sitting `oif bench suspension --cells 2` against `--serial-objects` showed only noise
+/// (docs/PERFORMANCE.md, § Suspensions); measure it again on a quiet host.
 pub const PARALLEL_MIN_OBJECT_NODES: usize = 1024;
 
 /// The stages of a step that run as one region over objects, and which effects belong to
