@@ -45,7 +45,7 @@ pub fn layout(n: usize) -> [usize; 3] {
         if nz * nz * nz > n {
             break;
         }
-        if n % nz != 0 {
+        if !n.is_multiple_of(nz) {
             continue;
         }
         let m = n / nz;
@@ -53,7 +53,7 @@ pub fn layout(n: usize) -> [usize; 3] {
             if ny * ny > m {
                 break;
             }
-            if m % ny == 0 {
+            if m.is_multiple_of(ny) {
                 let c = [m / ny, ny, nz];
                 if c[0] - c[2] < best[0] - best[2] {
                     best = c;
@@ -73,13 +73,13 @@ pub fn scene(n: usize, steps: u64) -> String {
         for j in 0..ny {
             for i in 0..nx {
                 let c = |q: usize| (q as f64 + 0.5) * s;
-                write!(
+                writeln!(
                     objects,
                     "(name: \"cell{}\", mesh: icosphere(level: 3), \
                      place: (scale: ({RADIUS}, {RADIUS}, {RADIUS}), translate: ({}, {}, {})), \
                      moduli: [stretching(ks: 0.0045), bending(kb: 0.155), \
                      local_area_uniform(kal: 0.003), global_area_proportional(kag: 0.423), \
-                     volume_uniform(kv: 1.25)]),\n",
+                     volume_uniform(kv: 1.25)]),",
                     (k * ny + j) * nx + i,
                     c(i),
                     c(j),
