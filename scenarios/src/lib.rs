@@ -32,6 +32,7 @@ pub mod spec;
 pub mod stability;
 pub mod studies;
 pub mod sweep;
+pub mod suspension_bench;
 pub mod units;
 pub mod vtk;
 pub mod vtk_bench;
