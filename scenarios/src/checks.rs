@@ -7,8 +7,10 @@
 //! interval) and at every step that writes an output, before it is written, so that no output
 //! holds a state that failed a check. Only the oscillation detector looks at single steps,
 //! during the `window` steps before each check step (one O(N) pass per watched step). A check
-//! step that passes keeps a [`Snapshot`]; a failing one puts it back, so the runner writes the
-//! last state that passed (docs/STABILITY.md "Run checks").
+//! step that passes marks its state ([`Simulation::mark`]: a copy of the particles, the lattice
+//! replayed from the simulation's one copy; the runner marks the start); after a failing one
+//! the runner puts the marked state back ([`Simulation::restore_mark`]) and writes the last
+//! state that passed (docs/STABILITY.md "Run checks").
 //!
 //! - `oscillation`: the correlation of two successive node displacements of an object,
 //!   Σ Δxₖ·Δxₖ₋₁ / (|Δxₖ| |Δxₖ₋₁|), below −0.5 at every step of the window and the
@@ -31,7 +33,7 @@
 
 use crate::build::Record;
 use crate::error::{BuildError, Near, Unstable, UnstableKind};
-use crate::simulation::{Simulation, Snapshot};
+use crate::simulation::Simulation;
 use crate::spec::{ChecksSpec, IntegratorSpec, SceneSpec};
 use oif_core::{Mesh, Vec3};
 
@@ -50,8 +52,6 @@ pub struct Checks {
     /// Whether the objects have inertia (their kinetic energy counts).
     inertia: bool,
     objects: Vec<ObjectTrack>,
-    /// The state of the last check step that passed.
-    passed: Snapshot,
     /// Warnings for the outcome (each once).
     warnings: Vec<String>,
     warned_mach: bool,
@@ -207,7 +207,6 @@ impl Checks {
             energy_applies,
             inertia,
             objects,
-            passed: sim.snapshot(),
             warnings: Vec::new(),
             warned_mach: false,
         })
@@ -226,15 +225,11 @@ impl Checks {
         &self.warnings
     }
 
-    /// The state of the last check step that passed (the start before the first).
-    pub fn last_passed(&self) -> &Snapshot {
-        &self.passed
-    }
-
-    /// Watches the step just taken: runs the checks at a check step (the error says why the
-    /// run must stop; the caller restores [`Checks::last_passed`]), and the oscillation
+    /// Watches the step just taken: runs the checks at a check step and marks a state that
+    /// passes ([`Simulation::mark`]; the error says why the run must stop, and the caller puts
+    /// the last state that passed back with [`Simulation::restore_mark`]), and the oscillation
     /// detector's bookkeeping during the window before one.
-    pub fn after_step(&mut self, sim: &Simulation) -> Result<(), Unstable> {
+    pub fn after_step(&mut self, sim: &mut Simulation) -> Result<(), Unstable> {
         let step = sim.step_count();
         if let Some(o) = self.spec.oscillation.on() {
             // Watch the `window` + 1 steps that end at the next check step.
@@ -254,7 +249,7 @@ impl Checks {
             return Ok(());
         }
         self.check(sim)?;
-        sim.save(&mut self.passed);
+        sim.mark();
         Ok(())
     }
 

@@ -6,11 +6,12 @@
 //! not abort on a failed allocation half-way through building the lattice. The estimate
 //! counts what grows with the grid and the meshes:
 //!
-//! - the fluid's populations, 19 per node in the storage precision, four times: the AA pattern
-//!   of `oif_integrators::lb::stream` keeps one array, the blow-up guard's snapshot holds a
-//!   copy of it, the guard's snapshot from before the last fluid step another, and the run
-//!   checks' last passed state a fourth (measured: a 60³ box without VTK peaks at 68.8 MiB
-//!   resident before the last two, 132.4 MiB with them);
+//! - the fluid's populations, 19 per node in the storage precision, twice: the AA pattern of
+//!   `oif_integrators::lb::stream` keeps one array, and the simulation one copy of it, the
+//!   anchor that the blow-up guard's states and the run checks' last passed state are replayed
+//!   from (`crate::simulation::SNAPSHOT_EVERY`; measured: a 60³ box without VTK peaks at
+//!   70.7 MiB resident, 133.5 MiB when the guard and the run checks kept four copies,
+//!   docs/STABILITY.md);
 //! - the boundary flags (one byte per node, and a transient copy in the set-up report);
 //! - with a coupling, the dense force fields the coupling spreads into (the pending and the
 //!   last step's, 3 × f64 and a mark each) and their copies in the snapshot;
@@ -182,8 +183,8 @@ pub fn estimate(spec: &SceneSpec, resolve: &dyn Fn(&str) -> std::path::PathBuf) 
             PrecisionSpec::F32 => (4u64, "f32"),
         };
         e.add(
-            format!("fluid populations: {n} nodes × 19 × {size} B ({name}) × 4 (the array, the guard's copy, the copy from before the last fluid step and the run checks' last passed state)"),
-            n.saturating_mul(19 * size * 4),
+            format!("fluid populations: {n} nodes × 19 × {size} B ({name}) × 2 (the array and the one copy that restores replay from)"),
+            n.saturating_mul(19 * size * 2),
         );
         e.add(
             format!("boundary flags: {n} nodes × 2 B"),

@@ -204,6 +204,8 @@ fn run_recording(
     // after a step; a force tolerance met at the start means equilibrium already. A resumed
     // run starts after a step.
     let mut converged = (resumed || scene.stop.max_force.is_some()) && converged_now(scene);
+    // A failed run check puts back the last state that passed one: the start until then.
+    scene.sim.mark();
     let mut unstable: Option<Unstable> = None;
     let mut interrupted = None;
     // The checkpoint of the current step, from what the outputs hold before the run's end
@@ -245,8 +247,8 @@ fn run_recording(
         }
         // A failed check puts back the last state that passed one, which every output
         // written so far precedes or equals.
-        if let Err(u) = scene.checks.after_step(&scene.sim) {
-            scene.sim.restore(scene.checks.last_passed());
+        if let Err(u) = scene.checks.after_step(&mut scene.sim) {
+            scene.sim.restore_mark();
             unstable = Some(u);
             break;
         }

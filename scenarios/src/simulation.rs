@@ -9,8 +9,10 @@
 //! integrator's second half (kick) finishes the step; the fluid collides and streams when due.
 //! Each effect runs inside a `tracing` span named after it.
 //!
-//! The dynamic state is saved and restored as one [`Snapshot`]: the blow-up guard keeps one of
-//! the last good step and restores it when a step fails.
+//! The dynamic state is saved and restored as one [`Snapshot`]: the blow-up guard keeps a
+//! record of the last good step and restores it when a step fails. With a fluid the simulation
+//! holds one copy of the lattice (the anchor, [`SNAPSHOT_EVERY`]) from which the guard's states
+//! and the marked state of the run checks ([`Simulation::mark`]) are replayed.
 
 use crate::error::{MEMBRANE_HINT, Unstable, UnstableKind};
 use crate::fluid::{FluidState, SavedFluid};
@@ -122,18 +124,25 @@ const WALLS_HINT: &str = "keep the nodes off the boundaries: give the object `wa
 /// What to try when two objects' nodes meet.
 const CONTACT_HINT: &str = "keep the objects apart: a stronger contact interaction (larger `a` or `cutoff`), a lower time step or driving force, or objects placed farther apart at the start";
 
-/// Scene steps between two copies of the lattice in the blow-up guard's snapshot, while no
-/// planned effect writes into the fluid.
+/// LB steps between two refreshes of the simulation's one copy of the lattice, the *anchor*
+/// that every "go back to a good state" of a run replays from.
 ///
 /// NOTE: copying the populations every step costs about a fifth of an LB step (measured with
 /// callgrind: +21 % instructions for `oif run lb/taylor-green`, +23 % for `lb/poiseuille-duct`,
-/// +22 % for `lb/couette`), so the guard copies the lattice only every `SNAPSHOT_EVERY` LB
-/// steps and records how many LB steps its state is ahead of that copy; restoring puts the
-/// copy back and replays those steps, which gives exactly the state of the snapshot's step
-/// (the solver is deterministic). That is valid only while the fluid's future depends on its
-/// own state alone, which [`Plan::writes_into_fluid`] says from the plan; otherwise the guard
-/// copies the lattice every step. A snapshot taken with [`Simulation::snapshot`] or
-/// [`Simulation::save`] always holds an exact copy.
+/// +22 % for `lb/couette`), and every copy kept is a whole lattice of memory. So a fluid scene
+/// holds the array and one copy: the anchor, an exact [`Snapshot`] refreshed at most every
+/// `SNAPSHOT_EVERY` LB steps. The three states a run may go back to — the blow-up guard's
+/// state before the failing step, its state from before the previous LB step (what a fluid
+/// failure restores) and the run checks' last passed state ([`Simulation::mark`]) — are light
+/// records (particles, integrator, step, time, LB steps, no lattice); restoring one puts the
+/// anchor back and replays the steps from it, which gives exactly that state because a step
+/// is deterministic. While no planned effect writes into the fluid ([`Plan::writes_into_fluid`])
+/// the replay runs only the LB steps (the fluid's future depends on its own state alone);
+/// otherwise it runs the whole steps of the plan. The anchor never moves past the mark, and it
+/// is refreshed only at a state whose densities are all positive and finite (the lattice finds
+/// a bad density one LB step late, so a state that has not been read by an LB step could hold
+/// one; a checked one cannot make the next LB step fail). A snapshot taken with
+/// [`Simulation::snapshot`] or [`Simulation::save`] always holds an exact copy.
 pub const SNAPSHOT_EVERY: u64 = 32;
 
 /// The whole dynamic state of a simulation at one step: particle positions, velocities and
@@ -152,8 +161,9 @@ pub struct Snapshot {
     pub(crate) forces: Vec<Vec3>,
     pub(crate) integrator: IntegratorState,
     pub(crate) fluid: SavedFluid,
-    /// LB steps of the state this snapshot stands for; `fluid` may be a copy from fewer
-    /// steps ago, which restore replays ([`SNAPSHOT_EVERY`]).
+    /// LB steps of the state this snapshot stands for. An exact snapshot's `fluid` holds the
+    /// lattice at those steps; a light record of the simulation's own (no `fluid` copy) is
+    /// restored from the anchor by replay ([`SNAPSHOT_EVERY`]).
     pub(crate) lb_steps: u64,
 }
 
@@ -223,9 +233,16 @@ pub struct Simulation {
     state: State,
     plan: Plan,
     timing: Timing,
-    /// The blow-up guard's snapshot of the last good step.
+    /// The one exact copy of the state with the lattice, while a fluid exists and
+    /// `anchor_valid`: what every restore of a light record replays from ([`SNAPSHOT_EVERY`]).
+    /// Its step is at or before that of every light record that may be restored.
+    anchor: Snapshot,
+    /// Whether `anchor` holds a state of this run's history (false after set-up and a change
+    /// through [`Simulation::fluid_mut`]: the next step takes one).
+    anchor_valid: bool,
+    /// The blow-up guard's light record of the state before the step being taken.
     last_good: Snapshot,
-    /// The snapshot from before the last step in which the fluid advanced, while
+    /// The light record from before the last step in which the fluid advanced, while
     /// `before_fluid_valid`: what a fluid failure restores.
     ///
     /// NOTE: the lattice finds a non-positive density or a NaN while it streams the
@@ -238,9 +255,15 @@ pub struct Simulation {
     /// Whether `last_good` holds the state before the last step taken (false after set-up, a
     /// restore or a change through [`Simulation::fluid_mut`]).
     last_good_is_previous: bool,
-    /// LB steps between two lattice copies in `last_good` (1 when the plan writes into the
-    /// fluid).
-    fluid_copy_every: u64,
+    /// The marked state ([`Simulation::mark`], the run checks' last passed state) as a light
+    /// record; the anchor is not refreshed past it.
+    mark: Option<Snapshot>,
+    /// Whether the mark is to be taken again at the next step (after a change through
+    /// [`Simulation::fluid_mut`], which makes the old one unreachable).
+    mark_at_next_step: bool,
+    /// Whether a replay runs whole steps (the plan writes into the fluid) or the LB steps
+    /// alone.
+    replay_whole_steps: bool,
     /// Whether a step has enough parallel work to run on a rayon worker ([`Simulation::step`]).
     worth_a_worker: bool,
 }
@@ -280,11 +303,7 @@ impl Simulation {
             || fluid
                 .as_ref()
                 .is_some_and(|f| f.lattice.grid().iter().product::<usize>() >= 1 << 15);
-        let fluid_copy_every = if plan.writes_into_fluid() {
-            1
-        } else {
-            SNAPSHOT_EVERY
-        };
+        let replay_whole_steps = plan.writes_into_fluid();
         let mut sim = Simulation {
             state: State {
                 particles,
@@ -304,11 +323,15 @@ impl Simulation {
                 seconds: vec![0.0; n],
                 runs: vec![0; n],
             },
+            anchor: Snapshot::default(),
+            anchor_valid: false,
             last_good: Snapshot::default(),
             before_fluid: Snapshot::default(),
             before_fluid_valid: false,
             last_good_is_previous: false,
-            fluid_copy_every,
+            mark: None,
+            mark_at_next_step: false,
+            replay_whole_steps,
             worth_a_worker,
         };
         for obj in &sim.state.objects {
@@ -424,13 +447,15 @@ impl Simulation {
 
     /// The fluid, to drive by hand (what a coupling will hold: `&mut *fluid.lattice` is a
     /// `&mut dyn Fluid`). Changes made through it are part of the state from then on: the
-    /// blow-up guard's copy of the lattice is dropped, so that the next step copies the changed
-    /// lattice instead of replaying from an older copy that lacks the change.
+    /// anchor is dropped, so that the next step copies the changed lattice instead of replaying
+    /// from an older copy that lacks the change, and a mark moves to the changed state.
     pub fn fluid_mut(&mut self) -> Option<&mut FluidState> {
-        self.last_good.fluid = SavedFluid::default();
-        self.before_fluid.fluid = SavedFluid::default();
+        self.anchor_valid = false;
         self.before_fluid_valid = false;
         self.last_good_is_previous = false;
+        if self.mark.take().is_some() {
+            self.mark_at_next_step = true;
+        }
         self.state.fluid.as_mut()
     }
 
@@ -443,17 +468,152 @@ impl Simulation {
 
     /// Saves the current state into `into`, reusing its buffers.
     pub fn save(&self, into: &mut Snapshot) {
-        self.state.save(into, None);
+        self.state.save(into, true);
     }
 
     /// Puts the state back to `from` (a snapshot of this simulation), so that the next steps
-    /// give the same bits as they did after it was taken.
+    /// give the same bits as they did after it was taken. A mark moves to the restored state.
     pub fn restore(&mut self, from: &Snapshot) {
-        self.state.restore(from);
-        // The guard's lattice copy may belong to the abandoned future: start afresh.
-        self.state.save(&mut self.last_good, None);
+        self.state.restore_exact(from);
+        // The anchor may belong to the abandoned future: the restored state is the new one.
+        if self.state.fluid.is_some() {
+            self.state.save(&mut self.anchor, true);
+            self.anchor_valid = true;
+        }
+        if self.mark.is_some() || self.mark_at_next_step {
+            let mut m = self.mark.take().unwrap_or_default();
+            self.state.save(&mut m, false);
+            self.mark = Some(m);
+            self.mark_at_next_step = false;
+        }
         self.before_fluid_valid = false;
         self.last_good_is_previous = false;
+    }
+
+    /// Marks the current state as the one to go back to with [`Simulation::restore_mark`]
+    /// (the run checks mark each state that passed them). The mark costs a copy of the
+    /// particles, not of the lattice: the anchor is kept at or before it and the restore
+    /// replays ([`SNAPSHOT_EVERY`]).
+    pub fn mark(&mut self) {
+        let mut m = self.mark.take().unwrap_or_default();
+        self.state.save(&mut m, false);
+        self.mark = Some(m);
+        self.mark_at_next_step = false;
+    }
+
+    /// The step of the simulation's one copy of the lattice, which restores replay from
+    /// ([`SNAPSHOT_EVERY`]); `None` without a fluid or before the first step.
+    pub fn anchor_step(&self) -> Option<u64> {
+        (self.state.fluid.is_some() && self.anchor_valid).then_some(self.anchor.step)
+    }
+
+    /// The step of the marked state, if one is marked.
+    pub fn marked_step(&self) -> Option<u64> {
+        self.mark.as_ref().map(|m| m.step)
+    }
+
+    /// Puts the state back to the marked one ([`Simulation::mark`]), with the same bits as
+    /// when it was marked. Returns whether there was a mark (without one nothing changes).
+    pub fn restore_mark(&mut self) -> bool {
+        let Some(mark) = self.mark.take() else {
+            return false;
+        };
+        self.restore_light(&mark);
+        self.mark = Some(mark);
+        self.before_fluid_valid = false;
+        self.last_good_is_previous = false;
+        true
+    }
+
+    /// Puts back the state a light record of this run (`last_good`, `before_fluid`, the mark)
+    /// stands for: its particles and integrator, and the lattice from the anchor replayed to
+    /// its LB steps (or, when the plan writes into the fluid, the anchor's whole state replayed
+    /// step by step to its step).
+    fn restore_light(&mut self, to: &Snapshot) {
+        if self.state.fluid.is_none() || !self.anchor_valid {
+            // No lattice to replay: the record is the whole state. (Without a valid anchor no
+            // step was taken since it was dropped, so the lattice is still the record's.)
+            self.state.restore_exact(to);
+            return;
+        }
+        debug_assert!(
+            self.anchor.step <= to.step && self.anchor.lb_steps <= to.lb_steps,
+            "the anchor (step {}) is past the state to restore (step {})",
+            self.anchor.step,
+            to.step
+        );
+        if !self.replay_whole_steps {
+            self.state.restore_exact(to);
+            let fluid = self.state.fluid.as_mut().expect("checked above");
+            fluid.restore_state(&self.anchor.fluid);
+            // The steps between the anchor and the record succeeded before, on the same state.
+            while fluid.lb_steps() < to.lb_steps {
+                if fluid.lattice.step().is_err() {
+                    break;
+                }
+            }
+            return;
+        }
+        self.state.restore_exact(&self.anchor);
+        // NOTE: the replayed steps succeeded before on the same state; the guard's scan of the
+        // moves is skipped (it only reads) and their seconds and runs are not counted.
+        let n = self.plan.effects().len();
+        let mut scratch = Timing {
+            seconds: vec![0.0; n],
+            runs: vec![0; n],
+        };
+        'replay: while self.state.step < to.step {
+            for &stage in self.plan.stages() {
+                if matches!(stage, Stage::CheckMoves) {
+                    continue;
+                }
+                if run_stage(
+                    stage,
+                    &self.plan,
+                    &mut self.state,
+                    &mut scratch,
+                    &self.anchor,
+                )
+                .is_err()
+                {
+                    break 'replay;
+                }
+            }
+            self.state.step += 1;
+            self.state.time = self.state.step as f64 * self.state.dt;
+        }
+        debug_assert!(
+            self.state.particles.positions == to.positions,
+            "the replay from the anchor did not reach the recorded positions"
+        );
+        self.state.recompute_quantities();
+    }
+
+    /// Refreshes the anchor with the current state when it is due ([`SNAPSHOT_EVERY`] LB steps
+    /// old or missing), allowed (not past the mark) and safe (every density positive and
+    /// finite, so that no later fluid failure needs a state before it).
+    fn refresh_anchor(&mut self) {
+        let Some(fluid) = &self.state.fluid else {
+            return;
+        };
+        let now = fluid.lb_steps();
+        if self.anchor_valid {
+            let due = now.saturating_sub(self.anchor.lb_steps) >= SNAPSHOT_EVERY;
+            let allowed = self.mark.as_ref().is_none_or(|m| m.step == self.state.step);
+            if !(due && allowed) {
+                return;
+            }
+            let checked = fluid
+                .lattice
+                .density_field()
+                .iter()
+                .all(|r| r.is_finite() && *r > 0.0);
+            if !checked {
+                return;
+            }
+        }
+        self.state.save(&mut self.anchor, true);
+        self.anchor_valid = true;
     }
 
     /// Takes one step. On failure the state is reset to the last good step, which the caller
@@ -478,7 +638,7 @@ impl Simulation {
 
     fn step_on_this_thread(&mut self) -> Result<(), Unstable> {
         let _step = tracing::trace_span!(target: "oif", "step", n = self.state.step + 1).entered();
-        // The previous step advanced the fluid: its snapshot is what a fluid failure in the
+        // The previous step advanced the fluid: its record is what a fluid failure in the
         // next fluid step restores ([`Simulation::before_fluid`]).
         let previous_advanced_fluid = self.state.step > 0
             && self
@@ -490,8 +650,11 @@ impl Simulation {
             std::mem::swap(&mut self.last_good, &mut self.before_fluid);
             self.before_fluid_valid = true;
         }
-        self.state
-            .save(&mut self.last_good, Some(self.fluid_copy_every));
+        self.state.save(&mut self.last_good, false);
+        if self.mark_at_next_step {
+            self.mark();
+        }
+        self.refresh_anchor();
         let result = self.plan.stages().iter().try_for_each(|&stage| {
             run_stage(
                 stage,
@@ -510,15 +673,24 @@ impl Simulation {
             }
             Err(mut e) => {
                 self.last_good_is_previous = false;
-                if e.fluid && self.before_fluid_valid {
-                    self.state.restore(&self.before_fluid);
+                // NOTE: the anchor is refreshed only at a state whose densities passed, which
+                // no LB step can fail on reading, so it is at or before `before_fluid` whenever
+                // a fluid failure needs it; the test is a guard against a density that the
+                // lattice's sum and the check's sum round to different signs.
+                let reachable = !self.anchor_valid || self.anchor.step <= self.before_fluid.step;
+                if e.fluid && self.before_fluid_valid && reachable {
+                    let to = std::mem::take(&mut self.before_fluid);
+                    self.restore_light(&to);
+                    self.before_fluid = to;
                     self.before_fluid_valid = false;
                     e.detail.push_str(&format!(
                         "; the previous LB step made it, so the state kept is the one before step {}",
                         self.state.step + 1
                     ));
                 } else {
-                    self.state.restore(&self.last_good);
+                    let to = std::mem::take(&mut self.last_good);
+                    self.restore_light(&to);
+                    self.last_good = to;
                 }
                 Err(e)
             }
@@ -851,10 +1023,10 @@ fn timed<R>(plan: &Plan, timing: &mut Timing, e: usize, counts: bool, f: impl Fn
 }
 
 impl State {
-    /// Saves into `into`. With `fluid_copy_every = Some(k)` (the blow-up guard, `into` its own
-    /// snapshot of the previous step), the lattice is copied only if the snapshot's copy is
-    /// `k` or more LB steps old; otherwise always.
-    fn save(&self, into: &mut Snapshot, fluid_copy_every: Option<u64>) {
+    /// Saves into `into`: the particles, the integrator, step, time and LB steps, and with
+    /// `lattice` an exact copy of the fluid's state; without, `into` is a light record
+    /// (restored from the anchor, [`SNAPSHOT_EVERY`]) and holds no lattice.
+    fn save(&self, into: &mut Snapshot, lattice: bool) {
         into.step = self.step;
         into.time = self.time;
         let p = &self.particles;
@@ -867,21 +1039,22 @@ impl State {
             to.extend_from_slice(from);
         }
         self.integrator.save_state(&mut into.integrator);
-        if let Some(fluid) = &self.fluid {
-            let now = fluid.lb_steps();
-            let fresh = match (fluid_copy_every, into.fluid.lb_steps()) {
-                (Some(k), Some(copied)) => copied <= now && now - copied < k,
-                _ => false,
-            };
-            if !fresh {
-                fluid.save_state(&mut into.fluid);
+        match &self.fluid {
+            Some(fluid) => {
+                into.lb_steps = fluid.lb_steps();
+                if lattice {
+                    fluid.save_state(&mut into.fluid);
+                } else {
+                    into.fluid = SavedFluid::default();
+                }
             }
-            into.lb_steps = now;
+            None => into.lb_steps = 0,
         }
     }
 
-    /// Puts back the state `from` holds and recomputes the reductions of its positions.
-    fn restore(&mut self, from: &Snapshot) {
+    /// Puts back the state `from` holds (its lattice, if it holds one) and recomputes the
+    /// reductions of its positions.
+    fn restore_exact(&mut self, from: &Snapshot) {
         self.step = from.step;
         self.time = from.time;
         let p = &mut self.particles;
@@ -889,16 +1062,16 @@ impl State {
         p.velocities.copy_from_slice(&from.velocities);
         p.forces.copy_from_slice(&from.forces);
         self.integrator.restore_state(&from.integrator);
-        if let Some(fluid) = &mut self.fluid {
+        if let Some(fluid) = &mut self.fluid
+            && from.fluid.lb_steps().is_some()
+        {
             fluid.restore_state(&from.fluid);
-            // The steps between the copy and the snapshot succeeded before, on the same state.
-            while fluid.lb_steps() < from.lb_steps {
-                if fluid.lattice.step().is_err() {
-                    break;
-                }
-            }
         }
-        // The reductions belong to the restored positions again.
+        self.recompute_quantities();
+    }
+
+    /// The reductions belong to the current positions again.
+    fn recompute_quantities(&mut self) {
         for obj in &mut self.objects {
             obj.quantities = ObjectQuantities::compute(
                 &obj.mesh,

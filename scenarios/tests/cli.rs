@@ -291,7 +291,7 @@ fn a_grid_larger_than_the_memory_limit_is_refused_with_the_estimate() {
         assert_no_crash(&o);
         assert_eq!(o.status.code(), Some(2), "{t}");
         assert!(
-            t.contains("the scene needs ≈ 660.3 GiB")
+            t.contains("the scene needs ≈ 377.2 GiB")
                 && t.contains("1000000000 nodes × 19 × 8 B")
                 && t.contains("more than the limit set by --max-memory or OIF_MAX_MEMORY, 4.0 GiB"),
             "{t}"
@@ -316,7 +316,7 @@ fn a_grid_larger_than_the_memory_limit_is_refused_with_the_estimate() {
     let o = oif(&["check", "lb/couette"], dir.path());
     assert!(o.status.success(), "{}", text(&o));
     assert!(
-        text(&o).contains("memory: ≈ 199.4 KiB (fluid populations: 288 nodes × 19 × 8 B (f64)"),
+        text(&o).contains("memory: ≈ 113.9 KiB (fluid populations: 288 nodes × 19 × 8 B (f64)"),
         "{}",
         text(&o)
     );

@@ -315,6 +315,54 @@ fn a_snapshot_between_two_lb_steps_holds_the_spread_forces_and_restores_to_the_s
 }
 
 #[test]
+fn a_marked_coupled_state_is_replayed_from_the_one_lattice_copy_to_the_same_bits() {
+    // The coupling writes into the fluid, so putting the mark back replays whole steps from
+    // the simulation's lattice copy (refreshed at a later mark than the start).
+    for (c, i) in [(IBM, ""), (FRICTION, VERLET)] {
+        let text = capsule(c, i, 200)
+            .replace("tau: 1.0,", "tau: 2.0,")
+            .replace("stop: steps(200)", "dt: 1.0, stop: steps(200)");
+        let state = |s: &Scene| {
+            (
+                s.sim.step_count(),
+                s.sim.particles().positions.clone(),
+                s.sim.particles().velocities.clone(),
+                s.sim.particles().forces.clone(),
+                s.sim.fluid().unwrap().lattice.velocity_field(),
+            )
+        };
+        let mut s = scene(c, &text);
+        for step in 1..=100 {
+            s.sim.step().unwrap();
+            if step % 10 == 0 && step <= 90 {
+                s.sim.mark();
+            }
+        }
+        assert_eq!(s.sim.marked_step(), Some(90));
+        let anchor = s.sim.anchor_step().unwrap();
+        assert!(
+            anchor > 0 && anchor < 90,
+            "{c}: the copy is at step {anchor}"
+        );
+        assert!(s.sim.restore_mark());
+        let mut fresh = scene(c, &text);
+        for _ in 0..90 {
+            fresh.sim.step().unwrap();
+        }
+        assert!(
+            state(&s) == state(&fresh),
+            "{c}: the replayed state differs"
+        );
+        // And the runs go on alike.
+        for _ in 0..11 {
+            s.sim.step().unwrap();
+            fresh.sim.step().unwrap();
+        }
+        assert!(state(&s) == state(&fresh), "{c}: the runs after it differ");
+    }
+}
+
+#[test]
 fn a_coupled_node_that_starts_inside_a_boundary_is_refused_at_load() {
     // The plate scene with the cell moved into the plate.
     let text = plate("walls: soft_sphere(a: 1e-3, n: 1.2, cutoff: 1.0)")

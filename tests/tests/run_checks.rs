@@ -235,3 +235,75 @@ fn an_unknown_check_or_a_bad_threshold_is_refused() {
     );
     assert!(load(&src, &options()).is_ok());
 }
+
+/// `lb/poiseuille-slab` from rest with a Mach limit that its accelerating flow crosses after
+/// a hundred-odd LB steps, checked (and written) every 7 steps, stopped after `stop`.
+fn accelerating_slab(stop: &str) -> Scene {
+    let mut src = SceneSource::find("lb/poiseuille-slab").unwrap();
+    src.text = src
+        .text
+        .replace("stop: time(200.0)", &format!("stop: {stop}"))
+        .replace(
+            "series_every: 100, vtk_every: 1000",
+            "series_every: 7, vtk_every: 7",
+        );
+    let end = src.text.trim_end().rfind(')').unwrap();
+    src.text = format!(
+        "{}    checks: (mach: (warn: 0.01, fail: 0.012)),\n)\n",
+        &src.text[..end]
+    );
+    load(&src, &options()).unwrap()
+}
+
+/// The step of `s` and its fluid's whole state as bits (populations, force fields, boundary
+/// momenta), from an exact copy.
+fn exact_state(s: &Scene) -> (u64, Vec<u64>) {
+    let mut snap = oif_core::fluid::FluidSnapshot::default();
+    s.sim.fluid().unwrap().lattice.save_state(&mut snap);
+    let mut bits: Vec<u64> = match &snap.populations {
+        oif_core::fluid::Populations::F64(p) => p.iter().map(|x| x.to_bits()).collect(),
+        oif_core::fluid::Populations::F32(p) => p.iter().map(|x| u64::from(x.to_bits())).collect(),
+    };
+    bits.push(snap.steps);
+    for v in [
+        &snap.pending_forces,
+        &snap.last_forces,
+        &snap.boundary_momentum,
+    ] {
+        bits.extend(v.iter().flatten().map(|x| x.to_bits()));
+    }
+    (s.sim.step_count(), bits)
+}
+
+#[test]
+fn the_state_a_failed_check_puts_back_is_the_one_a_run_stopped_at_that_step_writes() {
+    // The checks' last passed state is replayed from the simulation's one lattice copy: it
+    // must hold the bits of the run that stops there, and write the same last frame.
+    let mut failing = accelerating_slab("time(200.0)");
+    let dir_a = tempfile::tempdir().unwrap();
+    let u = unstable(runner::run(
+        &mut failing,
+        Some(dir_a.path()),
+        &mut |_, _| {},
+    ));
+    assert_eq!(u.kind, UnstableKind::FlowTooFast, "{u}");
+    let passed = failing.sim.step_count();
+    assert_eq!(passed + 7, u.step, "{u}");
+    // Far enough that the lattice copy was refreshed at a passed check step and the replay
+    // starts from a later copy than the start.
+    assert!(
+        passed > 2 * oif_scenarios::simulation::SNAPSHOT_EVERY,
+        "{u}"
+    );
+    let mut stopped = accelerating_slab(&format!("steps({passed})"));
+    let dir_b = tempfile::tempdir().unwrap();
+    runner::run(&mut stopped, Some(dir_b.path()), &mut |_, _| {}).unwrap();
+    assert_eq!(stopped.sim.step_count(), passed);
+    assert!(exact_state(&failing) == exact_state(&stopped));
+    let frame = format!("vtk/fluid_{passed:08}.vti");
+    let a = std::fs::read(dir_a.path().join(&frame)).unwrap();
+    let b = std::fs::read(dir_b.path().join(&frame)).unwrap();
+    assert!(a == b, "{frame} differs");
+    let profile = |d: &tempfile::TempDir| std::fs::read(d.path().join("profile.csv")).unwrap();
+    assert_eq!(profile(&dir_a), profile(&dir_b));
+}
