@@ -249,7 +249,7 @@ fn accelerating_slab(stop: &str) -> Scene {
         );
     let end = src.text.trim_end().rfind(')').unwrap();
     src.text = format!(
-        "{}    checks: (mach: (warn: 0.01, fail: 0.012)),\n)\n",
+        "{}    checks: (mach: on(warn: 0.01, fail: 0.012)),\n)\n",
         &src.text[..end]
     );
     load(&src, &options()).unwrap()
