@@ -50,6 +50,15 @@ pub trait Bond<const N: usize>: Send + Sync + Debug {
             self.element_energy(i, mesh.bond::<N>(i).map(|n| x[n]), ctx)
         })
     }
+    /// Whether this law cannot feed energy into the object: its position-dependent force is
+    /// minus the gradient of [`Bond::energy`] (its stiffness −∂F/∂x is symmetric), and a
+    /// velocity-dependent part only dissipates (power ≤ 0). The run checks' energy-growth
+    /// diagnosis and the stability analysis read it (`docs/STABILITY.md`). `false` by default:
+    /// a law makes no claim unless it states one; `tests/tests/forces_conservative.rs` holds
+    /// every registered law's claim against a finite-difference symmetry test of its stiffness.
+    fn conservative(&self) -> bool {
+        false
+    }
     /// An estimate of the largest stiffness (force per length) this law puts on one node, for
     /// the stable time-step estimate. Zero for a law that stores no energy.
     fn node_stiffness(&self, _ctx: &BuildContext<'_>) -> f64 {
@@ -94,6 +103,10 @@ pub trait Triangle: Send + Sync + Debug {
             self.element_energy(i, [x[a], x[b], x[c]], ctx)
         })
     }
+    /// See [`Bond::conservative`].
+    fn conservative(&self) -> bool {
+        false
+    }
     /// See [`Bond::node_stiffness`].
     fn node_stiffness(&self, _ctx: &BuildContext<'_>) -> f64 {
         0.0
@@ -119,6 +132,9 @@ impl<const N: usize, L: Bond<N> + ?Sized> Bond<N> for Box<L> {
     }
     fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
         (**self).node_stiffness(ctx)
+    }
+    fn conservative(&self) -> bool {
+        (**self).conservative()
     }
 }
 
@@ -150,5 +166,8 @@ impl<L: Triangle + ?Sized> Triangle for Box<L> {
     }
     fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
         (**self).node_stiffness(ctx)
+    }
+    fn conservative(&self) -> bool {
+        (**self).conservative()
     }
 }

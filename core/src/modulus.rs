@@ -164,6 +164,10 @@ pub trait Modulus: Send + Sync + Debug {
     /// non-conservative area and volume laws, the work along the homothety).
     fn energy(&self, ctx: &ForceContext<'_>) -> f64;
 
+    /// See [`crate::Bond::conservative`]: `false` unless the law states it.
+    fn conservative(&self) -> bool {
+        false
+    }
     /// An estimate of the largest stiffness (force per length) this law puts on one node, for
     /// the stable time-step estimate. Zero for a law that stores no energy.
     fn node_stiffness(&self, _ctx: &BuildContext<'_>) -> f64 {

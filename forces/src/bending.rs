@@ -133,6 +133,11 @@ impl LaneKernel<4> for Kernel<'_> {
 }
 
 impl Bond<4> for BendingModulus {
+    /// The exact gradient of ½ kb (θ−θ0)².
+    fn conservative(&self) -> bool {
+        true
+    }
+
     fn name(&self) -> &'static str {
         NAME
     }

@@ -197,6 +197,11 @@ impl GlobalAreaModulus {
 }
 
 impl Triangle for GlobalAreaModulus {
+    /// Neither allocation is a gradient: w_X and m_X are not ∂S_g/∂X (MODEL.md §2).
+    fn conservative(&self) -> bool {
+        false
+    }
+
     fn name(&self) -> &'static str {
         match self.allocation {
             Allocation::Uniform => UNIFORM,

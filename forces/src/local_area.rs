@@ -197,6 +197,11 @@ impl LocalAreaModulus {
 }
 
 impl Triangle for LocalAreaModulus {
+    /// Neither allocation is a gradient: w_X and m_X are not ∂S/∂X (MODEL.md §2).
+    fn conservative(&self) -> bool {
+        false
+    }
+
     fn name(&self) -> &'static str {
         match self.allocation {
             Allocation::Uniform => UNIFORM,

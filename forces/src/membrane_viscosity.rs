@@ -89,6 +89,12 @@ impl LaneKernel<2> for Kernel<'_> {
 }
 
 impl Bond<2> for MembraneViscosityModulus {
+    /// A dashpot: no stiffness at rest velocities, and its power −kvisc Σ ((v_B − v_A)·e)² is
+    /// never positive.
+    fn conservative(&self) -> bool {
+        true
+    }
+
     fn name(&self) -> &'static str {
         NAME
     }

@@ -91,6 +91,11 @@ impl NodeForceModulus {
 }
 
 impl Modulus for NodeForceModulus {
+    /// A constant force: minus the gradient of its energy −f·Σ(x − x_rest), no stiffness.
+    fn conservative(&self) -> bool {
+        true
+    }
+
     fn name(&self) -> &'static str {
         NAME
     }

@@ -156,6 +156,11 @@ impl LaneKernel<2> for Kernel<'_> {
 }
 
 impl Bond<2> for StretchingModulus {
+    /// A central force that depends on the edge length alone: the gradient of its energy.
+    fn conservative(&self) -> bool {
+        true
+    }
+
     fn name(&self) -> &'static str {
         NAME
     }

@@ -149,6 +149,11 @@ impl VolumeUniformModulus {
 }
 
 impl Triangle for VolumeUniformModulus {
+    /// Minus the gradient of kv ΔV²/(2 V0): S n̂/3 is ∂V/∂X summed over the triangles.
+    fn conservative(&self) -> bool {
+        true
+    }
+
     fn name(&self) -> &'static str {
         UNIFORM
     }
@@ -199,6 +204,11 @@ pub struct VolumeProportionalModulus {
 }
 
 impl Modulus for VolumeProportionalModulus {
+    /// Along m_i towards the centroid, not ∂V/∂x_i: no gradient (MODEL.md §2).
+    fn conservative(&self) -> bool {
+        false
+    }
+
     fn name(&self) -> &'static str {
         PROPORTIONAL
     }

@@ -835,7 +835,12 @@ impl Checkpointer {
         self.info.checkpoint_every.is_some()
     }
 
-    /// Whether a periodic checkpoint is due after `step`.
+    /// Steps between two periodic checkpoints, if the run writes them.
+    pub fn every(&self) -> Option<u64> {
+        self.info.checkpoint_every
+    }
+
+        /// Whether a periodic checkpoint is due after `step`.
     pub fn due(&self, step: u64) -> bool {
         self.info
             .checkpoint_every

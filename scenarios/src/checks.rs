@@ -15,13 +15,13 @@
 //!   displacement not decaying: the stiffest mode oscillates at the step's frequency, the
 //!   signature of a time step above the integrator's limit ("dt too large").
 //! - `energy_growth`: under a damping integrator (overdamped, damped Verlet, Langevin at
-//!   kT = 0) with nothing driving the object (no coupling, no walls, no noise), the energy
-//!   (stored elastic energy, plus kinetic energy with inertia) can only fall for conservative
-//!   laws. A rise at `window` checks in a row to `factor` × its lowest value is either a time
+//!   kT = 0) with nothing driving the object (no coupling, no noise), the energy (stored
+//!   elastic energy, the walls' soft-sphere potential against the boundaries, which do not
+//!   move, and kinetic energy with inertia) can only fall for conservative laws. A rise at `window` checks in a row to `factor` × its lowest value is either a time
 //!   step too large (dt near or above `Simulation::stable_dt`) or, at a dt well below it, laws
-//!   that are dynamically unstable here: the proportional area and volume laws are not
-//!   gradients of an energy, their stiffness is not symmetric, and a damped system can
-//!   flutter, which no smaller dt cures.
+//!   that are dynamically unstable here: the laws whose `Law::conservative` is false (the
+//!   area laws and `volume_proportional`) are not gradients of an energy, their stiffness is
+//!   not symmetric, and a damped system can diverge or flutter, which no smaller dt cures.
 //! - `min_quality`, `folds`, `self_intersection`, `volume`: the mesh degenerated. The
 //!   self-intersection test bins the triangles into a uniform grid of cells about one mean edge
 //!   long and tests each edge against the triangles of the cells its bounding box meets: O(N).
@@ -31,6 +31,7 @@
 
 use crate::build::Record;
 use crate::error::{BuildError, Near, Unstable, UnstableKind};
+use crate::stability::preflight::RunAnalysis;
 use crate::simulation::{Simulation, Snapshot};
 use crate::spec::{ChecksSpec, IntegratorSpec, SceneSpec};
 use oif_core::{Mesh, Vec3};
@@ -55,6 +56,13 @@ pub struct Checks {
     /// Warnings for the outcome (each once).
     warnings: Vec<String>,
     warned_mach: bool,
+    /// `--checkpoint-every`: its multiples are check steps too ([`Checks::check_checkpoints`]).
+    checkpoint_every: Option<u64>,
+    /// The step the checks last ran at and passed.
+    checked_at: Option<u64>,
+    /// The stability analysis made before the run, which refines a failure's diagnosis
+    /// ([`Checks::set_analysis`]).
+    analysis: Option<RunAnalysis>,
 }
 
 /// What the checks remember of one object.
@@ -87,14 +95,6 @@ struct ObjectTrack {
     fold_cos: Vec<f64>,
     /// Whether the object has a volume law.
     has_volume_law: bool,
-}
-
-/// Whether a modulus is not the gradient of an energy (its stiffness is not symmetric).
-///
-/// NOTE: by name: the registered `*_proportional` laws are the non-conservative ones
-/// (MODEL.md §2); a law registered from outside is taken as conservative.
-fn non_conservative(name: &str) -> bool {
-    name.ends_with("_proportional")
 }
 
 impl Checks {
@@ -162,19 +162,17 @@ impl Checks {
             Some(IntegratorSpec::Langevin { gamma, kt, .. }) => (*gamma > 0.0 && *kt == 0.0, true),
             None => (false, false),
         };
+        // NOTE: walls count: their soft-sphere potential against the scene's fixed boundaries
+        // is part of the energy followed ([`tracked_energy`]). A coupling exchanges energy
+        // with the fluid, which the object's energy cannot follow.
         let coupled = sim.coupling().is_some();
-        let energy_applies = sim
-            .objects()
-            .iter()
-            .map(|o| damped && !coupled && o.walls.is_none())
-            .collect();
+        let energy_applies = sim.objects().iter().map(|_| damped && !coupled).collect();
         let fold_limit = c.folds.on().map_or(-1.0, |f| f.degrees.to_radians().cos());
         let objects = (0..sim.objects().len())
             .map(|o| {
                 let obj = &sim.objects()[o];
                 let st = sim.object_state(o);
-                let energy = st.energies.iter().map(|(_, e)| e).sum::<f64>()
-                    + if inertia { kinetic(sim, o) } else { 0.0 };
+                let energy = tracked_energy(sim, o, &st.energies, inertia).unwrap_or(f64::NAN);
                 let scale = obj.node_stiffness() * obj.rest.area;
                 ObjectTrack {
                     energy_start: energy,
@@ -210,7 +208,45 @@ impl Checks {
             passed: sim.snapshot(),
             warnings: Vec::new(),
             warned_mach: false,
+            checkpoint_every: None,
+            checked_at: None,
+            analysis: None,
         })
+    }
+
+    /// Makes every multiple of `every` (the run's `--checkpoint-every`) a check step, so that a
+    /// periodic checkpoint, written after the step's checks, holds a state they accepted.
+    pub fn check_checkpoints(&mut self, every: u64) {
+        self.checkpoint_every = Some(every.max(1));
+    }
+
+    /// Runs the checks on the current state unless they already ran at this step (a check
+    /// step): before a checkpoint that falls off the check steps (the run's end, an
+    /// interruption). On failure the caller restores [`Checks::last_passed`].
+    pub fn check_now(&mut self, sim: &Simulation) -> Result<(), Unstable> {
+        if self.checked_at == Some(sim.step_count()) {
+            return Ok(());
+        }
+        self.check(sim)?;
+        sim.save(&mut self.passed);
+        self.checked_at = Some(sim.step_count());
+        Ok(())
+    }
+
+    /// Keeps the stability analysis made before the run (`oif run`): the energy-growth
+    /// diagnosis compares dt with its prediction instead of the cheap bound, and
+    /// [`Checks::diagnose`] refines every failure with it.
+    pub fn set_analysis(&mut self, analysis: RunAnalysis) {
+        self.analysis = Some(analysis);
+    }
+
+    /// `u`, a failure of the blow-up guard or of these checks, with the diagnosis of the
+    /// analysis given to [`Checks::set_analysis`] (unchanged without one).
+    pub fn diagnose(&self, u: Unstable, sim: &Simulation) -> Unstable {
+        match &self.analysis {
+            Some(a) => a.diagnose(u, sim.dt()),
+            None => u,
+        }
     }
 
     /// Whether step `step` is a check step: a multiple of `every` or a step that writes an
@@ -218,6 +254,7 @@ impl Checks {
     pub fn is_check_step(&self, step: u64) -> bool {
         step.is_multiple_of(self.every)
             || step.is_multiple_of(self.series_every)
+            || self.checkpoint_every.is_some_and(|k| step.is_multiple_of(k))
             || self.vtk_every.is_some_and(|k| step.is_multiple_of(k))
     }
 
@@ -255,6 +292,7 @@ impl Checks {
         }
         self.check(sim)?;
         sim.save(&mut self.passed);
+        self.checked_at = Some(step);
         Ok(())
     }
 
@@ -349,9 +387,8 @@ impl Checks {
             let st = sim.object_state(o);
             if let Some(g) = self.spec.energy_growth.on()
                 && self.energy_applies[o]
+                && let Some(energy) = tracked_energy(sim, o, &st.energies, self.inertia)
             {
-                let energy = st.energies.iter().map(|(_, e)| e).sum::<f64>()
-                    + if self.inertia { kinetic(sim, o) } else { 0.0 };
                 let t = &mut self.objects[o];
                 if energy > t.energy_last + t.energy_floor {
                     t.rises += 1;
@@ -504,27 +541,36 @@ impl Checks {
     ) -> Unstable {
         let t = &self.objects[o];
         let dt = sim.dt();
-        let stable = sim.stable_dt();
+        // The analysis's prediction when `oif run` made one, else the cheap bound.
+        let stable = self
+            .analysis
+            .as_ref()
+            .and_then(|a| a.object(&sim.objects()[o].name))
+            .and_then(|v| v.dt)
+            .or_else(|| sim.stable_dt());
         let names: Vec<&str> = energies.iter().map(|(n, _)| *n).collect();
-        let odd: Vec<&str> = names
+        // The laws that do not claim to be conservative (`Law::conservative`: neither a
+        // gradient of their energy nor purely dissipative; MODEL.md §2).
+        let odd: Vec<&str> = sim.objects()[o]
+            .forces
+            .moduli()
             .iter()
-            .copied()
-            .filter(|n| non_conservative(n))
+            .filter(|m| !m.conservative())
+            .map(|m| m.name())
             .collect();
         let grew = format!(
             "the energy rose from {:.3e} (lowest {:.3e}) to {energy:.3e} under damping with nothing driving the object",
             t.energy_start, t.energy_min
         );
         let well_below = stable.is_none_or(|s| dt < 0.5 * s);
-        let (kind, detail, hint) = if well_below {
-            let why = if odd.is_empty() {
-                "no law present is known to be non-conservative".to_owned()
-            } else {
-                format!(
-                    "the non-conservative laws {} are not gradients of an energy: their stiffness is not symmetric and a damped system can flutter",
-                    odd.join(", ")
-                )
-            };
+        // NOTE: a damped set of conservative laws cannot gain energy by itself: its rise is
+        // the time step's (a state along the run stiffer than the estimate saw), never the
+        // laws' instability.
+        let (kind, detail, hint) = if well_below && !odd.is_empty() {
+            let why = format!(
+                "the non-conservative laws {} are not gradients of an energy: their stiffness is not symmetric and a damped system can diverge or flutter",
+                odd.join(", ")
+            );
             (
                 UnstableKind::LawsUnstable,
                 format!(
@@ -534,19 +580,21 @@ impl Checks {
                     )),
                     names.join(", ")
                 ),
-                if odd.is_empty() {
-                    "change the laws or their moduli (docs/STABILITY.md); or `checks: (energy_growth: off)`".to_owned()
-                } else {
-                    "use the uniform (energy-based) variants, e.g. volume_uniform instead of volume_proportional, or drop a global proportional law (docs/STABILITY.md)".to_owned()
-                },
+                "replace a non-conservative law by an energy-based one where there is one (volume_uniform instead of volume_proportional), or drop a global area law (docs/STABILITY.md)".to_owned(),
             )
         } else {
             (
                 UnstableKind::EnergyGrowth,
                 format!(
-                    "{grew}, at dt = {dt:e}, near or above the estimated stable dt {:e} (moduli present: {})",
+                    "{grew}, at dt = {dt:e}, {} the estimated stable dt {:e} (moduli present: {}{})",
+                    if well_below { "below" } else { "near or above" },
                     stable.unwrap_or(f64::NAN),
-                    names.join(", ")
+                    names.join(", "),
+                    if odd.is_empty() {
+                        "; all conservative, so the laws cannot feed the energy: a state along the run is stiffer than the estimate"
+                    } else {
+                        ""
+                    }
                 ),
                 "lower dt first; if the energy still grows well below the estimate, the laws are unstable here".to_owned(),
             )
@@ -598,6 +646,31 @@ fn degenerate_hint(dt: f64, stable: Option<f64>) -> String {
     };
     format!(
         "{dt_part}the deformation is too large for this mesh and these moduli: start closer to the rest shape, stiffen the area and volume laws or refine the mesh; or turn the check off in `checks`"
+    )
+}
+
+/// The energy the energy check follows for object `o`: its laws' `energies`, its walls'
+/// (the soft-sphere potential of its nodes against the scene's boundaries, which do not move)
+/// and, with `inertia`, the kinetic energy. `None` when the walls' energy is not finite (a node
+/// at or behind a wall's singularity, which the blow-up guard reports).
+fn tracked_energy(
+    sim: &Simulation,
+    o: usize,
+    energies: &[(&'static str, f64)],
+    inertia: bool,
+) -> Option<f64> {
+    let obj = &sim.objects()[o];
+    let walls = match &obj.walls {
+        Some(w) => w
+            .energy(&sim.particles().positions[obj.range.clone()], sim.boundaries())
+            .ok()
+            .filter(|e| e.is_finite())?,
+        None => 0.0,
+    };
+    Some(
+        energies.iter().map(|(_, e)| e).sum::<f64>()
+            + walls
+            + if inertia { kinetic(sim, o) } else { 0.0 },
     )
 }
 

@@ -127,6 +127,10 @@ pub enum UnstableKind {
     FlowTooFast,
     /// Nodes of two objects met inside a contact interaction's offset (`interactions`).
     ObjectsMet,
+    /// The overdamped integrator's explicit viscous force is unstable at every dt: the
+    /// stability analysis found the viscous operator C's largest eigenvalue at or above γ
+    /// (`crate::stability::preflight`).
+    ViscosityUnstable,
 }
 
 impl UnstableKind {
@@ -140,6 +144,7 @@ impl UnstableKind {
             UnstableKind::MeshDegenerate => "mesh_degenerate",
             UnstableKind::FlowTooFast => "flow_too_fast",
             UnstableKind::ObjectsMet => "objects_met",
+            UnstableKind::ViscosityUnstable => "viscosity_unstable",
         }
     }
 }

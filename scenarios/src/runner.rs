@@ -149,6 +149,10 @@ fn run_recording(
     {
         c.clear()?;
     }
+    // A periodic checkpoint falls on a check step, after its checks (`docs/STABILITY.md`).
+    if let Some(every) = checkpointer.as_ref().and_then(Checkpointer::every) {
+        scene.checks.check_checkpoints(every);
+    }
     let mut series_file = None;
     let mut flushed = 0;
     if let Some(dir) = out
@@ -240,14 +244,14 @@ fn run_recording(
             }
         }
         if let Err(u) = scene.sim.step() {
-            unstable = Some(u);
+            unstable = Some(scene.checks.diagnose(u, &scene.sim));
             break;
         }
         // A failed check puts back the last state that passed one, which every output
         // written so far precedes or equals.
         if let Err(u) = scene.checks.after_step(&scene.sim) {
             scene.sim.restore(scene.checks.last_passed());
-            unstable = Some(u);
+            unstable = Some(scene.checks.diagnose(u, &scene.sim));
             break;
         }
         converged = converged_now(scene);
@@ -271,10 +275,15 @@ fn run_recording(
         progress(scene.sim.step_count(), max);
     }
     // A run with periodic checkpoints ends with one (so that it can be continued with
-    // `oif resume --steps`); any run that a signal stopped ends with one.
-    if unstable.is_none()
-        && (interrupted.is_some() || checkpointer.as_ref().is_some_and(Checkpointer::periodic))
-    {
+    // `oif resume --steps`); any run that a signal stopped ends with one. Its state passes the
+    // checks first (the last step need not be a check step).
+    let final_checkpoint = unstable.is_none()
+        && (interrupted.is_some() || checkpointer.as_ref().is_some_and(Checkpointer::periodic));
+    if final_checkpoint && let Err(u) = scene.checks.check_now(&scene.sim) {
+        scene.sim.restore(scene.checks.last_passed());
+        unstable = Some(scene.checks.diagnose(u, &scene.sim));
+    }
+    if final_checkpoint && unstable.is_none() {
         checkpoint_now(
             &mut checkpointer,
             scene,

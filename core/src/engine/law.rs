@@ -116,6 +116,9 @@ impl<const N: usize, L: Bond<N>> Bond<N> for Scalar<L> {
     fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
         self.0.node_stiffness(ctx)
     }
+    fn conservative(&self) -> bool {
+        self.0.conservative()
+    }
 }
 impl<const N: usize, L: Bond<N>> BondLanes<N> for Scalar<L> {}
 
@@ -146,6 +149,9 @@ impl<L: Triangle> Triangle for Scalar<L> {
     }
     fn node_stiffness(&self, ctx: &BuildContext<'_>) -> f64 {
         self.0.node_stiffness(ctx)
+    }
+    fn conservative(&self) -> bool {
+        self.0.conservative()
     }
 }
 impl<L: Triangle> TriangleLanes for Scalar<L> {}
@@ -246,6 +252,15 @@ impl Law {
             Law::Triangle(l) => l.energy(ctx),
             Law::Hinge(l) => l.energy(ctx),
             Law::Object(l) => l.energy(ctx),
+        }
+    }
+    /// Whether this law cannot feed energy into the object ([`crate::Bond::conservative`]).
+    pub fn conservative(&self) -> bool {
+        match self {
+            Law::Edge(l) => l.conservative(),
+            Law::Triangle(l) => l.conservative(),
+            Law::Hinge(l) => l.conservative(),
+            Law::Object(l) => l.conservative(),
         }
     }
     /// The largest stiffness this law puts on one node ([`Modulus::node_stiffness`]).

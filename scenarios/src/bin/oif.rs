@@ -403,7 +403,7 @@ fn run_scene(
     resume: Option<checkpoint::OutputState>,
     progress: bool,
 ) -> Result<(), RunError> {
-    warn_unstable_dt(scene);
+    analyse_before_run(scene);
     if let Some(f) = scene.sim.fluid() {
         for w in &f.report.warnings {
             eprintln!("warning: fluid: {w}");
@@ -947,6 +947,28 @@ fn stability(
         );
     }
     Ok(())
+}
+
+/// The stability analysis before a run (`stability::preflight`): its warnings, and its
+/// verdicts handed to the run checks for the diagnosis of a failure. The cheap bound's
+/// warning stands for what it did not analyse.
+fn analyse_before_run(scene: &mut Scene) {
+    match stability::preflight::preflight(&mut scene.sim) {
+        Ok(Some(a)) => {
+            for w in &a.warnings {
+                eprintln!("warning: {w}");
+            }
+            if a.objects.len() < scene.sim.objects().len() {
+                warn_unstable_dt(scene);
+            }
+            scene.checks.set_analysis(a);
+        }
+        Ok(None) => warn_unstable_dt(scene),
+        Err(e) => {
+            eprintln!("warning: {e}; only the cheap bound was checked");
+            warn_unstable_dt(scene);
+        }
+    }
 }
 
 fn warn_unstable_dt(scene: &Scene) {

@@ -7,8 +7,9 @@
 //!   runs them, then its walls), at the scene's initial state or at the rest shape. No second
 //!   derivative is written by hand.
 //! - [`eigen::arnoldi`] finds the largest-modulus eigenvalues κ of K (non-symmetric for the
-//!   proportional laws) and of C; [`eigen::lanczos`] gives K's largest eigenvalue when a probe
-//!   finds K symmetric.
+//!   laws that are no gradients) and of C; [`eigen::lanczos`] gives K's largest eigenvalue
+//!   when every law claims to be conservative (`oif_core::Law::conservative`) and a probe
+//!   confirms K symmetric.
 //! - (a) The stable time step: every integrator's scheme ([`Scheme`]) is linear in a mode of
 //!   K, so each κ (with C's largest eigenvalue or none, friction included) gives a 2 × 2
 //!   amplification matrix whose spectral radius must stay ≤ 1; the step is the smallest, over
@@ -36,6 +37,7 @@
 
 pub mod bisect;
 pub mod eigen;
+pub mod preflight;
 pub mod report;
 
 use crate::simulation::Simulation;
@@ -170,6 +172,9 @@ pub struct ObjectAnalysis {
     pub at: At,
     /// The modulus left out, if any.
     pub without: Option<&'static str>,
+    /// Whether every law analysed claims to be conservative (`Law::conservative`): K is then
+    /// symmetric and, under damping, the rest shape cannot be dynamically unstable.
+    pub conservative: bool,
     /// |uᵀKv − vᵀKu| / (‖u‖ ‖v‖ ‖K‖) for two fixed probes: 0 for a gradient field.
     pub asymmetry: f64,
     /// The largest-modulus eigenvalues of K, largest first.
@@ -648,6 +653,13 @@ pub fn analyse_object(
     let t0 = Instant::now();
     let obj = &sim.objects()[o];
     let names: Vec<&'static str> = obj.forces.moduli().iter().map(|m| m.name()).collect();
+    // Whether every law analysed claims to be conservative (`Law::conservative`).
+    let conservative = obj
+        .forces
+        .moduli()
+        .iter()
+        .enumerate()
+        .all(|(i, m)| without == Some(i) || m.conservative());
     let viscous = obj.needs().velocities;
     let mass = obj.mass;
     let mask = without.map(|w| (0..names.len()).map(|m| m != w).collect::<Vec<bool>>());
@@ -697,7 +709,9 @@ pub fn analyse_object(
             residual: r.residual,
         })
         .collect();
-    let lanczos = if asymmetry < 1e-6 {
+    // NOTE: Lanczos needs a symmetric K: the laws' claim decides, the probe confirms it (a
+    // claim the probe contradicts is reported, `ObjectAnalysis::claim_contradicted`).
+    let lanczos = if conservative && asymmetry < 1e-6 {
         let l = solved(
             eigen::lanczos(
                 &mut Jacobian {
@@ -866,6 +880,7 @@ pub fn analyse_object(
         object,
         at,
         without: without.map(|w| names[w]),
+        conservative,
         asymmetry,
         stiffness,
         lanczos,
@@ -880,6 +895,14 @@ pub fn analyse_object(
         products,
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+impl ObjectAnalysis {
+    /// Whether the laws claim to be conservative but the symmetry probe finds K not symmetric
+    /// (a law's `conservative()` is wrong, or the finite differences are).
+    pub fn claim_contradicted(&self) -> bool {
+        self.conservative && self.asymmetry >= 1e-6
+    }
 }
 
 /// Both states of one object, and when the rest shape is dynamically unstable the runs there
@@ -1004,8 +1027,8 @@ pub fn analyse(
 
 /// Samples the stable dt along the relaxation: the scene `src` rebuilt at `dt_run` (a
 /// fraction of the prediction, so that the run itself is stable), stepped
-/// `opts.path_steps` steps, its stiffness analysed at steps 10, 30, 100, 300, … (no rightmost
-/// eigenvalues) and the samples added to `reports`. A large deformation passes through shapes
+/// `opts.path_steps` steps, its stiffness analysed at steps 1, 2, 3, 5, 10, 20, 30, 60, 100,
+/// 300, … (no rightmost eigenvalues) and the samples added to `reports`. A large deformation passes through shapes
 /// stiffer than both the initial and the rest one (issue 11's case 3: the two states alone
 /// predicted 2.4 times the measured limit). A run that fails stops the sampling there.
 pub fn along_path(
@@ -1030,7 +1053,11 @@ pub fn along_path(
         rightmost: false,
         ..*opts
     };
-    const SAMPLES: [u64; 7] = [10, 30, 100, 300, 1000, 3000, 10000];
+    // NOTE: dense in the first steps: a stretched shape is stiffest (and its forces largest,
+    // the guard's limit smallest) early in its relaxation, which the samples from step 10
+    // missed (issue 11: the sphere393 scenes 3–4 % and the proportional tetrahedron 0.7 %
+    // above the bisected limit).
+    const SAMPLES: [u64; 13] = [1, 2, 3, 5, 10, 20, 30, 60, 100, 300, 1000, 3000, 10000];
     for step in 1..=opts.path_steps {
         if scene.sim.step().is_err() {
             break;

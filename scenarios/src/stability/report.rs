@@ -156,12 +156,19 @@ fn write_analysis(s: &mut String, a: &ObjectAnalysis) {
     );
     let _ = writeln!(
         s,
-        "    K asymmetry {:.2e} ({}){}",
+        "    K asymmetry {:.2e} ({}; the laws {}){}",
         a.asymmetry,
         if a.asymmetry < 1e-6 {
             "symmetric"
         } else {
             "non-symmetric"
+        },
+        if a.claim_contradicted() {
+            "claim to be conservative, which the probe contradicts"
+        } else if a.conservative {
+            "are conservative"
+        } else {
+            "are not all conservative"
         },
         a.lanczos
             .map_or(String::new(), |l| format!("; Lanczos λ_max(K) = {l:.6e}"))

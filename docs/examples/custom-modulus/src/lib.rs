@@ -80,6 +80,11 @@ pub struct Spring {
 }
 
 impl Bond<2> for Spring {
+    /// A central force of the edge length alone: minus the gradient of `element_energy`.
+    fn conservative(&self) -> bool {
+        true
+    }
+
     fn name(&self) -> &'static str {
         NAME
     }
