@@ -840,7 +840,7 @@ impl Checkpointer {
         self.info.checkpoint_every
     }
 
-        /// Whether a periodic checkpoint is due after `step`.
+    /// Whether a periodic checkpoint is due after `step`.
     pub fn due(&self, step: u64) -> bool {
         self.info
             .checkpoint_every

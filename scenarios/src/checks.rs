@@ -31,9 +31,9 @@
 
 use crate::build::Record;
 use crate::error::{BuildError, Near, Unstable, UnstableKind};
-use crate::stability::preflight::RunAnalysis;
 use crate::simulation::{Simulation, Snapshot};
 use crate::spec::{ChecksSpec, IntegratorSpec, SceneSpec};
+use crate::stability::preflight::RunAnalysis;
 use oif_core::{Mesh, Vec3};
 
 /// A threshold that decays more slowly than this per window is not an oscillation that dies.
@@ -254,7 +254,9 @@ impl Checks {
     pub fn is_check_step(&self, step: u64) -> bool {
         step.is_multiple_of(self.every)
             || step.is_multiple_of(self.series_every)
-            || self.checkpoint_every.is_some_and(|k| step.is_multiple_of(k))
+            || self
+                .checkpoint_every
+                .is_some_and(|k| step.is_multiple_of(k))
             || self.vtk_every.is_some_and(|k| step.is_multiple_of(k))
     }
 
@@ -662,7 +664,10 @@ fn tracked_energy(
     let obj = &sim.objects()[o];
     let walls = match &obj.walls {
         Some(w) => w
-            .energy(&sim.particles().positions[obj.range.clone()], sim.boundaries())
+            .energy(
+                &sim.particles().positions[obj.range.clone()],
+                sim.boundaries(),
+            )
             .ok()
             .filter(|e| e.is_finite())?,
         None => 0.0,

@@ -37,7 +37,10 @@ fn case_9_is_unstable_at_every_dt_not_a_dt_too_large() {
     let d = &summary["diagnosis"];
     assert_eq!(d["kind"], "viscosity_unstable", "{d}");
     let hint = d["hint"].as_str().unwrap();
-    assert!(hint.contains("lower the viscous moduli") && hint.contains("raise γ"), "{hint}");
+    assert!(
+        hint.contains("lower the viscous moduli") && hint.contains("raise γ"),
+        "{hint}"
+    );
     assert!(hint.contains("lowering dt will not help"), "{hint}");
     assert!(!hint.starts_with("lower dt"), "{hint}");
 }

@@ -58,7 +58,11 @@ fn the_last_checkpoint_of_a_failing_run_passes_the_checks() {
     let state = dir.path().join("checkpoint").join("state.bin");
     let ck = checkpoint::read(&state).unwrap();
     let at = ck.snapshot.step();
-    assert!(at < u.step && at.is_multiple_of(every), "checkpoint at step {at}, failure at {}", u.step);
+    assert!(
+        at < u.step && at.is_multiple_of(every),
+        "checkpoint at step {at}, failure at {}",
+        u.step
+    );
     // Its state passes the checks of a fresh run of the same scene.
     let mut fresh = load(&src, &opts).unwrap();
     ck.restore_into(&mut fresh.sim, &state).unwrap();

@@ -47,7 +47,11 @@ fn a_sphere_pressed_onto_a_wall_under_damping_is_not_flagged() {
           boundaries: [(shape: wall(normal: (0.0, 1.0, 0.0), offset: -1.3))],
           integrator: overdamped(gamma: 1.0), dt: 0.01, stop: steps(4000),
           record: (series_every: 20))";
-    let mut s = load(&SceneSource::from_text("t", text.into()), &LoadOptions::default()).unwrap();
+    let mut s = load(
+        &SceneSource::from_text("t", text.into()),
+        &LoadOptions::default(),
+    )
+    .unwrap();
     let o = runner::run(&mut s, None, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(o.steps, 4000);
     // It reached the wall: the lowest node is within the walls' range.

@@ -35,7 +35,14 @@ fn norm(a: &[Vec3]) -> f64 {
 
 /// −(F(x + h d) − F(x − h d)) / 2h at velocities `v`, or with `velocity` the same along the
 /// velocities at positions `x`.
-fn product(body: &Body, m: &mut Law, x: &[Vec3], v: &[Vec3], d: &[Vec3], velocity: bool) -> Vec<Vec3> {
+fn product(
+    body: &Body,
+    m: &mut Law,
+    x: &[Vec3],
+    v: &[Vec3],
+    d: &[Vec3],
+    velocity: bool,
+) -> Vec<Vec3> {
     let h = 1e-6;
     let shift = |base: &[Vec3], s: f64| -> Vec<Vec3> {
         base.iter().zip(d).map(|(b, e)| b + e * s).collect()

@@ -210,6 +210,9 @@ pub struct ObjectAnalysis {
 /// Relative size of a finite-difference step, against the object's mean rest edge (positions)
 /// or its velocity scale.
 const FD_STEP: f64 = 1e-6;
+/// The guard's first-move limit is taken this fraction below the dt at which a node would
+/// move exactly the largest move allowed.
+const GUARD_MARGIN: f64 = 1e-6;
 /// (b)'s tolerance on Re s, relative to the spectral scale ρ.
 const UNSTABLE_TOL: f64 = 1e-6;
 
@@ -804,7 +807,11 @@ pub fn analyse_object(
                 }
             }
         })
-        .fold(None, |m: Option<f64>, d| Some(m.map_or(d, |m| m.min(d))));
+        .fold(None, |m: Option<f64>, d| Some(m.map_or(d, |m| m.min(d))))
+        // NOTE: at the limit itself a node moves exactly the largest move and rounding decides
+        // (`paper/tetrahedron-proportional` failed at step 1 of a trial at it): the largest dt
+        // strictly below.
+        .map(|d| d * (1.0 - GUARD_MARGIN));
 
     // (a) from the extreme modes.
     let (per_mass, cmax) = match scheme {

@@ -111,7 +111,7 @@ pub fn preflight(sim: &mut Simulation) -> Result<Option<RunAnalysis>, StabilityE
         verdict.dt = (finite && limit.is_finite()).then_some(limit);
         if let Some(reason) = &verdict.every_dt {
             out.warnings.push(format!(
-                "object `{name}` is unstable at every dt: {reason}; {}",
+                "object `{name}` is unstable at every dt: {reason}; hint: {}",
                 verdict.hint()
             ));
         } else if let Some(p) = verdict.dt
@@ -137,10 +137,10 @@ impl ObjectVerdict {
     fn hint(&self) -> String {
         match self.viscous {
             Some((c, gamma)) => format!(
-                "hint: the overdamped integrator applies the viscous force explicitly, stable only while C's largest eigenvalue c = {c:.4e} stays below γ = {gamma}: lower the viscous moduli (membrane_viscosity's kvisc) by more than c/γ = {:.3}×, or raise γ above {c:.4e}; lowering dt will not help",
+                "the overdamped integrator applies the viscous force explicitly, stable only while C's largest eigenvalue c = {c:.4e} stays below γ = {gamma}: lower the viscous moduli (membrane_viscosity's kvisc) by more than c/γ = {:.3}×, or raise γ above {c:.4e}; lowering dt will not help",
                 c / gamma
             ),
-            None => "hint: lowering dt will not help; change the laws or their moduli (`oif stability` for the details)".to_owned(),
+            None => "lowering dt will not help; change the laws or their moduli (`oif stability` for the details)".to_owned(),
         }
     }
 }
@@ -229,7 +229,11 @@ mod tests {
         let (c, gamma) = v.viscous.expect("c ≥ γ");
         assert!(c > gamma, "{c} vs {gamma}");
         assert!(v.every_dt.is_some() && v.dt.is_none(), "{v:?}");
-        assert!(a.warnings[0].contains("unstable at every dt"), "{:?}", a.warnings);
+        assert!(
+            a.warnings[0].contains("unstable at every dt"),
+            "{:?}",
+            a.warnings
+        );
         // Without the analysis the guard or the checks catch it as a time-step problem.
         let plain = failure(&mut scene(0.5, 1.0));
         assert_ne!(plain.kind, UnstableKind::ViscosityUnstable, "{plain}");
@@ -237,7 +241,10 @@ mod tests {
         let u = failure(&mut s);
         assert_eq!(u.kind, UnstableKind::ViscosityUnstable, "{u}");
         assert_eq!(u.step, plain.step, "the same failure, diagnosed");
-        assert!(u.hint.contains("kvisc") && u.hint.contains("raise γ"), "{u}");
+        assert!(
+            u.hint.contains("kvisc") && u.hint.contains("raise γ"),
+            "{u}"
+        );
     }
 
     #[test]
@@ -278,7 +285,10 @@ mod tests {
         };
         let above = a.diagnose(u.clone(), 2.0 * p);
         assert_eq!(above.kind, UnstableKind::BlowUp);
-        assert!(above.detail.contains("above the predicted stable dt"), "{above}");
+        assert!(
+            above.detail.contains("above the predicted stable dt"),
+            "{above}"
+        );
         let below = a.diagnose(u, 0.5 * p);
         assert!(below.detail.contains("below the stable dt"), "{below}");
     }
