@@ -6,16 +6,17 @@
 use oif_scenarios::error::UnstableKind;
 use oif_scenarios::{LoadOptions, RunError, SceneSource, load, runner};
 
-/// The stiff sphere of issue 11's case 2 at 1.15 × its estimated stable dt, the oscillation
-/// detector off (so that the energy check is the one to catch it), with `extra` in the object
-/// and `scene` at the top level.
+/// The stiff sphere of issue 11's case 2 at 1.17 × its predicted stable dt (measured: the energy
+/// rises from 61.0 to 110.7 by step 22, `oif run` release), checked every step with the
+/// oscillation detector off (so that the energy check is the one to catch it), with `extra`
+/// in the object and `scene` at the top level.
 fn stiff_sphere(extra: &str, scene: &str) -> String {
     format!(
         "(objects: [(name: \"sphere\", mesh: icosphere(level: 3), deform: [scale(factors: (1.2, 1.0, 0.9))],
             moduli: [stretching(ks: 100.0), bending(kb: 10.0), local_area_uniform(kal: 100.0),
                      global_area_uniform(kag: 100.0), volume_uniform(kv: 100.0)]{extra})],
-          integrator: overdamped(gamma: 1.0), dt: 1.2e-4, stop: steps(2000),
-          record: (series_every: 10), checks: (oscillation: off){scene})"
+          integrator: overdamped(gamma: 1.0), dt: 1.3e-4, stop: steps(2000),
+          record: (series_every: 10), checks: (every: 1, oscillation: off){scene})"
     )
 }
 
