@@ -166,7 +166,7 @@ impl Checks {
         // is part of the energy followed ([`tracked_energy`]). A coupling exchanges energy
         // with the fluid, which the object's energy cannot follow.
         let coupled = sim.coupling().is_some();
-        let energy_applies = sim.objects().iter().map(|_| damped && !coupled).collect();
+        let energy_applies = vec![damped && !coupled; sim.objects().len()];
         let fold_limit = c.folds.on().map_or(-1.0, |f| f.degrees.to_radians().cos());
         let objects = (0..sim.objects().len())
             .map(|o| {
