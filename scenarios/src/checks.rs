@@ -336,6 +336,12 @@ impl Checks {
     }
 
     /// Runs every check on the current state.
+    /// Runs the checks of a check step on the current state, without marking it (what the
+    /// run-time prediction times, [`crate::predict`]).
+    pub fn check_once(&mut self, sim: &Simulation) -> Result<(), Unstable> {
+        self.check(sim)
+    }
+
     fn check(&mut self, sim: &Simulation) -> Result<(), Unstable> {
         let step = sim.step_count();
         let fail = |object: &str, kind: UnstableKind, detail: String, hint: String| Unstable {

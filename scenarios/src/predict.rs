@@ -11,18 +11,25 @@
 //! per step. The prediction is those costs times the elements and the runs of the whole run
 //! (`stop`'s step cap).
 //!
-//! What it leaves out, and says so: the outputs (series rows, VTK frames and the outline
-//! picture) and the run checks, which the runner adds at their own cadence; and any change of
-//! cost along the run (the walls skip nodes far from the boundaries, contact gets dearer as
-//! cells meet). `oif sweep` and `docs/ACCURACY.md` put the prediction beside the measured
+//! [`predict_run`] adds what the runner does besides the steps, each timed on the probed
+//! state and counted at the scene's own cadence: the run checks of a check step
+//! ([`crate::checks`]), a `series.csv` row, and a VTK frame (its copy on the step thread, the
+//! encoding and the write, into a temporary folder; an upper bound, since a run's writer
+//! thread overlaps the steps). What it leaves out: the set-up (building the scene, the
+//! analysis `oif run` makes before its first step), the outline picture, checkpoints, and any
+//! change of cost along the run (the walls skip nodes far from the boundaries, contact gets
+//! dearer as cells meet). `oif sweep` and `docs/ACCURACY.md` put the prediction beside the measured
 //! wall time.
 //!
 //! The probe changes the simulation it runs on (it advances it): `oif check` runs it last, on
 //! a scene it does not run afterwards.
 
+use crate::build::Scene;
 use crate::error::Unstable;
+use crate::output::{Series, VtkWriter};
 use crate::plan::{CouplingHalf, EffectKind};
 use crate::simulation::Simulation;
+use crate::units::Units;
 use std::fmt;
 use std::time::Instant;
 
@@ -63,6 +70,8 @@ pub struct Prediction {
     pub effects: Vec<EffectCost>,
     /// Predicted seconds of the whole run (the sum of [`Prediction::effects`]).
     pub seconds: f64,
+    /// Whether the outputs and run checks are in it ([`predict_run`]).
+    pub with_outputs: bool,
 }
 
 impl Prediction {
@@ -94,12 +103,17 @@ impl fmt::Display for Prediction {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "predicted run time: {} for {} steps ({:.4} ms per step) on {} thread(s), from a probe of {} steps on this scene; outputs and run checks not included",
+            "predicted run time: {} for {} steps ({:.4} ms per step) on {} thread(s), from a probe of {} steps on this scene; {}",
             human_seconds(self.seconds),
             self.steps,
             self.seconds_per_step() * 1e3,
             self.threads,
-            self.probe_steps
+            self.probe_steps,
+            if self.with_outputs {
+                "set-up not included"
+            } else {
+                "outputs, run checks and set-up not included"
+            }
         )?;
         for e in &self.effects {
             let share = if self.seconds > 0.0 {
@@ -107,7 +121,14 @@ impl fmt::Display for Prediction {
             } else {
                 0.0
             };
-            let cost = if e.elements > 0 {
+            let cost = if e.elements == 1 {
+                format!(
+                    "{:.3} ms × {} {}s",
+                    e.ns_per_element * 1e-6,
+                    (e.runs_per_step * self.steps as f64).round(),
+                    e.per
+                )
+            } else if e.elements > 0 {
                 format!(
                     "{:.2} ns × {} {} × {} per step",
                     e.ns_per_element,
@@ -223,7 +244,86 @@ pub fn predict(sim: &mut Simulation, steps: u64) -> Result<Prediction, Unstable>
         threads: rayon::current_num_threads(),
         effects,
         seconds,
+        with_outputs: false,
     })
+}
+
+/// Wall seconds of `f`, the fastest of `n` calls (the first may fault pages in).
+fn fastest<E>(n: usize, mut f: impl FnMut() -> Result<(), E>) -> Result<f64, E> {
+    let mut best = f64::INFINITY;
+    for _ in 0..n {
+        let t = Instant::now();
+        f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
+/// Check steps of a run of `steps` steps (counted up to 10⁷ steps, then scaled).
+fn check_steps(scene: &Scene, steps: u64) -> u64 {
+    let counted = steps.min(10_000_000);
+    let n = (1..=counted)
+        .filter(|&s| scene.checks.is_check_step(s))
+        .count() as u64;
+    if counted == steps {
+        n
+    } else {
+        (n as f64 * steps as f64 / counted as f64).round() as u64
+    }
+}
+
+/// [`predict`] for a run of `scene` as `oif run` makes it: the steps, then the run checks,
+/// the `series.csv` rows and the VTK frames at the scene's cadence (module docs). Advances
+/// the scene's simulation.
+pub fn predict_run(scene: &mut Scene) -> Result<Prediction, Unstable> {
+    let steps = scene.stop.max_steps;
+    let mut p = predict(&mut scene.sim, steps)?;
+    let mut add = |name: &str, per: &'static str, count: u64, seconds_each: f64| {
+        p.effects.push(EffectCost {
+            name: name.to_owned(),
+            per,
+            elements: 1,
+            ns_per_element: seconds_each * 1e9,
+            runs_per_step: count as f64 / steps.max(1) as f64,
+            seconds: seconds_each * count as f64,
+        });
+    };
+    let checks = check_steps(scene, steps);
+    if checks > 0 {
+        let sim = &scene.sim;
+        let each = fastest(3, || scene.checks.check_once(sim))?;
+        add("run checks", "check step", checks, each);
+    }
+    let units = Units::new(&scene.units);
+    let rows = steps / scene.record.series_every.max(1) + 2;
+    let mut series = Series::new(&scene.sim, &units);
+    let each = fastest::<Unstable>(3, || {
+        series.record(&scene.sim);
+        Ok(())
+    })?;
+    add("series.csv rows", "row", rows, each);
+    if scene.record.vtk {
+        let frames = scene.record.vtk_every.map_or(0, |k| steps / k.max(1)) + 2;
+        let dir = std::env::temp_dir().join(format!("oif-predict-{}", std::process::id()));
+        let mut w = VtkWriter::new(
+            dir.join("vtk"),
+            scene.sim.objects().len(),
+            scene.record.vtk_format,
+            units.clone(),
+        );
+        let sim = &scene.sim;
+        // A frame whole: the copy, then the writer thread's encoding and write waited for.
+        let each = fastest(2, || w.write(sim).and_then(|()| w.finish()));
+        let _ = std::fs::remove_dir_all(&dir);
+        // A frame that cannot be written here (a full temporary folder) is left out, not an
+        // error of the check.
+        if let Ok(each) = each {
+            add("VTK frames", "frame", frames, each);
+        }
+    }
+    p.seconds = p.effects.iter().map(|e| e.seconds).sum();
+    p.with_outputs = true;
+    Ok(p)
 }
 
 #[cfg(test)]

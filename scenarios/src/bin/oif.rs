@@ -894,7 +894,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
 /// run last because it advances the simulation. A probe step that goes unstable is a warning
 /// here (the scene is valid; its run would stop there too).
 fn print_prediction(scene: &mut Scene) -> Result<(), RunError> {
-    match predict::predict(&mut scene.sim, scene.stop.max_steps) {
+    match predict::predict_run(scene) {
         Ok(p) => write!(std::io::stdout(), "{p}").map_err(stdout_error)?,
         Err(u) => say!(
             "predicted run time: none; warning: the probe run became unstable at step {} ({}): {} (hint: {})",

@@ -1051,6 +1051,11 @@ pub fn along_path(
         detail: format!("rebuilding the scene for the relaxation run: {e}"),
     };
     let mut spec = src.parse().map_err(scene_error)?;
+    // With a fluid the step must divide the LB step: the largest tau/n at or below dt_run.
+    let dt_run = match &spec.fluid {
+        Some(f) if f.tau > 0.0 && dt_run > 0.0 => f.tau / (f.tau / dt_run).ceil().max(1.0),
+        _ => dt_run,
+    };
     spec.dt = Some(dt_run);
     let mut scene = crate::build::build(src, spec, load).map_err(scene_error)?;
     let Some(scheme) = scheme_of(&scene.sim) else {

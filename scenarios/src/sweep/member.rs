@@ -38,7 +38,7 @@ pub fn run_child(
     // prediction (its run said why).
     let predicted = load_scene(scene, set, steps, opts)
         .ok()
-        .and_then(|mut s| crate::predict::predict(&mut s.sim, s.stop.max_steps).ok())
+        .and_then(|mut s| crate::predict::predict_run(&mut s).ok())
         .map(|p| p.seconds);
     let doc = serde_json::json!({
         "exit_code": result.as_ref().map_or_else(|e| e.exit_code(), |()| 0),
