@@ -48,13 +48,31 @@ fn builtins(cwd: &Path) -> Vec<String> {
 /// and the stability analysis's wall-clock seconds (`…force evaluations, 1.54 s)`).
 fn check_body(o: &Output) -> String {
     assert!(o.status.success(), "{}", text(o));
-    stdout(o)
+    // The run-time prediction comes last and is timed: keep its step count and how many
+    // lines it has, not its seconds.
+    let out = stdout(o);
+    let (body, prediction) = match out.find("predicted run time") {
+        Some(i) => (&out[..i], &out[i..]),
+        None => (&out[..], ""),
+    };
+    let mut lines: Vec<String> = body
         .lines()
         .skip(1)
         .filter(|l| !l.starts_with("meshes:"))
         .map(without_seconds)
-        .collect::<Vec<_>>()
-        .join("\n")
+        .collect();
+    if let Some(head) = prediction.lines().next() {
+        let steps = head
+            .split(" for ")
+            .nth(1)
+            .and_then(|t| t.split(" steps").next())
+            .unwrap_or("none");
+        lines.push(format!(
+            "prediction for {steps} steps, {} lines",
+            prediction.lines().count()
+        ));
+    }
+    lines.join("\n")
 }
 
 fn without_seconds(line: &str) -> String {

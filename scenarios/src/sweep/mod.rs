@@ -74,8 +74,8 @@ pub struct Row {
     pub wall_seconds: f64,
     /// `summary.json`'s `wall_seconds`: the step loop and the outputs.
     pub run_seconds: Option<f64>,
-    /// The run time `oif check` predicts for the member ([`crate::predict`]: the step loop,
-    /// outputs and run checks not included), to set beside `run_seconds`.
+    /// The run time `oif check` predicts for the member ([`crate::predict::predict_run`]: the
+    /// steps, run checks and outputs; the set-up not included), to set beside `run_seconds`.
     pub predicted_seconds: Option<f64>,
     /// Peak resident memory in bytes.
     pub peak_rss_bytes: Option<u64>,

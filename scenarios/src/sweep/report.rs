@@ -153,7 +153,7 @@ pub fn markdown(s: &Sweep) -> String {
     let _ = writeln!(t, "# Sweep of `{}`\n", s.scene);
     let _ = writeln!(
         t,
-        "{}; wall seconds from the member's start to its exit (building the scene and writing its files included); run s is the run's own `wall_seconds` (the step loop and the outputs), predicted s what `oif check` predicts for it (the step loop alone, from a probe of its first steps); peak memory is the member process's resident high-water mark (VmHWM).\n",
+        "{}; wall seconds from the member's start to its exit (building the scene and writing its files included); run s is the run's own `wall_seconds` (the step loop and the outputs), predicted s what `oif check` predicts for it (the steps, run checks and outputs, from a probe of its first steps; the set-up not included); peak memory is the member process's resident high-water mark (VmHWM).\n",
         timing_note(s.jobs)
     );
     let mut head: Vec<String> = s.knobs.iter().map(|k| format!("`{}`", k.name)).collect();
