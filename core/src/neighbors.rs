@@ -126,6 +126,19 @@ impl CellList {
         self.cutoff
     }
 
+    /// The period of each axis (`None` open).
+    pub fn periods(&self) -> [Option<f64>; 3] {
+        self.periods
+    }
+
+    /// Changes the cutoff, keeping the buffers (the next [`rebuild`](Self::rebuild) bins with
+    /// it). The same checks as [`new`](Self::new); on an error the cell list is unchanged.
+    pub fn set_cutoff(&mut self, cutoff: f64) -> Result<(), NeighborError> {
+        let checked = CellList::new(cutoff, self.periods)?;
+        self.cutoff = checked.cutoff;
+        Ok(())
+    }
+
     /// The number of cells along each axis of the last rebuild.
     pub fn dims(&self) -> [usize; 3] {
         self.dims

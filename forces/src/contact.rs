@@ -12,12 +12,22 @@
 //! dimensionless, `cutoff` r_c and `offset` δ lengths), with the node–node distance in place of
 //! the distance to a wall. As in ESPResSo the potential is not shifted at the cutoff.
 //!
-//! The pairs closer than r_c + δ come from a [`CellList`] rebuilt at every evaluation, so the
-//! cost is O(N) in the number of nodes, with no allocation once the buffers have grown. Each
-//! node sums the pushes of its own neighbours in the cell list's fixed order; nodes are
-//! processed in fixed chunks, in parallel when there are enough of them: the forces have the same
-//! bits for any number of threads. Each pair is evaluated from both ends with the displacement
-//! negated, so F_ij = −F_ji exactly and the total force vanishes to the round-off of the sums.
+//! Each evaluation first runs a broad phase over objects: the nodes are split into runs of
+//! consecutive nodes of one object (one run per object when an object's nodes are contiguous,
+//! as in a simulation) with their bounding boxes; the pairs of runs of different objects whose
+//! boxes, widened by r_c + δ, meet (per axis, minimum image) are found by testing every pair
+//! up to 32 runs and over a cell list of the runs' centres beyond; and the only candidates are
+//! the nodes within r_c + δ of a partner's box. A node within r_c + δ of another object's node
+//! is within it of that object's box, so no pair is lost; in a dilute suspension whose cells do
+//! not touch there is no candidate at all, and between touching cells only the facing caps.
+//! The pairs closer than r_c + δ among the candidates come from a [`CellList`] over them, so
+//! the cost is O(N) in the number of nodes (plus O(runs) for similar objects), with no
+//! allocation once the buffers have grown. Each candidate sums the pushes of its own
+//! neighbours in the cell list's fixed order into a buffer (one pass; the buffer is added to
+//! the forces only when no node failed); candidates are processed in fixed chunks, in parallel
+//! when there are enough of them: the forces have the same bits for any number of threads.
+//! Each pair is evaluated from both ends with the displacement negated, so F_ij = −F_ji
+//! exactly and the total force vanishes to the round-off of the sums.
 //!
 //! A pair at or inside the offset (r ≤ δ: two nodes on top of each other) has no finite
 //! repulsion: it is [`ContactError::Penetrated`] naming both nodes, never an infinite or NaN
@@ -185,25 +195,84 @@ impl ContactError {
     }
 }
 
+/// Runs of objects up to which every pair of runs is tested; beyond, a cell list over the
+/// runs' centres finds the pairs whose boxes may meet.
+const ALL_PAIRS_RUNS: usize = 32;
+
+/// A maximal run of consecutive nodes of one object and its bounding box (centre ± half).
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    start: usize,
+    end: usize,
+    owner: u32,
+    centre: Vec3,
+    half: Vec3,
+}
+
+/// The buffers of the broad phase (kept between evaluations: no allocation once grown).
+#[derive(Debug, Clone)]
+struct Broad {
+    runs: Vec<Run>,
+    /// The runs' centres, for the cell list over runs.
+    centres: Vec<Vec3>,
+    /// A cell list over the runs' centres (its cutoff set at each evaluation).
+    run_cells: CellList,
+    /// Pairs of runs (p < q) of different objects whose widened boxes meet.
+    pairs: Vec<(u32, u32)>,
+    /// `partner_start[p]..partner_start[p + 1]` indexes `partners` for run p's partners.
+    partner_start: Vec<u32>,
+    partners: Vec<u32>,
+    /// Scratch of the counting sort: the next free slot of each run's partners.
+    slot: Vec<u32>,
+    /// The candidate nodes (global indices, ascending), their positions and owners.
+    candidates: Vec<u32>,
+    x: Vec<Vec3>,
+    owner: Vec<u32>,
+    /// The force on each candidate of the last evaluation.
+    force: Vec<Vec3>,
+}
+
 /// The soft-sphere contact between nodes of different objects (see the module documentation).
 #[derive(Debug, Clone)]
 pub struct NodeContact {
     law: SoftSphere,
+    /// The cell list over the candidate nodes.
     cells: CellList,
+    broad: Broad,
 }
 
 impl NodeContact {
     /// The contact of `law` with `periods[axis]` the period of a periodic axis (`None` open).
     pub fn new(law: SoftSphere, periods: [Option<f64>; 3]) -> Result<Self, ContactError> {
+        let reach = law.cutoff() + law.offset();
         Ok(NodeContact {
             law,
-            cells: CellList::new(law.cutoff() + law.offset(), periods)?,
+            cells: CellList::new(reach, periods)?,
+            broad: Broad {
+                runs: Vec::new(),
+                centres: Vec::new(),
+                run_cells: CellList::new(reach, periods)?,
+                pairs: Vec::new(),
+                partner_start: Vec::new(),
+                partners: Vec::new(),
+                slot: Vec::new(),
+                candidates: Vec::new(),
+                x: Vec::new(),
+                owner: Vec::new(),
+                force: Vec::new(),
+            },
         })
     }
 
     /// The law.
     pub fn law(&self) -> &SoftSphere {
         &self.law
+    }
+
+    /// The nodes of the last evaluation that the broad phase kept (those within the cutoff of
+    /// another object's bounding box), ascending.
+    pub fn candidates(&self) -> &[u32] {
+        &self.broad.candidates
     }
 
     fn check(positions: usize, owners: usize, forces: usize) -> Result<(), ContactError> {
@@ -218,19 +287,147 @@ impl NodeContact {
         }
     }
 
-    /// The force on node `i` and, with `upper`, the energy of its pairs with higher-indexed
-    /// nodes (so that each pair's energy counts once).
-    fn node(
-        &self,
-        positions: &[Vec3],
-        owner: &[u32],
-        i: usize,
-    ) -> Result<(Vec3, f64), ContactError> {
+    /// The broad phase: the runs of consecutive nodes of one object and their bounding boxes,
+    /// the pairs of runs of different objects whose boxes widened by the cutoff meet, and the
+    /// candidate nodes, those within the cutoff (per axis, minimum image) of a partner's box,
+    /// binned into the cell list. A node within the cutoff of a node of another object is
+    /// within it of that object's box, so every interacting pair has both nodes among the
+    /// candidates; the margin is widened by a relative 10⁻⁹ and the coordinates' round-off,
+    /// so that keeping a node is never a matter of rounding.
+    fn prepare(&mut self, positions: &[Vec3], owner: &[u32]) -> Result<(), ContactError> {
+        let b = &mut self.broad;
+        b.runs.clear();
+        let mut scale = 0.0f64;
+        let mut i = 0;
+        while i < positions.len() {
+            let o = owner[i];
+            let (mut lo, mut hi) = (positions[i], positions[i]);
+            let start = i;
+            while i < positions.len() && owner[i] == o {
+                let x = positions[i];
+                if !(x.x.is_finite() && x.y.is_finite() && x.z.is_finite()) {
+                    return Err(NeighborError::NotFinite {
+                        point: i,
+                        position: [x.x, x.y, x.z],
+                    }
+                    .into());
+                }
+                lo = lo.inf(&x);
+                hi = hi.sup(&x);
+                i += 1;
+            }
+            scale = scale.max(lo.amax()).max(hi.amax());
+            b.runs.push(Run {
+                start,
+                end: i,
+                owner: o,
+                centre: (lo + hi) * 0.5,
+                half: (hi - lo) * 0.5,
+            });
+        }
+        let periods = self.cells.periods();
+        for p in periods.iter().flatten() {
+            scale = scale.max(*p);
+        }
+        let reach = self.cells.cutoff();
+        let margin = reach * (1.0 + 1e-9) + 1e-12 * scale;
+        let cells = &self.cells;
+        // Whether |x − c| ≤ half + margin on every axis (minimum image).
+        let within = |x: &Vec3, c: &Vec3, half: &Vec3| {
+            let d = cells.displacement(x, c);
+            d.x.abs() <= half.x + margin
+                && d.y.abs() <= half.y + margin
+                && d.z.abs() <= half.z + margin
+        };
+        let meet = |p: &Run, q: &Run| {
+            p.owner != q.owner && within(&p.centre, &q.centre, &(p.half + q.half))
+        };
+        b.pairs.clear();
+        let n = b.runs.len();
+        let mut all_pairs = n <= ALL_PAIRS_RUNS;
+        if !all_pairs {
+            // Two boxes meet only if their centres are within 2 · the largest half side plus
+            // the margin on every axis, so within √3 times that.
+            let hmax = b.runs.iter().fold(0.0f64, |m, r| m.max(r.half.amax()));
+            let cutoff = 3f64.sqrt() * (2.0 * hmax + margin) * (1.0 + 1e-9);
+            // A cutoff the periods cannot take (big objects in a small box): every pair.
+            all_pairs = b.run_cells.set_cutoff(cutoff).is_err();
+        }
+        if all_pairs {
+            for p in 0..n {
+                for q in p + 1..n {
+                    if meet(&b.runs[p], &b.runs[q]) {
+                        b.pairs.push((p as u32, q as u32));
+                    }
+                }
+            }
+        } else {
+            b.centres.clear();
+            b.centres.extend(b.runs.iter().map(|r| r.centre));
+            b.run_cells.rebuild(&b.centres)?;
+            for p in 0..n {
+                let (runs, pairs) = (&b.runs, &mut b.pairs);
+                b.run_cells.for_each_neighbor(&b.centres, p, |q, _, _| {
+                    if q > p && meet(&runs[p], &runs[q]) {
+                        pairs.push((p as u32, q as u32));
+                    }
+                });
+            }
+        }
+        // Partners of each run (a counting sort of both ends of the pairs).
+        b.partner_start.clear();
+        b.partner_start.resize(n + 1, 0);
+        for &(p, q) in &b.pairs {
+            b.partner_start[p as usize + 1] += 1;
+            b.partner_start[q as usize + 1] += 1;
+        }
+        for p in 0..n {
+            b.partner_start[p + 1] += b.partner_start[p];
+        }
+        b.partners.clear();
+        b.partners.resize(b.partner_start[n] as usize, 0);
+        b.slot.clear();
+        b.slot.extend_from_slice(&b.partner_start[..n]);
+        for &(p, q) in &b.pairs {
+            b.partners[b.slot[p as usize] as usize] = q;
+            b.slot[p as usize] += 1;
+            b.partners[b.slot[q as usize] as usize] = p;
+            b.slot[q as usize] += 1;
+        }
+        // The candidates.
+        b.candidates.clear();
+        b.x.clear();
+        b.owner.clear();
+        for (p, run) in b.runs.iter().enumerate() {
+            let partners =
+                &b.partners[b.partner_start[p] as usize..b.partner_start[p + 1] as usize];
+            if partners.is_empty() {
+                continue;
+            }
+            for (k, x) in positions[run.start..run.end].iter().enumerate() {
+                if partners.iter().any(|&q| {
+                    let q = &b.runs[q as usize];
+                    within(x, &q.centre, &q.half)
+                }) {
+                    b.candidates.push((run.start + k) as u32);
+                    b.x.push(*x);
+                    b.owner.push(run.owner);
+                }
+            }
+        }
+        self.cells.rebuild(&self.broad.x)?;
+        Ok(())
+    }
+
+    /// The force on candidate `k` and the energy of its pairs with higher-indexed nodes (so
+    /// that each pair's energy counts once).
+    fn node(&self, k: usize) -> Result<(Vec3, f64), ContactError> {
+        let b = &self.broad;
         let mut f = Vec3::zeros();
         let mut e = 0.0;
         let mut err = None;
-        self.cells.for_each_neighbor(positions, i, |j, d, r2| {
-            if owner[j] == owner[i] || err.is_some() {
+        self.cells.for_each_neighbor(&b.x, k, |j, d, r2| {
+            if b.owner[j] == b.owner[k] || err.is_some() {
                 return;
             }
             let r = r2.sqrt();
@@ -238,22 +435,22 @@ impl NodeContact {
                 Evaluation::Beyond => {}
                 Evaluation::Value { energy, force } => {
                     f += d * (force / r);
-                    if j > i {
+                    if j > k {
                         e += energy;
                     }
                 }
                 Evaluation::Penetrated => {
                     err = Some(ContactError::Penetrated {
-                        node: i,
-                        other: j,
+                        node: b.candidates[k] as usize,
+                        other: b.candidates[j] as usize,
                         distance: r,
                         offset: self.law.offset(),
                     })
                 }
                 Evaluation::Overflow => {
                     err = Some(ContactError::Overflow {
-                        node: i,
-                        other: j,
+                        node: b.candidates[k] as usize,
+                        other: b.candidates[j] as usize,
                         distance: r,
                     })
                 }
@@ -274,45 +471,40 @@ impl NodeContact {
         forces: &mut [Vec3],
     ) -> Result<(), ContactError> {
         Self::check(positions.len(), owner.len(), forces.len())?;
-        self.cells.rebuild(positions)?;
-        // Two passes keep "no force on an error": the first finds the lowest failing node.
+        self.prepare(positions, owner)?;
+        // One pass into a buffer of the candidates' forces, added when no node failed.
+        let mut buffer = std::mem::take(&mut self.broad.force);
+        buffer.clear();
+        buffer.resize(self.broad.candidates.len(), Vec3::zeros());
         let this = &*self;
-        let first_error = |(c, chunk): (usize, &mut [Vec3])| -> Option<ContactError> {
-            for k in 0..chunk.len() {
-                if let Err(e) = this.node(positions, owner, c * CHUNK + k) {
-                    return Some(e);
+        let fill = |(c, chunk): (usize, &mut [Vec3])| -> Option<ContactError> {
+            for (k, f) in chunk.iter_mut().enumerate() {
+                match this.node(c * CHUNK + k) {
+                    Ok((df, _)) => *f = df,
+                    Err(e) => return Some(e),
                 }
             }
             None
         };
-        let add = |(c, chunk): (usize, &mut [Vec3])| {
-            for (k, f) in chunk.iter_mut().enumerate() {
-                if let Ok((df, _)) = this.node(positions, owner, c * CHUNK + k) {
-                    *f += df;
-                }
-            }
-        };
-        let error = if worth_parallel(positions.len()) {
-            let err = forces
+        let error = if worth_parallel(buffer.len()) {
+            buffer
                 .par_chunks_mut(CHUNK)
                 .enumerate()
-                .filter_map(first_error)
-                .min_by_key(ContactError::node);
-            if err.is_none() {
-                forces.par_chunks_mut(CHUNK).enumerate().for_each(add);
-            }
-            err
+                .filter_map(fill)
+                .min_by_key(ContactError::node)
         } else {
-            let err = forces
+            buffer
                 .chunks_mut(CHUNK)
                 .enumerate()
-                .filter_map(first_error)
-                .min_by_key(ContactError::node);
-            if err.is_none() {
-                forces.chunks_mut(CHUNK).enumerate().for_each(add);
-            }
-            err
+                .filter_map(fill)
+                .min_by_key(ContactError::node)
         };
+        if error.is_none() {
+            for (&i, df) in self.broad.candidates.iter().zip(&buffer) {
+                forces[i as usize] += *df;
+            }
+        }
+        self.broad.force = buffer;
         match error {
             Some(e) => Err(e),
             None => Ok(()),
@@ -320,15 +512,14 @@ impl NodeContact {
     }
 
     /// The total energy Σ_pairs V(r) over pairs of nodes of different objects, summed in node
-    /// order. It bins the nodes into a cell list of its own (an allocation: observers call it,
-    /// not the step).
+    /// order. It works on buffers of its own (an allocation: observers call it, not the step).
     pub fn energy(&self, positions: &[Vec3], owner: &[u32]) -> Result<f64, ContactError> {
         Self::check(positions.len(), owner.len(), positions.len())?;
         let mut this = self.clone();
-        this.cells.rebuild(positions)?;
+        this.prepare(positions, owner)?;
         let mut e = 0.0;
-        for i in 0..positions.len() {
-            e += this.node(positions, owner, i)?.1;
+        for k in 0..this.broad.candidates.len() {
+            e += this.node(k)?.1;
         }
         Ok(e)
     }
@@ -412,6 +603,116 @@ mod tests {
             total.norm() < 1e-14 * scale,
             "net force {total:?} against {scale}"
         );
+    }
+
+    /// The force on every node by brute force over all pairs of different objects.
+    fn brute(law: &SoftSphere, periods: [Option<f64>; 3], x: &[Vec3], owner: &[u32]) -> Vec<Vec3> {
+        let cells = CellList::new(law.cutoff() + law.offset(), periods).unwrap();
+        (0..x.len())
+            .map(|i| {
+                let mut f = Vec3::zeros();
+                for j in 0..x.len() {
+                    if owner[j] == owner[i] {
+                        continue;
+                    }
+                    let d = cells.displacement(&x[i], &x[j]);
+                    let r = d.norm();
+                    if let Evaluation::Value { force, .. } = law.evaluate(r) {
+                        f += d * (force / r);
+                    }
+                }
+                f
+            })
+            .collect()
+    }
+
+    /// Small spheres (icosphere level 1, 42 nodes) at random places, some overlapping the
+    /// others' cutoff, owners in runs that repeat (object 0 twice), open or periodic.
+    #[test]
+    fn broad_phase_keeps_every_pair_of_the_brute_force() {
+        let (points, _) = icosphere(1);
+        let law = SoftSphere::new(0.01, 1.2, 0.25, 0.05).unwrap();
+        // A fixed linear congruential sequence in [a, b).
+        let mut state = 13u64;
+        let mut uniform = |a: f64, b: f64| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            a + (b - a) * ((state >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        for (case, periods) in [[None; 3], [Some(7.0), None, Some(9.0)], [Some(6.0); 3]]
+            .into_iter()
+            .enumerate()
+        {
+            // 40 spheres: more runs than ALL_PAIRS_RUNS in the first cases, so the cell list
+            // over runs is used; owners 0, 1, ..., with run 5 again object 0.
+            let spheres = if case == 2 { 12 } else { 40 };
+            let image = CellList::new(1.0, periods).unwrap();
+            let (mut x, mut owner): (Vec<Vec3>, Vec<u32>) = (Vec::new(), Vec::new());
+            for s in 0..spheres {
+                let o = if s == 5 { 0 } else { s as u32 };
+                // Redrawn until no node is within the offset of another object's.
+                loop {
+                    let c = Vec3::new(uniform(-2.0, 8.0), uniform(-1.0, 4.0), uniform(0.0, 9.0));
+                    let radius = uniform(0.3, 0.6);
+                    let new: Vec<Vec3> = points.iter().map(|p| c + p * radius).collect();
+                    let clear = new.iter().all(|a| {
+                        x.iter().zip(&owner).all(|(b, &ob)| {
+                            ob == o || image.displacement(a, b).norm() > 1.2 * law.offset()
+                        })
+                    });
+                    if clear {
+                        x.extend(new);
+                        owner.extend(std::iter::repeat_n(o, points.len()));
+                        break;
+                    }
+                }
+            }
+            let expect = brute(&law, periods, &x, &owner);
+            let mut c = NodeContact::new(law, periods).unwrap();
+            let mut f = vec![Vec3::zeros(); x.len()];
+            c.add_forces(&x, &owner, &mut f).unwrap();
+            let touched = expect.iter().filter(|f| f.norm() > 0.0).count();
+            assert!(touched > 0, "case {case}: no pair in range");
+            assert!(
+                c.candidates().len() < x.len(),
+                "case {case}: the broad phase kept every node"
+            );
+            for i in 0..x.len() {
+                assert!(
+                    (f[i] - expect[i]).norm() <= 1e-12 * expect[i].norm().max(1e-300),
+                    "case {case} node {i}: {:?} vs {:?}",
+                    f[i],
+                    expect[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn separated_objects_have_no_candidates() {
+        let law = SoftSphere::new(0.01, 1.2, 0.3, 0.0).unwrap();
+        let mut c = NodeContact::new(law, [Some(40.0), None, None]).unwrap();
+        // Gap 0.31 between the spheres' surfaces, and 0.31 across the periodic boundary.
+        let (points, _) = icosphere(3);
+        let (mut x, mut owner) = (Vec::new(), Vec::new());
+        for o in 0..13u32 {
+            for p in &points {
+                x.push(p + Vec3::new(2.31 * o as f64, 0.0, 0.0));
+                owner.push(o);
+            }
+        }
+        let mut f = vec![Vec3::zeros(); x.len()];
+        c.add_forces(&x, &owner, &mut f).unwrap();
+        assert!(c.candidates().is_empty(), "{}", c.candidates().len());
+        assert!(f.iter().all(|f| *f == Vec3::zeros()));
+        // Closer: the facing caps become candidates, not the far sides.
+        for (k, p) in x.iter_mut().enumerate() {
+            p.x -= 0.02 * (k / points.len()) as f64;
+        }
+        c.add_forces(&x, &owner, &mut f).unwrap();
+        let kept = c.candidates().len();
+        assert!(kept > 0 && kept < x.len() / 4, "{kept} of {}", x.len());
     }
 
     #[test]

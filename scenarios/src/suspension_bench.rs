@@ -64,8 +64,29 @@ pub fn layout(n: usize) -> [usize; 3] {
     best
 }
 
+/// The largest gap of [`scene_with_gap`]: that of cells on the plain lattice, SPACING − 2 R.
+pub const MAX_GAP: f64 = SPACING as f64 - 2.0 * RADIUS;
+
 /// The scene text of `n` cells, `steps` steps.
 pub fn scene(n: usize, steps: u64) -> String {
+    scene_with_gap(n, steps, None)
+}
+
+/// The x offset of the cell at lattice column `i` of `nx`: with a gap, columns 2m and 2m + 1
+/// (when both exist) move towards each other until their spheres are `gap` apart.
+fn pair_shift(i: usize, nx: usize, gap: Option<f64>) -> f64 {
+    match gap {
+        Some(g) if !i.is_multiple_of(2) || i + 1 < nx => {
+            let s = 0.5 * (SPACING as f64 - (2.0 * RADIUS + g));
+            if i.is_multiple_of(2) { s } else { -s }
+        }
+        _ => 0.0,
+    }
+}
+
+/// The scene text of `n` cells, `steps` steps; with `gap`, the cells paired along x with
+/// `gap` µm between the spheres of a pair (a lone last column stays in place).
+pub fn scene_with_gap(n: usize, steps: u64, gap: Option<f64>) -> String {
     let [nx, ny, nz] = layout(n);
     let s = SPACING as f64;
     let mut objects = String::new();
@@ -73,6 +94,7 @@ pub fn scene(n: usize, steps: u64) -> String {
         for j in 0..ny {
             for i in 0..nx {
                 let c = |q: usize| (q as f64 + 0.5) * s;
+                let cx = c(i) + pair_shift(i, nx, gap);
                 writeln!(
                     objects,
                     "(name: \"cell{}\", mesh: icosphere(level: 3), \
@@ -81,7 +103,7 @@ pub fn scene(n: usize, steps: u64) -> String {
                      local_area_uniform(kal: 0.003), global_area_proportional(kag: 0.423), \
                      volume_uniform(kv: 1.25)]),",
                     (k * ny + j) * nx + i,
-                    c(i),
+                    cx,
                     c(j),
                     c(k)
                 )
@@ -162,9 +184,19 @@ fn resident() -> Option<(u64, u64)> {
 /// Builds the scene of `cells` cells and times `steps` steps on the current rayon pool, the
 /// membranes in parallel over objects unless `serial_objects`.
 pub fn measure(cells: usize, steps: u64, serial_objects: bool) -> Result<Figures, RunError> {
+    measure_with_gap(cells, steps, serial_objects, None)
+}
+
+/// [`measure`] of the scene with the cells paired at `gap` ([`scene_with_gap`]).
+pub fn measure_with_gap(
+    cells: usize,
+    steps: u64,
+    serial_objects: bool,
+    gap: Option<f64>,
+) -> Result<Figures, RunError> {
     let before = resident().map(|r| r.0);
     let t = Instant::now();
-    let text = scene(cells, WARMUP + steps);
+    let text = scene_with_gap(cells, WARMUP + steps, gap);
     let mut scene = load(
         &SceneSource::from_text("bench-suspension", text),
         &LoadOptions::default(),
@@ -261,10 +293,29 @@ pub fn run(
     threads: usize,
     serial_objects: bool,
 ) -> Result<String, RunError> {
+    run_with_gap(cells, steps, threads, serial_objects, None)
+}
+
+/// [`run`] with the cells paired along x at `gap` µm ([`scene_with_gap`]), 0 < gap <
+/// [`MAX_GAP`].
+pub fn run_with_gap(
+    cells: usize,
+    steps: u64,
+    threads: usize,
+    serial_objects: bool,
+    gap: Option<f64>,
+) -> Result<String, RunError> {
     if cells == 0 || steps == 0 || threads == 0 {
         return Err(RunError::Usage(
             "bench suspension: --cells, --steps and --threads must be ≥ 1".into(),
         ));
+    }
+    if let Some(g) = gap
+        && !(g > 0.0 && g < MAX_GAP)
+    {
+        return Err(RunError::Usage(format!(
+            "bench suspension: --gap {g} is not in (0, {MAX_GAP:.2}) µm; hint: below the contact's cutoff of 0.5 µm the paired cells touch"
+        )));
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -274,7 +325,7 @@ pub fn run(
                 "bench suspension: a pool of {threads} threads: {e}"
             ))
         })?;
-    let f = pool.install(|| measure(cells, steps, serial_objects))?;
+    let f = pool.install(|| measure_with_gap(cells, steps, serial_objects, gap))?;
     let ms = |s: f64| s * 1e3;
     let mut r = String::new();
     let [nx, ny, nz] = layout(cells);
@@ -298,6 +349,14 @@ pub fn run(
         f.setup
     )
     .ok();
+    if let Some(g) = gap {
+        writeln!(
+            r,
+            "cells paired along x with {g} µm between the spheres of a pair ({} pairs)",
+            cells / nx * (nx / 2)
+        )
+        .ok();
+    }
     writeln!(
         r,
         "{steps} steps after {WARMUP}: median {:.2} ms per step (mean {:.2}); per cell {:.1} µs; per membrane node {:.0} ns",
@@ -372,6 +431,37 @@ mod tests {
             assert_eq!(a * b * c, n);
             assert!(a >= b && b >= c, "{n}: {a} {b} {c}");
         }
+    }
+
+    #[test]
+    fn a_gap_pairs_the_columns_into_touching_cells() {
+        // Five columns: 0–1 and 2–3 paired, 4 alone; centres of a pair 2 R + gap apart.
+        let g = Some(0.2);
+        let x: Vec<f64> = (0..5)
+            .map(|i| (i as f64 + 0.5) * SPACING as f64 + pair_shift(i, 5, g))
+            .collect();
+        for (a, b) in [(0, 1), (2, 3)] {
+            assert!((x[b] - x[a] - (2.0 * RADIUS + 0.2)).abs() < 1e-12, "{x:?}");
+        }
+        assert_eq!(pair_shift(4, 5, g), 0.0);
+        assert_eq!(pair_shift(1, 5, None), 0.0);
+        // The meshes' nodes of a pair come within the bench's 0.5 µm cutoff at that gap.
+        let (points, _) = oif_core::shapes::icosphere(3);
+        let close = |d: f64| {
+            let mut n = 0;
+            for p in &points {
+                for q in &points {
+                    let d = (q - p) * RADIUS + oif_core::Vec3::new(d, 0.0, 0.0);
+                    if d.norm() < 0.5 {
+                        n += 1;
+                    }
+                }
+            }
+            n
+        };
+        assert!(close(2.0 * RADIUS + 0.2) > 0);
+        assert_eq!(close(SPACING as f64), 0);
+        assert!(scene_with_gap(10, 1, g).contains(&format!("translate: ({}, ", x[1])));
     }
 
     #[test]

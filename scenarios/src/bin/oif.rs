@@ -233,6 +233,10 @@ enum Command {
         /// (suspension; the same bits, for comparison).
         #[arg(long)]
         serial_objects: bool,
+        /// Pair the cells along x with this gap (µm) between their surfaces, so that pairs
+        /// closer than the contact's 0.5 µm cutoff touch (suspension; 0 < GAP < 5.18).
+        #[arg(long, value_name = "GAP")]
+        gap: Option<f64>,
     },
 }
 
@@ -855,10 +859,16 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             steps,
             threads,
             serial_objects,
+            gap,
             ..
         } => {
-            let report =
-                oif_scenarios::suspension_bench::run(cells, steps as u64, threads, serial_objects)?;
+            let report = oif_scenarios::suspension_bench::run_with_gap(
+                cells,
+                steps as u64,
+                threads,
+                serial_objects,
+                gap,
+            )?;
             write!(std::io::stdout(), "{report}").map_err(stdout_error)?;
             Ok(())
         }
