@@ -572,8 +572,9 @@ mod tests {
 
     #[test]
     fn total_force_vanishes_and_threads_agree() {
-        let law = SoftSphere::new(0.01, 1.2, 0.3, 0.0).unwrap();
-        // 16 spheres in a row, 10272 nodes: enough for the parallel path.
+        let law = SoftSphere::new(0.01, 1.2, 0.6, 0.0).unwrap();
+        // 16 spheres in a row, 10272 nodes, most within the cutoff of a neighbour's box:
+        // enough candidates for the parallel path.
         let (points, _) = icosphere(3);
         let (mut x, mut owner) = (Vec::new(), Vec::new());
         for o in 0..16u32 {
@@ -591,6 +592,11 @@ mod tests {
                 let mut c = NodeContact::new(law, [None; 3]).unwrap();
                 let mut f = vec![Vec3::zeros(); x.len()];
                 c.add_forces(&x, &owner, &mut f).unwrap();
+                assert!(
+                    c.candidates().len() >= oif_core::parallel::PARALLEL_MIN_ITEMS,
+                    "{} candidates",
+                    c.candidates().len()
+                );
                 f
             })
         };
