@@ -62,6 +62,8 @@ pub struct Record {
     pub vtk_format: VtkFormat,
     /// The fluid velocity profile written to `profile.csv`.
     pub profile: Option<ProfileSpec>,
+    /// The suspension observables (`crate::suspension`).
+    pub suspension: Option<crate::suspension::SuspensionSpec>,
 }
 
 /// A validated scene, ready to run.
@@ -895,12 +897,28 @@ fn record(spec: &SceneSpec, has_fluid: bool) -> Result<Record, BuildError> {
             "`profile` records a fluid velocity profile, and the scene has no `fluid`".into(),
         ));
     }
+    if let Some(s) = &spec.record.suspension {
+        if !has_fluid {
+            return Err(invalid(
+                Near::text("suspension"),
+                "`suspension` records the flow rate and the cells' profile in a fluid, and the scene has no `fluid`".into(),
+            ));
+        }
+        if s.across == s.flow || !s.average_from.is_finite() {
+            return Err(invalid(
+                Near::text("suspension"),
+                "`suspension` needs `across` and `flow` to differ and a finite `average_from`"
+                    .into(),
+            ));
+        }
+    }
     Ok(Record {
         series_every: spec.record.series_every,
         vtk: spec.record.vtk,
         vtk_every: spec.record.vtk_every,
         vtk_format: spec.record.vtk_format,
         profile: spec.record.profile,
+        suspension: spec.record.suspension,
     })
 }
 

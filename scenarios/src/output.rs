@@ -175,6 +175,8 @@ pub struct Series {
     text: String,
     /// Every column's name and unit, in column order.
     columns: Vec<(String, String)>,
+    /// The suspension observables appended to each row (`crate::suspension`).
+    suspension: Option<crate::suspension::SuspensionSpec>,
 }
 
 /// The `series.csv` columns of `sim` with their units.
@@ -233,7 +235,34 @@ impl Series {
             .collect::<Vec<_>>()
             .join(",");
         h.push('\n');
-        Self { text: h, columns }
+        Self {
+            text: h,
+            columns,
+            suspension: None,
+        }
+    }
+
+    /// Adds the suspension columns of `spec` (after every other column). On a series that
+    /// holds only its header the header is rewritten; a resumed series' text has them.
+    pub fn with_suspension(
+        mut self,
+        sim: &Simulation,
+        spec: crate::suspension::SuspensionSpec,
+        units: &Units,
+    ) -> Self {
+        let extra = crate::suspension::columns(sim, &spec, units);
+        let header_only = self.text.matches('\n').count() == 1 && self.text.ends_with('\n');
+        if header_only {
+            self.text.pop();
+            for (c, _) in &extra {
+                self.text.push(',');
+                self.text.push_str(&crate::names::csv_field(c));
+            }
+            self.text.push('\n');
+        }
+        self.columns.extend(extra);
+        self.suspension = Some(spec);
+        self
     }
 
     /// The `series.units.json` document: an object mapping every column to its unit.
@@ -251,6 +280,7 @@ impl Series {
         Self {
             text,
             columns: series_columns(sim, units),
+            suspension: None,
         }
     }
 
@@ -303,6 +333,9 @@ impl Series {
         }
         for (_, e) in sim.interaction_energies() {
             write!(t, ",{e:e}").ok();
+        }
+        if let Some(spec) = &self.suspension {
+            t.push_str(&crate::suspension::row(sim, spec));
         }
         t.push('\n');
     }

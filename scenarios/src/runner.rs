@@ -122,9 +122,15 @@ fn run_recording(
     let resumed = resume.is_some();
     let resume = resume.unwrap_or_default();
     let units = Units::new(&scene.units);
-    let mut series = out.map(|_| match resume.series.clone() {
-        Some(text) => Series::resumed(text, &scene.sim, &units),
-        None => Series::new(&scene.sim, &units),
+    let mut series = out.map(|_| {
+        let s = match resume.series.clone() {
+            Some(text) => Series::resumed(text, &scene.sim, &units),
+            None => Series::new(&scene.sim, &units),
+        };
+        match scene.record.suspension {
+            Some(spec) => s.with_suspension(&scene.sim, spec, &units),
+            None => s,
+        }
     });
     let format = scene.record.vtk_format;
     let mut vtk = match out {
@@ -321,6 +327,10 @@ fn run_recording(
             })
         });
         doc["warnings"] = serde_json::json!(scene.checks.warnings());
+        if let Some(spec) = &scene.record.suspension {
+            doc["suspension"] =
+                crate::suspension::summary(&scene.sim, spec, series.as_ref().map(Series::text));
+        }
         let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
         write_atomic(&dir.join("summary.json"), text.as_bytes())?;
     }

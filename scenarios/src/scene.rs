@@ -69,6 +69,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../scenes/lb/taylor-green.ron"),
     ),
     (
+        "suspension/channel",
+        include_str!("../scenes/suspension/channel.ron"),
+    ),
+    (
         "lb/channel-constriction",
         include_str!("../scenes/lb/channel-constriction.ron"),
     ),

@@ -442,6 +442,10 @@ pub struct RecordSpec {
     /// The objects' outlines in a plane, drawn at chosen times into `outlines.png`/`.svg`.
     #[serde(default)]
     pub outlines: Option<OutlinesSpec>,
+    /// A suspension's observables in `series.csv` and `summary.json`: flow rate,
+    /// volume-fraction profile, cell-free layers (`crate::suspension`).
+    #[serde(default)]
+    pub suspension: Option<crate::suspension::SuspensionSpec>,
 }
 
 /// How the `.vtp` and `.vti` files store their arrays.
@@ -529,6 +533,7 @@ impl Default for RecordSpec {
             vtk_format: VtkFormat::default(),
             profile: None,
             outlines: None,
+            suspension: None,
         }
     }
 }
