@@ -31,6 +31,7 @@ pub mod simulation;
 pub mod spec;
 pub mod stability;
 pub mod studies;
+pub mod suspension;
 pub mod suspension_bench;
 pub mod sweep;
 pub mod units;
