@@ -7,7 +7,7 @@
 //! run going; the uninterrupted reference then runs to the step the resumed run ended at.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// Langevin noise on a membrane, VTK files and a row every step: everything a checkpoint
@@ -20,21 +20,8 @@ const SCENE: &str = "(objects: [(name: \"cell\", mesh: icosphere(level: 2),
 
 const EVERY: u64 = 50;
 
-fn oif(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_oif"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the oif binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+mod common;
+use common::{oif, text};
 
 /// Starts `oif run scene.ron --checkpoint-every EVERY --out NAME` in `dir`.
 fn start(dir: &Path, name: &str) -> Child {

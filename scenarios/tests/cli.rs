@@ -5,21 +5,8 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-fn oif(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_oif"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the oif binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+mod common;
+use common::{oif, text};
 
 #[test]
 fn readme_main_command_runs_the_default_scene_and_prints_where_its_files_are() {

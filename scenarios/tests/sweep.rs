@@ -4,23 +4,9 @@
 //! what is wrong and what is valid.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn oif(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_oif"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the oif binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+mod common;
+use common::{oif, text};
 
 fn scene(name: &str) -> String {
     format!("{}/tests/sweep/{name}", env!("CARGO_MANIFEST_DIR"))
