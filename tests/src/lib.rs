@@ -195,3 +195,15 @@ pub fn buildable_laws(body: &Body) -> Vec<Law> {
         .filter_map(|s| s.build(&ctx).ok())
         .collect()
 }
+
+/// The `.ron` files of `dir`, sorted by path (the folders of scenes the tests run one by one:
+/// `bad-scenes/`, `fuzz-regressions/`).
+pub fn ron_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    files.sort();
+    files
+}

@@ -52,12 +52,7 @@ fn the_same_seed_gives_the_same_cases() {
 #[test]
 fn every_input_that_once_failed_runs_without_a_panic() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz-regressions");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
-        .collect();
-    files.sort();
+    let files = oif_tests::ron_files(&dir);
     assert!(!files.is_empty());
     let work = tempfile::tempdir().unwrap();
     let mut failures = Vec::new();

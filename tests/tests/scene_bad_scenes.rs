@@ -8,12 +8,7 @@ use std::path::Path;
 #[test]
 fn every_bad_scene_is_refused_with_its_expected_message() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("bad-scenes");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
-        .collect();
-    files.sort();
+    let files = oif_tests::ron_files(&dir);
     assert!(files.len() >= 10, "only {} bad scenes", files.len());
     // A fixed memory limit: whether a huge grid is refused must not depend on the host.
     let opts = LoadOptions {
