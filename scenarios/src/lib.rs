@@ -8,6 +8,7 @@
 //! [`Simulation`](simulation::Simulation) and its [`Plan`](plan::Plan), and [`runner::run`]
 //! steps it while the observers of [`output`] write the output contract.
 
+pub mod accuracy;
 pub mod build;
 pub mod checkpoint;
 pub mod checks;

@@ -152,6 +152,10 @@ enum Command {
         /// Output folder.
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
+        /// For the `accuracy/…` studies: the document whose section the study regenerates
+        /// (between its markers; `docs/ACCURACY.md`), with its figures copied beside it.
+        #[arg(long, value_name = "FILE")]
+        docs: Option<PathBuf>,
     },
     /// Run a scene for every combination of values of some of its fields and put each run's
     /// observables, errors and cost side by side (sweep.csv, sweep.md, error-vs-seconds
@@ -733,6 +737,9 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                     for (n, what) in studies::STUDIES {
                         say!("{n:<28} {what}");
                     }
+                    for s in oif_scenarios::accuracy::STUDIES {
+                        say!("{:<28} {}", s.name, s.what);
+                    }
                 }
             }
             Ok(())
@@ -798,8 +805,21 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             set,
             steps,
         } => sweep::member::run_child(&scene, &set, &out, steps, opts),
-        Command::Study { name, out } => {
-            let report = studies::run(&name, &out, opts)?;
+        Command::Study { name, out, docs } => {
+            let report = match oif_scenarios::accuracy::run(&name, &out, opts, docs.as_deref()) {
+                Some(r) => r?,
+                None if docs.is_some() => {
+                    return Err(RunError::Usage(format!(
+                        "--docs is for the accuracy studies ({}); `{name}` is not one",
+                        oif_scenarios::accuracy::STUDIES
+                            .iter()
+                            .map(|s| s.name)
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )));
+                }
+                None => studies::run(&name, &out, opts)?,
+            };
             say!("{report}");
             Ok(())
         }
