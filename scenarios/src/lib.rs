@@ -35,6 +35,7 @@ pub mod studies;
 pub mod suspension;
 pub mod suspension_bench;
 pub mod sweep;
+pub mod tritri;
 pub mod units;
 pub mod vtk;
 pub mod vtk_bench;

@@ -13,18 +13,32 @@
 //! region with their rest volume) one after the other: a candidate gets a uniform random
 //! centre in the region and a uniform random orientation (a uniform unit quaternion), and is
 //! kept when
-//! 1. every node lies inside the region at least `gap` from its surface (a box's faces, or
-//!    the lattice's box and every boundary's `SignedDistance`), and
-//! 2. it overlaps no cell placed before (written out or seeded): cells whose bounding spheres
-//!    are `gap` apart or more are skipped at once; for the others no two nodes may be closer
-//!    than d = max(gap, (h₁ + h₂)/√3), h the longest rest edge of each (a cell list over the
-//!    nodes of the candidate and of those cells), and one node of each may not lie inside the
-//!    other (`oif_core::measure::winding_number`).
+//! 1. every node lies inside the region at least `gap` from its surface: a box's faces, or
+//!    for `fluid` every boundary's `SignedDistance` at the node's image in the lattice's box
+//!    (which is periodic: a cell may straddle its faces, as cells carried by the flow do;
+//!    centres are drawn over the whole box, and a cell must be shorter than the box), and
+//! 2. it overlaps no cell placed before (written out or seeded) and keeps `gap` from its
+//!    surface: no triangle of the candidate intersects a triangle of another cell
+//!    ([`crate::tritri::intersect`], exact up to a tolerance of 10⁻¹⁰ of a triangle pair's
+//!    extent, which only ever refuses more), no pair of their triangles is closer than `gap`
+//!    ([`crate::tritri::distance`]: the exact triangle–triangle distance, vertex–triangle
+//!    and edge–edge), and neither cell lies inside the other (one node of each by
+//!    `oif_core::measure::winding_number`). Surfaces that do not cross are apart or one
+//!    inside the other, which that one node decides, so the test is exact: the cells'
+//!    closed surfaces are disjoint and at least `gap` apart.
 //!
-//! NOTE: why that is enough: every point of a triangle lies within (longest edge)/√3 of one
-//! of its corners, so two surfaces that cross have a node of each within (h₁ + h₂)/√3 of a
-//! common point; surfaces that do not cross are either apart or one inside the other, which
-//! the point-in-mesh test of one node decides.
+//! NOTE: why not node–triangle distances both ways alone for the gap: two disjoint
+//! triangles are closest either at a corner of one or at an edge of each, and the edge–edge
+//! case is real on a mesh (two ridges crossing at right angles, every node far from the other
+//! surface); the 9 edge–edge distances of a pair cost about what its 6 node–triangle ones do,
+//! so the seeding takes both and the gap is the exact surface-to-surface distance.
+//!
+//! The pairs tested come from a grid over the triangles of every cell placed (cell size
+//! 2h + gap, h the longest edge of any cell; wrapped along the periodic axes of a fluid's box,
+//! each pair at the minimum image of their centroids): a candidate's triangle looks at the 27
+//! grid cells around its centroid, so one candidate costs O(its triangles) however many cells
+//! are placed. The grid lists its triangles in the order they were placed, and the candidate's
+//! are visited in mesh order.
 //!
 //! The random numbers come from SplitMix64 seeded with `seed`, and every step runs in one
 //! fixed order on one thread, so the same scene seeds the same bits. A cell that finds no
@@ -34,8 +48,8 @@
 use crate::error::{BuildError, Near};
 use crate::meshes::{self, Paths, RawMesh};
 use crate::spec::{ObjectSpec, PlaceSpec, RegionSpec, RotateSpec, SceneSpec, SeedSpec, Triple};
+use crate::tritri;
 use oif_core::measure::winding_number;
-use oif_core::neighbors::CellList;
 use oif_core::{Mesh, SignedDistance, Surface, Vec3};
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -165,6 +179,7 @@ fn known(spec: &SceneSpec) -> String {
 /// A cell placed (written out or seeded), as the overlap tests see it.
 struct Placed {
     positions: Vec<Vec3>,
+    triangles: Arc<Vec<[usize; 3]>>,
     /// The topology of a closed surface (the point-in-mesh test needs one).
     mesh: Option<Arc<Mesh>>,
     center: Vec3,
@@ -173,19 +188,33 @@ struct Placed {
 }
 
 impl Placed {
-    fn new(positions: Vec<Vec3>, raw: &RawMesh, mesh: Option<Arc<Mesh>>) -> Placed {
+    fn new(
+        positions: Vec<Vec3>,
+        triangles: Arc<Vec<[usize; 3]>>,
+        mesh: Option<Arc<Mesh>>,
+    ) -> Placed {
         let center = positions.iter().sum::<Vec3>() / positions.len() as f64;
         let radius = positions
             .iter()
             .map(|p| (p - center).norm())
             .fold(0.0, f64::max);
         Placed {
-            longest_edge: longest_edge(&positions, &raw.triangles),
+            longest_edge: longest_edge(&positions, &triangles),
+            triangles,
             mesh,
             positions,
             center,
             radius,
         }
+    }
+
+    fn triangle(&self, j: usize) -> tritri::Tri {
+        self.triangles[j].map(|i| self.positions[i])
+    }
+
+    fn centroid(&self, j: usize) -> Vec3 {
+        let [a, b, c] = self.triangle(j);
+        (a + b + c) / 3.0
     }
 }
 
@@ -197,11 +226,95 @@ fn longest_edge(x: &[Vec3], triangles: &[[usize; 3]]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The triangles of every cell placed, binned by their centroids (module docs).
+struct TriangleGrid {
+    /// The largest distance of two centroids whose triangles may be within the gap.
+    reach: f64,
+    /// Per axis: the bin width, and the number of bins of a periodic axis.
+    width: [f64; 3],
+    wrap: [Option<i64>; 3],
+    bins: HashMap<[i64; 3], Vec<(u32, u32)>>,
+}
+
+impl TriangleGrid {
+    fn new(h: f64, gap: f64, periods: [Option<f64>; 3]) -> TriangleGrid {
+        let reach = (2.0 * h + gap).max(f64::MIN_POSITIVE);
+        let mut width = [reach; 3];
+        let mut wrap = [None; 3];
+        for a in 0..3 {
+            if let Some(p) = periods[a] {
+                let n = ((p / reach).floor() as i64).max(1);
+                width[a] = p / n as f64;
+                wrap[a] = Some(n);
+            }
+        }
+        TriangleGrid {
+            reach,
+            width,
+            wrap,
+            bins: HashMap::new(),
+        }
+    }
+
+    fn bin(&self, a: usize, x: f64) -> i64 {
+        let i = (x / self.width[a]).floor() as i64;
+        match self.wrap[a] {
+            Some(n) => i.rem_euclid(n),
+            None => i,
+        }
+    }
+
+    fn insert(&mut self, k: usize, cell: &Placed) {
+        for j in 0..cell.triangles.len() {
+            let c = cell.centroid(j);
+            let key = [0, 1, 2].map(|a| self.bin(a, c[a]));
+            self.bins.entry(key).or_default().push((k as u32, j as u32));
+        }
+    }
+
+    /// Calls `f` with every triangle binned within `reach` of `c` along each axis, once each
+    /// (a periodic axis of fewer bins than the range is visited once per bin).
+    fn near(&self, c: &Vec3, mut f: impl FnMut(u32, u32) -> bool) -> bool {
+        let range = |a: usize| {
+            let lo = ((c[a] - self.reach) / self.width[a]).floor() as i64;
+            let hi = ((c[a] + self.reach) / self.width[a]).floor() as i64;
+            match self.wrap[a] {
+                Some(n) => (lo, hi.min(lo + n - 1)),
+                None => (lo, hi),
+            }
+        };
+        let (rx, ry, rz) = (range(0), range(1), range(2));
+        for i in rx.0..=rx.1 {
+            for j in ry.0..=ry.1 {
+                for k in rz.0..=rz.1 {
+                    let key = [(0, i), (1, j), (2, k)].map(|(a, b)| match self.wrap[a] {
+                        Some(n) => b.rem_euclid(n),
+                        None => b,
+                    });
+                    if let Some(list) = self.bins.get(&key) {
+                        for &(o, t) in list {
+                            if f(o, t) {
+                                return true;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        false
+    }
+}
+
+/// A template's mesh as loaded, its triangles (shared by its copies' [`Placed`]) and its
+/// closed topology.
+type Template = (RawMesh, Arc<Vec<[usize; 3]>>, Option<Arc<Mesh>>);
+
 /// The state of the seeding: every cell placed so far, and the scene's periodic box.
 struct Seeder {
     placed: Vec<Placed>,
     periods: [Option<f64>; 3],
-    raw: HashMap<String, (RawMesh, Option<Arc<Mesh>>)>,
+    raw: HashMap<String, Template>,
+    grid: Option<TriangleGrid>,
 }
 
 /// The topology of a closed `raw` at `x`, for the point-in-mesh test.
@@ -224,6 +337,7 @@ impl Seeder {
             placed: Vec::new(),
             periods,
             raw: HashMap::new(),
+            grid: None,
         };
         for o in &spec.objects {
             let Some(mesh) = &o.mesh else { continue };
@@ -242,7 +356,8 @@ impl Seeder {
             }
             let mesh = closed_mesh(&raw, &x)
                 .map_err(|e| BuildError::invalid(near(), format!("object `{}`: {e}", o.name)))?;
-            seeder.placed.push(Placed::new(x, &raw, mesh));
+            let triangles = Arc::new(raw.triangles.clone());
+            seeder.placed.push(Placed::new(x, triangles, mesh));
         }
         Ok(seeder)
     }
@@ -301,9 +416,10 @@ impl Seeder {
                 .map_err(|e| bad(format!("template `{}`: {e}", s.template)))?;
             let mesh = closed_mesh(&raw, &raw.positions)
                 .map_err(|e| bad(format!("template `{}`: {e}", s.template)))?;
-            self.raw.insert(s.template.clone(), (raw, mesh));
+            let triangles = Arc::new(raw.triangles.clone());
+            self.raw.insert(s.template.clone(), (raw, triangles, mesh));
         }
-        let (raw, mesh) = &self.raw[&s.template];
+        let (raw, triangles, mesh) = &self.raw[&s.template];
         let region = Region::new(spec, &s.region).map_err(bad)?;
         // The template at the copies' scale, centred: a copy is this rotated and moved.
         let mut base = raw.positions.clone();
@@ -344,6 +460,18 @@ impl Seeder {
             )));
         }
         let fraction = |n: u64| n as f64 * cell_volume / region_volume;
+        // The grid's reach: the longest edge of any cell placed or to place (a rotation keeps
+        // the template's edges).
+        let h = self
+            .placed
+            .iter()
+            .map(|p| p.longest_edge)
+            .fold(longest_edge(&base, &raw.triangles), f64::max);
+        let mut grid = TriangleGrid::new(h, s.gap, self.periods);
+        for (k, p) in self.placed.iter().enumerate() {
+            grid.insert(k, p);
+        }
+        self.grid = Some(grid);
         let prefix = s.prefix.clone().unwrap_or_else(|| s.template.clone());
         let width = asked.to_string().len().max(4);
         let mut rng = SplitMix64(s.seed);
@@ -370,8 +498,18 @@ impl Seeder {
                     below = below.sup(&(c - p));
                     above = above.sup(&(p - c));
                 }
-                let from = lo + below + Vec3::repeat(s.gap);
-                let to = hi - above - Vec3::repeat(s.gap);
+                let (from, to) = if region.periodic() {
+                    // The fluid's box is periodic: any centre, a cell shorter than the box.
+                    if (0..3).any(|a| below[a] + above[a] + s.gap >= hi[a] - lo[a]) {
+                        continue;
+                    }
+                    (lo, hi)
+                } else {
+                    (
+                        lo + below + Vec3::repeat(s.gap),
+                        hi - above - Vec3::repeat(s.gap),
+                    )
+                };
                 if (0..3).any(|a| from[a] > to[a]) {
                     continue;
                 }
@@ -383,7 +521,7 @@ impl Seeder {
                 if !x.iter().all(|p| region.inside(p, s.gap)) {
                     continue;
                 }
-                let candidate = Placed::new(x, raw, mesh.clone());
+                let candidate = Placed::new(x, triangles.clone(), mesh.clone());
                 if self.free(&candidate, s.gap).map_err(bad)? {
                     found = Some((candidate, place));
                     break;
@@ -400,6 +538,9 @@ impl Seeder {
                 };
                 return Err(BuildError::caused(at(), format!("seeding {k}: {e}"), e));
             };
+            if let Some(g) = &mut self.grid {
+                g.insert(self.placed.len(), &candidate);
+            }
             self.placed.push(candidate);
             cells.push(ObjectSpec {
                 name: format!("{prefix}_{:0width$}", n + 1),
@@ -421,61 +562,82 @@ impl Seeder {
         Ok((cells, notice))
     }
 
-    /// Whether `c` keeps its distance from every cell placed (module docs, test 2).
+    /// Whether `c` keeps `gap` from every cell placed and overlaps none (module docs, test 2).
     fn free(&self, c: &Placed, gap: f64) -> Result<bool, String> {
-        let near: Vec<&Placed> = self
-            .placed
-            .iter()
-            .filter(|p| {
-                let d = self.displacement(&c.center, &p.center).norm();
-                let reach = gap.max((c.longest_edge + p.longest_edge) / 3f64.sqrt());
-                d < c.radius + p.radius + reach
-            })
-            .collect();
+        let Some(grid) = &self.grid else {
+            return Err("the seeding's triangle grid was not built".into());
+        };
+        // The images of every cell whose bounding sphere comes within `gap` of the candidate's.
+        let mut near = Vec::new();
+        for (k, p) in self.placed.iter().enumerate() {
+            for shift in self.images() {
+                let d = (c.center - p.center - shift).norm();
+                if d < c.radius + p.radius + gap {
+                    near.push((k, shift));
+                }
+            }
+        }
         if near.is_empty() {
             return Ok(true);
         }
-        // NOTE: the cutoff is the largest pair distance; each pair compares its own.
-        let d_of =
-            |p: &Placed| gap.max((c.longest_edge + p.longest_edge) / 3f64.sqrt() * (1.0 + 1e-9));
-        let cutoff = near.iter().map(|p| d_of(p)).fold(0.0, f64::max);
-        let mut points = c.positions.clone();
-        let mut owner = vec![usize::MAX; points.len()];
-        for (k, p) in near.iter().enumerate() {
-            points.extend_from_slice(&p.positions);
-            owner.extend(std::iter::repeat_n(k, p.positions.len()));
-        }
-        let periods = self.periods.map(|p| p.filter(|&l| l >= 2.0 * cutoff));
-        let mut cells = CellList::new(cutoff, periods).map_err(|e| e.to_string())?;
-        cells.rebuild(&points).map_err(|e| e.to_string())?;
-        let mut close = false;
-        for i in 0..c.positions.len() {
-            cells.for_each_neighbor(&points, i, |j, _, r2| {
-                if owner[j] != usize::MAX {
-                    let d = d_of(near[owner[j]]);
-                    close |= r2 < d * d;
+        for j in 0..c.triangles.len() {
+            let tc = c.triangle(j);
+            let cc = (tc[0] + tc[1] + tc[2]) / 3.0;
+            let hit = grid.near(&cc, |o, t| {
+                let p = &self.placed[o as usize];
+                let cp = p.centroid(t as usize);
+                // The triangle's image nearest to the candidate's.
+                let shift = (cc - cp) - self.displacement(&cc, &cp);
+                if ((cp + shift) - cc).amax() >= grid.reach {
+                    return false;
+                }
+                let tp = p.triangle(t as usize).map(|x| x + shift);
+                if gap > 0.0 {
+                    tritri::distance(&tc, &tp) < gap
+                } else {
+                    tritri::intersect(&tc, &tp)
                 }
             });
-            if close {
+            if hit {
                 return Ok(false);
             }
         }
-        for p in &near {
-            // One node of each inside the other (the surfaces do not cross, as tested above).
-            if let Some(m) = &p.mesh {
-                let x = p.center + self.displacement(&c.positions[0], &p.center);
-                if winding_number(m, &p.positions, &x).abs() > 0.5 {
-                    return Ok(false);
-                }
+        for &(k, shift) in &near {
+            // No surfaces cross: one node of each inside the other decides.
+            let p = &self.placed[k];
+            if let Some(m) = &p.mesh
+                && winding_number(m, &p.positions, &(c.positions[0] - shift)).abs() > 0.5
+            {
+                return Ok(false);
             }
-            if let Some(m) = &c.mesh {
-                let x = c.center + self.displacement(&p.positions[0], &c.center);
-                if winding_number(m, &c.positions, &x).abs() > 0.5 {
-                    return Ok(false);
-                }
+            if let Some(m) = &c.mesh
+                && winding_number(m, &c.positions, &(p.positions[0] + shift)).abs() > 0.5
+            {
+                return Ok(false);
             }
         }
         Ok(true)
+    }
+
+    /// The shifts by whole periods (−1, 0, 1 along each periodic axis) at which a cell may
+    /// meet another.
+    fn images(&self) -> Vec<Vec3> {
+        let mut out = vec![Vec3::zeros()];
+        for (a, period) in self.periods.iter().enumerate() {
+            if let Some(p) = period {
+                out = out
+                    .into_iter()
+                    .flat_map(|s| {
+                        [-1.0, 0.0, 1.0].map(|k| {
+                            let mut s = s;
+                            s[a] += k * p;
+                            s
+                        })
+                    })
+                    .collect();
+            }
+        }
+        out
     }
 }
 
@@ -559,18 +721,25 @@ impl Region {
     }
 
     /// Whether `p` lies inside, at least `gap` from the surface.
+    /// Whether `p` lies inside, at least `gap` from the surface. The fluid's box is periodic
+    /// (a cell may straddle its faces, as cells carried by the flow do): `p` is taken at its
+    /// image in the box, and only the boundaries bound it.
     fn inside(&self, p: &Vec3, gap: f64) -> bool {
         let (lo, hi) = self.bounds();
-        let in_box = (0..3).all(|a| p[a] - lo[a] >= gap && hi[a] - p[a] >= gap);
         match self {
-            Region::Box { .. } => in_box,
-            Region::Fluid { shapes, .. } => {
-                in_box
-                    && shapes
-                        .iter()
-                        .all(|s| s.distance(p) >= gap.max(f64::MIN_POSITIVE))
+            Region::Box { .. } => (0..3).all(|a| p[a] - lo[a] >= gap && hi[a] - p[a] >= gap),
+            Region::Fluid { size, shapes, .. } => {
+                let q = Vec3::from_fn(|a, _| p[a].rem_euclid(size[a]));
+                shapes
+                    .iter()
+                    .all(|s| s.distance(&q) >= gap.max(f64::MIN_POSITIVE))
             }
         }
+    }
+
+    /// Whether the region is the fluid's periodic box.
+    fn periodic(&self) -> bool {
+        matches!(self, Region::Fluid { .. })
     }
 
     /// The volume: a box's, or the fluid nodes' (a node outside every boundary) times a³.

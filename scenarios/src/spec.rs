@@ -174,9 +174,9 @@ pub struct SeedSpec {
     pub volume_fraction: Option<f64>,
     /// Where the cells go.
     pub region: RegionSpec,
-    /// The smallest distance between nodes of two cells and between a node and the region's
-    /// surface (length unit), default 0; a distance below what rules out crossing surfaces
-    /// (2/√3 of the longest rest edge) is raised to it.
+    /// The smallest distance between the surfaces of two cells (triangle to triangle) and
+    /// between a node and the region's surface (length unit), default 0 (cells may not
+    /// touch).
     #[serde(default)]
     pub gap: f64,
     /// The scale of every copy (per axis), default (1, 1, 1).

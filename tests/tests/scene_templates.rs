@@ -212,10 +212,7 @@ fn seeded_cells_stay_in_the_fluid_between_walls() {
             p.y >= 2.4 && p.y <= 11.6,
             "node {p:?} within the gap of a wall"
         );
-        assert!(
-            p.x >= 0.4 && p.x <= 9.6 && p.z >= 0.4 && p.z <= 7.6,
-            "node {p:?} outside the lattice"
-        );
+        // Periodic along x and z: a cell may straddle the box's faces there.
     }
 }
 
