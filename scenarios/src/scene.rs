@@ -73,6 +73,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../scenes/suspension/channel.ron"),
     ),
     (
+        "suspension/constriction",
+        include_str!("../scenes/suspension/constriction.ron"),
+    ),
+    (
         "lb/channel-constriction",
         include_str!("../scenes/lb/channel-constriction.ron"),
     ),
