@@ -901,14 +901,18 @@ fn record(spec: &SceneSpec, has_fluid: bool) -> Result<Record, BuildError> {
         if !has_fluid {
             return Err(invalid(
                 Near::text("suspension"),
-                "`suspension` records the flow rate and the cells' profile in a fluid, and the scene has no `fluid`".into(),
+                "`suspension` records the flow rate and the cells' profile in a fluid, and the scene has no `fluid`; hint: add a `fluid` (and walls across the channel), or remove `record.suspension`".into(),
             ));
         }
         if s.across == s.flow || !s.average_from.is_finite() {
             return Err(invalid(
                 Near::text("suspension"),
-                "`suspension` needs `across` and `flow` to differ and a finite `average_from`"
-                    .into(),
+                format!(
+                    "`suspension` needs `across` and `flow` to differ and a finite `average_from`, found across: {}, flow: {}, average_from: {}; hint: `across` is the walls' normal and `flow` the driven direction, e.g. `(across: y, flow: x)`",
+                    s.across.name(),
+                    s.flow.name(),
+                    s.average_from
+                ),
             ));
         }
     }

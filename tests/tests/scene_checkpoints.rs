@@ -56,6 +56,21 @@ const IBM: &str = "(fluid: (grid: (10, 10, 10), agrid: 1.0, tau: 1.0, density: 1
       moduli: [stretching(ks: 0.05), bending(kb: 0.005), local_area_proportional(kal: 0.05), volume_uniform(kv: 0.5)])],
     stop: steps(1000), record: (series_every: 3, vtk: true, vtk_every: 5, outlines: (normal: z, at: [4.0, 11.0])))";
 
+/// A suspension: red cells seeded between two walls, soft-sphere contact between them and
+/// with the walls, immersed boundary, body force, the `suspension` columns (whose averages
+/// `summary.json` reads back from the whole `series.csv`).
+const SUSPENSION: &str = "(templates: { \"rbc\": (mesh: rbc(level: 1, radius: 2.0),
+      moduli: [stretching(ks: 0.01), bending(kb: 0.01), local_area_proportional(kal: 0.01), volume_uniform(kv: 0.5)],
+      walls: soft_sphere(a: 1e-3, n: 1.2, cutoff: 0.5)) },
+    seeding: [(template: \"rbc\", count: 3, region: fluid, gap: 0.3, seed: 5)],
+    interactions: [soft_sphere(a: 1e-3, n: 1.2, cutoff: 0.5)],
+    fluid: (grid: (12, 10, 8), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 0.1666666,
+      body_force_density: (0.001, 0.0, 0.0)),
+    coupling: immersed_boundary(kernel: trilinear),
+    boundaries: [(shape: wall(normal: (0.0, 1.0, 0.0), offset: 1.0)), (shape: wall(normal: (0.0, -1.0, 0.0), offset: -9.0))],
+    stop: steps(1000),
+    record: (series_every: 3, vtk: true, vtk_every: 5, suspension: (across: y, flow: x, average_from: 4.0)))";
+
 /// Runs scene `text` afresh into `out` for `steps` steps, a checkpoint every `every`.
 fn run_fresh(
     text: &str,
@@ -189,6 +204,20 @@ fn friction_coupling_resumes_bit_for_bit_between_fluid_steps() {
 #[test]
 fn immersed_boundary_resumes_bit_for_bit_with_outlines() {
     two_n_equals_n_plus_n(IBM, 17, 5);
+}
+
+#[test]
+fn a_suspension_with_contact_resumes_bit_for_bit_with_its_averages() {
+    two_n_equals_n_plus_n(SUSPENSION, 13, 4);
+    // The averages of the resumed run cover its whole series, not the rows after the resume.
+    let dir = tempfile::tempdir().unwrap();
+    run_fresh(SUSPENSION, 20, 7, dir.path(), None, &mut |_, _| {}).unwrap();
+    let s = numbers(dir.path());
+    assert_eq!(s["objects"].as_array().unwrap().len(), 3, "{s}");
+    assert!(
+        s["suspension"]["average"]["flow_rate"].as_f64().unwrap() > 0.0,
+        "{s}"
+    );
 }
 
 #[test]
