@@ -416,6 +416,61 @@ fn object(r: &mut Rng, k: usize, files: &mut Vec<(String, Vec<u8>)>) -> String {
     s
 }
 
+/// A `templates` section with one template, and maybe copies of it and a `seeding` entry
+/// (few cells and attempts: a case must stay quick).
+fn templates_and_seeding(r: &mut Rng, files: &mut Vec<(String, Vec<u8>)>, copies: bool) -> String {
+    let m: Vec<String> = (0..r.below(3)).map(|_| modulus(r)).collect();
+    let mut s = format!(
+        "templates: {{ \"t\": (mesh: {}, moduli: [{}]{}) }},\n",
+        mesh(r, files),
+        m.join(", "),
+        if r.one_in(3) {
+            format!(", mass: {}", num(r))
+        } else {
+            String::new()
+        }
+    );
+    let template = |r: &mut Rng| *r.pick(&["t", "t", "u"]);
+    if copies && r.one_in(3) {
+        let _ = writeln!(
+            s,
+            "objects: [(name: \"copy\", template: \"{}\"{})],",
+            template(r),
+            if r.one_in(2) {
+                format!(", place: (translate: {})", triple(r))
+            } else {
+                String::new()
+            }
+        );
+    }
+    if r.below(3) > 0 {
+        let how = if r.one_in(2) {
+            format!("count: {}", r.below(6))
+        } else {
+            format!("volume_fraction: {}", num(r))
+        };
+        let region = if r.one_in(3) {
+            "fluid".to_owned()
+        } else {
+            format!("box(lower: {}, upper: {})", triple(r), triple(r))
+        };
+        let _ = writeln!(
+            s,
+            "seeding: [(template: \"{}\", {how}, region: {region}, gap: {}, seed: {}, attempts: {}{})],",
+            template(r),
+            num(r),
+            int(r),
+            r.below(20),
+            if r.one_in(4) {
+                format!(", scale: {}", triple(r))
+            } else {
+                String::new()
+            }
+        );
+    }
+    s
+}
+
 fn shape(r: &mut Rng, depth: usize) -> String {
     match r.below(if depth > 1 { 4 } else { 7 }) {
         0 => format!("wall(normal: {}, offset: {})", triple(r), num(r)),
@@ -526,9 +581,13 @@ pub fn structured(r: &mut Rng) -> Case {
         let _ = writeln!(s, "name: \"{name}\",");
     }
     let n_objects = r.below(4);
-    if n_objects > 0 || r.one_in(4) {
+    let objects = n_objects > 0 || r.one_in(4);
+    if objects {
         let o: Vec<String> = (0..n_objects).map(|k| object(r, k, &mut files)).collect();
         let _ = writeln!(s, "objects: [{}],", o.join(",\n"));
+    }
+    if r.one_in(4) {
+        s.push_str(&templates_and_seeding(r, &mut files, !objects));
     }
     if r.one_in(3) {
         s.push_str(&fluid(r));
@@ -565,11 +624,26 @@ pub fn structured(r: &mut Rng) -> Case {
     if r.one_in(3) {
         let _ = writeln!(
             s,
-            "record: (series_every: {}, vtk: {}{}),",
+            "record: (series_every: {}, vtk: {}{}{}),",
             int(r),
             r.pick(&["true", "false"]),
             if r.one_in(2) {
                 format!(", vtk_every: {}", int(r))
+            } else {
+                String::new()
+            },
+            if r.one_in(3) {
+                let axis = |r: &mut Rng| *r.pick(&["x", "y", "z", "w"]);
+                format!(
+                    ", suspension: (across: {}, flow: {}{})",
+                    axis(r),
+                    axis(r),
+                    if r.one_in(2) {
+                        format!(", average_from: {}", num(r))
+                    } else {
+                        String::new()
+                    }
+                )
             } else {
                 String::new()
             }
