@@ -47,11 +47,9 @@
 //! assert!((fluid.applied_force() + f[0]).norm() < 1e-15);
 //! ```
 
-use super::kernels::KernelChoice;
 use super::registry::{CouplingError, CouplingFactory, CouplingSpec, parse_spec};
 use super::scheme::{Coupling, Nodes};
 use crate::lb::{LatticeFluid, NodeVelocity};
-use oif_core::Vec3;
 
 /// The parameters.
 #[derive(Debug, Clone, serde::Deserialize)]
@@ -88,22 +86,16 @@ inventory::submit! {
     }
 }
 
-/// The scheme, with its reusable buffers.
+/// The scheme.
 #[derive(Debug, Clone)]
 pub struct Friction {
     gamma: f64,
-    fluid_velocity: Vec<Vec3>,
-    reaction: Vec<Vec3>,
 }
 
 impl Friction {
     /// The scheme with friction coefficient `gamma`.
     pub fn new(gamma: f64) -> Self {
-        Self {
-            gamma,
-            fluid_velocity: Vec::new(),
-            reaction: Vec::new(),
-        }
+        Self { gamma }
     }
 }
 
@@ -125,25 +117,13 @@ impl Coupling for Friction {
     }
 
     fn exchange(&mut self, fluid: &mut dyn LatticeFluid, nodes: Nodes<'_>, share: f64) {
-        let n = nodes.positions.len();
-        self.fluid_velocity.resize(n, Vec3::zeros());
-        fluid.interpolate_velocity_by(
-            KernelChoice::Trilinear,
-            NodeVelocity::Populations,
-            nodes.positions,
-            &mut self.fluid_velocity,
-        );
-        self.reaction.clear();
-        for ((f, u), v) in nodes
-            .forces
-            .iter_mut()
-            .zip(&self.fluid_velocity)
-            .zip(nodes.velocities)
-        {
-            let drag = (u - v) * self.gamma;
-            *f += drag;
-            self.reaction.push(-drag * share);
-        }
-        fluid.spread(nodes.positions, &self.reaction);
+        // One pass, one trilinear stencil per node for the interpolation of u and the spread
+        // of −F (the bits of the two passes: `LbFluid::interpolate_and_spread`).
+        let (gamma, velocities, forces) = (self.gamma, nodes.velocities, nodes.forces);
+        fluid.interpolate_and_spread(NodeVelocity::Populations, nodes.positions, &mut |p, u| {
+            let drag = (u - velocities[p]) * gamma;
+            forces[p] += drag;
+            -drag * share
+        });
     }
 }

@@ -27,6 +27,11 @@
 //! which snapshots save, is the same in the serial path and for any thread count. A grid
 //! too thin for two slabs spreads serially.
 //!
+//! **Both in one pass** ([`LbFluid::interpolate_and_spread`], trilinear): a drag coupling
+//! (friction) interpolates u at a point and spreads a force computed from it at the same point;
+//! one loop computes each point's stencil once for both halves, with the bits of the two passes
+//! (the interpolation never reads the pending field the spread fills).
+//!
 //! Buffers are kept in the fluid (`Exchange`) and reused: after the first calls at a batch
 //! size, neither call allocates. Both run on the calling thread when the batch is small
 //! ([`worth_parallel`]).
@@ -39,7 +44,7 @@ use rayon::prelude::*;
 
 use super::real::Real;
 use super::solver::LbFluid;
-use crate::coupling::kernels::Kernel;
+use crate::coupling::kernels::{Kernel, Trilinear};
 
 /// Stencil nodes (points × [`Kernel::NODES`]) below which interpolation and spreading run on
 /// the calling thread, where a parallel region would cost more than it saves: twice core's
@@ -80,6 +85,14 @@ pub(super) struct Exchange {
     /// Behind a lock because interpolation borrows the fluid shared; uncontended in practice.
     interpolation: Mutex<Interpolation>,
     spreading: Spreading,
+    /// The two-pass buffers of [`LbFluid::interpolate_and_spread`] on a large batch.
+    shared: SharedBuffers,
+}
+
+#[derive(Debug, Default)]
+struct SharedBuffers {
+    velocity: Vec<Vec3>,
+    force: Vec<Vec3>,
 }
 
 impl Clone for Exchange {
@@ -323,5 +336,118 @@ impl<T: Real> LbFluid<T> {
                 .touched
                 .extend(first.iter().flatten().map(|&i| i as usize));
         }
+    }
+}
+
+impl<T: Real> LbFluid<T> {
+    /// Trilinear interpolation of the node velocity `which` at each point, and with the same
+    /// stencil the spread of the force `react(p, u_p)` returns (both physical units) for point
+    /// `p` and its interpolated velocity `u_p`: a drag coupling's whole exchange in one pass,
+    /// each point's stencil computed once instead of once per half.
+    ///
+    /// The bits are those of [`LbFluid::interpolate_velocity_with`] followed by
+    /// [`LbFluid::spread_with`] (trilinear) of the returned forces, for any number of threads:
+    /// the interpolation reads the populations and the last step's force field, never the
+    /// pending field the spread fills, so interleaving the halves point by point changes no
+    /// value; each point's sum runs in the kernel's order and each node receives its parts in
+    /// point order, as in the two passes; the touched nodes are listed per slab in the serial
+    /// spread's order. `react` is called once per point, in order. A batch large enough for
+    /// the parallel paths ([`worth_parallel`]) runs the two passes (buffers kept in the fluid).
+    pub fn interpolate_and_spread(
+        &mut self,
+        which: NodeVelocity,
+        points: &[Vec3],
+        mut react: impl FnMut(usize, Vec3) -> Vec3,
+    ) {
+        if points.is_empty() {
+            return;
+        }
+        if worth_parallel(points.len(), Trilinear::NODES) {
+            let mut b = std::mem::take(&mut self.exchange.shared);
+            b.velocity.resize(points.len(), Vec3::zeros());
+            self.interpolate_velocity_with(Trilinear, which, points, &mut b.velocity);
+            b.force.clear();
+            b.force
+                .extend(b.velocity.iter().enumerate().map(|(p, u)| react(p, *u)));
+            self.spread_with(Trilinear, points, &b.force);
+            self.exchange.shared = b;
+            return;
+        }
+        let _span =
+            tracing::trace_span!("lb_interpolate_and_spread", points = points.len()).entered();
+        let (grid, spacing, dims, units) = (self.grid(), self.units.agrid, self.dims, self.units);
+        let slabs = Slabs::of(dims.nz, Trilinear::WIDTH);
+        // NOTE: the pending field and the exchange's buffers leave the fluid for the loop, so
+        // that the loop fills them while it reads the node velocities from the rest of the
+        // fluid (which never reads the pending field); they go back, reused, at the end.
+        let mut field = std::mem::take(&mut self.pending);
+        let mut cache = std::mem::take(
+            self.exchange
+                .interpolation
+                .get_mut()
+                .unwrap_or_else(PoisonError::into_inner),
+        );
+        let mut first = std::mem::take(&mut self.exchange.spreading.touched);
+        field.ensure(&dims);
+        cache.begin(dims.n());
+        first.resize_with(slabs.count, Vec::new);
+        first.iter_mut().for_each(Vec::clear);
+        let this = &*self;
+        let velocity_of = |idx: usize, ijk: [usize; 3]| match which {
+            NodeVelocity::HalfForce => this.node_state_at(idx, ijk).1,
+            NodeVelocity::Populations => this.node_population_velocity_at(idx, ijk),
+        };
+        let (nx, ny) = (dims.nx, dims.ny);
+        let mut whole = field.whole();
+        for (p, x) in points.iter().enumerate() {
+            let st = Trilinear::stencil(x, spacing, grid);
+            // Trilinear::interpolate's sum: z outermost, x innermost, w = wx wy wz, a zero
+            // weight skipped; the node index is dims.index(i, j, k) with the row's part hoisted
+            let mut u = [0.0; 3];
+            for &(k, wz, _) in &st[2] {
+                for &(j, wy, _) in &st[1] {
+                    let row = nx * (j + ny * k);
+                    for &(i, wx, _) in &st[0] {
+                        let w = wx * wy * wz;
+                        if w == 0.0 {
+                            continue;
+                        }
+                        let v = cache.velocity(i + row, |idx| velocity_of(idx, [i, j, k]));
+                        for a in 0..3 {
+                            u[a] += w * v[a];
+                        }
+                    }
+                }
+            }
+            let u = Vec3::new(
+                units.velocity_from_lattice(u[0]),
+                units.velocity_from_lattice(u[1]),
+                units.velocity_from_lattice(u[2]),
+            );
+            let f = react(p, u);
+            let f = [
+                units.force_to_lattice(f[0]),
+                units.force_to_lattice(f[1]),
+                units.force_to_lattice(f[2]),
+            ];
+            Trilinear::spread(&st, f, |i, j, k, v| {
+                let row = j + ny * k;
+                let node = i + nx * row;
+                if whole.add(node, row, v) {
+                    // NOTE: node indices fit in u32 (the set-up refuses larger grids).
+                    first[k / slabs.planes].push(node as u32);
+                }
+            });
+        }
+        field
+            .touched
+            .extend(first.iter().flatten().map(|&i| i as usize));
+        self.pending = field;
+        *self
+            .exchange
+            .interpolation
+            .get_mut()
+            .unwrap_or_else(PoisonError::into_inner) = cache;
+        self.exchange.spreading.touched = first;
     }
 }

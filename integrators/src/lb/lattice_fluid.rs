@@ -91,6 +91,14 @@ pub trait LatticeFluid: Fluid + std::fmt::Debug {
         points: &[Vec3],
         out: &mut [Vec3],
     );
+    /// [`LbFluid::interpolate_and_spread`]: trilinear interpolation of node velocity `which`
+    /// at each point and the spread of the force `react(p, u_p)` returns, one stencil per point.
+    fn interpolate_and_spread(
+        &mut self,
+        which: NodeVelocity,
+        points: &[Vec3],
+        react: &mut dyn FnMut(usize, Vec3) -> Vec3,
+    );
 }
 
 struct Interpolate<'a, T: Real> {
@@ -215,6 +223,14 @@ impl<T: Real> LatticeFluid for LbFluid<T> {
             points,
             out,
         })
+    }
+    fn interpolate_and_spread(
+        &mut self,
+        which: NodeVelocity,
+        points: &[Vec3],
+        react: &mut dyn FnMut(usize, Vec3) -> Vec3,
+    ) {
+        LbFluid::interpolate_and_spread(self, which, points, react)
     }
     fn spread_by(&mut self, kernel: KernelChoice, points: &[Vec3], forces: &[Vec3]) {
         kernel.visit(Spread {
