@@ -15,11 +15,12 @@
 //! let x = [Vec3::zeros(), Vec3::x()];
 //! let nodes = InteractionNodes { positions: &x, owner: &[0, 1] };
 //! assert_eq!(nodes.positions.len(), nodes.owner.len());
-//! let open = InteractionBuild { periods: [None; 3] };
+//! let open = InteractionBuild { periods: [None; 3], objects: &[] };
 //! assert!(open.periods.iter().all(Option::is_none));
 //! ```
 
 use crate::Vec3;
+use crate::mesh::Mesh;
 use serde::de::DeserializeOwned;
 
 /// Every node of the scene, in the particle store's order.
@@ -32,10 +33,23 @@ pub struct InteractionNodes<'a> {
 }
 
 /// What an interaction is built for.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct InteractionBuild {
+#[derive(Debug, Clone, Copy)]
+pub struct InteractionBuild<'a> {
     /// The period of each periodic axis of the scene (the fluid's box), `None` for an open one.
     pub periods: [Option<f64>; 3],
+    /// The scene's objects in the particle store's order (object `k` is the owner `k` of
+    /// [`InteractionNodes`]), for interactions that read the membranes' triangles; empty for
+    /// one built without a scene.
+    pub objects: &'a [InteractionObject<'a>],
+}
+
+/// One object as an interaction sees it at set-up: where its nodes are and its topology.
+#[derive(Debug, Clone, Copy)]
+pub struct InteractionObject<'a> {
+    /// Its first node in the particle store; its nodes are `first..first + mesh.nodes()`.
+    pub first: usize,
+    /// Its mesh (topology; the positions come with each evaluation).
+    pub mesh: &'a Mesh,
 }
 
 /// Why an interaction was refused or could not be evaluated.
@@ -64,6 +78,13 @@ pub trait Interaction: Send + Sync + std::fmt::Debug {
     /// The interaction's energy at `nodes` (not on the hot path: observers call it when they
     /// record, so it may allocate).
     fn energy(&self, nodes: InteractionNodes<'_>) -> Result<f64, InteractionError>;
+    /// Whether the forces are minus the gradient of a potential of the positions (a symmetric
+    /// stiffness), so that the interaction cannot feed energy into the objects; `false` unless
+    /// stated (`tests/tests/forces_conservative.rs` holds every registered claim against the
+    /// finite-difference stiffness).
+    fn conservative(&self) -> bool {
+        false
+    }
 }
 
 /// An interaction's parsed, typed parameters.
@@ -71,7 +92,7 @@ pub trait InteractionSpec: Send + Sync + std::fmt::Debug {
     /// The registered name.
     fn name(&self) -> &'static str;
     /// Validates the parameters against the scene and builds the interaction.
-    fn build(&self, ctx: &InteractionBuild) -> Result<Box<dyn Interaction>, InteractionError>;
+    fn build(&self, ctx: &InteractionBuild<'_>) -> Result<Box<dyn Interaction>, InteractionError>;
 }
 
 /// Parses an interaction's parameters from any self-describing format.

@@ -12,7 +12,8 @@
 //! dimensionless, `cutoff` r_c and `offset` δ lengths), with the node–node distance in place of
 //! the distance to a wall. As in ESPResSo the potential is not shifted at the cutoff.
 //!
-//! Each evaluation first runs a broad phase over objects: the nodes are split into runs of
+//! Each evaluation first runs a broad phase over objects (`broad.rs`, shared with
+//! [`crate::membrane_normal`]): the nodes are split into runs of
 //! consecutive nodes of one object (one run per object when an object's nodes are contiguous,
 //! as in a simulation) with their bounding boxes; the pairs of runs of different objects whose
 //! boxes, widened by r_c + δ, meet (per axis, minimum image) are found by testing every pair
@@ -55,6 +56,7 @@
 //! assert_eq!(contact.energy(&x, &owner).unwrap(), 4.0); // a r^(−n) = 0.5^(−2), once per pair
 //! ```
 
+use crate::broad::Broad;
 use crate::repulsion::{Evaluation, SoftSphere};
 use oif_core::Vec3;
 use oif_core::interaction::{
@@ -95,7 +97,7 @@ impl InteractionSpec for SoftSphereContact {
     fn name(&self) -> &'static str {
         NAME
     }
-    fn build(&self, ctx: &InteractionBuild) -> Result<Box<dyn Interaction>, InteractionError> {
+    fn build(&self, ctx: &InteractionBuild<'_>) -> Result<Box<dyn Interaction>, InteractionError> {
         let fail = |what: String| InteractionError {
             interaction: NAME,
             node: None,
@@ -122,6 +124,11 @@ impl Interaction for NodeContact {
     }
     fn energy(&self, nodes: InteractionNodes<'_>) -> Result<f64, InteractionError> {
         NodeContact::energy(self, nodes.positions, nodes.owner).map_err(typed)
+    }
+    /// Each pair's force is −V′(r) along the pair: the gradient of Σ V (the unshifted jump
+    /// at the cutoff changes the energy reported, not the forces).
+    fn conservative(&self) -> bool {
+        true
     }
 }
 
@@ -195,35 +202,12 @@ impl ContactError {
     }
 }
 
-/// Runs of objects up to which every pair of runs is tested; beyond, a cell list over the
-/// runs' centres finds the pairs whose boxes may meet.
-const ALL_PAIRS_RUNS: usize = 32;
-
-/// A maximal run of consecutive nodes of one object and its bounding box (centre ± half).
-#[derive(Debug, Clone, Copy)]
-struct Run {
-    start: usize,
-    end: usize,
-    owner: u32,
-    centre: Vec3,
-    half: Vec3,
-}
-
-/// The buffers of the broad phase (kept between evaluations: no allocation once grown).
+/// The broad phase and the candidates' buffers (kept between evaluations: no allocation once
+/// grown).
 #[derive(Debug, Clone)]
-struct Broad {
-    runs: Vec<Run>,
-    /// The runs' centres, for the cell list over runs.
-    centres: Vec<Vec3>,
-    /// A cell list over the runs' centres (its cutoff set at each evaluation).
-    run_cells: CellList,
-    /// Pairs of runs (p < q) of different objects whose widened boxes meet.
-    pairs: Vec<(u32, u32)>,
-    /// `partner_start[p]..partner_start[p + 1]` indexes `partners` for run p's partners.
-    partner_start: Vec<u32>,
-    partners: Vec<u32>,
-    /// Scratch of the counting sort: the next free slot of each run's partners.
-    slot: Vec<u32>,
+struct Candidates {
+    /// The runs of objects and their partners.
+    broad: Broad,
     /// The candidate nodes (global indices, ascending), their positions and owners.
     candidates: Vec<u32>,
     x: Vec<Vec3>,
@@ -238,7 +222,7 @@ pub struct NodeContact {
     law: SoftSphere,
     /// The cell list over the candidate nodes.
     cells: CellList,
-    broad: Broad,
+    broad: Candidates,
 }
 
 impl NodeContact {
@@ -248,14 +232,8 @@ impl NodeContact {
         Ok(NodeContact {
             law,
             cells: CellList::new(reach, periods)?,
-            broad: Broad {
-                runs: Vec::new(),
-                centres: Vec::new(),
-                run_cells: CellList::new(reach, periods)?,
-                pairs: Vec::new(),
-                partner_start: Vec::new(),
-                partners: Vec::new(),
-                slot: Vec::new(),
+            broad: Candidates {
+                broad: Broad::new(reach, periods)?,
                 candidates: Vec::new(),
                 x: Vec::new(),
                 owner: Vec::new(),
@@ -295,123 +273,22 @@ impl NodeContact {
     /// candidates; the margin is widened by a relative 10⁻⁹ and the coordinates' round-off,
     /// so that keeping a node is never a matter of rounding.
     fn prepare(&mut self, positions: &[Vec3], owner: &[u32]) -> Result<(), ContactError> {
-        let b = &mut self.broad;
-        b.runs.clear();
-        let mut scale = 0.0f64;
-        let mut i = 0;
-        while i < positions.len() {
-            let o = owner[i];
-            let (mut lo, mut hi) = (positions[i], positions[i]);
-            let start = i;
-            while i < positions.len() && owner[i] == o {
-                let x = positions[i];
-                if !(x.x.is_finite() && x.y.is_finite() && x.z.is_finite()) {
-                    return Err(NeighborError::NotFinite {
-                        point: i,
-                        position: [x.x, x.y, x.z],
-                    }
-                    .into());
-                }
-                lo = lo.inf(&x);
-                hi = hi.sup(&x);
-                i += 1;
-            }
-            scale = scale.max(lo.amax()).max(hi.amax());
-            b.runs.push(Run {
-                start,
-                end: i,
-                owner: o,
-                centre: (lo + hi) * 0.5,
-                half: (hi - lo) * 0.5,
-            });
-        }
-        let periods = self.cells.periods();
-        for p in periods.iter().flatten() {
-            scale = scale.max(*p);
-        }
         let reach = self.cells.cutoff();
-        let margin = reach * (1.0 + 1e-9) + 1e-12 * scale;
-        let cells = &self.cells;
-        // Whether |x − c| ≤ half + margin on every axis (minimum image).
-        let within = |x: &Vec3, c: &Vec3, half: &Vec3| {
-            let d = cells.displacement(x, c);
-            d.x.abs() <= half.x + margin
-                && d.y.abs() <= half.y + margin
-                && d.z.abs() <= half.z + margin
-        };
-        let meet = |p: &Run, q: &Run| {
-            p.owner != q.owner && within(&p.centre, &q.centre, &(p.half + q.half))
-        };
-        b.pairs.clear();
-        let n = b.runs.len();
-        let mut all_pairs = n <= ALL_PAIRS_RUNS;
-        if !all_pairs {
-            // Two boxes meet only if their centres are within 2 · the largest half side plus
-            // the margin on every axis, so within √3 times that.
-            let hmax = b.runs.iter().fold(0.0f64, |m, r| m.max(r.half.amax()));
-            let cutoff = 3f64.sqrt() * (2.0 * hmax + margin) * (1.0 + 1e-9);
-            // A cutoff the periods cannot take (big objects in a small box): every pair.
-            all_pairs = b.run_cells.set_cutoff(cutoff).is_err();
-        }
-        if all_pairs {
-            for p in 0..n {
-                for q in p + 1..n {
-                    if meet(&b.runs[p], &b.runs[q]) {
-                        b.pairs.push((p as u32, q as u32));
-                    }
-                }
-            }
-        } else {
-            b.centres.clear();
-            b.centres.extend(b.runs.iter().map(|r| r.centre));
-            b.run_cells.rebuild(&b.centres)?;
-            for p in 0..n {
-                let (runs, pairs) = (&b.runs, &mut b.pairs);
-                b.run_cells.for_each_neighbor(&b.centres, p, |q, _, _| {
-                    if q > p && meet(&runs[p], &runs[q]) {
-                        pairs.push((p as u32, q as u32));
-                    }
-                });
-            }
-        }
-        // Partners of each run (a counting sort of both ends of the pairs).
-        b.partner_start.clear();
-        b.partner_start.resize(n + 1, 0);
-        for &(p, q) in &b.pairs {
-            b.partner_start[p as usize + 1] += 1;
-            b.partner_start[q as usize + 1] += 1;
-        }
-        for p in 0..n {
-            b.partner_start[p + 1] += b.partner_start[p];
-        }
-        b.partners.clear();
-        b.partners.resize(b.partner_start[n] as usize, 0);
-        b.slot.clear();
-        b.slot.extend_from_slice(&b.partner_start[..n]);
-        for &(p, q) in &b.pairs {
-            b.partners[b.slot[p as usize] as usize] = q;
-            b.slot[p as usize] += 1;
-            b.partners[b.slot[q as usize] as usize] = p;
-            b.slot[q as usize] += 1;
-        }
-        // The candidates.
-        b.candidates.clear();
-        b.x.clear();
-        b.owner.clear();
-        for (p, run) in b.runs.iter().enumerate() {
-            let partners =
-                &b.partners[b.partner_start[p] as usize..b.partner_start[p + 1] as usize];
-            if partners.is_empty() {
+        let c = &mut self.broad;
+        c.broad.find(positions, owner, reach)?;
+        let margin = c.broad.margin(reach);
+        c.candidates.clear();
+        c.x.clear();
+        c.owner.clear();
+        for (p, run) in c.broad.runs().iter().enumerate() {
+            if c.broad.partners(p).is_empty() {
                 continue;
             }
             for (k, x) in positions[run.start..run.end].iter().enumerate() {
-                if partners.iter().any(|&q| {
-                    let q = &b.runs[q as usize];
-                    within(x, &q.centre, &q.half)
-                }) {
-                    b.candidates.push((run.start + k) as u32);
-                    b.x.push(*x);
-                    b.owner.push(run.owner);
+                if c.broad.near(x, p, margin) {
+                    c.candidates.push((run.start + k) as u32);
+                    c.x.push(*x);
+                    c.owner.push(run.owner);
                 }
             }
         }

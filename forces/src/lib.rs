@@ -13,6 +13,13 @@
 //! | `membrane_viscosity` | [`membrane_viscosity`] |
 //! | `node_force` | [`node_force`] |
 //!
+//! and the interactions between objects (`oif_core::interaction`, a scene's `interactions`):
+//!
+//! | registered name | file |
+//! |---|---|
+//! | `soft_sphere` | [`contact`] (node–node) |
+//! | `membrane_normal` | [`membrane_normal`] (node–surface, along the other membrane's normal) |
+//!
 //! Each law of the edges, triangles or hinges is its scalar law (`oif_core::Bond<2>`,
 //! `Triangle`, `Bond<4>`: the forces on one element's corners, the production code and the
 //! reference) plus a four-wide lane kernel for the engine's shared pass, tested to give the
@@ -26,6 +33,7 @@
 //! A binary that wants these moduli in its registry must link this crate:
 //! `use oif_forces as _;`.
 
+mod broad;
 mod common;
 
 pub mod bench;
@@ -33,6 +41,7 @@ pub mod bending;
 pub mod contact;
 pub mod global_area;
 pub mod local_area;
+pub mod membrane_normal;
 pub mod membrane_viscosity;
 pub mod node_force;
 pub mod repulsion;

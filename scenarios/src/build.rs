@@ -16,7 +16,7 @@ use crate::spec::{
     UnitsSpec, VtkFormat, WallsSpec,
 };
 use oif_core::engine::Layout;
-use oif_core::interaction::{Interaction, InteractionBuild};
+use oif_core::interaction::{Interaction, InteractionBuild, InteractionObject};
 use oif_core::{BuildContext, ForceSet, Mesh, ObjectQuantities, Particles, RestShape, Vec3};
 use oif_forces::repulsion::SoftSphere;
 use oif_integrators::coupling::Coupling;
@@ -162,7 +162,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
     let boundaries = boundaries(&spec, fluid.as_ref()).map_err(placed)?;
     let stop = stop(&spec.stop, dt).map_err(placed)?;
     let record = record(&spec, fluid.is_some()).map_err(placed)?;
-    let interactions = interactions(&spec, fluid.as_ref()).map_err(placed)?;
+    let interactions = interactions(&spec, fluid.as_ref(), &objects).map_err(placed)?;
     let sim = Simulation::new(Parts {
         particles,
         objects,
@@ -310,11 +310,13 @@ fn coupling(spec: &SceneSpec) -> Result<Option<Box<dyn Coupling>>, BuildError> {
         .map_err(|e| BuildError::caused(Near::text("coupling:"), e.to_string(), e))
 }
 
-/// The `interactions` section, built for the scene's periodic box: with a fluid every axis is
-/// periodic with the lattice's length (the fluid's box wraps), without one every axis is open.
+/// The `interactions` section, built for the scene's periodic box (with a fluid every axis is
+/// periodic with the lattice's length, the fluid's box wraps; without one every axis is open)
+/// and its objects (where each one's nodes are and its mesh).
 fn interactions(
     spec: &SceneSpec,
     fluid: Option<&FluidState>,
+    objects: &[Object],
 ) -> Result<Vec<Box<dyn Interaction>>, BuildError> {
     let periods = match fluid {
         Some(f) => {
@@ -324,7 +326,17 @@ fn interactions(
         }
         None => [None; 3],
     };
-    let ctx = InteractionBuild { periods };
+    let surfaces: Vec<InteractionObject<'_>> = objects
+        .iter()
+        .map(|o| InteractionObject {
+            first: o.range.start,
+            mesh: &o.mesh,
+        })
+        .collect();
+    let ctx = InteractionBuild {
+        periods,
+        objects: &surfaces,
+    };
     for (k, entry) in spec.interactions.iter().enumerate() {
         if let Some(first) = spec.interactions[..k]
             .iter()

@@ -87,6 +87,24 @@ fn pair_shift(i: usize, nx: usize, gap: Option<f64>) -> f64 {
 /// The scene text of `n` cells, `steps` steps; with `gap`, the cells paired along x with
 /// `gap` µm between the spheres of a pair (a lone last column stays in place).
 pub fn scene_with_gap(n: usize, steps: u64, gap: Option<f64>) -> String {
+    scene_with_contact(n, steps, gap, &[SOFT_SPHERE])
+}
+
+/// The registered interactions the benchmark can put between its cells, each at ESPResSo's
+/// parameters of the scene's walls with a cutoff of half a lattice spacing.
+pub const CONTACTS: [&str; 2] = [SOFT_SPHERE, "membrane_normal"];
+
+/// The benchmark's default contact, node–node soft spheres.
+pub const SOFT_SPHERE: &str = "soft_sphere";
+
+/// [`scene_with_gap`] with the interactions `contact` (names of [`CONTACTS`]) between the
+/// cells.
+pub fn scene_with_contact(n: usize, steps: u64, gap: Option<f64>, contact: &[&str]) -> String {
+    let interactions: Vec<String> = contact
+        .iter()
+        .map(|c| format!("{c}(a: 1e-4, n: 1.2, cutoff: 0.5)"))
+        .collect();
+    let interactions = interactions.join(", ");
     let [nx, ny, nz] = layout(n);
     let s = SPACING as f64;
     let mut objects = String::new();
@@ -114,7 +132,7 @@ pub fn scene_with_gap(n: usize, steps: u64, gap: Option<f64>) -> String {
     format!(
         "(name: \"bench-suspension\", units: (length: \"µm\", time: \"µs\", mass: \"pg\"),\n\
          objects: [\n{objects}],\n\
-         interactions: [soft_sphere(a: 1e-4, n: 1.2, cutoff: 0.5)],\n\
+         interactions: [{interactions}],\n\
          fluid: (grid: ({}, {}, {}), agrid: 1.0, tau: 0.2, density: 1.025, \
          kinematic_viscosity: 1.17, body_force_density: (1e-3, 0.0, 0.0)),\n\
          coupling: immersed_boundary(kernel: trilinear),\n\
@@ -145,6 +163,8 @@ pub struct Figures {
     pub mean_step: f64,
     /// Mean seconds per step of each of [`PARTS`].
     pub parts: [f64; 5],
+    /// Mean seconds per step of each interaction (the part "contact" split), in scene order.
+    pub contacts: Vec<(&'static str, f64)>,
     /// Peak resident bytes less the resident bytes before set-up.
     pub resident: Option<u64>,
     /// The scene's memory estimate.
@@ -194,9 +214,20 @@ pub fn measure_with_gap(
     serial_objects: bool,
     gap: Option<f64>,
 ) -> Result<Figures, RunError> {
+    measure_with_contact(cells, steps, serial_objects, gap, &[SOFT_SPHERE])
+}
+
+/// [`measure_with_gap`] with the interactions `contact` between the cells.
+pub fn measure_with_contact(
+    cells: usize,
+    steps: u64,
+    serial_objects: bool,
+    gap: Option<f64>,
+    contact: &[&str],
+) -> Result<Figures, RunError> {
     let before = resident().map(|r| r.0);
     let t = Instant::now();
-    let text = scene_with_gap(cells, WARMUP + steps, gap);
+    let text = scene_with_contact(cells, WARMUP + steps, gap, contact);
     let mut scene = load(
         &SceneSource::from_text("bench-suspension", text),
         &LoadOptions::default(),
@@ -225,6 +256,7 @@ pub fn measure_with_gap(
     }
     let cpu_step = cpu0.zip(cpu_seconds()).map(|(a, b)| (b - a) / steps as f64);
     let mut parts = [0.0; 5];
+    let mut contacts = Vec::new();
     for ((e, s), s0) in sim
         .plan()
         .effects()
@@ -238,7 +270,10 @@ pub fn measure_with_gap(
             | EffectKind::Forces { .. }
             | EffectKind::Walls { .. } => 1,
             EffectKind::Coupling { .. } => 2,
-            EffectKind::Interaction { .. } => 3,
+            EffectKind::Interaction { index } => {
+                contacts.push((sim.interactions()[index].name(), (s - s0) / steps as f64));
+                3
+            }
             EffectKind::Integrate => 4,
         };
         parts[part] += s - s0;
@@ -272,6 +307,7 @@ pub fn measure_with_gap(
         median_step,
         mean_step: total / n,
         parts,
+        contacts,
         resident,
         estimate: scene.memory.total(),
         setup,
@@ -305,6 +341,27 @@ pub fn run_with_gap(
     serial_objects: bool,
     gap: Option<f64>,
 ) -> Result<String, RunError> {
+    run_with_contact(cells, steps, threads, serial_objects, gap, &[SOFT_SPHERE])
+}
+
+/// [`run_with_gap`] with the interactions `contact` (names of [`CONTACTS`], each once)
+/// between the cells; the report splits the contact by interaction.
+pub fn run_with_contact(
+    cells: usize,
+    steps: u64,
+    threads: usize,
+    serial_objects: bool,
+    gap: Option<f64>,
+    contact: &[&str],
+) -> Result<String, RunError> {
+    for (k, c) in contact.iter().enumerate() {
+        if !CONTACTS.contains(c) || contact[..k].contains(c) {
+            return Err(RunError::Usage(format!(
+                "bench suspension: --contact {c:?} is not one of {} or is listed twice; hint: --contact soft_sphere,membrane_normal",
+                CONTACTS.join(", ")
+            )));
+        }
+    }
     if cells == 0 || steps == 0 || threads == 0 {
         return Err(RunError::Usage(
             "bench suspension: --cells, --steps and --threads must be ≥ 1".into(),
@@ -325,7 +382,7 @@ pub fn run_with_gap(
                 "bench suspension: a pool of {threads} threads: {e}"
             ))
         })?;
-    let f = pool.install(|| measure_with_gap(cells, steps, serial_objects, gap))?;
+    let f = pool.install(|| measure_with_contact(cells, steps, serial_objects, gap, contact))?;
     let ms = |s: f64| s * 1e3;
     let mut r = String::new();
     let [nx, ny, nz] = layout(cells);
@@ -383,6 +440,18 @@ pub fn run_with_gap(
             1e6 * s / f.cells as f64
         )
         .ok();
+        if *name == "contact" {
+            for (c, s) in &f.contacts {
+                writeln!(
+                    r,
+                    "    {c:<16} {:>9.3} ms per step  {:>5.1} %  {:>8.2} µs per cell",
+                    ms(*s),
+                    100.0 * s / f.mean_step,
+                    1e6 * s / f.cells as f64
+                )
+                .ok();
+            }
+        }
     }
     let per_cell = |b: u64| b as f64 / f.cells as f64 / (1 << 20) as f64;
     match f.resident {

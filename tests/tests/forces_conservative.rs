@@ -142,3 +142,115 @@ fn every_registered_claim_matches_the_symmetry_of_its_stiffness() {
         "{seen:?}"
     );
 }
+
+/// The parameters each registered interaction is built with here. A newly registered
+/// interaction without an entry fails the test.
+fn interaction(name: &str) -> Box<dyn oif_core::interaction::InteractionSpec> {
+    match name {
+        "soft_sphere" => Box::new(oif_forces::contact::SoftSphereContact {
+            a: 0.01,
+            n: 1.2,
+            cutoff: 0.3,
+            offset: 0.02,
+        }),
+        "membrane_normal" => Box::new(oif_forces::membrane_normal::MembraneNormalContact {
+            a: 0.01,
+            n: 1.2,
+            cutoff: 0.3,
+            offset: 0.02,
+        }),
+        other => {
+            panic!("registered interaction {other} has no parameters in forces_conservative.rs")
+        }
+    }
+}
+
+#[test]
+fn every_registered_interaction_claims_what_its_stiffness_shows() {
+    use oif_core::interaction::{InteractionBuild, InteractionNodes, InteractionObject};
+    // A coarse sphere (level 1) and a fine one (level 2), deformed, 0.1 apart.
+    let (coarse, fine) = (Body::icosphere(1), Body::icosphere(2));
+    let mut rng = Rng(23);
+    let mut x = perturb(&coarse.x0(), 0.03, &mut rng);
+    x.extend(
+        perturb(&fine.x0(), 0.03, &mut rng)
+            .iter()
+            .map(|p| p + Vec3::new(2.1, 0.0, 0.0)),
+    );
+    let owner: Vec<u32> = (0..x.len())
+        .map(|i| u32::from(i >= coarse.mesh.nodes()))
+        .collect();
+    let objects = [
+        InteractionObject {
+            first: 0,
+            mesh: &coarse.mesh,
+        },
+        InteractionObject {
+            first: coarse.mesh.nodes(),
+            mesh: &fine.mesh,
+        },
+    ];
+    let ctx = InteractionBuild {
+        periods: [None; 3],
+        objects: &objects,
+    };
+    let mut claimed = Vec::new();
+    for f in oif_core::interaction::all() {
+        let mut i = interaction(f.name)
+            .build(&ctx)
+            .expect("the parameters build");
+        let mut forces = |y: &[Vec3]| {
+            let mut out = vec![Vec3::zeros(); y.len()];
+            i.add_forces(
+                InteractionNodes {
+                    positions: y,
+                    owner: &owner,
+                },
+                &mut out,
+            )
+            .expect("no node inside the other sphere");
+            out
+        };
+        assert!(
+            norm(&forces(&x)) > 0.0,
+            "{}: the spheres do not touch",
+            f.name
+        );
+        let h = 1e-6;
+        let mut product = |d: &[Vec3]| -> Vec<Vec3> {
+            let shift = |s: f64| -> Vec<Vec3> { x.iter().zip(d).map(|(p, e)| p + e * s).collect() };
+            let (fp, fm) = (forces(&shift(h)), forces(&shift(-h)));
+            fp.iter()
+                .zip(&fm)
+                .map(|(p, q)| (q - p) / (2.0 * h))
+                .collect()
+        };
+        let zero = vec![Vec3::zeros(); x.len()];
+        let (mut worst, mut scale) = (0.0f64, 0.0f64);
+        for _ in 0..3 {
+            let u = perturb(&zero, 1.0, &mut rng);
+            let w = perturb(&zero, 1.0, &mut rng);
+            let (au, aw) = (product(&u), product(&w));
+            worst = worst.max((dot(&u, &aw) - dot(&w, &au)).abs() / (norm(&u) * norm(&w)));
+            scale = scale.max(norm(&au) / norm(&u)).max(norm(&aw) / norm(&w));
+        }
+        let k_asym = worst / scale;
+        assert!(
+            !(1e-6..1e-3).contains(&k_asym),
+            "{}: stiffness asymmetry {k_asym:e} is neither round-off nor a clear asymmetry",
+            f.name
+        );
+        let built = interaction(f.name).build(&ctx).unwrap();
+        assert_eq!(
+            built.conservative(),
+            k_asym < 1e-6,
+            "{} claims conservative() = {} but its stiffness asymmetry is {k_asym:e}",
+            f.name,
+            built.conservative()
+        );
+        if built.conservative() {
+            claimed.push(f.name);
+        }
+    }
+    assert_eq!(claimed, ["membrane_normal", "soft_sphere"]);
+}

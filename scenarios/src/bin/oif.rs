@@ -241,6 +241,10 @@ enum Command {
         /// closer than the contact's 0.5 µm cutoff touch (suspension; 0 < GAP < 5.18).
         #[arg(long, value_name = "GAP")]
         gap: Option<f64>,
+        /// The interactions between the cells, comma-separated: soft_sphere, membrane_normal
+        /// or both (suspension; each its own line of the contact's time).
+        #[arg(long, value_name = "NAMES", default_value = "soft_sphere")]
+        contact: String,
     },
 }
 
@@ -880,14 +884,17 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             threads,
             serial_objects,
             gap,
+            contact,
             ..
         } => {
-            let report = oif_scenarios::suspension_bench::run_with_gap(
+            let contact: Vec<&str> = contact.split(',').map(str::trim).collect();
+            let report = oif_scenarios::suspension_bench::run_with_contact(
                 cells,
                 steps as u64,
                 threads,
                 serial_objects,
                 gap,
+                &contact,
             )?;
             write!(std::io::stdout(), "{report}").map_err(stdout_error)?;
             Ok(())
