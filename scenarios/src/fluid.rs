@@ -26,6 +26,8 @@ pub struct FluidState {
     pub report: LbReport,
     /// Mass at the start of the run.
     pub initial_mass: f64,
+    /// The flow's analytic field, when the set-up has one ([`crate::analytic::detect`]).
+    pub analytic: Option<crate::analytic::Flow>,
 }
 
 /// A saved copy of the fluid's dynamic state (the lattice's [`FluidSnapshot`]: populations,
@@ -61,6 +63,7 @@ impl FluidState {
     pub fn new(lattice: Box<dyn LatticeFluid>, every: u64, report: LbReport) -> Self {
         Self {
             initial_mass: lattice.total_mass(),
+            analytic: None,
             lattice,
             every,
             report,
@@ -327,9 +330,15 @@ pub fn build(
                 ));
             }
             let k = 2.0 * std::f64::consts::PI / (nx as f64 * spec.agrid);
+            // NOTE: the vortex's own pressure, p = p0 − ρ u0²/4 (cos 2kx + cos 2ky), set as
+            // the density ρ0 + δp/c_s² (c_s² = agrid²/(3 tau²)): a uniform density instead
+            // releases sound waves whose velocity error is of order u0·Ma, first order in the
+            // grid under diffusive scaling (Ma ∝ agrid), which at 128 nodes across was as large
+            // as the second-order error (docs/ACCURACY.md, the fluid study).
+            let depth = 0.75 * (u0 * spec.tau / spec.agrid).powi(2);
             lattice.initialize_with(&|x| {
                 (
-                    rho,
+                    rho * (1.0 - depth * ((2.0 * k * x[0]).cos() + (2.0 * k * x[1]).cos())),
                     Vec3::new(
                         -u0 * (k * x[0]).cos() * (k * x[1]).sin(),
                         u0 * (k * x[0]).sin() * (k * x[1]).cos(),
@@ -369,7 +378,11 @@ pub fn build(
         report.mach_estimate = Some(initial_lb * 3f64.sqrt());
     }
     let dt = dt.unwrap_or(spec.tau);
-    Ok((FluidState::new(lattice, every, report), dt))
+    let moving = boundaries.iter().any(|b| b.velocity != [0.0; 3]);
+    let analytic = crate::analytic::detect(spec, moving, &*lattice);
+    let mut state = FluidState::new(lattice, every, report);
+    state.analytic = analytic;
+    Ok((state, dt))
 }
 
 /// Where boundaries of different velocities overlap. A node inside several boundaries belongs

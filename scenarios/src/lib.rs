@@ -9,6 +9,7 @@
 //! steps it while the observers of [`output`] write the output contract.
 
 pub mod accuracy;
+pub mod analytic;
 pub mod build;
 pub mod checkpoint;
 pub mod checks;

@@ -69,6 +69,15 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
         })
         .collect();
     let units = Units::new(&scene.units);
+    // Objects coupled to the fluid change its flow: no analytic field to compare with.
+    let coupled = names.iter().any(|n| n.starts_with("coupling/"));
+    let fluid = sim.fluid().map(|f| {
+        let mut v = fluid_summary(f);
+        if !coupled && let Some(a) = analytic_summary(f) {
+            v["analytic"] = a;
+        }
+        v
+    });
     json!({
         "scene": scene.name,
         "units": units.json(),
@@ -80,7 +89,7 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
         "effects": names,
         "effect_seconds": effect_seconds,
         "objects": objects,
-        "fluid": sim.fluid().map(fluid_summary),
+        "fluid": fluid,
         "interactions": sim
             .interaction_energies()
             .into_iter()
@@ -119,7 +128,11 @@ fn quantity_units(u: &Units) -> Value {
         ("fluid.mass", u.mass()),
         ("fluid.initial_mass", u.mass()),
         ("fluid.max_velocity", u.velocity()),
-        ("fluid.mach_estimate", one),
+        ("fluid.mach_estimate", one.clone()),
+        ("fluid.analytic.time", u.time()),
+        ("fluid.analytic.peak", u.velocity()),
+        ("fluid.analytic.l2_error", one.clone()),
+        ("fluid.analytic.max_error", one),
     ];
     let mut m = Map::new();
     for (k, v) in pairs {
@@ -153,6 +166,21 @@ fn fluid_summary(f: &FluidState) -> Value {
         "max_velocity": l.max_velocity(),
         "mach_estimate": r.mach_estimate,
     })
+}
+
+/// The `fluid.analytic` object of `summary.json` ([`crate::analytic`]): the flow recognised,
+/// the time, the analytic peak speed and the relative L2 and max errors of the lattice's
+/// velocity field against it. `None` when the set-up has no analytic field.
+fn analytic_summary(f: &FluidState) -> Option<Value> {
+    let flow = f.analytic.as_ref()?;
+    let c = crate::analytic::compare(&*f.lattice, flow)?;
+    Some(json!({
+        "flow": flow.name(),
+        "time": c.time,
+        "peak": c.peak,
+        "l2_error": c.l2_error,
+        "max_error": c.max_error,
+    }))
 }
 
 /// The `profile.csv` text: a header `AXIS,uCOMPONENT` (e.g. `y,ux`), then one row per layer of
