@@ -540,6 +540,8 @@ pub struct ShearSetup {
     pub reynolds: f64,
     /// The immersed-boundary kernel (`trilinear`, `roma3`, `peskin4`).
     pub kernel: &'static str,
+    /// Membrane steps per LB step: dt = tau / `lb_every` (1: the scene sets no `dt`).
+    pub lb_every: u32,
     /// Bending stiffness as a fraction of G_s a² (kb = bending · G_s a²).
     pub bending: f64,
     /// D is sampled every `sample` strain units (γ̇ t).
@@ -564,6 +566,7 @@ impl ShearSetup {
         viscosity: 1.0 / 6.0,
         reynolds: 0.1,
         kernel: "trilinear",
+        lb_every: 1,
         bending: 0.005,
         sample: 0.05,
         window: 3.0,
@@ -636,7 +639,7 @@ pub fn capsule_shear_scene(setup: &ShearSetup, ca: f64) -> String {
          coupling: immersed_boundary(kernel: {kernel}), \
          boundaries: [(shape: wall(normal: (0.0, 1.0, 0.0), offset: 1.0), velocity: ({mu:?}, 0.0, 0.0)), \
          (shape: wall(normal: (0.0, -1.0, 0.0), offset: {mtop:?}), velocity: ({u:?}, 0.0, 0.0))], \
-         stop: time({t:?}))",
+         {dt}stop: time({t:?}))",
         level = setup.level,
         a = setup.radius,
         cx = centre[0],
@@ -647,6 +650,11 @@ pub fn capsule_shear_scene(setup: &ShearSetup, ca: f64) -> String {
         kernel = setup.kernel,
         mu = -u,
         mtop = -top,
+        dt = if setup.lb_every > 1 {
+            format!("dt: {:?}, ", 1.0 / f64::from(setup.lb_every))
+        } else {
+            String::new()
+        },
         t = (setup.max_strain / rate).ceil(),
     )
 }

@@ -165,12 +165,12 @@ enum Command {
         /// Scene file or built-in name.
         scene: String,
         /// A field and its values, PATH=V1,V2,… (any `--set` path, or the derived knobs
-        /// `fluid.resolution` and `mesh.level`); repeatable: every combination runs.
+        /// `fluid.resolution`, `time_step` and `mesh.level`); repeatable: every combination runs.
         #[arg(long = "vary", value_name = "PATH=V1,V2,...", required = true)]
         vary: Vec<String>,
         /// An observable: a summary.json path (`fluid.max_velocity`, `objects.0.volume`),
-        /// `series:COLUMN` (its last value) or `rate:COLUMN` (its fitted exponential rate);
-        /// repeatable.
+        /// `series:COLUMN` (its last value) or `rate:COLUMN` (its fitted exponential rate;
+        /// `rate:COLUMN@T` from time T on); repeatable.
         #[arg(long = "observe", value_name = "KEY", required = true)]
         observe: Vec<String>,
         /// The exact value of an observable, KEY=V: errors are taken against it (otherwise
@@ -758,17 +758,6 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             jobs,
             steps,
         } => {
-            let exe = std::env::current_exe().map_err(|e| {
-                RunError::Usage(format!("oif sweep: cannot find its own binary: {e}"))
-            })?;
-            let mut global = Vec::new();
-            // The members resolve `@meshes/` where this process did.
-            if let Some(m) = &opts.mesh_dir.dir {
-                global.extend(["--meshes".to_owned(), m.display().to_string()]);
-            }
-            if let oif_scenarios::memory::Limit::Bytes(b) = opts.max_memory {
-                global.extend(["--max-memory".to_owned(), b.to_string()]);
-            }
             let options = sweep::Options {
                 scene,
                 vary,
@@ -778,7 +767,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 target_error,
                 jobs,
                 steps,
-                launcher: sweep::member::Launcher { exe, global },
+                launcher: sweep::member::Launcher::this_binary(opts)?,
             };
             let s = sweep::run(&options)?;
             say!(

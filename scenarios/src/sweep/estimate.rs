@@ -72,6 +72,15 @@ pub fn richardson(levels: &[(f64, f64)]) -> Result<Richardson, String> {
             f[0], f[1], f[2]
         ));
     }
+    // NOTE: differences that grow towards the finest level (p ≤ 0) are monotone but do not
+    // converge; extrapolating them would put f* on the wrong side of the finest value.
+    if order <= 0.0 {
+        return Err(format!(
+            "the differences of the three finest levels ({}, {}, {}) grow towards the finest \
+             (order {order:.2} ≤ 0): not in the asymptotic range",
+            f[0], f[1], f[2]
+        ));
+    }
     let extrapolated = f[0] + (f[0] - f[1]) / (q.powf(order) - 1.0);
     Ok(Richardson {
         ratio: q,
@@ -143,6 +152,11 @@ mod tests {
         assert!(richardson(&[(0.1, 1.0), (0.2, 2.0), (0.5, 3.0)]).is_err());
         // Oscillating convergence.
         assert!(richardson(&[(0.1, 1.0), (0.2, 1.1), (0.4, 0.9)]).is_err());
+        // Monotone but diverging: the finest step is the largest (the capsule's D over a at
+        // Ca = 0.1, 0.19043, 0.18878, 0.18610 for a = 4, 4√2, 8, measured).
+        let h = 0.125;
+        let e = richardson(&[(h, 0.18610), (h * 2f64.sqrt(), 0.18878), (2.0 * h, 0.19043)]);
+        assert!(e.as_ref().is_err_and(|m| m.contains("grow")), "{e:?}");
     }
 
     #[test]

@@ -12,6 +12,11 @@
 //!   convergence rule's `max_steps` become N·R², `record.series_every` and `record.vtk_every`
 //!   are multiplied by R² (rounded), so that the same physical times are run and recorded.
 //!   Boundaries, objects and the initial flow are in physical units and stay.
+//! - `time_step=DT`: `dt` = DT with the run's physical times kept: the counts in steps follow
+//!   as for `fluid.resolution`, scaled by dt/DT with dt the scene's own (`stop: steps(N)`, a
+//!   convergence rule's `max_steps`, `record.series_every` and `vtk_every`), so that the same
+//!   times are run and the series rows fall at the same times (a fitted rate compares like with
+//!   like). The scene must set `dt`.
 //! - `mesh.level=L`: the subdivision level of every object whose mesh has one (`icosphere`,
 //!   `ellipsoid`, `rbc`). The moduli are left as written (per element, as the scene states
 //!   them); a study that wants the same continuum at every level must choose moduli that are.
@@ -26,10 +31,14 @@ use crate::scene::SceneSource;
 use std::fmt;
 
 /// The derived knobs, with what each does (for messages).
-pub const DERIVED: [(&str, &str); 2] = [
+pub const DERIVED: [(&str, &str); 3] = [
     (
         "fluid.resolution",
         "refine the lattice by R with the box fixed (grid×R, agrid/R, tau/R², dt/R²)",
+    ),
+    (
+        "time_step",
+        "dt with the physical times kept (step counts of stop and record × dt/DT)",
     ),
     (
         "mesh.level",
@@ -68,6 +77,8 @@ pub enum Target {
     Resolution,
     /// `mesh.level`.
     MeshLevel,
+    /// `time_step`.
+    TimeStep,
 }
 
 /// One `--vary PATH=V1,V2,…`.
@@ -115,6 +126,7 @@ impl Knob {
         let (target, sense) = match path {
             "fluid.resolution" => (Target::Resolution, Sense::Inverse),
             "mesh.level" => (Target::MeshLevel, Sense::Level),
+            "time_step" => (Target::TimeStep, Sense::Value),
             _ => {
                 let p = FieldPath::parse(path).map_err(|m| bad(&m))?;
                 let sense = match p.0.last() {
@@ -125,7 +137,10 @@ impl Knob {
                 (Target::Field(p), sense)
             }
         };
-        if matches!(target, Target::Resolution | Target::MeshLevel) {
+        if matches!(
+            target,
+            Target::Resolution | Target::MeshLevel | Target::TimeStep
+        ) {
             for v in &values {
                 let ok = v.parse::<f64>().is_ok_and(|x| x.is_finite() && x > 0.0);
                 if !ok {
@@ -165,6 +180,10 @@ impl Knob {
                     .parse()
                     .map_err(|_| err("a mesh level is a whole number ≥ 0".into()))?;
                 mesh_level(&src.text, l).map_err(err)
+            }
+            Target::TimeStep => {
+                let dt: f64 = value.parse().map_err(|_| err("not a number".into()))?;
+                time_step(&src.text, dt).map_err(err)
             }
         }
     }
@@ -263,7 +282,15 @@ fn resolution(text: &str, r: f64) -> Result<Vec<Override>, String> {
     if let Some(dt) = field(&root, "dt").and_then(|n| number(text, n)) {
         out.push(ov("dt", ron_float(dt / s))?);
     }
-    if let Some(stop) = field(&root, "stop") {
+    out.extend(step_counts(text, &root, s)?);
+    Ok(out)
+}
+
+/// The overrides that multiply the scene's counts in steps by `s` (module docs): `stop:
+/// steps(N)`, a convergence rule's `max_steps`, `record.series_every` and `vtk_every`.
+fn step_counts(text: &str, root: &Node, s: f64) -> Result<Vec<Override>, String> {
+    let mut out = Vec::new();
+    if let Some(stop) = field(root, "stop") {
         match &stop.kind {
             Kind::Tuple { tag, items, .. }
                 if tag.as_deref() == Some("steps") && items.len() == 1 =>
@@ -280,13 +307,25 @@ fn resolution(text: &str, r: f64) -> Result<Vec<Override>, String> {
             _ => {}
         }
     }
-    if let Some(record) = field(&root, "record") {
+    if let Some(record) = field(root, "record") {
         for name in ["series_every", "vtk_every"] {
             if let Some(n) = field(record, name).and_then(|n| number(text, n)) {
                 out.push(ov(&format!("record.{name}"), scaled_steps(n, s))?);
             }
         }
     }
+    Ok(out)
+}
+
+/// The overrides of `time_step=dt` (module docs).
+fn time_step(text: &str, dt: f64) -> Result<Vec<Override>, String> {
+    let root = overrides::parse_tree(text).map_err(|m| format!("cannot read the scene: {m}"))?;
+    let own = field(&root, "dt")
+        .and_then(|n| number(text, n))
+        .filter(|d| *d > 0.0)
+        .ok_or("the scene sets no numeric `dt` to scale the step counts from; vary `dt` instead")?;
+    let mut out = vec![ov("dt", ron_float(dt))?];
+    out.extend(step_counts(text, &root, own / dt)?);
     Ok(out)
 }
 
@@ -353,6 +392,36 @@ mod tests {
         let bad = Knob::parse("fluid.resolution=1.3").unwrap();
         let e = bad.overrides(&src, 0).unwrap_err();
         assert!(e.0.contains("not a whole number"), "{e}");
+    }
+
+    #[test]
+    fn time_step_keeps_the_physical_times() {
+        let text = "(dt: 0.4, stop: steps(450), record: (series_every: 10, vtk_every: 45))";
+        let src = SceneSource::from_text("s", text.into());
+        let k = Knob::parse("time_step=0.4,0.1").unwrap();
+        assert_eq!(k.sense, Sense::Value);
+        let o: Vec<String> = k
+            .overrides(&src, 1)
+            .unwrap()
+            .iter()
+            .map(ToString::to_string)
+            .collect();
+        assert_eq!(
+            o,
+            [
+                "dt=0.1",
+                "stop[0]=1800",
+                "record.series_every=40",
+                "record.vtk_every=180"
+            ]
+        );
+        let conv = "(dt: 0.05, stop: converged(max_force: 1e-6, max_steps: 40000))";
+        let src = SceneSource::from_text("s", conv.into());
+        let o = k.overrides(&src, 1).unwrap();
+        assert_eq!(o[1].to_string(), "stop.max_steps=20000");
+        let none = SceneSource::from_text("s", SLAB.into());
+        let e = k.overrides(&none, 0).unwrap_err();
+        assert!(e.0.contains("sets no numeric `dt`"), "{e}");
     }
 
     #[test]

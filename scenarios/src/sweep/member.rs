@@ -123,6 +123,22 @@ pub struct Finished {
 }
 
 impl Launcher {
+    /// Members run by this very binary with the mesh folder and memory limit of `opts`, as
+    /// `oif sweep` and the accuracy studies start them (the members resolve `@meshes/` where
+    /// this process did).
+    pub fn this_binary(opts: &LoadOptions) -> Result<Self, RunError> {
+        let exe = std::env::current_exe()
+            .map_err(|e| RunError::Usage(format!("oif sweep: cannot find its own binary: {e}")))?;
+        let mut global = Vec::new();
+        if let Some(m) = &opts.mesh_dir.dir {
+            global.extend(["--meshes".to_owned(), m.display().to_string()]);
+        }
+        if let crate::memory::Limit::Bytes(b) = opts.max_memory {
+            global.extend(["--max-memory".to_owned(), b.to_string()]);
+        }
+        Ok(Self { exe, global })
+    }
+
     /// Runs one member into `out` and waits for it.
     pub fn run(
         &self,

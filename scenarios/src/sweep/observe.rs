@@ -10,12 +10,22 @@
 //!   rows before the last whose |c − c_end| exceeds 10⁻³ of the largest (so that the last row
 //!   stands in for the asymptote, the run must go well past that; a relaxation time 1/λ,
 //!   ESPResSo's sphere393 λ).
+//! - `rate:COL@T`: the same fit over the rows at time ≥ T only, so that an early transient
+//!   (an overshoot through the end value, whose rows near the crossing weigh in as huge
+//!   negative logarithms) is not taken for the approach.
+//! - `cross:COL=V`: the `time` at which column COL first reaches V (linearly interpolated
+//!   between the two rows that bracket it, from either side: the first row at which COL − V
+//!   changes sign or vanishes); no value when it never does. A cell's arrival at a place,
+//!   `cross:cell.centroid_x=30`.
+//! - `at:COL@KEY=V`: column COL at the moment column KEY first reaches V (the same crossing,
+//!   COL interpolated with the same weights); a cell's length in the middle of an opening,
+//!   `at:cell.extent_x@cell.centroid_x=35`.
 
 use serde_json::Value;
 use std::fmt;
 
 /// Where an observable is read.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Source {
     /// A `summary.json` number.
     Summary(Vec<String>),
@@ -23,15 +33,21 @@ pub enum Source {
     Series(String),
     /// The fitted rate of a `series.csv` column.
     Rate(String),
+    /// The time a `series.csv` column first reaches a value.
+    Cross(String, f64),
+    /// A `series.csv` column (the first) when another (the second) first reaches a value.
+    At(String, String, f64),
 }
 
 /// One `--observe KEY`.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Observable {
     /// The key as written.
     pub key: String,
     /// Where it is read.
     pub source: Source,
+    /// `rate:COL@T`: the fit starts at time T.
+    pub since: Option<f64>,
 }
 
 impl fmt::Display for Observable {
@@ -87,11 +103,21 @@ pub fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
 impl Observable {
     /// Parses a key (module docs).
     pub fn parse(key: &str) -> Result<Self, String> {
-        let key = key.trim();
+        let written = key.trim();
+        let (key, since) = split_since(written)?;
         let source = if let Some(c) = key.strip_prefix("series:") {
             Source::Series(c.to_owned())
         } else if let Some(c) = key.strip_prefix("rate:") {
             Source::Rate(c.to_owned())
+        } else if let Some(c) = key.strip_prefix("cross:") {
+            let (col, v) = threshold(key, c)?;
+            Source::Cross(col, v)
+        } else if let Some(c) = key.strip_prefix("at:") {
+            let (col, rest) = c.split_once('@').ok_or_else(|| {
+                format!("--observe {key}: expected `at:COLUMN@KEY=VALUE`, e.g. `at:cell.extent_x@cell.centroid_x=35`")
+            })?;
+            let (by, v) = threshold(key, rest)?;
+            Source::At(col.to_owned(), by, v)
         } else {
             let path = key.strip_prefix("summary:").unwrap_or(key);
             let segs: Vec<String> = path
@@ -103,7 +129,8 @@ impl Observable {
             Source::Summary(segs)
         };
         let empty = match &source {
-            Source::Series(c) | Source::Rate(c) => c.is_empty(),
+            Source::Series(c) | Source::Rate(c) | Source::Cross(c, _) => c.is_empty(),
+            Source::At(c, by, _) => c.is_empty() || by.is_empty(),
             Source::Summary(s) => s.iter().any(String::is_empty),
         };
         if empty {
@@ -112,8 +139,9 @@ impl Observable {
             ));
         }
         Ok(Self {
-            key: key.to_owned(),
+            key: written.to_owned(),
             source,
+            since,
         })
     }
 
@@ -140,27 +168,38 @@ impl Observable {
                 }
                 v.as_f64().ok_or_else(|| Missing::NoKey(summary_keys(s)))
             }
-            Source::Series(c) | Source::Rate(c) => {
+            Source::Series(c) | Source::Rate(c) | Source::Cross(c, _) | Source::At(c, _, _) => {
                 let (header, rows) = files.series.as_ref().ok_or(Missing::NoFile("series.csv"))?;
-                let col = header
-                    .iter()
-                    .position(|h| h == c)
-                    .ok_or_else(|| Missing::NoKey(header.clone()))?;
+                let column = |c: &str| {
+                    header
+                        .iter()
+                        .position(|h| h == c)
+                        .ok_or_else(|| Missing::NoKey(header.clone()))
+                };
+                let col = column(c)?;
+                let pairs = |a: usize, b: usize| -> Vec<(f64, f64)> {
+                    rows.iter()
+                        .filter_map(|r| Some((*r.get(a)?, *r.get(b)?)))
+                        .collect()
+                };
                 match &self.source {
-                    Source::Series(_) => rows
+                    Source::Summary(_) | Source::Series(_) => rows
                         .last()
                         .and_then(|r| r.get(col).copied())
                         .ok_or(Missing::Empty),
-                    _ => {
-                        let t = header
-                            .iter()
-                            .position(|h| h == "time")
-                            .ok_or(Missing::Empty)?;
-                        let pts: Vec<(f64, f64)> = rows
-                            .iter()
-                            .filter_map(|r| Some((*r.get(t)?, *r.get(col)?)))
-                            .collect();
+                    Source::Rate(_) => {
+                        let t = column("time").map_err(|_| Missing::Empty)?;
+                        let mut pts = pairs(t, col);
+                        pts.retain(|(t, _)| self.since.is_none_or(|s| *t >= s));
                         fit_rate(&pts).ok_or(Missing::Empty)
+                    }
+                    Source::Cross(_, v) => {
+                        let t = column("time").map_err(|_| Missing::Empty)?;
+                        crossing(&pairs(col, t), *v).ok_or(Missing::Empty)
+                    }
+                    Source::At(_, by, v) => {
+                        let by = column(by)?;
+                        crossing(&pairs(by, col), *v).ok_or(Missing::Empty)
                     }
                 }
             }
@@ -173,6 +212,27 @@ impl Observable {
             Source::Summary(_) => keys.to_vec(),
             Source::Series(_) => keys.iter().map(|k| format!("series:{k}")).collect(),
             Source::Rate(_) => keys.iter().map(|k| format!("rate:{k}")).collect(),
+            Source::Cross(_, v) => keys.iter().map(|k| format!("cross:{k}={v}")).collect(),
+            Source::At(c, by, v) => {
+                if keys.contains(c) {
+                    keys.iter().map(|k| format!("at:{c}@{k}={v}")).collect()
+                } else {
+                    keys.iter().map(|k| format!("at:{k}@{by}={v}")).collect()
+                }
+            }
+        }
+    }
+}
+
+/// `rate:COL@T` as (`rate:COL`, Some(T)); any other key as it is.
+fn split_since(key: &str) -> Result<(&str, Option<f64>), String> {
+    match key.strip_prefix("rate:").and_then(|c| c.rsplit_once('@')) {
+        None => Ok((key, None)),
+        Some((col, t)) => {
+            let t: f64 = t.trim().parse().ok().filter(|t: &f64| t.is_finite()).ok_or_else(|| {
+                format!("--observe {key}: `{t}` after `@` is not a time; expected `rate:COLUMN@T`, e.g. `rate:cell.extent_x@40`")
+            })?;
+            Ok((&key[..5 + col.len()], Some(t)))
         }
     }
 }
@@ -230,6 +290,45 @@ pub fn summary_keys(v: &Value) -> Vec<String> {
     let mut out = Vec::new();
     walk(v, "", &mut out);
     out
+}
+
+/// `COL=V` of a `cross:` or `at:` key: the column and the value.
+fn threshold(key: &str, s: &str) -> Result<(String, f64), String> {
+    let (c, v) = s
+        .rsplit_once('=')
+        .ok_or_else(|| format!("--observe {key}: expected COLUMN=VALUE after the prefix"))?;
+    let v: f64 = v
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .ok_or_else(|| format!("--observe {key}: `{}` is not a number", v.trim()))?;
+    Ok((c.trim().to_owned(), v))
+}
+
+/// The second coordinate, interpolated linearly, where the first of `pts` (k, y) first
+/// reaches `v`: at the first row with k = v, or between the first two consecutive rows whose
+/// k − v differ in sign. None when k never reaches v (or a row in between is not finite).
+pub fn crossing(pts: &[(f64, f64)], v: f64) -> Option<f64> {
+    if let Some(&(k, y)) = pts.first()
+        && k == v
+    {
+        return Some(y);
+    }
+    pts.windows(2).find_map(|w| {
+        let ((k0, y0), (k1, y1)) = (w[0], w[1]);
+        let (d0, d1) = (k0 - v, k1 - v);
+        if !(d0.is_finite() && d1.is_finite()) {
+            return None;
+        }
+        if d1 == 0.0 {
+            Some(y1)
+        } else if d0.signum() != d1.signum() {
+            Some(y0 + (y1 - y0) * d0 / (d0 - d1))
+        } else {
+            None
+        }
+    })
 }
 
 /// λ of c(t) − c_end ∝ e^(−λt) (module docs), None with fewer than two usable points.
@@ -302,5 +401,82 @@ mod tests {
         let l = fit_rate(&pts).unwrap();
         assert!((l - 0.7).abs() < 0.01, "{l}");
         assert_eq!(fit_rate(&pts[..1]), None);
+    }
+
+    #[test]
+    fn a_rate_from_a_time_on_leaves_the_transient_out() {
+        // An overshoot through the end value first (the row at t = 0.5 lands near the
+        // crossing), then the approach e^(−0.7t) from below.
+        let rows: Vec<Vec<f64>> = (0..=40)
+            .map(|i| {
+                let t = i as f64 * 0.5;
+                let c = match i {
+                    0 => 7.0,
+                    1 => 3.01,
+                    _ => 3.0 - 2.0 * (-0.7 * t).exp(),
+                };
+                vec![t, c]
+            })
+            .collect();
+        let files = RunFiles {
+            summary: None,
+            series: Some((vec!["time".into(), "c".into()], rows)),
+        };
+        let all = Observable::parse("rate:c").unwrap().read(&files).unwrap();
+        let late = Observable::parse("rate:c@1").unwrap();
+        assert_eq!(late.key, "rate:c@1");
+        assert_eq!(late.since, Some(1.0));
+        let late = late.read(&files).unwrap();
+        assert!((late - 0.7).abs() < 0.01, "{late}");
+        assert!(
+            (all - 0.7).abs() > 0.05,
+            "the transient should spoil the plain fit: {all}"
+        );
+        let e = Observable::parse("rate:c@soon").unwrap_err();
+        assert!(e.contains("not a time"), "{e}");
+    }
+
+    /// A cell moving at 2 µm per time unit from x = 24, its length growing: the time it
+    /// reaches x = 30 and its length there, interpolated between rows; a place it never
+    /// reaches has no value, a bad key names the columns.
+    #[test]
+    fn crossings_are_interpolated_between_rows_and_missing_when_never_reached() {
+        let mut text = String::from("step,time,cell.centroid_x,cell.extent_x\n");
+        for i in 0..=10 {
+            let t = i as f64;
+            text.push_str(&format!("{i},{t},{},{}\n", 24.0 + 2.0 * t, 8.0 + 0.1 * t));
+        }
+        let files = RunFiles {
+            summary: None,
+            series: Some(parse_csv(&text)),
+        };
+        let read = |k: &str| Observable::parse(k).unwrap().read(&files);
+        assert_eq!(read("cross:cell.centroid_x=30"), Ok(3.0));
+        let t = read("cross:cell.centroid_x=31").unwrap();
+        assert!((t - 3.5).abs() < 1e-12, "{t}");
+        let l = read("at:cell.extent_x@cell.centroid_x=31").unwrap();
+        assert!((l - 8.35).abs() < 1e-12, "{l}");
+        // The start value itself is reached at the start; from above works as from below.
+        assert_eq!(read("cross:cell.centroid_x=24"), Ok(0.0));
+        assert_eq!(crossing(&[(5.0, 0.0), (3.0, 1.0)], 4.0), Some(0.5));
+        assert_eq!(read("cross:cell.centroid_x=50"), Err(Missing::Empty));
+        let Err(Missing::NoKey(cols)) = read("cross:cell.centroid_y=30") else {
+            panic!("a missing column is NoKey")
+        };
+        let o = Observable::parse("at:cell.extent_x@cell.centroid_y=30").unwrap();
+        assert!(matches!(o.read(&files), Err(Missing::NoKey(_))));
+        assert!(
+            o.valid_keys(&cols)
+                .contains(&"at:cell.extent_x@cell.centroid_x=30".to_owned())
+        );
+        for bad in [
+            "cross:cell.centroid_x",
+            "cross:x=abc",
+            "at:cell.extent_x",
+            "at:@x=1",
+            "cross:=3",
+        ] {
+            assert!(Observable::parse(bad).is_err(), "{bad}");
+        }
     }
 }
