@@ -106,7 +106,9 @@ fn draw_figure<DB: DrawingBackend>(
                 ))
                 .map_err(e)?
         };
-        if text {
+        // A curve without a label (the markers of a line drawn as its own curve) has no
+        // legend entry.
+        if text && !c.label.is_empty() {
             let label = c.label.clone();
             series
                 .label(label)

@@ -12,6 +12,11 @@
 //! A study is one file here with a `pub fn run(out, opts) -> Result<Section, RunError>`, listed
 //! in [`STUDIES`] and [`run`].
 
+pub mod coupled;
+pub mod fluid;
+pub mod membrane;
+pub mod stability;
+
 use crate::build::LoadOptions;
 use crate::error::RunError;
 use crate::output::write_atomic;
@@ -30,7 +35,28 @@ pub struct Study {
 
 /// The accuracy studies (`oif list studies`). A new study is a file of this folder and one
 /// entry here.
-pub const STUDIES: &[Study] = &[];
+pub const STUDIES: &[Study] = &[
+    Study {
+        name: fluid::NAME,
+        what: "issue 12 study 1: the fluid's error against seconds and memory: duct and Taylor–Green, N, BGK/TRT/MRT, f32/f64",
+        run: fluid::run,
+    },
+    Study {
+        name: "accuracy/membrane",
+        what: "issue 12 study 2: sphere393's λ and diameter, the paper's sphere Q_T, against dt, integrator, mesh level",
+        run: membrane::run,
+    },
+    Study {
+        name: coupled::NAME,
+        what: "issue 12 study 3: capsule D vs radius, kernel, lb_every; Stokes drag vs kernel, radius; red cell transit vs dt",
+        run: coupled::run,
+    },
+    Study {
+        name: "accuracy/stability",
+        what: "issue 12 study 4: the predicted largest stable dt of each scene family, checked by runs, and the time to solution there",
+        run: stability::run,
+    },
+];
 
 /// What a study measured: its section of `docs/ACCURACY.md` and a short report for the terminal.
 #[derive(Debug, Clone)]
@@ -126,6 +152,88 @@ pub fn splice_text(text: &str, name: &str, markdown: &str) -> Result<String, Str
     }
 }
 
+/// The host a study ran on, for the first paragraph of its section: when it started, the
+/// build, the cores and threads, and the load average before and after (other work on the host
+/// slows the members; the study's own members count in the load at the end).
+#[derive(Debug, Clone)]
+pub struct Host {
+    /// `2026-12-22 09:21 UTC`.
+    pub started: String,
+    /// The load average (1, 5, 15 min) when the study started.
+    pub load_before: Option<[f64; 3]>,
+}
+
+impl Host {
+    /// The host now, at the start of a study.
+    pub fn now() -> Self {
+        Self {
+            started: utc_now(),
+            load_before: load_average(),
+        }
+    }
+
+    /// One sentence (no final full stop) on the host, the build and the load, with the
+    /// study's `seconds` in all: `measured 2026-12-22 09:21 UTC with the release build of
+    /// `oif`, 2 core(s), 2 rayon thread(s), load average 0.08 0.05 0.01 before and 1.02 0.40
+    /// 0.15 after (1, 5, 15 min), 312 s in all`.
+    pub fn sentence(&self, seconds: f64) -> String {
+        let load = |l: Option<[f64; 3]>| {
+            l.map_or("unknown".into(), |l| {
+                format!("{:.2} {:.2} {:.2}", l[0], l[1], l[2])
+            })
+        };
+        let exe = std::env::current_exe()
+            .ok()
+            .and_then(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()))
+            .unwrap_or_else(|| "oif".into());
+        format!(
+            "measured {} with the {} of `{exe}`, {} core(s), {} rayon thread(s), load average {} \
+             before and {} after (1, 5, 15 min), {seconds:.0} s in all",
+            self.started,
+            if cfg!(debug_assertions) {
+                "debug build (its timings are not representative)"
+            } else {
+                "release build"
+            },
+            std::thread::available_parallelism().map_or(0, |n| n.get()),
+            rayon::current_num_threads(),
+            load(self.load_before),
+            load(load_average()),
+        )
+    }
+}
+
+/// `/proc/loadavg`'s three averages (1, 5, 15 min), `None` where there is no such file.
+pub fn load_average() -> Option<[f64; 3]> {
+    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let mut v = text.split_whitespace().map(|x| x.parse::<f64>().ok());
+    Some([v.next()??, v.next()??, v.next()??])
+}
+
+/// The UTC date and time of the system clock, `2026-12-22 08:30 UTC`.
+pub fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    civil(secs)
+}
+
+/// `secs` after the Unix epoch as `YYYY-MM-DD HH:MM UTC` (H. Hinnant's civil-from-days).
+fn civil(secs: u64) -> String {
+    let days = (secs / 86400) as i64;
+    let (h, m) = ((secs % 86400) / 3600, (secs % 3600) / 60);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let mo = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(mo <= 2);
+    format!("{y:04}-{mo:02}-{d:02} {h:02}:{m:02} UTC")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -150,5 +258,18 @@ mod tests {
         let broken = format!("# T\n{e}\n{b}\n");
         assert!(splice_text(&broken, "accuracy/x", "## X").is_err());
         assert!(splice_text(&format!("# T\n{b}\n"), "accuracy/x", "## X").is_err());
+    }
+
+    #[test]
+    fn dates_are_civil_and_the_host_sentence_names_the_build() {
+        assert_eq!(civil(0), "1970-01-01 00:00 UTC");
+        // 2024-02-29 12:34 UTC, a leap day.
+        assert_eq!(civil(1_709_210_040), "2024-02-29 12:34 UTC");
+        assert_eq!(civil(1_766_395_860), "2025-12-22 09:31 UTC");
+        let s = Host::now().sentence(12.3);
+        assert!(
+            s.contains(" build") && s.contains(" of `") && s.ends_with("12 s in all"),
+            "{s}"
+        );
     }
 }
