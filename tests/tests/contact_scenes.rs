@@ -252,7 +252,7 @@ fn the_normal_contact_is_listed_planned_and_checked() {
         ),
         (
             "membrane_normal(a: 1.0, n: 1.2, cutoff: 0.1, k: 2.0)",
-            "unknown field",
+            "Unexpected field named `k`",
         ),
     ] {
         let err = load(
