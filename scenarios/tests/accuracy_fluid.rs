@@ -165,7 +165,7 @@ fn a_member_that_blows_up_stops_the_study_with_a_typed_error_naming_it() {
             "fluid.grid=(16, 16, 1)",
             "fluid.tau=1.0",
             "fluid.kinematic_viscosity=1e-5",
-            "fluid.initial=taylor_green(u0: 0.45)",
+            "fluid.initial=taylor_green(u0: 0.5)",
             "stop=steps(20000)",
             "record.vtk=false",
         ]

@@ -123,9 +123,11 @@ fn finite_numbers(v: &Value) -> bool {
 
 #[test]
 fn a_fluid_that_blows_up_stops_with_exit_3_naming_node_and_step() {
-    // A strong vortex in a nearly inviscid BGK fluid (tau+ = 0.50003).
+    // A strong vortex in a nearly inviscid BGK fluid (tau+ = 0.50003): it blows up at LB step
+    // 40, found by the lattice while streaming (at u0 = 0.45, since the vortex starts at its
+    // own pressure, it lasts to the run checks of step 100, which find it first).
     let text = "(fluid: (grid: (16, 16, 1), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 1e-5, \
-                 collision: bgk, initial: taylor_green(u0: 0.45)), stop: steps(20000), record: (vtk: false))";
+                 collision: bgk, initial: taylor_green(u0: 0.5)), stop: steps(20000), record: (vtk: false))";
     let mut s = load(
         &SceneSource::from_text("lb-blowup", text.into()),
         &LoadOptions::default(),

@@ -108,7 +108,7 @@ fn the_guard_restores_the_fluid_of_the_last_good_step_bit_for_bit() {
     // As in `lb_scenes`: a vortex in a nearly inviscid fluid blows up after many LB steps, so
     // the guard's lattice copy is older than its snapshot and the restore replays.
     let text = "(fluid: (grid: (16, 16, 1), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 1e-5, \
-                collision: bgk, initial: taylor_green(u0: 0.45)), stop: steps(20000), record: (vtk: false))";
+                collision: bgk, initial: taylor_green(u0: 0.5)), stop: steps(20000), record: (vtk: false))";
     let mut s = scene(text);
     let err = runner::run(&mut s, None, &mut |_, _| {}).unwrap_err();
     let RunError::Unstable(u) = err else {
