@@ -61,10 +61,7 @@ pub const RBC_MIDDLE: f64 = 35.0;
 /// The opening's exit.
 pub const RBC_EXIT: f64 = 40.0;
 
-/// A change that costs at most this factor more counts as not dearer: on a shared host the
-/// seconds of two runs of one member differ by that much, and a log ratio near 0 would turn
-/// noise into a huge score.
-pub const SAME_COST: f64 = 1.1;
+pub use super::SAME_COST;
 
 /// One measured member of a part: its knobs, the observable, what it cost.
 #[derive(Debug, Clone, PartialEq)]
@@ -696,7 +693,7 @@ fn drag(out: &Path, opts: &LoadOptions) -> Result<(String, Option<Gain>), RunErr
                 "Richardson's order {:.2}, extrapolated ratio {:.4}{}",
                 r.order,
                 r.extrapolated,
-                if super::membrane::credible(r.order) {
+                if estimate::credible(r.order) {
                     ""
                 } else {
                     " (an order outside 0.5–4: the radii are not in the asymptotic range, and \

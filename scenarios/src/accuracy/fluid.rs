@@ -46,9 +46,7 @@ pub const PART_TOLERANCE: f64 = 0.1;
 /// The error targets of the "cheapest run" table.
 pub const TARGETS: [f64; 3] = [0.1, 0.01, 0.001];
 
-/// A move that costs less than this factor more seconds is "at no measurable cost" (the
-/// timing noise of one run on a shared host).
-pub const SAME_COST: f64 = 1.1;
+pub use super::SAME_COST;
 
 /// Collisions whose errors differ by less than this fraction are tied: of them the cheapest is
 /// the one the knobs compare with.

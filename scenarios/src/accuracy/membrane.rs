@@ -357,11 +357,7 @@ fn sweep_limit(s: &Sweep, o: usize, label: &str) -> Option<f64> {
         .map(|r| r.extrapolated)
 }
 
-/// Whether an observed order is one a limit can be built on (the schemes here are first or
-/// second order; an order near 0 extrapolates far outside the values).
-pub fn credible(order: f64) -> bool {
-    (0.5..=4.0).contains(&order)
-}
+pub use crate::sweep::estimate::credible;
 
 /// What a sweep's `--target-error` found, as a sentence.
 fn target_sentence(s: &Sweep) -> String {
@@ -454,14 +450,7 @@ pub fn run(out: &Path, opts: &LoadOptions) -> Result<Section, RunError> {
             &sphere393_icosphere_scene(l, ico_dt(l)),
         )?;
         let dir = out.join(format!("sphere393-icosphere{l}"));
-        let vary = format!(
-            "time_step={}",
-            ico_ladder(l)
-                .iter()
-                .map(|d| format!("{d:?}"))
-                .collect::<Vec<_>>()
-                .join(",")
-        );
+        let vary = crate::sweep::knobs::vary_time_step(&ico_ladder(l));
         let s = run_sweep(&launcher, &file, &[vary], &obs_ico, &dir)?;
         require_usable(STUDY, &s, &dir)?;
         ico.push((l, s));
@@ -512,14 +501,7 @@ pub fn run(out: &Path, opts: &LoadOptions) -> Result<Section, RunError> {
             &paper_sphere_scene(l, paper_dt(l), laws),
         )?;
         let dir = out.join(format!("paper-sphere-level{l}"));
-        let vary = format!(
-            "time_step={}",
-            paper_ladder(l)
-                .iter()
-                .map(|d| format!("{d:?}"))
-                .collect::<Vec<_>>()
-                .join(",")
-        );
+        let vary = crate::sweep::knobs::vary_time_step(&paper_ladder(l));
         let obs: Vec<&str> = obs_paper
             .iter()
             .copied()

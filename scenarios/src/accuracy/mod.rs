@@ -152,6 +152,11 @@ pub fn splice_text(text: &str, name: &str, markdown: &str) -> Result<String, Str
     }
 }
 
+/// A move that costs at most this factor more seconds counts as not dearer, "at no measurable
+/// cost": the seconds of two runs of one member differ by about that much, and a log ratio
+/// near 0 would turn that noise into a huge score (the fluid and coupled studies' rankings).
+pub const SAME_COST: f64 = 1.1;
+
 /// The host a study ran on, for the first paragraph of its section: when it started, the
 /// build, the cores and threads, and the load average before and after (other work on the host
 /// slows the members; the study's own members count in the load at the end).

@@ -90,6 +90,13 @@ pub fn richardson(levels: &[(f64, f64)]) -> Result<Richardson, String> {
     })
 }
 
+/// Whether an observed order is one a limit can be built on (the schemes here are first or
+/// second order; an order near 0 extrapolates far outside the values, and one far above 4
+/// says the levels are not yet in the asymptotic range).
+pub fn credible(order: f64) -> bool {
+    (0.5..=4.0).contains(&order)
+}
+
 /// The observed orders between consecutive levels (h, error), finest first:
 /// ln(e₂/e₁) / ln(h₂/h₁).
 pub fn pair_orders(levels: &[(f64, f64)]) -> Vec<f64> {

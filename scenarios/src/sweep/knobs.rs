@@ -352,6 +352,13 @@ fn mesh_level(text: &str, l: u32) -> Result<Vec<Override>, String> {
     Ok(out)
 }
 
+/// The `--vary` entry of the `time_step` knob over `dts`, each written in full (Rust's `{:?}`
+/// of an f64, which parses back to the same value): `time_step=0.4,0.2,0.1`.
+pub fn vary_time_step(dts: &[f64]) -> String {
+    let values: Vec<String> = dts.iter().map(|d| format!("{d:?}")).collect();
+    format!("time_step={}", values.join(","))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
