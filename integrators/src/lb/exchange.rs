@@ -42,9 +42,12 @@ use std::sync::{Mutex, PoisonError};
 use oif_core::Vec3;
 use rayon::prelude::*;
 
+use super::boundary::FLUID;
+use super::lattice::Q;
 use super::real::Real;
 use super::solver::LbFluid;
-use crate::coupling::kernels::{Kernel, Trilinear};
+use super::stream;
+use crate::coupling::kernels::{Kernel, Trilinear, trilinear};
 
 /// Stencil nodes (points × [`Kernel::NODES`]) below which interpolation and spreading run on
 /// the calling thread, where a parallel region would cost more than it saves: twice core's
@@ -87,6 +90,18 @@ pub(super) struct Exchange {
     spreading: Spreading,
     /// The two-pass buffers of [`LbFluid::interpolate_and_spread`] on a large batch.
     shared: SharedBuffers,
+    /// The serial [`LbFluid::interpolate_and_spread`]'s stencils and distinct nodes.
+    gather: Gather,
+}
+
+#[derive(Debug, Default)]
+struct Gather {
+    /// Per point, its stencil: the lower and upper node along x, y, z, and the fractions t.
+    stencils: Vec<([usize; 6], [f64; 3])>,
+    /// The distinct nodes the stencils touch, (i, j, k), in first-touch order.
+    nodes: Vec<[u32; 3]>,
+    /// Per point, its interpolated velocity, then the force to spread (lattice units).
+    values: Vec<[f64; 3]>,
 }
 
 #[derive(Debug, Default)]
@@ -377,9 +392,9 @@ impl<T: Real> LbFluid<T> {
             tracing::trace_span!("lb_interpolate_and_spread", points = points.len()).entered();
         let (grid, spacing, dims, units) = (self.grid(), self.units.agrid, self.dims, self.units);
         let slabs = Slabs::of(dims.nz, Trilinear::WIDTH);
-        // NOTE: the pending field and the exchange's buffers leave the fluid for the loop, so
-        // that the loop fills them while it reads the node velocities from the rest of the
-        // fluid (which never reads the pending field); they go back, reused, at the end.
+        // NOTE: the pending field and the exchange's buffers leave the fluid for the loops, so
+        // that they fill them while the node velocities are read from the rest of the fluid
+        // (which never reads the pending field); they go back, reused, at the end.
         let mut field = std::mem::take(&mut self.pending);
         let mut cache = std::mem::take(
             self.exchange
@@ -388,19 +403,80 @@ impl<T: Real> LbFluid<T> {
                 .unwrap_or_else(PoisonError::into_inner),
         );
         let mut first = std::mem::take(&mut self.exchange.spreading.touched);
+        let mut gather = std::mem::take(&mut self.exchange.gather);
         field.ensure(&dims);
         cache.begin(dims.n());
         first.resize_with(slabs.count, Vec::new);
         first.iter_mut().for_each(Vec::clear);
-        let this = &*self;
-        let velocity_of = |idx: usize, ijk: [usize; 3]| match which {
-            NodeVelocity::HalfForce => this.node_state_at(idx, ijk).1,
-            NodeVelocity::Populations => this.node_population_velocity_at(idx, ijk),
-        };
         let (nx, ny) = (dims.nx, dims.ny);
-        let mut whole = field.whole();
-        for (p, x) in points.iter().enumerate() {
-            let st = Trilinear::stencil(x, spacing, grid);
+        // (1) every point's stencil, and the distinct nodes they touch, in first-touch order
+        gather.stencils.clear();
+        gather.nodes.clear();
+        let generation = cache.generation;
+        for x in points {
+            // Trilinear::stencil, axis by axis
+            let [(i0, i1, tx), (j0, j1, ty), (k0, k1, tz)] =
+                std::array::from_fn(|a| trilinear::axis(x[a], spacing, grid[a]));
+            for k in [k0, k1] {
+                for j in [j0, j1] {
+                    let row = nx * (j + ny * k);
+                    for i in [i0, i1] {
+                        let stamp = cache.stamp[i + row].get_mut();
+                        if *stamp != generation {
+                            *stamp = generation;
+                            // NOTE: node coordinates fit in u32 (the set-up refuses larger grids)
+                            gather.nodes.push([i as u32, j as u32, k as u32]);
+                        }
+                    }
+                }
+            }
+            gather
+                .stencils
+                .push(([i0, i1, j0, j1, k0, k1], [tx, ty, tz]));
+        }
+        // (2) the velocity of each of those nodes, once: `node_state_at` or
+        // `node_population_velocity_at`, with the populations of a node whose neighbours need
+        // no wrap at fixed offsets from it
+        let this = &*self;
+        let odd = self.odd();
+        let pull = stream::pull_offsets(&dims, odd);
+        for &[i, j, k] in &gather.nodes {
+            let (i, j, k) = (i as usize, j as usize, k as usize);
+            let idx = i + nx * (j + ny * k);
+            let v = if this.flags[idx] != FLUID {
+                this.wall_velocity[(this.flags[idx] - 1) as usize]
+            } else {
+                let inner = !odd
+                    || (i > 0 && i + 1 < nx && j > 0 && j + 1 < ny && k > 0 && k + 1 < dims.nz);
+                let f = if inner {
+                    let mut f = [0.0; Q];
+                    for (fq, &o) in f.iter_mut().zip(&pull) {
+                        *fq = this.pops[idx.wrapping_add_signed(o)].to_f64();
+                    }
+                    f
+                } else {
+                    this.populations_at([i, j, k])
+                };
+                this.fluid_velocity(idx, &f, which).1
+            };
+            for (c, x) in cache.velocity[idx].iter_mut().zip(v) {
+                *c.get_mut() = x.to_bits();
+            }
+        }
+        // (3) each point's interpolation (lattice units)
+        // NOTE: (3)–(5) are three short loops over the points where one loop did all three;
+        // `cargo bench --bench friction` timed both alike (110–112 ns per point).
+        let weights = |n: [usize; 6], t: [f64; 3]| -> <Trilinear as Kernel>::Stencil {
+            std::array::from_fn(|a| {
+                [
+                    (n[2 * a], 1.0 - t[a], t[a]),
+                    (n[2 * a + 1], t[a], 1.0 - t[a]),
+                ]
+            })
+        };
+        gather.values.clear();
+        for &(n, t) in &gather.stencils {
+            let st = weights(n, t);
             // Trilinear::interpolate's sum: z outermost, x innermost, w = wx wy wz, a zero
             // weight skipped; the node index is dims.index(i, j, k) with the row's part hoisted
             let mut u = [0.0; 3];
@@ -412,25 +488,24 @@ impl<T: Real> LbFluid<T> {
                         if w == 0.0 {
                             continue;
                         }
-                        let v = cache.velocity(i + row, |idx| velocity_of(idx, [i, j, k]));
+                        let v = &mut cache.velocity[i + row];
                         for a in 0..3 {
-                            u[a] += w * v[a];
+                            u[a] += w * f64::from_bits(*v[a].get_mut());
                         }
                     }
                 }
             }
-            let u = Vec3::new(
-                units.velocity_from_lattice(u[0]),
-                units.velocity_from_lattice(u[1]),
-                units.velocity_from_lattice(u[2]),
-            );
-            let f = react(p, u);
-            let f = [
-                units.force_to_lattice(f[0]),
-                units.force_to_lattice(f[1]),
-                units.force_to_lattice(f[2]),
-            ];
-            Trilinear::spread(&st, f, |i, j, k, v| {
+            gather.values.push(u);
+        }
+        // (4) each point's reaction, in point order, back in lattice units
+        for (p, u) in gather.values.iter_mut().enumerate() {
+            let f = react(p, Vec3::from(u.map(|u| units.velocity_from_lattice(u))));
+            *u = [0, 1, 2].map(|a| units.force_to_lattice(f[a]));
+        }
+        // (5) the spread, in point order
+        let mut whole = field.whole();
+        for (&(n, t), &f) in gather.stencils.iter().zip(&gather.values) {
+            Trilinear::spread(&weights(n, t), f, |i, j, k, v| {
                 let row = j + ny * k;
                 let node = i + nx * row;
                 if whole.add(node, row, v) {
@@ -449,5 +524,6 @@ impl<T: Real> LbFluid<T> {
             .get_mut()
             .unwrap_or_else(PoisonError::into_inner) = cache;
         self.exchange.spreading.touched = first;
+        self.exchange.gather = gather;
     }
 }

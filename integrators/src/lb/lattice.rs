@@ -75,16 +75,21 @@ pub fn equilibrium(rho: f64, u: [f64; 3]) -> [f64; Q] {
 }
 
 /// Density $\rho = \sum_q f_q$ and momentum $j = \sum_q f_q c_q$ (lattice units).
+#[inline]
 pub fn moments(f: &[f64; Q]) -> (f64, [f64; 3]) {
+    // NOTE: the sums written out from `C`, each over q in order, without the terms whose
+    // c_qa is zero: the bits of the sum of every product f_q c_qa (a zero product cannot
+    // change a sum that starts at +0, and f_q · (±1) is exact), which the compiler may not
+    // drop itself (a product by zero is NaN for a NaN population), for half the instructions.
+    // `moments_have_the_bits_of_every_product_formed` holds the lines to the table.
     let mut rho = 0.0;
-    let mut j = [0.0; 3];
-    for q in 0..Q {
-        rho += f[q];
-        for (a, ja) in j.iter_mut().enumerate() {
-            *ja += f[q] * C[q][a] as f64;
-        }
+    for fq in f {
+        rho += fq;
     }
-    (rho, j)
+    let jx = 0.0 + f[1] - f[2] + f[7] - f[8] + f[9] - f[10] + f[11] - f[12] + f[13] - f[14];
+    let jy = 0.0 + f[3] - f[4] + f[7] - f[8] - f[9] + f[10] + f[15] - f[16] + f[17] - f[18];
+    let jz = 0.0 + f[5] - f[6] + f[11] - f[12] - f[13] + f[14] + f[15] - f[16] - f[17] + f[18];
+    (rho, [jx, jy, jz])
 }
 
 #[cfg(test)]
@@ -96,6 +101,45 @@ mod tests {
         for q in 0..Q {
             for a in 0..3 {
                 assert_eq!(C[OPP[q]][a], -C[q][a]);
+            }
+        }
+    }
+
+    #[test]
+    fn moments_have_the_bits_of_every_product_formed() {
+        let by_products = |f: &[f64; Q]| {
+            let mut rho = 0.0;
+            let mut j = [0.0; 3];
+            for q in 0..Q {
+                rho += f[q];
+                for (a, ja) in j.iter_mut().enumerate() {
+                    *ja += f[q] * C[q][a] as f64;
+                }
+            }
+            (rho, j)
+        };
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed as f64 / u64::MAX as f64
+        };
+        for case in 0..2000 {
+            let f: [f64; Q] = std::array::from_fn(|q| match (case + q) % 7 {
+                // exact cancellations, signed zeros and tiny values among the usual ones
+                0 => 0.0,
+                1 => -0.0,
+                2 => W[q],
+                3 => -next() * 1e-3,
+                4 => f64::MIN_POSITIVE * q as f64,
+                _ => W[q] * (1.0 + (next() - 0.5) * 0.2),
+            });
+            let (r0, j0) = by_products(&f);
+            let (r1, j1) = moments(&f);
+            assert_eq!(r0.to_bits(), r1.to_bits(), "{f:?}");
+            for a in 0..3 {
+                assert_eq!(j0[a].to_bits(), j1[a].to_bits(), "component {a} of {f:?}");
             }
         }
     }

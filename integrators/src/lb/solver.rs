@@ -35,7 +35,7 @@ use oif_core::fluid::{Fluid, FluidError, FluidSnapshot, SnapshotError};
 
 use super::boundary::{self, FLUID, Link};
 use super::collision::{Collision, Rates};
-use super::exchange::Exchange;
+use super::exchange::{Exchange, NodeVelocity};
 use super::force_field::ForceField;
 use super::lattice::{Q, W, equilibrium};
 use super::mrt::MrtOperator;
@@ -202,7 +202,7 @@ impl<T: Real> LbFluid<T> {
         self.flags[idx] == FLUID
     }
 
-    fn odd(&self) -> bool {
+    pub(super) fn odd(&self) -> bool {
         self.steps % 2 == 1
     }
 
@@ -245,13 +245,41 @@ impl<T: Real> LbFluid<T> {
         if self.flags[idx] != FLUID {
             return self.wall_velocity[(self.flags[idx] - 1) as usize];
         }
-        let (rho, j) = super::lattice::moments(&self.populations_at(ijk));
-        [j[0] / rho, j[1] / rho, j[2] / rho]
+        self.fluid_velocity(idx, &self.populations_at(ijk), NodeVelocity::Populations)
+            .1
+    }
+
+    /// Density and velocity `which` (lattice units) of fluid node `idx` whose populations are
+    /// `f`: the one formula of [`LbFluid::node_state_at`], of
+    /// [`LbFluid::node_population_velocity_at`] and of the friction exchange's node pass.
+    // NOTE: `always`: as a call the exchange's node pass took about 10 % longer
+    #[inline(always)]
+    pub(super) fn fluid_velocity(
+        &self,
+        idx: usize,
+        f: &[f64; Q],
+        which: NodeVelocity,
+    ) -> (f64, [f64; 3]) {
+        let (rho, j) = super::lattice::moments(f);
+        match which {
+            NodeVelocity::HalfForce => {
+                let force = self.node_force_lb(idx);
+                (
+                    rho,
+                    [
+                        (j[0] + 0.5 * force[0]) / rho,
+                        (j[1] + 0.5 * force[1]) / rho,
+                        (j[2] + 0.5 * force[2]) / rho,
+                    ],
+                )
+            }
+            NodeVelocity::Populations => (rho, [j[0] / rho, j[1] / rho, j[2] / rho]),
+        }
     }
 
     /// The populations of node `ijk`, as [`LbFluid::populations`].
     #[inline]
-    fn populations_at(&self, ijk: [usize; 3]) -> [f64; Q] {
+    pub(super) fn populations_at(&self, ijk: [usize; 3]) -> [f64; Q] {
         let at = stream::locations_at(&self.dims, ijk, self.odd());
         std::array::from_fn(|q| self.pops[at[q]].to_f64())
     }
@@ -271,17 +299,7 @@ impl<T: Real> LbFluid<T> {
                 self.wall_velocity[(self.flags[idx] - 1) as usize],
             );
         }
-        let f = self.populations_at(ijk);
-        let (rho, j) = super::lattice::moments(&f);
-        let force = self.node_force_lb(idx);
-        (
-            rho,
-            [
-                (j[0] + 0.5 * force[0]) / rho,
-                (j[1] + 0.5 * force[1]) / rho,
-                (j[2] + 0.5 * force[2]) / rho,
-            ],
-        )
+        self.fluid_velocity(idx, &self.populations_at(ijk), NodeVelocity::HalfForce)
     }
 
     /// Sets every fluid node to the equilibrium of the density and velocity that `init`

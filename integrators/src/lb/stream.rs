@@ -567,6 +567,22 @@ pub(crate) fn locations(d: &Dims, idx: usize, odd: bool) -> [usize; Q] {
     locations_at(d, d.coords(idx), odd)
 }
 
+/// Per $q$, the offset from a node's index to the slot its population $f_q$ is in
+/// ([`locations`]), for a node whose neighbours need no periodic wrap (any node in an even
+/// step; in an odd one, a node off the grid's faces).
+pub(crate) fn pull_offsets(d: &Dims, odd: bool) -> [isize; Q] {
+    let n = d.n() as isize;
+    let (sx, sy) = (d.nx as isize, (d.nx * d.ny) as isize);
+    std::array::from_fn(|q| {
+        if odd {
+            let c = C[q].map(|c| c as isize);
+            OPP[q] as isize * n - (c[0] + sx * c[1] + sy * c[2])
+        } else {
+            q as isize * n
+        }
+    })
+}
+
 /// [`locations`] of node `(i, j, k)`, for callers that know its coordinates (the exchange's
 /// stencils): no division at all.
 #[inline]
@@ -596,6 +612,27 @@ pub(crate) fn locations_at(d: &Dims, [i, j, k]: [usize; 3], odd: bool) -> [usize
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pull_offsets_are_the_locations_of_nodes_off_the_faces() {
+        for (nx, ny, nz) in [(5, 4, 6), (3, 3, 3), (22, 14, 15), (4, 1, 5)] {
+            let d = Dims { nx, ny, nz };
+            for odd in [false, true] {
+                let pull = pull_offsets(&d, odd);
+                for idx in 0..d.n() {
+                    let [i, j, k] = d.coords(idx);
+                    let inner = i > 0 && i + 1 < nx && j > 0 && j + 1 < ny && k > 0 && k + 1 < nz;
+                    if odd && !inner {
+                        continue;
+                    }
+                    let at = locations(&d, idx, odd);
+                    for q in 0..Q {
+                        assert_eq!(idx.wrapping_add_signed(pull[q]), at[q], "{d:?} {idx} {q}");
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn inner_row_bases_are_the_wrapped_ones() {

@@ -54,16 +54,10 @@ impl Kernel for Trilinear {
 
     #[inline]
     fn stencil(x: &Vec3, spacing: f64, grid: [usize; 3]) -> Stencil {
-        let mut out = [[(0usize, 0.0f64, 0.0f64); 2]; 3];
-        for a in 0..3 {
-            let s = x[a] / spacing - 0.5;
-            let fl = floor(s);
-            let t = s - fl;
-            let i0 = wrap(fl as i64, grid[a]);
-            let i1 = if i0 + 1 == grid[a] { 0 } else { i0 + 1 };
-            out[a] = [(i0, 1.0 - t, t), (i1, t, 1.0 - t)];
-        }
-        out
+        std::array::from_fn(|a| {
+            let (i0, i1, t) = axis(x[a], spacing, grid[a]);
+            [(i0, 1.0 - t, t), (i1, t, 1.0 - t)]
+        })
     }
 
     #[inline]
@@ -101,6 +95,19 @@ impl Kernel for Trilinear {
     }
 }
 
+/// Along one axis of `n` nodes spaced `spacing` apart, the lower and upper node a point at `x`
+/// touches (wrapped) and its fraction `t` of the way from the lower to the upper: the lower
+/// node's weight is `1 - t`, the upper's `t`. [`Trilinear::stencil`] is this per axis.
+#[inline(always)]
+pub(crate) fn axis(x: f64, spacing: f64, n: usize) -> (usize, usize, f64) {
+    let s = x / spacing - 0.5;
+    let fl = floor(s);
+    let t = s - fl;
+    let i0 = wrap(fl as i64, n);
+    let i1 = if i0 + 1 == n { 0 } else { i0 + 1 };
+    (i0, i1, t)
+}
+
 /// `s.floor()` without the library call that baseline x86-64 (no SSE4.1 rounding) makes:
 /// truncation, one down for a negative non-integer; `f64::floor` itself beyond 2⁵², where
 /// every value is an integer, and for NaN and infinities. The same value for every input.
@@ -133,18 +140,22 @@ pub(crate) fn wrap(v: i64, n: usize) -> usize {
     }
 }
 
-/// [`split`] of each component.
+/// Splits each component of `v` into parts with weights (1 - t, t) whose sum is exactly that
+/// component: the larger part is the rounded product, the smaller the exact remainder
+/// (Sterbenz's lemma). [`split`] of each component, with one test of `t` for the three.
 #[inline]
 fn split3(v: [f64; 3], t: f64) -> ([f64; 3], [f64; 3]) {
-    let (a0, b0) = split(v[0], t);
-    let (a1, b1) = split(v[1], t);
-    let (a2, b2) = split(v[2], t);
-    ([a0, a1, a2], [b0, b1, b2])
+    if t <= 0.5 {
+        let a = v.map(|v| v * (1.0 - t));
+        (a, [v[0] - a[0], v[1] - a[1], v[2] - a[2]])
+    } else {
+        let b = v.map(|v| v * t);
+        ([v[0] - b[0], v[1] - b[1], v[2] - b[2]], b)
+    }
 }
 
-/// Splits `v` into parts with weights (1 - t, t) whose sum is exactly `v`: the larger part is
-/// the rounded product, the smaller the exact remainder (Sterbenz's lemma).
-#[inline]
+/// [`split3`] of one value: the reference the tests hold the spread to.
+#[cfg(test)]
 fn split(v: f64, t: f64) -> (f64, f64) {
     if t <= 0.5 {
         let a = v * (1.0 - t);
