@@ -31,7 +31,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 mod objects;
-pub use objects::PARALLEL_MIN_OBJECT_NODES;
+pub use objects::{ALONGSIDE_MIN_NODES, PARALLEL_MIN_OBJECT_NODES};
 
 /// One membrane in the simulation.
 #[derive(Debug)]
@@ -276,6 +276,8 @@ pub struct Simulation {
     /// Wall seconds spent in the parallel regions over objects (their effects' own seconds
     /// add up the time of every thread).
     objects_wall_seconds: f64,
+    /// The coupling's drag when it runs alongside the objects (`objects` module docs); scratch.
+    alongside_forces: Vec<Vec3>,
 }
 
 impl Simulation {
@@ -313,7 +315,7 @@ impl Simulation {
             || fluid
                 .as_ref()
                 .is_some_and(|f| f.lattice.grid().iter().product::<usize>() >= 1 << 15);
-        let objects_block = objects::ObjectBlock::plan(&plan, &objects);
+        let objects_block = objects::ObjectBlock::plan(&plan, &objects, coupling.as_deref());
         let worth_a_worker = worth_a_worker || objects_block.is_some();
         let replay_whole_steps = plan.writes_into_fluid();
         let mut sim = Simulation {
@@ -347,6 +349,7 @@ impl Simulation {
             worth_a_worker,
             objects_block,
             objects_wall_seconds: 0.0,
+            alongside_forces: Vec::new(),
         };
         for obj in &sim.state.objects {
             let boundaries = sim.state.boundaries_of(obj);
@@ -677,6 +680,7 @@ impl Simulation {
                 &mut self.timing,
                 &self.last_good,
                 &mut self.objects_wall_seconds,
+                &mut self.alongside_forces,
             ),
             None => self.plan.stages().iter().try_for_each(|&stage| {
                 run_stage(
@@ -876,7 +880,13 @@ impl Simulation {
 impl Simulation {
     /// Whether a step runs its objects' effects in parallel over objects ([`objects`]).
     pub fn parallel_objects(&self) -> bool {
-        self.objects_block.is_some()
+        self.objects_block.as_ref().is_some_and(|b| b.parallel)
+    }
+
+    /// Whether a step runs its coupling's exchange alongside the objects' effects
+    /// ([`objects`], [`ALONGSIDE_MIN_NODES`]).
+    pub fn coupling_alongside(&self) -> bool {
+        self.objects_block.as_ref().is_some_and(|b| b.alongside)
     }
 
     /// Wall seconds the steps spent in their parallel regions over objects, 0 while the objects
@@ -886,13 +896,18 @@ impl Simulation {
         self.objects_wall_seconds
     }
 
-    /// Runs the objects' effects of a step in parallel over objects (`true`, when the plan
-    /// allows it, whatever the work size) or one object after another (`false`); the bits are
-    /// the same either way. For benchmarks and tests: by default a scene chooses by its work
-    /// size ([`PARALLEL_MIN_OBJECT_NODES`]).
+    /// Runs the objects' effects of a step in parallel over objects, with the coupling's
+    /// exchange alongside them where the coupling allows it (`true`, when the plan allows it,
+    /// whatever the work size), or everything one after another (`false`); the bits are the
+    /// same either way. For benchmarks and tests: by default a scene chooses by its work size
+    /// ([`PARALLEL_MIN_OBJECT_NODES`], [`ALONGSIDE_MIN_NODES`]).
     pub fn set_parallel_objects(&mut self, on: bool) {
         self.objects_block = if on {
-            objects::ObjectBlock::of(&self.plan, &self.state.objects)
+            objects::ObjectBlock::forced(
+                &self.plan,
+                &self.state.objects,
+                self.state.coupling.as_deref(),
+            )
         } else {
             None
         };
@@ -910,11 +925,13 @@ fn run_stages_with_block(
     timing: &mut Timing,
     last_good: &Snapshot,
     wall_seconds: &mut f64,
+    alongside_forces: &mut Vec<Vec3>,
 ) -> Result<(), Unstable> {
     let stages = plan.stages();
     for &stage in &stages[..block.stages.start] {
         run_stage(stage, plan, state, timing, last_good)?;
     }
+    let mut rest = block.stages.end;
     if let (Some(first), Some(last)) = (state.objects.first(), state.objects.last()) {
         let (from, to) = (first.range.start, last.range.end);
         let (e_from, e_to) = (
@@ -930,21 +947,83 @@ fn run_stages_with_block(
             effects: &block.effects,
             step: state.step + 1,
         };
-        let t0 = Instant::now();
-        let result = objects::run(
-            &shared,
-            &mut state.objects,
-            0,
-            &mut p.forces[from..to],
-            from,
-            &mut timing.seconds[e_from..e_to],
-            &mut timing.runs[e_from..e_to],
-            e_from,
-        );
-        *wall_seconds += t0.elapsed().as_secs_f64();
+        let (seconds, runs) = (&mut timing.seconds, &mut timing.runs);
+        let mut objects_run = |seconds: &mut [f64], runs: &mut [u64], forces: &mut [Vec3]| {
+            let t0 = Instant::now();
+            let (objects, at) = (&mut state.objects, 0);
+            let result = if block.parallel {
+                objects::run(&shared, objects, at, forces, from, seconds, runs, e_from)
+            } else {
+                objects::run_serial(&shared, objects, forces, from, seconds, runs, e_from)
+            };
+            (result, t0.elapsed().as_secs_f64())
+        };
+        let result = match (block.alongside, stages.get(rest)) {
+            (true, Some(&Stage::Run(c))) => {
+                // the coupling's exchange alongside (objects module docs): its drag goes into
+                // a buffer of −0, added to the forces once the objects are done
+                let (Some(coupling), Some(fluid)) = (state.coupling.as_mut(), state.fluid.as_mut())
+                else {
+                    unreachable!("the plan couples only with a coupling and a fluid")
+                };
+                alongside_forces.clear();
+                alongside_forces.resize(p.positions.len(), Vec3::repeat(-0.0));
+                let share = 1.0 / fluid.every as f64;
+                let (positions, velocities, pinned) = (&p.positions, &p.velocities, &p.pinned);
+                // NOTE: the effects' slots split: the objects' `e_from..e_to`, the coupling's
+                // `c` after them
+                debug_assert!(c >= e_to);
+                let (obj_seconds, c_seconds) = seconds.split_at_mut(e_to);
+                let (obj_runs, c_runs) = runs.split_at_mut(e_to);
+                let drag = &mut alongside_forces[..];
+                let forces = &mut p.forces[from..to];
+                let (coupled, (result, wall)) = rayon::join(
+                    || {
+                        let _e = tracing::debug_span!(target: "oif", "effect", name = %plan.effects()[c].name)
+                            .entered();
+                        let t0 = Instant::now();
+                        coupling.exchange(
+                            &mut *fluid.lattice,
+                            Nodes {
+                                positions,
+                                velocities,
+                                forces: drag,
+                                pinned,
+                            },
+                            share,
+                        );
+                        t0.elapsed().as_secs_f64()
+                    },
+                    || {
+                        objects_run(
+                            &mut obj_seconds[e_from..e_to],
+                            &mut obj_runs[e_from..e_to],
+                            forces,
+                        )
+                    },
+                );
+                c_seconds[c - e_to] += coupled;
+                c_runs[c - e_to] += 1;
+                *wall_seconds += wall;
+                for (f, d) in p.forces.iter_mut().zip(alongside_forces.iter()) {
+                    *f += d;
+                }
+                rest += 1;
+                result
+            }
+            _ => {
+                let (result, wall) = objects_run(
+                    &mut seconds[e_from..e_to],
+                    &mut runs[e_from..e_to],
+                    &mut p.forces[from..to],
+                );
+                *wall_seconds += wall;
+                result
+            }
+        };
         result?;
     }
-    for &stage in &stages[block.stages.end..] {
+    for &stage in &stages[rest..] {
         run_stage(stage, plan, state, timing, last_good)?;
     }
     Ok(())

@@ -172,3 +172,90 @@ fn one_object_or_little_work_stays_serial() {
     );
     assert!(!small.sim.parallel_objects());
 }
+
+/// Two 162-node cells (324 nodes, above `ALONGSIDE_MIN_NODES`, below the objects' threshold)
+/// dragged by ESPResSo's friction coupling through a body-force flow between two walls, with
+/// their walls: the exchange may run alongside the membranes.
+fn friction() -> String {
+    let cell = |i: usize, y: f64| {
+        format!(
+            "(name: \"c{i}\", mesh: icosphere(level: 2, radius: 2.4), place: (translate: (5.0, {y}, 6.0)),
+              moduli: [stretching(ks: 0.1), bending(kb: 0.01), local_area_proportional(kal: 0.1),
+                       global_area_uniform(kag: 0.5), volume_uniform(kv: 2.5)],
+              mass: 1.0, walls: soft_sphere(a: 1e-3, n: 1.2, cutoff: 1.0))"
+        )
+    };
+    format!(
+        "(fluid: (grid: (20, 14, 12), agrid: 1.0, tau: 0.1, density: 1.0, kinematic_viscosity: 1.5,
+                  body_force_density: (2e-2, 0.0, 0.0)),
+          coupling: friction(gamma: 1.5),
+          boundaries: [(shape: wall(normal: (0.0, 0.0, 1.0), offset: 1.0)),
+                       (shape: wall(normal: (0.0, 0.0, -1.0), offset: -11.0))],
+          objects: [{}, {}],
+          integrator: verlet(), dt: 0.1,
+          stop: steps(100), record: (vtk: false))",
+        cell(0, 3.5),
+        cell(1, 9.5)
+    )
+}
+
+#[test]
+fn friction_alongside_the_membranes_gives_the_bits_of_the_serial_step() {
+    let text = friction();
+    let s = scene(&text);
+    let nodes: usize = s.sim.objects().iter().map(|o| o.range.len()).sum();
+    assert!(nodes >= oif_scenarios::simulation::ALONGSIDE_MIN_NODES);
+    let two_threads = |f: &(dyn Fn() -> bool + Sync)| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap()
+            .install(f)
+    };
+    assert!(
+        two_threads(&|| scene(&text).sim.coupling_alongside()),
+        "on 2 threads, friction runs alongside two cells of 162 nodes by default"
+    );
+    assert!(
+        !two_threads(&|| scene(&text).sim.parallel_objects()),
+        "324 nodes are below the objects' own threshold"
+    );
+    let forced = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut s = scene(&text);
+                s.sim.set_parallel_objects(true);
+                s.sim.coupling_alongside()
+            })
+    };
+    assert!(forced(1) && forced(2));
+    let serial = run(&text, 80, 1, false);
+    let one = run(&text, 80, 1, true);
+    let two = run(&text, 80, 2, true);
+    let start = scene(&text).sim.particles().positions.clone();
+    assert!(
+        serial
+            .0
+            .iter()
+            .zip(&start)
+            .any(|(a, b)| (a - b).norm() > 1e-3),
+        "the cells moved"
+    );
+    assert!(
+        same_bits(&serial, &one),
+        "the exchange alongside differs from the serial step on 1 thread"
+    );
+    assert!(same_bits(&one, &two), "1 and 2 threads differ");
+}
+
+#[test]
+fn the_immersed_boundary_never_runs_alongside() {
+    // its exchange spreads the membrane forces: it needs them first
+    let mut s = scene(&coupled());
+    s.sim.set_parallel_objects(true);
+    assert!(s.sim.parallel_objects());
+    assert!(!s.sim.coupling_alongside());
+}

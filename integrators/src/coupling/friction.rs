@@ -116,6 +116,10 @@ impl Coupling for Friction {
         Some(self.gamma)
     }
 
+    fn reads_forces(&self) -> bool {
+        false
+    }
+
     fn exchange(&mut self, fluid: &mut dyn LatticeFluid, nodes: Nodes<'_>, share: f64) {
         // One pass, one trilinear stencil per node for the interpolation of u and the spread
         // of −F (the bits of the two passes: `LbFluid::interpolate_and_spread`).

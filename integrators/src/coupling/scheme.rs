@@ -50,6 +50,14 @@ pub trait Coupling: Send + Sync + std::fmt::Debug {
     fn friction(&self) -> Option<f64> {
         None
     }
+    /// Whether [`Coupling::exchange`] reads the forces it is handed, rather than only adding
+    /// to them. A scheme that does not (friction: its drag depends on positions, velocities
+    /// and the fluid alone) may run at the same time as the step's force effects, into a
+    /// buffer of forces that starts at −0 and is added to theirs afterwards, which gives the
+    /// bits of adding in place. The default is the safe answer: it reads them.
+    fn reads_forces(&self) -> bool {
+        true
+    }
     /// The force half of the step: adds the fluid's force on each node to `nodes.forces` and
     /// spreads `share` times each node's force on the fluid.
     fn exchange(&mut self, fluid: &mut dyn LatticeFluid, nodes: Nodes<'_>, share: f64);

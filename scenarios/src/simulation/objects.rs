@@ -16,11 +16,25 @@
 //!
 //! The choice ([`ObjectBlock::plan`]): a scene runs its objects in parallel when it has two or
 //! more, together at least [`PARALLEL_MIN_OBJECT_NODES`] nodes, and more than one thread.
+//!
+//! **The coupling alongside.** When the stage right after the objects' effects is a coupling's
+//! exchange that does not read the node forces ([`Coupling::reads_forces`]: friction), the
+//! exchange runs at the same time as the objects' effects (`rayon::join`, the exchange on the
+//! calling thread, where the fluid was just stepped): it adds its drag into a buffer of −0
+//! instead of into the forces, and the buffer is added to the forces afterwards, node by node,
+//! which is the one addition the exchange made in place (−0 + x = x for every x, so the buffer
+//! holds the drag's bits). The exchange reads positions, velocities and the fluid, and writes
+//! the buffer and the fluid's pending forces; the objects read positions and velocities and
+//! write the forces: nothing one writes is read by the other. From
+//! [`ALONGSIDE_MIN_NODES`] nodes over all objects, with more than one thread.
+//!
+//! [`Coupling::reads_forces`]: oif_integrators::coupling::Coupling::reads_forces
 
 use super::{Object, WALLS_HINT};
 use crate::error::{MEMBRANE_HINT, Unstable, UnstableKind};
-use crate::plan::{EffectKind, Plan, Stage};
+use crate::plan::{CouplingHalf, EffectKind, Plan, Stage};
 use oif_core::{ForceContext, Vec3};
+use oif_integrators::coupling::Coupling;
 use oif_integrators::lb::Shape;
 use std::ops::Range;
 use std::time::Instant;
@@ -34,6 +48,12 @@ use std::time::Instant;
 /// (docs/PERFORMANCE.md, § Suspensions); measure it again on a quiet host.
 pub const PARALLEL_MIN_OBJECT_NODES: usize = 1024;
 
+/// Membrane nodes (over all objects) from which a coupling that does not read the forces runs
+/// alongside the objects' effects. Measured on a quiet host (docs/PERFORMANCE.md, § The
+/// coupling alongside the membranes): `espresso/motivation` (374 nodes) and
+/// `espresso/motivation-4.2` (748) both gain.
+pub const ALONGSIDE_MIN_NODES: usize = 256;
+
 /// The stages of a step that run as one region over objects, and which effects belong to
 /// which object.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,23 +63,66 @@ pub(super) struct ObjectBlock {
     /// The effects of object `o`, `effects[o]`: contiguous, ascending, one object after
     /// another.
     pub(super) effects: Vec<Range<usize>>,
+    /// Whether the objects run in parallel over objects; otherwise one after another.
+    pub(super) parallel: bool,
+    /// Whether the next stage, `stages.end`, is a coupling exchange that runs alongside the
+    /// objects (module docs).
+    pub(super) alongside: bool,
 }
 
 impl ObjectBlock {
     /// The block of `plan`'s step over `objects`, if the scene is worth running in parallel
-    /// over objects ([`PARALLEL_MIN_OBJECT_NODES`]) and its plan has the shape this module
-    /// relies on (the object effects one run of consecutive stages, grouped by object in
-    /// object order, and the objects' particle ranges ascending); `None` otherwise, and the
-    /// step runs its stages one by one.
-    pub(super) fn plan(plan: &Plan, objects: &[Object]) -> Option<ObjectBlock> {
-        let nodes: usize = objects.iter().map(|o| o.range.len()).sum();
-        if objects.len() < 2 || nodes < PARALLEL_MIN_OBJECT_NODES {
+    /// over objects ([`PARALLEL_MIN_OBJECT_NODES`]) or with its coupling alongside
+    /// ([`ALONGSIDE_MIN_NODES`]), and its plan has the shape this module relies on (the
+    /// object effects one run of consecutive stages, grouped by object in object order, and
+    /// the objects' particle ranges ascending); `None` otherwise, and the step runs its stages
+    /// one by one.
+    pub(super) fn plan(
+        plan: &Plan,
+        objects: &[Object],
+        coupling: Option<&dyn Coupling>,
+    ) -> Option<ObjectBlock> {
+        if rayon::current_num_threads() < 2 {
             return None;
         }
-        Self::of(plan, objects)
+        let nodes: usize = objects.iter().map(|o| o.range.len()).sum();
+        let parallel = objects.len() >= 2 && nodes >= PARALLEL_MIN_OBJECT_NODES;
+        let mut block = Self::of(plan, objects)?;
+        block.parallel = parallel;
+        block.alongside =
+            nodes >= ALONGSIDE_MIN_NODES && Self::coupling_next(plan, &block, coupling);
+        (block.parallel || block.alongside).then_some(block)
     }
 
-    /// The block of `plan`'s step whatever the work size (see [`ObjectBlock::plan`]).
+    /// [`ObjectBlock::of`] with the coupling alongside whenever the plan allows it, whatever
+    /// the work size and the number of threads (for tests and benchmarks).
+    pub(super) fn forced(
+        plan: &Plan,
+        objects: &[Object],
+        coupling: Option<&dyn Coupling>,
+    ) -> Option<ObjectBlock> {
+        let mut block = Self::of(plan, objects)?;
+        block.alongside = Self::coupling_next(plan, &block, coupling);
+        Some(block)
+    }
+
+    /// Whether the stage after `block` is the exchange of a coupling that does not read the
+    /// forces.
+    fn coupling_next(plan: &Plan, block: &ObjectBlock, coupling: Option<&dyn Coupling>) -> bool {
+        let exchange = match plan.stages().get(block.stages.end) {
+            Some(&Stage::Run(e)) => matches!(
+                plan.effects()[e].kind,
+                EffectKind::Coupling {
+                    half: CouplingHalf::Exchange
+                }
+            ),
+            _ => false,
+        };
+        exchange && coupling.is_some_and(|c| !c.reads_forces())
+    }
+
+    /// The block of `plan`'s step whatever the work size, its objects in parallel, without the
+    /// coupling alongside (see [`ObjectBlock::plan`]).
     pub(super) fn of(plan: &Plan, objects: &[Object]) -> Option<ObjectBlock> {
         let object_of = |s: &Stage| match *s {
             Stage::Run(e) => match plan.effects()[e].kind {
@@ -110,6 +173,8 @@ impl ObjectBlock {
         ascending.then_some(ObjectBlock {
             stages: start..end,
             effects,
+            parallel: true,
+            alongside: false,
         })
     }
 }
@@ -171,6 +236,33 @@ pub(super) fn run(
             a.and(b)
         }
     }
+}
+
+/// [`run`] one object after another, on the calling thread (the same bits).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn run_serial(
+    shared: &Shared<'_>,
+    objects: &mut [Object],
+    forces: &mut [Vec3],
+    forces_at: usize,
+    seconds: &mut [f64],
+    runs: &mut [u64],
+    effects_at: usize,
+) -> Result<(), Unstable> {
+    for (o, obj) in objects.iter_mut().enumerate() {
+        let r = obj.range.clone();
+        let e = shared.effects[o].clone();
+        let at = e.start - effects_at..e.end - effects_at;
+        run_one(
+            shared,
+            obj,
+            &mut forces[r.start - forces_at..r.end - forces_at],
+            &mut seconds[at.clone()],
+            &mut runs[at],
+            e.start,
+        )?;
+    }
+    Ok(())
 }
 
 /// Runs object `obj`'s effects (`effects_at..`, their timing slots `seconds` and `runs`) in
