@@ -31,7 +31,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 mod objects;
-pub use objects::{ALONGSIDE_MIN_NODES, PARALLEL_MIN_OBJECT_NODES};
+pub use objects::{ALONGSIDE_LB_MIN_NODES, ALONGSIDE_MIN_NODES, PARALLEL_MIN_OBJECT_NODES};
 
 /// One membrane in the simulation.
 #[derive(Debug)]
@@ -351,6 +351,7 @@ impl Simulation {
             objects_wall_seconds: 0.0,
             alongside_forces: Vec::new(),
         };
+        sim.fluid_parallel_from();
         for obj in &sim.state.objects {
             let boundaries = sim.state.boundaries_of(obj);
             for (local, i) in obj.range.clone().enumerate() {
@@ -913,6 +914,21 @@ impl Simulation {
         };
         if self.objects_block.is_some() {
             self.worth_a_worker = true;
+        }
+        self.fluid_parallel_from();
+    }
+
+    /// With the coupling alongside the membranes the pool's workers are busy just before the
+    /// fluid's step, so a small lattice streams in parallel from
+    /// [`objects::ALONGSIDE_LB_MIN_NODES`] fluid nodes; otherwise from the LB's own threshold.
+    fn fluid_parallel_from(&mut self) {
+        let alongside = self.coupling_alongside();
+        if let Some(f) = self.state.fluid.as_mut() {
+            f.lattice.set_parallel_from(if alongside {
+                objects::ALONGSIDE_LB_MIN_NODES
+            } else {
+                oif_integrators::lb::stream::PARALLEL_MIN_NODES
+            });
         }
     }
 }

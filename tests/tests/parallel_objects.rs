@@ -232,6 +232,18 @@ fn friction_alongside_the_membranes_gives_the_bits_of_the_serial_step() {
             })
     };
     assert!(forced(1) && forced(2));
+    // and the lattice (2,800 fluid nodes) then streams in parallel, which the bits below cover
+    let mut s = scene(&text);
+    s.sim.set_parallel_objects(true);
+    assert_eq!(
+        s.sim.fluid().unwrap().lattice.parallel_from(),
+        oif_scenarios::simulation::ALONGSIDE_LB_MIN_NODES
+    );
+    s.sim.set_parallel_objects(false);
+    assert_eq!(
+        s.sim.fluid().unwrap().lattice.parallel_from(),
+        oif_integrators::lb::stream::PARALLEL_MIN_NODES
+    );
     let serial = run(&text, 80, 1, false);
     let one = run(&text, 80, 1, true);
     let two = run(&text, 80, 2, true);

@@ -77,6 +77,10 @@ pub trait LatticeFluid: Fluid + std::fmt::Debug {
     fn applied_force(&self) -> Vec3;
     /// Changes the uniform body force density.
     fn set_body_force_density(&mut self, f: Vec3);
+    /// [`LbFluid::set_parallel_from`].
+    fn set_parallel_from(&mut self, nodes: usize);
+    /// Fluid nodes from which a step streams in parallel.
+    fn parallel_from(&self) -> usize;
     /// Sets every fluid node to the equilibrium of `init(x) = (density, velocity)`.
     fn initialize_with(&mut self, init: &dyn Fn(&Vec3) -> (f64, Vec3));
     /// [`LbFluid::interpolate_with`] the kernel `kernel` names.
@@ -203,6 +207,12 @@ impl<T: Real> LatticeFluid for LbFluid<T> {
     }
     fn set_body_force_density(&mut self, f: Vec3) {
         LbFluid::set_body_force_density(self, f)
+    }
+    fn set_parallel_from(&mut self, nodes: usize) {
+        LbFluid::set_parallel_from(self, nodes)
+    }
+    fn parallel_from(&self) -> usize {
+        self.parallel_from
     }
     fn initialize_with(&mut self, init: &dyn Fn(&Vec3) -> (f64, Vec3)) {
         LbFluid::initialize_with(self, init)

@@ -68,6 +68,8 @@ pub struct LbFluid<T: Real = f64> {
     pub(super) steps: u64,
     pub(super) fluid_nodes: usize,
     pub(super) exchange: Exchange,
+    /// Fluid nodes from which a step streams in parallel ([`LbFluid::set_parallel_from`]).
+    pub(super) parallel_from: usize,
 }
 
 impl<T: Real> LbFluid<T> {
@@ -107,6 +109,7 @@ impl<T: Real> LbFluid<T> {
             steps: 0,
             fluid_nodes,
             exchange: Exchange::default(),
+            parallel_from: stream::PARALLEL_MIN_NODES,
         })
     }
 
@@ -167,6 +170,15 @@ impl<T: Real> LbFluid<T> {
     /// Uniform body force density in lattice units (force per cell).
     pub fn body_force_density_lb(&self) -> [f64; 3] {
         self.body
+    }
+
+    /// Streams and collides in parallel from `nodes` fluid nodes instead of
+    /// `stream::PARALLEL_MIN_NODES` (16,384): for a caller whose steps keep the pool's workers
+    /// busy around the fluid's, so that a small grid's parallel region does not wait for a
+    /// worker to wake up (the simulation, when its coupling runs alongside the membranes). The
+    /// bits are the same either way.
+    pub fn set_parallel_from(&mut self, nodes: usize) {
+        self.parallel_from = nodes;
     }
 
     /// Changes the uniform body force density (physical units).
@@ -350,8 +362,15 @@ impl<T: Real> LbFluid<T> {
                 None
             },
         };
-        let failed =
-            stream::stream_collide(&mut self.pops, &self.dims, &self.runs, odd, &op, &force);
+        let failed = stream::stream_collide(
+            &mut self.pops,
+            &self.dims,
+            &self.runs,
+            odd,
+            &op,
+            &force,
+            self.parallel_from,
+        );
         boundary::bounce_back(
             &mut self.pops,
             &self.links,

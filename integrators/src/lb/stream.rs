@@ -467,6 +467,7 @@ fn dispatch<T: Real, const ODD: bool, const FORCED: bool>(
     runs: &[Run],
     op: &Op<'_>,
     force: &ForceInput<'_>,
+    parallel_from: usize,
 ) -> Option<Failure> {
     // NOTE: the CPU's features are read in one place for the whole workspace, the engine's
     // dispatch; AVX-512F there implies AVX2 and FMA.
@@ -488,7 +489,7 @@ fn dispatch<T: Real, const ODD: bool, const FORCED: bool>(
         })
     };
     let nodes: usize = runs.iter().map(|r| r.x1 - r.x0).sum();
-    if nodes < PARALLEL_MIN_NODES || rayon::current_num_threads() == 1 {
+    if nodes < parallel_from || rayon::current_num_threads() == 1 {
         // the first failure in run order, as the parallel reduction below picks it
         return runs.iter().enumerate().filter_map(one).reduce(|a, _| a);
     }
@@ -506,7 +507,7 @@ fn dispatch<T: Real, const ODD: bool, const FORCED: bool>(
 /// NOTE: the ESPResSo motivation scene (3,100 fluid nodes) ran its LB steps at 0.56 ms with a
 /// parallel region each on a loaded host, against the 0.1 ms of its instructions; the serial
 /// path gives the same bits (every node's update is independent of the order).
-pub(crate) const PARALLEL_MIN_NODES: usize = 1 << 14;
+pub const PARALLEL_MIN_NODES: usize = 1 << 14;
 
 /// The first node (in memory order) whose density was not positive and finite.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -519,8 +520,11 @@ pub(crate) struct Failure {
     pub rho: f64,
 }
 
-/// One fused stream–collide over all fluid runs, on the current rayon pool. `odd` selects the
-/// kind of AA step. Returns the first node whose density was non-positive or not finite.
+/// One fused stream–collide over all fluid runs, on the current rayon pool from
+/// `parallel_from` fluid nodes (usually [`PARALLEL_MIN_NODES`]), else on the calling thread.
+/// `odd` selects the kind of AA step. Returns the first node whose density was non-positive or
+/// not finite.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn stream_collide<T: Real>(
     pops: &mut [T],
     d: &Dims,
@@ -528,6 +532,7 @@ pub(crate) fn stream_collide<T: Real>(
     odd: bool,
     op: &Op<'_>,
     force: &ForceInput<'_>,
+    parallel_from: usize,
 ) -> Option<Failure> {
     assert_eq!(
         pops.len(),
@@ -536,10 +541,10 @@ pub(crate) fn stream_collide<T: Real>(
     );
     let p = Shared::new(pops);
     match (odd, force.forced()) {
-        (false, false) => dispatch::<T, false, false>(p, d, runs, op, force),
-        (false, true) => dispatch::<T, false, true>(p, d, runs, op, force),
-        (true, false) => dispatch::<T, true, false>(p, d, runs, op, force),
-        (true, true) => dispatch::<T, true, true>(p, d, runs, op, force),
+        (false, false) => dispatch::<T, false, false>(p, d, runs, op, force, parallel_from),
+        (false, true) => dispatch::<T, false, true>(p, d, runs, op, force, parallel_from),
+        (true, false) => dispatch::<T, true, false>(p, d, runs, op, force, parallel_from),
+        (true, true) => dispatch::<T, true, true>(p, d, runs, op, force, parallel_from),
     }
 }
 

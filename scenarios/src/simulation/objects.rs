@@ -51,8 +51,16 @@ pub const PARALLEL_MIN_OBJECT_NODES: usize = 1024;
 /// Membrane nodes (over all objects) from which a coupling that does not read the forces runs
 /// alongside the objects' effects. Measured on a quiet host (docs/PERFORMANCE.md, § The
 /// coupling alongside the membranes): `espresso/motivation` (374 nodes) and
-/// `espresso/motivation-4.2` (748) both gain.
+/// `espresso/motivation-4.2` (748) both gain; scenes below it were not measured.
 pub const ALONGSIDE_MIN_NODES: usize = 256;
+
+/// Fluid nodes from which the LB streams in parallel when the coupling runs alongside the
+/// membranes (the LB's own threshold is `lb::stream::PARALLEL_MIN_NODES` = 16,384): the
+/// worker that ran the membranes is still awake when the fluid's step starts. Measured on a
+/// quiet host (docs/PERFORMANCE.md, § The coupling alongside the membranes): the LB of
+/// `espresso/motivation-4.2` (3,016 fluid nodes) gains, that of `espresso/motivation` (928)
+/// does not; this lies between them.
+pub const ALONGSIDE_LB_MIN_NODES: usize = 2048;
 
 /// The stages of a step that run as one region over objects, and which effects belong to
 /// which object.
