@@ -870,8 +870,17 @@ impl Simulation {
             }
         }
         if let Some(walls) = &obj.walls {
+            // NOTE: the cached evaluation (the bits of `add_forces`, valid for any positions of
+            // the object's nodes): the stability analysis calls this hundreds of times with
+            // small perturbations, and without the cache the walls' distances were more than
+            // half of `oif run espresso/motivation-4.2`'s preflight
             walls
-                .add_forces(positions, &self.state.boundaries, forces)
+                .add_forces_cached(
+                    positions,
+                    &self.state.boundaries,
+                    forces,
+                    &mut obj.walls_cache,
+                )
                 .map_err(|e| e.to_string())?;
         }
         Ok(())
