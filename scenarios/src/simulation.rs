@@ -975,9 +975,9 @@ fn run_stages_with_block(
         let (seconds, runs) = (&mut timing.seconds, &mut timing.runs);
         let mut objects_run = |seconds: &mut [f64], runs: &mut [u64], forces: &mut [Vec3]| {
             let t0 = Instant::now();
-            let (objects, at) = (&mut state.objects, 0);
+            let objects = &mut state.objects;
             let result = if block.parallel {
-                objects::run(&shared, objects, at, forces, from, seconds, runs, e_from)
+                objects::run(&shared, objects, 0, forces, from, seconds, runs, e_from)
             } else {
                 objects::run_serial(&shared, objects, forces, from, seconds, runs, e_from)
             };
@@ -996,8 +996,8 @@ fn run_stages_with_block(
                 let share = 1.0 / fluid.every as f64;
                 let (positions, velocities, pinned) = (&p.positions, &p.velocities, &p.pinned);
                 // NOTE: the effects' slots split: the objects' `e_from..e_to`, the coupling's
-                // `c` after them
-                debug_assert!(c >= e_to);
+                // `c` after them (the plan lists the coupling after every object's effects)
+                assert!(c >= e_to, "the coupling's effect follows the objects'");
                 let (obj_seconds, c_seconds) = seconds.split_at_mut(e_to);
                 let (obj_runs, c_runs) = runs.split_at_mut(e_to);
                 let drag = &mut alongside_forces[..];

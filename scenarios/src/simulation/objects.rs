@@ -214,21 +214,16 @@ pub(super) fn run(
 ) -> Result<(), Unstable> {
     match objects.len() {
         0 => Ok(()),
-        1 => {
-            let obj = &mut objects[0];
-            let r = obj.range.clone();
-            let f = &mut forces[r.start - forces_at..r.end - forces_at];
-            let e = shared.effects[first].clone();
-            let at = e.start - effects_at..e.end - effects_at;
-            run_one(
-                shared,
-                obj,
-                f,
-                &mut seconds[at.clone()],
-                &mut runs[at],
-                e.start,
-            )
-        }
+        1 => run_at(
+            shared,
+            &mut objects[0],
+            first,
+            forces,
+            forces_at,
+            seconds,
+            runs,
+            effects_at,
+        ),
         n => {
             let mid = n / 2;
             let (lo, hi) = objects.split_at_mut(mid);
@@ -246,7 +241,8 @@ pub(super) fn run(
     }
 }
 
-/// [`run`] one object after another, on the calling thread (the same bits).
+/// [`run`] of all the scene's objects one after another, on the calling thread (the same
+/// bits).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn run_serial(
     shared: &Shared<'_>,
@@ -258,19 +254,35 @@ pub(super) fn run_serial(
     effects_at: usize,
 ) -> Result<(), Unstable> {
     for (o, obj) in objects.iter_mut().enumerate() {
-        let r = obj.range.clone();
-        let e = shared.effects[o].clone();
-        let at = e.start - effects_at..e.end - effects_at;
-        run_one(
-            shared,
-            obj,
-            &mut forces[r.start - forces_at..r.end - forces_at],
-            &mut seconds[at.clone()],
-            &mut runs[at],
-            e.start,
-        )?;
+        run_at(shared, obj, o, forces, forces_at, seconds, runs, effects_at)?;
     }
     Ok(())
+}
+
+/// [`run_one`] of object `obj`, the scene's object `o`, on its parts of `forces` (which start
+/// at particle `forces_at`) and of `seconds` and `runs` (which start at effect `effects_at`).
+#[allow(clippy::too_many_arguments)]
+fn run_at(
+    shared: &Shared<'_>,
+    obj: &mut Object,
+    o: usize,
+    forces: &mut [Vec3],
+    forces_at: usize,
+    seconds: &mut [f64],
+    runs: &mut [u64],
+    effects_at: usize,
+) -> Result<(), Unstable> {
+    let r = obj.range.clone();
+    let e = shared.effects[o].clone();
+    let at = e.start - effects_at..e.end - effects_at;
+    run_one(
+        shared,
+        obj,
+        &mut forces[r.start - forces_at..r.end - forces_at],
+        &mut seconds[at.clone()],
+        &mut runs[at],
+        e.start,
+    )
 }
 
 /// Runs object `obj`'s effects (`effects_at..`, their timing slots `seconds` and `runs`) in
