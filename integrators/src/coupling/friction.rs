@@ -121,7 +121,7 @@ impl Coupling for Friction {
     }
 
     fn exchange(&mut self, fluid: &mut dyn LatticeFluid, nodes: Nodes<'_>, share: f64) {
-        // One pass, one trilinear stencil per node for the interpolation of u and the spread
+        // One call, one trilinear stencil per node for the interpolation of u and the spread
         // of −F (the bits of the two passes: `LbFluid::interpolate_and_spread`).
         let (gamma, velocities, forces) = (self.gamma, nodes.velocities, nodes.forces);
         fluid.interpolate_and_spread(NodeVelocity::Populations, nodes.positions, &mut |p, u| {

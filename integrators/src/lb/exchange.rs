@@ -27,10 +27,11 @@
 //! which snapshots save, is the same in the serial path and for any thread count. A grid
 //! too thin for two slabs spreads serially.
 //!
-//! **Both in one pass** ([`LbFluid::interpolate_and_spread`], trilinear): a drag coupling
+//! **Both in one call** ([`LbFluid::interpolate_and_spread`], trilinear): a drag coupling
 //! (friction) interpolates u at a point and spreads a force computed from it at the same point;
-//! one loop computes each point's stencil once for both halves, with the bits of the two passes
-//! (the interpolation never reads the pending field the spread fills).
+//! each point's stencil is computed once for both halves, and the distinct nodes the stencils
+//! touch get their velocity once, in short loops over the points, with the bits of the two
+//! passes (the interpolation never reads the pending field the spread fills).
 //!
 //! Buffers are kept in the fluid (`Exchange`) and reused: after the first calls at a batch
 //! size, neither call allocates. Both run on the calling thread when the batch is small
@@ -42,11 +43,8 @@ use std::sync::{Mutex, PoisonError};
 use oif_core::Vec3;
 use rayon::prelude::*;
 
-use super::boundary::FLUID;
-use super::lattice::Q;
 use super::real::Real;
 use super::solver::LbFluid;
-use super::stream;
 use crate::coupling::kernels::{Kernel, Trilinear, trilinear};
 
 /// Stencil nodes (points × [`Kernel::NODES`]) below which interpolation and spreading run on
@@ -357,7 +355,7 @@ impl<T: Real> LbFluid<T> {
 impl<T: Real> LbFluid<T> {
     /// Trilinear interpolation of the node velocity `which` at each point, and with the same
     /// stencil the spread of the force `react(p, u_p)` returns (both physical units) for point
-    /// `p` and its interpolated velocity `u_p`: a drag coupling's whole exchange in one pass,
+    /// `p` and its interpolated velocity `u_p`: a drag coupling's whole exchange in one call,
     /// each point's stencil computed once instead of once per half.
     ///
     /// The bits are those of [`LbFluid::interpolate_velocity_with`] followed by
@@ -434,30 +432,14 @@ impl<T: Real> LbFluid<T> {
                 .stencils
                 .push(([i0, i1, j0, j1, k0, k1], [tx, ty, tz]));
         }
-        // (2) the velocity of each of those nodes, once: `node_state_at` or
-        // `node_population_velocity_at`, with the populations of a node whose neighbours need
-        // no wrap at fixed offsets from it
+        // (2) the velocity of each of those nodes, once
         let this = &*self;
-        let odd = self.odd();
-        let pull = stream::pull_offsets(&dims, odd);
         for &[i, j, k] in &gather.nodes {
             let (i, j, k) = (i as usize, j as usize, k as usize);
             let idx = i + nx * (j + ny * k);
-            let v = if this.flags[idx] != FLUID {
-                this.wall_velocity[(this.flags[idx] - 1) as usize]
-            } else {
-                let inner = !odd
-                    || (i > 0 && i + 1 < nx && j > 0 && j + 1 < ny && k > 0 && k + 1 < dims.nz);
-                let f = if inner {
-                    let mut f = [0.0; Q];
-                    for (fq, &o) in f.iter_mut().zip(&pull) {
-                        *fq = this.pops[idx.wrapping_add_signed(o)].to_f64();
-                    }
-                    f
-                } else {
-                    this.populations_at([i, j, k])
-                };
-                this.fluid_velocity(idx, &f, which).1
+            let v = match which {
+                NodeVelocity::HalfForce => this.node_state_at(idx, [i, j, k]).1,
+                NodeVelocity::Populations => this.node_population_velocity_at(idx, [i, j, k]),
             };
             for (c, x) in cache.velocity[idx].iter_mut().zip(v) {
                 *c.get_mut() = x.to_bits();

@@ -70,6 +70,9 @@ pub struct LbFluid<T: Real = f64> {
     pub(super) exchange: Exchange,
     /// Fluid nodes from which a step streams in parallel ([`LbFluid::set_parallel_from`]).
     pub(super) parallel_from: usize,
+    /// `stream::pull_offsets` of the grid for an even and an odd step: where a node's
+    /// populations are, as offsets from it ([`LbFluid::populations_at`]).
+    pub(super) pull: [[isize; Q]; 2],
 }
 
 impl<T: Real> LbFluid<T> {
@@ -110,6 +113,7 @@ impl<T: Real> LbFluid<T> {
             fluid_nodes,
             exchange: Exchange::default(),
             parallel_from: stream::PARALLEL_MIN_NODES,
+            pull: [false, true].map(|odd| stream::pull_offsets(&dims, odd)),
         })
     }
 
@@ -252,19 +256,24 @@ impl<T: Real> LbFluid<T> {
 
     /// [`LbFluid::node_population_velocity_lb`] of node `idx` at `ijk` (its coordinates,
     /// which the exchange's stencils know: no division to find them).
-    #[inline]
+    #[inline(always)]
     pub(super) fn node_population_velocity_at(&self, idx: usize, ijk: [usize; 3]) -> [f64; 3] {
         if self.flags[idx] != FLUID {
             return self.wall_velocity[(self.flags[idx] - 1) as usize];
         }
-        self.fluid_velocity(idx, &self.populations_at(ijk), NodeVelocity::Populations)
-            .1
+        self.fluid_velocity(
+            idx,
+            &self.populations_at(idx, ijk),
+            NodeVelocity::Populations,
+        )
+        .1
     }
 
     /// Density and velocity `which` (lattice units) of fluid node `idx` whose populations are
-    /// `f`: the one formula of [`LbFluid::node_state_at`], of
-    /// [`LbFluid::node_population_velocity_at`] and of the friction exchange's node pass.
-    // NOTE: `always`: as a call the exchange's node pass took about 10 % longer
+    /// `f`: the one formula of [`LbFluid::node_state_at`] and of
+    /// [`LbFluid::node_population_velocity_at`].
+    // NOTE: `always` here and on the node functions the friction exchange's node pass calls:
+    // as calls, the exchange took about 10 % longer (`cargo bench --bench friction`)
     #[inline(always)]
     pub(super) fn fluid_velocity(
         &self,
@@ -289,11 +298,26 @@ impl<T: Real> LbFluid<T> {
         }
     }
 
-    /// The populations of node `ijk`, as [`LbFluid::populations`].
-    #[inline]
-    pub(super) fn populations_at(&self, ijk: [usize; 3]) -> [f64; Q] {
-        let at = stream::locations_at(&self.dims, ijk, self.odd());
-        std::array::from_fn(|q| self.pops[at[q]].to_f64())
+    /// The populations of node `idx` at `ijk`, as [`LbFluid::populations`]: at the fixed
+    /// offsets [`LbFluid::pull`] from the node when its neighbours need no wrap (every node in
+    /// an even step, a node off the grid's faces in an odd one), else where
+    /// `stream::locations_at` finds them.
+    #[inline(always)]
+    pub(super) fn populations_at(&self, idx: usize, [i, j, k]: [usize; 3]) -> [f64; Q] {
+        let odd = self.odd();
+        let d = &self.dims;
+        let mut f = [0.0; Q];
+        if !odd || (i > 0 && i + 1 < d.nx && j > 0 && j + 1 < d.ny && k > 0 && k + 1 < d.nz) {
+            for (fq, &o) in f.iter_mut().zip(&self.pull[usize::from(odd)]) {
+                *fq = self.pops[idx.wrapping_add_signed(o)].to_f64();
+            }
+        } else {
+            let at = stream::locations_at(d, [i, j, k], odd);
+            for (fq, &l) in f.iter_mut().zip(&at) {
+                *fq = self.pops[l].to_f64();
+            }
+        }
+        f
     }
 
     /// Density and velocity of node `idx` in lattice units, $u = (\sum f c + F/2)/\rho$.
@@ -303,7 +327,7 @@ impl<T: Real> LbFluid<T> {
     }
 
     /// [`LbFluid::node_state_lb`] of node `idx` at `ijk`.
-    #[inline]
+    #[inline(always)]
     pub(super) fn node_state_at(&self, idx: usize, ijk: [usize; 3]) -> (f64, [f64; 3]) {
         if self.flags[idx] != FLUID {
             return (
@@ -311,7 +335,7 @@ impl<T: Real> LbFluid<T> {
                 self.wall_velocity[(self.flags[idx] - 1) as usize],
             );
         }
-        self.fluid_velocity(idx, &self.populations_at(ijk), NodeVelocity::HalfForce)
+        self.fluid_velocity(idx, &self.populations_at(idx, ijk), NodeVelocity::HalfForce)
     }
 
     /// Sets every fluid node to the equilibrium of the density and velocity that `init`

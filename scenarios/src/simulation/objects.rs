@@ -131,7 +131,7 @@ impl ObjectBlock {
 
     /// The block of `plan`'s step whatever the work size, its objects in parallel, without the
     /// coupling alongside (see [`ObjectBlock::plan`]).
-    pub(super) fn of(plan: &Plan, objects: &[Object]) -> Option<ObjectBlock> {
+    fn of(plan: &Plan, objects: &[Object]) -> Option<ObjectBlock> {
         let object_of = |s: &Stage| match *s {
             Stage::Run(e) => match plan.effects()[e].kind {
                 EffectKind::Quantities { object, .. }
