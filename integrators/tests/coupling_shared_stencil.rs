@@ -4,7 +4,8 @@
 //! of the forces computed from the interpolated velocities): the forces handed back, the
 //! pending field, its list of touched nodes (which snapshots save) and the populations after
 //! the step, for both node velocities, both precisions, a small batch (the one-pass loop) and
-//! a large one (the two passes, parallel), on one and two threads. And `Friction::exchange`,
+//! a large one (the two passes, parallel), on one and two threads, with points whose force is
+//! zero in some or all components and two exchanges into one pending field. And `Friction::exchange`,
 //! which uses it, gives the bits of the former exchange written out here.
 
 use oif_core::Vec3;
@@ -67,10 +68,17 @@ fn fluid<T: Real>(grid: [usize; 3]) -> LbFluid<T> {
     f
 }
 
-/// The force a node's drag returns for the fluid, from its interpolated velocity.
+/// The force a node's drag returns for the fluid, from its interpolated velocity: zero for
+/// every 11th point (its parts are all skipped, so the nodes it alone reaches are not touched)
+/// and along x only for every 13th (parts zero in two components).
 fn react(p: usize, u: Vec3) -> Vec3 {
     let v = Vec3::new(1e-3 * (p % 5) as f64, -2e-3, 5e-4 * (p % 3) as f64);
-    -(u - v) * 1.5 * 0.5
+    let f = -(u - v) * 1.5 * 0.5;
+    match (p % 11, p % 13) {
+        (0, _) => Vec3::zeros(),
+        (_, 0) => Vec3::new(f.x, 0.0, 0.0),
+        _ => f,
+    }
 }
 
 fn bits(v: &[Vec3]) -> Vec<[u64; 3]> {
@@ -104,29 +112,33 @@ fn run<T: Real>(threads: usize, n: usize, which: NodeVelocity, one_pass: bool) -
         let mut snap = FluidSnapshot::default();
         let mut u = vec![Vec3::zeros(); n];
         for step in 0..3 {
-            let x = points(n, grid, 7 + step);
-            let mut returned = vec![Vec3::zeros(); n];
-            if one_pass {
-                fl.interpolate_and_spread(which, &x, |p, u| {
-                    returned[p] = react(p, u);
-                    returned[p]
-                });
-            } else {
-                fl.interpolate_velocity_with(Trilinear, which, &x, &mut u);
-                for (p, r) in returned.iter_mut().enumerate() {
-                    *r = react(p, u[p]);
+            // the last step exchanges twice before the fluid steps (as with `lb_every: 2`), so
+            // that the second exchange adds into a field the first one filled
+            for call in 0..if step == 2 { 2 } else { 1 } {
+                let x = points(n, grid, 7 + step + 10 * call);
+                let mut returned = vec![Vec3::zeros(); n];
+                if one_pass {
+                    fl.interpolate_and_spread(which, &x, |p, u| {
+                        returned[p] = react(p, u);
+                        returned[p]
+                    });
+                } else {
+                    fl.interpolate_velocity_with(Trilinear, which, &x, &mut u);
+                    for (p, r) in returned.iter_mut().enumerate() {
+                        *r = react(p, u[p]);
+                    }
+                    fl.spread_with(Trilinear, &x, &returned);
                 }
-                fl.spread_with(Trilinear, &x, &returned);
+                out.forces.push(bits(&returned));
+                fl.save_state(&mut snap);
+                out.pending.push((
+                    snap.pending_forces
+                        .iter()
+                        .map(|f| f.map(f64::to_bits))
+                        .collect(),
+                    snap.pending_nodes.clone(),
+                ));
             }
-            out.forces.push(bits(&returned));
-            fl.save_state(&mut snap);
-            out.pending.push((
-                snap.pending_forces
-                    .iter()
-                    .map(|f| f.map(f64::to_bits))
-                    .collect(),
-                snap.pending_nodes.clone(),
-            ));
             fl.step().unwrap();
             let [nx, ny, nz] = fl.grid();
             out.populations.push(

@@ -14,7 +14,9 @@
 //!   docs/STABILITY.md);
 //! - the boundary flags (one byte per node, and a transient copy in the set-up report);
 //! - with a coupling, the dense force fields the coupling spreads into (the pending and the
-//!   last step's, 3 × f64 and a mark each) and their copies in the snapshot;
+//!   last step's, 3 × f64 and a mark each) and their copies in the snapshot, and the
+//!   exchange's per-node tables (`oif_integrators::lb::exchange`: the interpolation's cache of
+//!   node velocities and stamps, the friction exchange's node slots);
 //! - with VTK recording, the velocity, density and flag fields a frame is written from (33
 //!   bytes per node: the frame in flight on the writer thread, the next one and the encoded
 //!   bytes), or for ASCII frames the `.vti` text (about 80 bytes per node) and the fields;
@@ -194,6 +196,12 @@ pub fn estimate(spec: &SceneSpec, resolve: &dyn Fn(&str) -> std::path::PathBuf) 
             e.add(
                 format!("coupling force fields: {n} nodes × 2 × 25 B × 2 (and the guard's copy)"),
                 n.saturating_mul(100),
+            );
+            e.add(
+                format!(
+                    "coupling exchange tables: {n} nodes × 36 B (the interpolation's velocity cache and stamps, 28 B; the friction exchange's slots, 8 B)"
+                ),
+                n.saturating_mul(36),
             );
         }
         if spec.record.vtk {

@@ -29,9 +29,13 @@
 //!
 //! **Both in one call** ([`LbFluid::interpolate_and_spread`], trilinear): a drag coupling
 //! (friction) interpolates u at a point and spreads a force computed from it at the same point;
-//! each point's stencil is computed once for both halves, and the distinct nodes the stencils
-//! touch get their velocity once, in short loops over the points, with the bits of the two
-//! passes (the interpolation never reads the pending field the spread fills).
+//! each point's stencil is computed once for both halves, and each distinct node the stencils
+//! touch gets a *slot* in small per-call arrays: its velocity, computed once, and its pending
+//! force, read from the field, added to in point order and written back. The interpolations and
+//! the spreads run the kernel's own loops over the 8 corners (`trilinear::interpolate_corners`,
+//! `trilinear::spread_corners`) on those arrays, a few kilobytes instead of the grid's fields,
+//! with the bits of the two passes (the interpolation never reads the pending field the spread
+//! fills, and every node receives the same additions in the same order from the same value).
 //!
 //! Buffers are kept in the fluid (`Exchange`) and reused: after the first calls at a batch
 //! size, neither call allocates. Both run on the calling thread when the batch is small
@@ -45,6 +49,7 @@ use rayon::prelude::*;
 
 use super::real::Real;
 use super::solver::LbFluid;
+use crate::coupling::kernels::trilinear::{interpolate_corners, spread_corners};
 use crate::coupling::kernels::{Kernel, Trilinear, trilinear};
 
 /// Stencil nodes (points × [`Kernel::NODES`]) below which interpolation and spreading run on
@@ -88,18 +93,50 @@ pub(super) struct Exchange {
     spreading: Spreading,
     /// The two-pass buffers of [`LbFluid::interpolate_and_spread`] on a large batch.
     shared: SharedBuffers,
-    /// The serial [`LbFluid::interpolate_and_spread`]'s stencils and distinct nodes.
+    /// The serial [`LbFluid::interpolate_and_spread`]'s stencils and node slots.
     gather: Gather,
 }
 
+/// The serial [`LbFluid::interpolate_and_spread`]'s buffers. Each distinct node the stencils
+/// touch gets a *slot*, its place in the compact per-call arrays, so that the interpolations
+/// read and the spreads add into a few kilobytes instead of the whole grid's fields.
 #[derive(Debug, Default)]
 struct Gather {
-    /// Per point, its stencil: the lower and upper node along x, y, z, and the fractions t.
-    stencils: Vec<([usize; 6], [f64; 3])>,
-    /// The distinct nodes the stencils touch, (i, j, k), in first-touch order.
+    /// The generation of this call; `slot_of[idx][0] == generation` once node `idx` has the
+    /// slot `slot_of[idx][1]` in this call.
+    generation: u32,
+    slot_of: Vec<[u32; 2]>,
+    /// Per point, the slots of its 8 stencil nodes (index `i + 2j + 4k`, 0 the lower and 1
+    /// the upper node of each axis) and its fractions t along x, y, z.
+    stencils: Vec<([u32; 8], [f64; 3])>,
+    /// Per slot, the node (i, j, k); slots are numbered in first-touch order.
     nodes: Vec<[u32; 3]>,
+    /// Per slot, the node's velocity (lattice units).
+    velocity: Vec<[f64; 3]>,
+    /// Per slot, the pending force of the node: the field's, then with this call's parts.
+    force: Vec<[f64; 3]>,
+    /// Per slot, whether this call added a part to it; and those slots in first-add order.
+    added: Vec<bool>,
+    order: Vec<u32>,
     /// Per point, its interpolated velocity, then the force to spread (lattice units).
     values: Vec<[f64; 3]>,
+}
+
+impl Gather {
+    /// Starts a call on a grid of `n` nodes: a new generation, no slot given.
+    fn begin(&mut self, n: usize) {
+        if self.slot_of.len() != n {
+            self.slot_of = vec![[0, 0]; n];
+            self.generation = 0;
+        }
+        if self.generation == u32::MAX {
+            self.slot_of.iter_mut().for_each(|s| s[0] = 0);
+            self.generation = 0;
+        }
+        self.generation += 1;
+        self.nodes.clear();
+        self.order.clear();
+    }
 }
 
 #[derive(Debug, Default)]
@@ -394,118 +431,91 @@ impl<T: Real> LbFluid<T> {
         // that they fill them while the node velocities are read from the rest of the fluid
         // (which never reads the pending field); they go back, reused, at the end.
         let mut field = std::mem::take(&mut self.pending);
-        let mut cache = std::mem::take(
-            self.exchange
-                .interpolation
-                .get_mut()
-                .unwrap_or_else(PoisonError::into_inner),
-        );
         let mut first = std::mem::take(&mut self.exchange.spreading.touched);
-        let mut gather = std::mem::take(&mut self.exchange.gather);
+        let mut g = std::mem::take(&mut self.exchange.gather);
         field.ensure(&dims);
-        cache.begin(dims.n());
+        g.begin(dims.n());
         first.resize_with(slabs.count, Vec::new);
         first.iter_mut().for_each(Vec::clear);
         let (nx, ny) = (dims.nx, dims.ny);
-        // (1) every point's stencil, and the distinct nodes they touch, in first-touch order
-        gather.stencils.clear();
-        gather.nodes.clear();
-        let generation = cache.generation;
-        for x in points {
+        // (1) every point's stencil, and a slot for each distinct node, in first-touch order
+        let generation = g.generation;
+        g.stencils.resize(points.len(), ([0; 8], [0.0; 3]));
+        for (x, (slots, t)) in points.iter().zip(g.stencils.iter_mut()) {
             // Trilinear::stencil, axis by axis
             let [(i0, i1, tx), (j0, j1, ty), (k0, k1, tz)] =
                 std::array::from_fn(|a| trilinear::axis(x[a], spacing, grid[a]));
-            for k in [k0, k1] {
-                for j in [j0, j1] {
-                    let row = nx * (j + ny * k);
-                    for i in [i0, i1] {
-                        let stamp = cache.stamp[i + row].get_mut();
-                        if *stamp != generation {
-                            *stamp = generation;
-                            // NOTE: node coordinates fit in u32 (the set-up refuses larger grids)
-                            gather.nodes.push([i as u32, j as u32, k as u32]);
-                        }
-                    }
+            let rows = [j0 + ny * k0, j1 + ny * k0, j0 + ny * k1, j1 + ny * k1].map(|r| nx * r);
+            for (c, slot) in slots.iter_mut().enumerate() {
+                let s = &mut g.slot_of[rows[c >> 1] + if c & 1 == 0 { i0 } else { i1 }];
+                if s[0] != generation {
+                    // NOTE: slots and node coordinates fit in u32 (the set-up refuses larger
+                    // grids)
+                    *s = [generation, g.nodes.len() as u32];
+                    let (i, j, k) = ([i0, i1][c & 1], [j0, j1][(c >> 1) & 1], [k0, k1][c >> 2]);
+                    g.nodes.push([i as u32, j as u32, k as u32]);
                 }
+                *slot = s[1];
             }
-            gather
-                .stencils
-                .push(([i0, i1, j0, j1, k0, k1], [tx, ty, tz]));
+            *t = [tx, ty, tz];
         }
-        // (2) the velocity of each of those nodes, once
-        let this = &*self;
-        for &[i, j, k] in &gather.nodes {
+        // (2) the velocity and the pending force of each of those nodes, once
+        let n = g.nodes.len();
+        g.velocity.resize(n, [0.0; 3]);
+        g.force.resize(n, [0.0; 3]);
+        g.added.clear();
+        g.added.resize(n, false);
+        for ((&[i, j, k], v), f) in g.nodes.iter().zip(&mut g.velocity).zip(&mut g.force) {
             let (i, j, k) = (i as usize, j as usize, k as usize);
             let idx = i + nx * (j + ny * k);
-            let v = match which {
-                NodeVelocity::HalfForce => this.node_state_at(idx, [i, j, k]).1,
-                NodeVelocity::Populations => this.node_population_velocity_at(idx, [i, j, k]),
+            *v = match which {
+                NodeVelocity::HalfForce => self.node_state_at(idx, [i, j, k]).1,
+                NodeVelocity::Populations => self.node_population_velocity_at(idx, [i, j, k]),
             };
-            for (c, x) in cache.velocity[idx].iter_mut().zip(v) {
-                *c.get_mut() = x.to_bits();
-            }
+            *f = field.data[idx];
         }
-        // (3) each point's interpolation (lattice units)
-        // NOTE: (3)–(5) are three short loops over the points where one loop did all three;
-        // `cargo bench --bench friction` timed both alike (110–112 ns per point).
-        let weights = |n: [usize; 6], t: [f64; 3]| -> <Trilinear as Kernel>::Stencil {
-            std::array::from_fn(|a| {
-                [
-                    (n[2 * a], 1.0 - t[a], t[a]),
-                    (n[2 * a + 1], t[a], 1.0 - t[a]),
-                ]
-            })
-        };
-        gather.values.clear();
-        for &(n, t) in &gather.stencils {
-            let st = weights(n, t);
-            // Trilinear::interpolate's sum: z outermost, x innermost, w = wx wy wz, a zero
-            // weight skipped; the node index is dims.index(i, j, k) with the row's part hoisted
-            let mut u = [0.0; 3];
-            for &(k, wz, _) in &st[2] {
-                for &(j, wy, _) in &st[1] {
-                    let row = nx * (j + ny * k);
-                    for &(i, wx, _) in &st[0] {
-                        let w = wx * wy * wz;
-                        if w == 0.0 {
-                            continue;
-                        }
-                        let v = &mut cache.velocity[i + row];
-                        for a in 0..3 {
-                            u[a] += w * f64::from_bits(*v[a].get_mut());
-                        }
-                    }
-                }
-            }
-            gather.values.push(u);
+        // (3) each point's interpolation (lattice units), the kernel's own sum over the slots
+        g.values.resize(points.len(), [0.0; 3]);
+        for (&(slots, t), u) in g.stencils.iter().zip(&mut g.values) {
+            *u = interpolate_corners(t, |c| g.velocity[slots[c] as usize]);
         }
         // (4) each point's reaction, in point order, back in lattice units
-        for (p, u) in gather.values.iter_mut().enumerate() {
+        for (p, u) in g.values.iter_mut().enumerate() {
             let f = react(p, Vec3::from(u.map(|u| units.velocity_from_lattice(u))));
             *u = [0, 1, 2].map(|a| units.force_to_lattice(f[a]));
         }
-        // (5) the spread, in point order
-        let mut whole = field.whole();
-        for (&(n, t), &f) in gather.stencils.iter().zip(&gather.values) {
-            Trilinear::spread(&weights(n, t), f, |i, j, k, v| {
-                let row = j + ny * k;
-                let node = i + nx * row;
-                if whole.add(node, row, v) {
-                    // NOTE: node indices fit in u32 (the set-up refuses larger grids).
-                    first[k / slabs.planes].push(node as u32);
+        // (5) the spread into the slots, in point order: each node receives its parts in the
+        // order the field would, starting from the field's value, so the same bits
+        for (&(slots, t), &f) in g.stencils.iter().zip(&g.values) {
+            spread_corners(t, f, |c, v| {
+                let s = slots[c] as usize;
+                let d = &mut g.force[s];
+                for a in 0..3 {
+                    d[a] += v[a];
+                }
+                if !g.added[s] {
+                    g.added[s] = true;
+                    g.order.push(s as u32);
                 }
             });
+        }
+        // (6) the slots' forces back into the field, the nodes touched first listed in the
+        // order of their first part, as the spread into the field lists them
+        let mut whole = field.whole();
+        for &s in &g.order {
+            let [i, j, k] = g.nodes[s as usize].map(|c| c as usize);
+            let row = j + ny * k;
+            let node = i + nx * row;
+            if whole.set(node, row, g.force[s as usize]) {
+                // NOTE: node indices fit in u32 (the set-up refuses larger grids).
+                first[k / slabs.planes].push(node as u32);
+            }
         }
         field
             .touched
             .extend(first.iter().flatten().map(|&i| i as usize));
         self.pending = field;
-        *self
-            .exchange
-            .interpolation
-            .get_mut()
-            .unwrap_or_else(PoisonError::into_inner) = cache;
         self.exchange.spreading.touched = first;
-        self.exchange.gather = gather;
+        self.exchange.gather = g;
     }
 }

@@ -52,6 +52,21 @@ impl Slab<'_> {
         self.rows[row - self.first_row] = true;
         true
     }
+
+    /// Sets node `node` of row `row` (global indices, inside the slab) to `f`, a sum of its
+    /// value and parts added elsewhere; returns, as [`Slab::add`] does, whether the node was
+    /// touched for the first time since the field was cleared.
+    #[inline]
+    pub(super) fn set(&mut self, node: usize, row: usize, f: [f64; 3]) -> bool {
+        let local = node - self.first_node;
+        self.data[local] = f;
+        if self.marks[local] {
+            return false;
+        }
+        self.marks[local] = true;
+        self.rows[row - self.first_row] = true;
+        true
+    }
 }
 
 impl ForceField {

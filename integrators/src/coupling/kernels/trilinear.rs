@@ -73,22 +73,54 @@ impl Kernel for Trilinear {
 
     #[inline]
     fn spread(st: &Stencil, f: [f64; 3], mut add: impl FnMut(usize, usize, usize, [f64; 3])) {
-        let tz = st[2][1].1;
-        let ty = st[1][1].1;
-        let tx = st[0][1].1;
-        // NOTE: one call per node with the three components, each split exactly as alone
-        // (component by component the additions into a node are the same, in the same order,
-        // so the field has the bits of one call per node and component, for a third of the
-        // calls); a node whose three parts are all zero is skipped.
-        let (z0, z1) = split3(f, tz);
-        for (k, fz) in [(st[2][0].0, z0), (st[2][1].0, z1)] {
-            let (y0, y1) = split3(fz, ty);
-            for (j, fy) in [(st[1][0].0, y0), (st[1][1].0, y1)] {
-                let (x0, x1) = split3(fy, tx);
-                for (i, fx) in [(st[0][0].0, x0), (st[0][1].0, x1)] {
-                    if fx != [0.0; 3] {
-                        add(i, j, k, fx);
-                    }
+        spread_corners([st[0][1].1, st[1][1].1, st[2][1].1], f, |c, fc| {
+            add(st[0][c & 1].0, st[1][(c >> 1) & 1].0, st[2][c >> 2].0, fc)
+        });
+    }
+}
+
+/// [`Trilinear::interpolate`] over the 8 corners of a stencil of fractions `t` (x, y, z),
+/// corner `c = i + 2j + 4k` with `i, j, k` 0 for the lower and 1 for the upper node of its
+/// axis: the same weights, sum and order, the same bits, with `value(c)` the corner's value.
+/// For callers that keep their own per-corner tables (the friction exchange's slots).
+#[inline(always)]
+pub(crate) fn interpolate_corners(
+    t: [f64; 3],
+    mut value: impl FnMut(usize) -> [f64; 3],
+) -> [f64; 3] {
+    let w = |a: usize, upper: usize| if upper == 0 { 1.0 - t[a] } else { t[a] };
+    let mut u = [0.0; 3];
+    for c in 0..8 {
+        let w = w(0, c & 1) * w(1, (c >> 1) & 1) * w(2, c >> 2);
+        if w == 0.0 {
+            continue;
+        }
+        let v = value(c);
+        for a in 0..3 {
+            u[a] += w * v[a];
+        }
+    }
+    u
+}
+
+/// [`Trilinear::spread`] over the 8 corners (numbered as in [`interpolate_corners`]) of a
+/// stencil of fractions `t`: `add(c, part)` for each corner whose part is not zero, in
+/// [`Trilinear::spread`]'s order, with its parts.
+#[inline(always)]
+pub(crate) fn spread_corners(t: [f64; 3], f: [f64; 3], mut add: impl FnMut(usize, [f64; 3])) {
+    // NOTE: one call per node with the three components, each split exactly as alone
+    // (component by component the additions into a node are the same, in the same order, so
+    // the field has the bits of one call per node and component, for a third of the calls);
+    // a node whose three parts are all zero is skipped.
+    let (z0, z1) = split3(f, t[2]);
+    for (k, fz) in [(0, z0), (4, z1)] {
+        let (y0, y1) = split3(fz, t[1]);
+        for (j, fy) in [(0, y0), (2, y1)] {
+            let (x0, x1) = split3(fy, t[0]);
+            for (i, fx) in [(0, x0), (1, x1)] {
+                // NOTE: component by component: the array comparison was a loop
+                if fx[0] != 0.0 || fx[1] != 0.0 || fx[2] != 0.0 {
+                    add(i + j + k, fx);
                 }
             }
         }
