@@ -96,7 +96,48 @@ struct Outcome {
     populations: Vec<Vec<u64>>,
 }
 
-fn run<T: Real>(threads: usize, n: usize, which: NodeVelocity, one_pass: bool) -> (Outcome, bool) {
+/// How the points move from call to call.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Motion {
+    /// New points every call: every stencil changes.
+    Jump,
+    /// The same points drifting a little (a third of them not at all), some across the
+    /// periodic faces: most stencils stay in their cell, some move one cell on; and one call
+    /// with 7 points fewer. The one-pass exchange keeps each point's slots while its stencil
+    /// stays in its cell.
+    Drift,
+}
+
+/// The points of call `call` (counted over the run) in motion `motion`.
+fn moved(motion: Motion, n: usize, grid: [usize; 3], call: u64) -> Vec<Vec3> {
+    match motion {
+        Motion::Jump => points(n, grid, 7 + call),
+        Motion::Drift => {
+            let m = if call == 2 { n - 7 } else { n };
+            points(m, grid, 7)
+                .into_iter()
+                .enumerate()
+                .map(|(p, x)| {
+                    let q = p as f64;
+                    let d = match p % 3 {
+                        0 => Vec3::zeros(),
+                        1 => Vec3::new(0.31 * q.sin(), 0.02 * q.cos(), 0.43 * (1.3 * q).cos()),
+                        _ => Vec3::new(-0.07, 0.0, 0.9 * (0.7 * q).sin()),
+                    };
+                    x + d * call as f64
+                })
+                .collect()
+        }
+    }
+}
+
+fn run<T: Real>(
+    threads: usize,
+    n: usize,
+    which: NodeVelocity,
+    motion: Motion,
+    one_pass: bool,
+) -> (Outcome, bool) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -110,12 +151,15 @@ fn run<T: Real>(threads: usize, n: usize, which: NodeVelocity, one_pass: bool) -
             populations: Vec::new(),
         };
         let mut snap = FluidSnapshot::default();
-        let mut u = vec![Vec3::zeros(); n];
-        for step in 0..3 {
-            // the last step exchanges twice before the fluid steps (as with `lb_every: 2`), so
-            // that the second exchange adds into a field the first one filled
-            for call in 0..if step == 2 { 2 } else { 1 } {
-                let x = points(n, grid, 7 + step + 10 * call);
+        let mut calls = 0;
+        for step in 0..4 {
+            // the third step exchanges twice before the fluid steps (as with `lb_every: 2`),
+            // so that the second exchange adds into a field the first one filled
+            for _ in 0..if step == 2 { 2 } else { 1 } {
+                let x = moved(motion, n, grid, calls);
+                calls += 1;
+                let n = x.len();
+                let mut u = vec![Vec3::zeros(); n];
                 let mut returned = vec![Vec3::zeros(); n];
                 if one_pass {
                     fl.interpolate_and_spread(which, &x, |p, u| {
@@ -155,16 +199,18 @@ fn one_pass_is_the_two_passes<T: Real>() {
     for which in [NodeVelocity::Populations, NodeVelocity::HalfForce] {
         // 300 points: the one-pass loop; 1500: the parallel two passes on two threads
         for n in [300, 1500] {
-            let (reference, _) = run::<T>(1, n, which, false);
-            assert!(reference.pending.iter().all(|(_, nodes)| !nodes.is_empty()));
-            for threads in [1, 2] {
-                let (one, parallel) = run::<T>(threads, n, which, true);
-                assert_eq!(parallel, n == 1500 && threads == 2);
-                assert!(
-                    one == reference,
-                    "{} {which:?}, {n} points, {threads} threads",
-                    T::NAME
-                );
+            for motion in [Motion::Jump, Motion::Drift] {
+                let (reference, _) = run::<T>(1, n, which, motion, false);
+                assert!(reference.pending.iter().all(|(_, nodes)| !nodes.is_empty()));
+                for threads in [1, 2] {
+                    let (one, parallel) = run::<T>(threads, n, which, motion, true);
+                    assert_eq!(parallel, n == 1500 && threads == 2);
+                    assert!(
+                        one == reference,
+                        "{} {which:?}, {motion:?}, {n} points, {threads} threads",
+                        T::NAME
+                    );
+                }
             }
         }
     }

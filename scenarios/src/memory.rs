@@ -199,9 +199,9 @@ pub fn estimate(spec: &SceneSpec, resolve: &dyn Fn(&str) -> std::path::PathBuf) 
             );
             e.add(
                 format!(
-                    "coupling exchange tables: {n} nodes × 36 B (the interpolation's velocity cache and stamps, 28 B; the friction exchange's slots, 8 B)"
+                    "coupling exchange tables: {n} nodes × 32 B (the interpolation's velocity cache and stamps, 28 B; the friction exchange's slot numbers, 4 B)"
                 ),
-                n.saturating_mul(36),
+                n.saturating_mul(32),
             );
         }
         if spec.record.vtk {

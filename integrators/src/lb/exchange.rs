@@ -36,6 +36,9 @@
 //! `trilinear::spread_corners`) on those arrays, a few kilobytes instead of the grid's fields,
 //! with the bits of the two passes (the interpolation never reads the pending field the spread
 //! fills, and every node receives the same additions in the same order from the same value).
+//! The slots are kept from call to call: a point that stays in its cell (most of them, from one
+//! step to the next) keeps its 8 slots and only computes its fractions; one that moved on
+//! looks its new nodes up.
 //!
 //! Buffers are kept in the fluid (`Exchange`) and reused: after the first calls at a batch
 //! size, neither call allocates. Both run on the calling thread when the batch is small
@@ -98,19 +101,29 @@ pub(super) struct Exchange {
 }
 
 /// The serial [`LbFluid::interpolate_and_spread`]'s buffers. Each distinct node the stencils
-/// touch gets a *slot*, its place in the compact per-call arrays, so that the interpolations
+/// touch has a *slot*, its place in the compact per-call arrays, so that the interpolations
 /// read and the spreads add into a few kilobytes instead of the whole grid's fields.
+///
+/// The slots are kept from call to call: a point still strictly inside the cell of its last
+/// call's stencil keeps its 8 slots, and only a point that moved into another cell looks its
+/// nodes up (and gives back the slots no stencil names any more). A slot's number changes no
+/// value: each node's velocity, its sum of parts (from the field's value, in point order) and
+/// the order of the write-back (the first part's) are those of the node, whatever its slot.
 #[derive(Debug, Default)]
 struct Gather {
-    /// The generation of this call; `slot_of[idx][0] == generation` once node `idx` has the
-    /// slot `slot_of[idx][1]` in this call.
-    generation: u32,
-    slot_of: Vec<[u32; 2]>,
+    /// Per grid node, its slot, or [`NONE`].
+    slot_of: Vec<u32>,
+    /// Per point, the floors of its scaled coordinates ([`trilinear::axis_scaled`]) in the
+    /// last call (NaN before the first): its stencil's cell, unwrapped.
+    floor: Vec<[f64; 3]>,
     /// Per point, the slots of its 8 stencil nodes (index `i + 2j + 4k`, 0 the lower and 1
     /// the upper node of each axis) and its fractions t along x, y, z.
     stencils: Vec<([u32; 8], [f64; 3])>,
-    /// Per slot, the node (i, j, k); slots are numbered in first-touch order.
+    /// Per slot, the node (i, j, k), [`NONE`]s for a free slot.
     nodes: Vec<[u32; 3]>,
+    /// Per slot, how many stencil corners name it; and the free slots.
+    refs: Vec<u32>,
+    free: Vec<u32>,
     /// Per slot, the node's velocity (lattice units).
     velocity: Vec<[f64; 3]>,
     /// Per slot, the pending force of the node: the field's, then with this call's parts.
@@ -122,20 +135,63 @@ struct Gather {
     values: Vec<[f64; 3]>,
 }
 
+/// No slot, no node.
+const NONE: u32 = u32::MAX;
+
 impl Gather {
-    /// Starts a call on a grid of `n` nodes: a new generation, no slot given.
-    fn begin(&mut self, n: usize) {
-        if self.slot_of.len() != n {
-            self.slot_of = vec![[0, 0]; n];
-            self.generation = 0;
+    /// Starts a call of `points` points on a grid of `n` nodes: the slots of the last call
+    /// are kept if both are the same, otherwise none is given.
+    fn begin(&mut self, n: usize, points: usize) {
+        if self.slot_of.len() != n || self.floor.len() != points {
+            self.slot_of.clear();
+            self.slot_of.resize(n, NONE);
+            self.floor.clear();
+            self.floor.resize(points, [f64::NAN; 3]);
+            self.stencils.clear();
+            self.stencils.resize(points, ([NONE; 8], [0.0; 3]));
+            self.nodes.clear();
+            self.refs.clear();
+            self.free.clear();
         }
-        if self.generation == u32::MAX {
-            self.slot_of.iter_mut().for_each(|s| s[0] = 0);
-            self.generation = 0;
-        }
-        self.generation += 1;
-        self.nodes.clear();
         self.order.clear();
+    }
+
+    /// The slot of node `idx` at (i, j, k), given now if it has none, with one more corner
+    /// naming it.
+    #[inline]
+    fn claim(&mut self, idx: usize, node: [usize; 3]) -> u32 {
+        let mut s = self.slot_of[idx];
+        if s == NONE {
+            // NOTE: slots and node coordinates fit in u32 (the set-up refuses larger grids)
+            let node = node.map(|c| c as u32);
+            s = match self.free.pop() {
+                Some(s) => {
+                    self.nodes[s as usize] = node;
+                    s
+                }
+                None => {
+                    self.nodes.push(node);
+                    self.refs.push(0);
+                    (self.nodes.len() - 1) as u32
+                }
+            };
+            self.slot_of[idx] = s;
+        }
+        self.refs[s as usize] += 1;
+        s
+    }
+
+    /// One corner fewer naming slot `s`; the slot is freed when none does.
+    #[inline]
+    fn release(&mut self, s: u32, nx: usize, ny: usize) {
+        let r = &mut self.refs[s as usize];
+        *r -= 1;
+        if *r == 0 {
+            let [i, j, k] = self.nodes[s as usize].map(|c| c as usize);
+            self.slot_of[i + nx * (j + ny * k)] = NONE;
+            self.nodes[s as usize] = [NONE; 3];
+            self.free.push(s);
+        }
     }
 }
 
@@ -434,30 +490,40 @@ impl<T: Real> LbFluid<T> {
         let mut first = std::mem::take(&mut self.exchange.spreading.touched);
         let mut g = std::mem::take(&mut self.exchange.gather);
         field.ensure(&dims);
-        g.begin(dims.n());
+        g.begin(dims.n(), points.len());
         first.resize_with(slabs.count, Vec::new);
         first.iter_mut().for_each(Vec::clear);
         let (nx, ny) = (dims.nx, dims.ny);
-        // (1) every point's stencil, and a slot for each distinct node, in first-touch order
-        let generation = g.generation;
-        g.stencils.resize(points.len(), ([0; 8], [0.0; 3]));
-        for (x, (slots, t)) in points.iter().zip(g.stencils.iter_mut()) {
-            // Trilinear::stencil, axis by axis
-            let [(i0, i1, tx), (j0, j1, ty), (k0, k1, tz)] =
-                std::array::from_fn(|a| trilinear::axis(x[a], spacing, grid[a]));
-            let rows = [j0 + ny * k0, j1 + ny * k0, j0 + ny * k1, j1 + ny * k1].map(|r| nx * r);
-            for (c, slot) in slots.iter_mut().enumerate() {
-                let s = &mut g.slot_of[rows[c >> 1] + if c & 1 == 0 { i0 } else { i1 }];
-                if s[0] != generation {
-                    // NOTE: slots and node coordinates fit in u32 (the set-up refuses larger
-                    // grids)
-                    *s = [generation, g.nodes.len() as u32];
-                    let (i, j, k) = ([i0, i1][c & 1], [j0, j1][(c >> 1) & 1], [k0, k1][c >> 2]);
-                    g.nodes.push([i as u32, j as u32, k as u32]);
-                }
-                *slot = s[1];
+        // (1) every point's stencil. A point whose scaled coordinates are strictly inside the
+        // cell of the last call keeps its slots, with the fractions `s - floor` (the bits of
+        // `trilinear::axis`); one in another cell claims the slots of its new nodes, then
+        // releases its old ones (so a node both name keeps its slot).
+        for (p, x) in points.iter().enumerate() {
+            let s: [f64; 3] = std::array::from_fn(|a| trilinear::scaled(x[a], spacing));
+            let fl = g.floor[p];
+            // NOTE: false for NaN, and never true beyond 2⁵² where every value is an integer
+            if (0..3).all(|a| s[a] > fl[a] && s[a] < fl[a] + 1.0) {
+                g.stencils[p].1 = [0, 1, 2].map(|a| s[a] - fl[a]);
+                continue;
             }
-            *t = [tx, ty, tz];
+            // Trilinear::stencil, axis by axis
+            let [(f0, i0, i1, tx), (f1, j0, j1, ty), (f2, k0, k1, tz)] =
+                std::array::from_fn(|a| trilinear::axis_scaled(s[a], grid[a]));
+            let rows = [j0 + ny * k0, j1 + ny * k0, j0 + ny * k1, j1 + ny * k1].map(|r| nx * r);
+            let old = g.stencils[p].0;
+            let mut slots = [0; 8];
+            for (c, slot) in slots.iter_mut().enumerate() {
+                let idx = rows[c >> 1] + if c & 1 == 0 { i0 } else { i1 };
+                let node = [[i0, i1][c & 1], [j0, j1][(c >> 1) & 1], [k0, k1][c >> 2]];
+                *slot = g.claim(idx, node);
+            }
+            if old[0] != NONE {
+                for s in old {
+                    g.release(s, nx, ny);
+                }
+            }
+            g.stencils[p] = (slots, [tx, ty, tz]);
+            g.floor[p] = [f0, f1, f2];
         }
         // (2) the velocity and the pending force of each of those nodes, once
         let n = g.nodes.len();
@@ -466,6 +532,9 @@ impl<T: Real> LbFluid<T> {
         g.added.clear();
         g.added.resize(n, false);
         for ((&[i, j, k], v), f) in g.nodes.iter().zip(&mut g.velocity).zip(&mut g.force) {
+            if i == NONE {
+                continue;
+            }
             let (i, j, k) = (i as usize, j as usize, k as usize);
             let idx = i + nx * (j + ny * k);
             *v = match which {

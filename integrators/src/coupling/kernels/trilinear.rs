@@ -132,12 +132,27 @@ pub(crate) fn spread_corners(t: [f64; 3], f: [f64; 3], mut add: impl FnMut(usize
 /// node's weight is `1 - t`, the upper's `t`. [`Trilinear::stencil`] is this per axis.
 #[inline(always)]
 pub(crate) fn axis(x: f64, spacing: f64, n: usize) -> (usize, usize, f64) {
-    let s = x / spacing - 0.5;
+    let (_, i0, i1, t) = axis_scaled(scaled(x, spacing), n);
+    (i0, i1, t)
+}
+
+/// The coordinate `x` in node spacings from the first node's centre, `s = x / spacing - 1/2`:
+/// what [`axis_scaled`] takes.
+#[inline(always)]
+pub(crate) fn scaled(x: f64, spacing: f64) -> f64 {
+    x / spacing - 0.5
+}
+
+/// [`axis`] of the [`scaled`] coordinate `s`, with the floor of `s` it wraps: a point whose
+/// `s` is strictly between that floor and the next integer has the same nodes and the
+/// fraction `s - floor` (the friction exchange's slots test this).
+#[inline(always)]
+pub(crate) fn axis_scaled(s: f64, n: usize) -> (f64, usize, usize, f64) {
     let fl = floor(s);
     let t = s - fl;
     let i0 = wrap(fl as i64, n);
     let i1 = if i0 + 1 == n { 0 } else { i0 + 1 };
-    (i0, i1, t)
+    (fl, i0, i1, t)
 }
 
 /// `s.floor()` without the library call that baseline x86-64 (no SSE4.1 rounding) makes:
