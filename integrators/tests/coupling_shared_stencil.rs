@@ -5,8 +5,10 @@
 //! pending field, its list of touched nodes (which snapshots save) and the populations after
 //! the step, for both node velocities, both precisions, a small batch (the one-pass loop) and
 //! a large one (the two passes, parallel), on one and two threads, with points whose force is
-//! zero in some or all components and two exchanges into one pending field. And `Friction::exchange`,
-//! which uses it, gives the bits of the former exchange written out here.
+//! zero in some or all components (left unwritten: the forces handed to the law start at zero),
+//! two exchanges into one pending field, and points that jump or drift from call to call (the
+//! slots kept for the points that stay in their cell). And `Friction::exchange`, which uses it,
+//! gives the bits of the former exchange written out here.
 
 use oif_core::Vec3;
 use oif_core::fluid::{Fluid, FluidSnapshot};
@@ -68,13 +70,14 @@ fn fluid<T: Real>(grid: [usize; 3]) -> LbFluid<T> {
     f
 }
 
-/// The force a node's drag returns for the fluid, from its interpolated velocity: zero for
-/// every 11th point (its parts are all skipped, so the nodes it alone reaches are not touched)
-/// and along x only for every 13th (parts zero in two components).
-fn react(p: usize, u: Vec3) -> Vec3 {
+/// The force a node's drag returns for the fluid in call `call`, from its interpolated
+/// velocity: zero for every 11th point, other ones in each call (its parts are all skipped, so
+/// the nodes it alone reaches are not touched), and along x only for every 13th (parts zero in
+/// two components).
+fn react(p: usize, u: Vec3, call: usize) -> Vec3 {
     let v = Vec3::new(1e-3 * (p % 5) as f64, -2e-3, 5e-4 * (p % 3) as f64);
     let f = -(u - v) * 1.5 * 0.5;
-    match (p % 11, p % 13) {
+    match ((p + call) % 11, p % 13) {
         (0, _) => Vec3::zeros(),
         (_, 0) => Vec3::new(f.x, 0.0, 0.0),
         _ => f,
@@ -156,20 +159,26 @@ fn run<T: Real>(
             // the third step exchanges twice before the fluid steps (as with `lb_every: 2`),
             // so that the second exchange adds into a field the first one filled
             for _ in 0..if step == 2 { 2 } else { 1 } {
+                let call = calls as usize;
                 let x = moved(motion, n, grid, calls);
                 calls += 1;
                 let n = x.len();
                 let mut u = vec![Vec3::zeros(); n];
                 let mut returned = vec![Vec3::zeros(); n];
                 if one_pass {
-                    fl.interpolate_and_spread(which, &x, |p, u| {
-                        returned[p] = react(p, u);
-                        returned[p]
+                    // the forces start at zero: the law leaves the zero ones unwritten
+                    fl.interpolate_and_spread(which, &x, |u, f| {
+                        for (p, (f, r)) in f.iter_mut().zip(&mut returned).enumerate() {
+                            *r = react(p, u[p], call);
+                            if *r != Vec3::zeros() {
+                                *f = *r;
+                            }
+                        }
                     });
                 } else {
                     fl.interpolate_velocity_with(Trilinear, which, &x, &mut u);
                     for (p, r) in returned.iter_mut().enumerate() {
-                        *r = react(p, u[p]);
+                        *r = react(p, u[p], call);
                     }
                     fl.spread_with(Trilinear, &x, &returned);
                 }

@@ -124,10 +124,12 @@ impl Coupling for Friction {
         // One call, one trilinear stencil per node for the interpolation of u and the spread
         // of −F (the bits of the two passes: `LbFluid::interpolate_and_spread`).
         let (gamma, velocities, forces) = (self.gamma, nodes.velocities, nodes.forces);
-        fluid.interpolate_and_spread(NodeVelocity::Populations, nodes.positions, &mut |p, u| {
-            let drag = (u - velocities[p]) * gamma;
-            forces[p] += drag;
-            -drag * share
+        fluid.interpolate_and_spread(NodeVelocity::Populations, nodes.positions, &mut |u, out| {
+            for (((o, u), v), f) in out.iter_mut().zip(u).zip(velocities).zip(forces.iter_mut()) {
+                let drag = (u - v) * gamma;
+                *f += drag;
+                *o = -drag * share;
+            }
         });
     }
 }

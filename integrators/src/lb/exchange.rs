@@ -38,7 +38,7 @@
 //! fills, and every node receives the same additions in the same order from the same value).
 //! The slots are kept from call to call: a point that stays in its cell (most of them, from one
 //! step to the next) keeps its 8 slots and only computes its fractions; one that moved on
-//! looks its new nodes up.
+//! looks its new nodes up. The coupling's law is called once per call, over all points.
 //!
 //! Buffers are kept in the fluid (`Exchange`) and reused: after the first calls at a batch
 //! size, neither call allocates. Both run on the calling thread when the batch is small
@@ -94,7 +94,7 @@ pub(super) struct Exchange {
     /// Behind a lock because interpolation borrows the fluid shared; uncontended in practice.
     interpolation: Mutex<Interpolation>,
     spreading: Spreading,
-    /// The two-pass buffers of [`LbFluid::interpolate_and_spread`] on a large batch.
+    /// The velocities and forces [`LbFluid::interpolate_and_spread`] hands its `react`.
     shared: SharedBuffers,
     /// The serial [`LbFluid::interpolate_and_spread`]'s stencils and node slots.
     gather: Gather,
@@ -195,6 +195,7 @@ impl Gather {
     }
 }
 
+/// Per point, the interpolated velocity and the force to spread (physical units).
 #[derive(Debug, Default)]
 struct SharedBuffers {
     velocity: Vec<Vec3>,
@@ -447,38 +448,51 @@ impl<T: Real> LbFluid<T> {
 
 impl<T: Real> LbFluid<T> {
     /// Trilinear interpolation of the node velocity `which` at each point, and with the same
-    /// stencil the spread of the force `react(p, u_p)` returns (both physical units) for point
-    /// `p` and its interpolated velocity `u_p`: a drag coupling's whole exchange in one call,
-    /// each point's stencil computed once instead of once per half.
+    /// stencil the spread of the forces `react(u, f)` writes (both physical units): `react` is
+    /// called once, with `u` the interpolated velocity of every point, to write into `f` (zero
+    /// when called) the force to spread at each point. A drag coupling's whole exchange in one
+    /// call, each point's stencil computed once instead of once per half, and the coupling's
+    /// own law called once per exchange rather than once per point.
     ///
     /// The bits are those of [`LbFluid::interpolate_velocity_with`] followed by
-    /// [`LbFluid::spread_with`] (trilinear) of the returned forces, for any number of threads:
-    /// the interpolation reads the populations and the last step's force field, never the
-    /// pending field the spread fills, so interleaving the halves point by point changes no
-    /// value; each point's sum runs in the kernel's order and each node receives its parts in
-    /// point order, as in the two passes; the touched nodes are listed per slab in the serial
-    /// spread's order. `react` is called once per point, in order. A batch large enough for
-    /// the parallel paths ([`worth_parallel`]) runs the two passes (buffers kept in the fluid).
+    /// [`LbFluid::spread_with`] (trilinear) of the forces, for any number of threads: the
+    /// interpolation reads the populations and the last step's force field, never the pending
+    /// field the spread fills; each point's sum runs in the kernel's order and each node
+    /// receives its parts in point order, as in the two passes; the touched nodes are listed
+    /// per slab in the serial spread's order. A batch large enough for the parallel paths
+    /// ([`worth_parallel`]) runs the two passes (buffers kept in the fluid).
     pub fn interpolate_and_spread(
         &mut self,
         which: NodeVelocity,
         points: &[Vec3],
-        mut react: impl FnMut(usize, Vec3) -> Vec3,
+        react: impl FnOnce(&[Vec3], &mut [Vec3]),
     ) {
         if points.is_empty() {
             return;
         }
+        let mut b = std::mem::take(&mut self.exchange.shared);
+        b.velocity.resize(points.len(), Vec3::zeros());
+        b.force.clear();
+        b.force.resize(points.len(), Vec3::zeros());
         if worth_parallel(points.len(), Trilinear::NODES) {
-            let mut b = std::mem::take(&mut self.exchange.shared);
-            b.velocity.resize(points.len(), Vec3::zeros());
             self.interpolate_velocity_with(Trilinear, which, points, &mut b.velocity);
-            b.force.clear();
-            b.force
-                .extend(b.velocity.iter().enumerate().map(|(p, u)| react(p, *u)));
+            react(&b.velocity, &mut b.force);
             self.spread_with(Trilinear, points, &b.force);
-            self.exchange.shared = b;
-            return;
+        } else {
+            self.interpolate_and_spread_serial(which, points, &mut b, react);
         }
+        self.exchange.shared = b;
+    }
+
+    /// [`LbFluid::interpolate_and_spread`] on the calling thread, with the slots of the
+    /// module docs; `b` holds the velocities and forces handed to `react`.
+    fn interpolate_and_spread_serial(
+        &mut self,
+        which: NodeVelocity,
+        points: &[Vec3],
+        b: &mut SharedBuffers,
+        react: impl FnOnce(&[Vec3], &mut [Vec3]),
+    ) {
         let _span =
             tracing::trace_span!("lb_interpolate_and_spread", points = points.len()).entered();
         let (grid, spacing, dims, units) = (self.grid(), self.units.agrid, self.dims, self.units);
@@ -548,9 +562,12 @@ impl<T: Real> LbFluid<T> {
         for (&(slots, t), u) in g.stencils.iter().zip(&mut g.values) {
             *u = interpolate_corners(t, |c| g.velocity[slots[c] as usize]);
         }
-        // (4) each point's reaction, in point order, back in lattice units
-        for (p, u) in g.values.iter_mut().enumerate() {
-            let f = react(p, Vec3::from(u.map(|u| units.velocity_from_lattice(u))));
+        // (4) the reactions, in physical units, then back in lattice units
+        for (v, u) in b.velocity.iter_mut().zip(&g.values) {
+            *v = Vec3::from(u.map(|u| units.velocity_from_lattice(u)));
+        }
+        react(&b.velocity, &mut b.force);
+        for (u, f) in g.values.iter_mut().zip(&b.force) {
             *u = [0, 1, 2].map(|a| units.force_to_lattice(f[a]));
         }
         // (5) the spread into the slots, in point order: each node receives its parts in the

@@ -96,12 +96,13 @@ pub trait LatticeFluid: Fluid + std::fmt::Debug {
         out: &mut [Vec3],
     );
     /// [`LbFluid::interpolate_and_spread`]: trilinear interpolation of node velocity `which`
-    /// at each point and the spread of the force `react(p, u_p)` returns, one stencil per point.
+    /// at each point and the spread of the forces `react(u, f)` writes into `f` from the
+    /// velocities `u` of all points, one stencil per point and one call of `react`.
     fn interpolate_and_spread(
         &mut self,
         which: NodeVelocity,
         points: &[Vec3],
-        react: &mut dyn FnMut(usize, Vec3) -> Vec3,
+        react: &mut dyn FnMut(&[Vec3], &mut [Vec3]),
     );
 }
 
@@ -238,7 +239,7 @@ impl<T: Real> LatticeFluid for LbFluid<T> {
         &mut self,
         which: NodeVelocity,
         points: &[Vec3],
-        react: &mut dyn FnMut(usize, Vec3) -> Vec3,
+        react: &mut dyn FnMut(&[Vec3], &mut [Vec3]),
     ) {
         LbFluid::interpolate_and_spread(self, which, points, react)
     }
