@@ -45,12 +45,7 @@ impl Slab<'_> {
         for a in 0..3 {
             d[a] += f[a];
         }
-        if self.marks[local] {
-            return false;
-        }
-        self.marks[local] = true;
-        self.rows[row - self.first_row] = true;
-        true
+        self.mark(local, row)
     }
 
     /// Sets node `node` of row `row` (global indices, inside the slab) to `f`, a sum of its
@@ -60,6 +55,13 @@ impl Slab<'_> {
     pub(super) fn set(&mut self, node: usize, row: usize, f: [f64; 3]) -> bool {
         let local = node - self.first_node;
         self.data[local] = f;
+        self.mark(local, row)
+    }
+
+    /// Marks the slab's node `local` and its row `row` (global) touched; returns whether the
+    /// node was not yet.
+    #[inline(always)]
+    fn mark(&mut self, local: usize, row: usize) -> bool {
         if self.marks[local] {
             return false;
         }

@@ -315,6 +315,68 @@ mod tests {
         }
     }
 
+    /// Scaled coordinates of many kinds: inside cells, on nodes, ±0, near the periodic faces,
+    /// large, and not finite.
+    fn coordinates() -> Vec<f64> {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1e-300,
+            -1e-300,
+            3.0 - 1e-15,
+        ];
+        xs.extend([4_503_599_627_370_495.5, 1e300, f64::INFINITY, f64::NAN]);
+        xs.extend((0..600).map(|k| (k as f64 - 300.0) * 0.0419 + (k as f64 * 0.618).fract()));
+        xs
+    }
+
+    #[test]
+    fn interpolate_corners_is_the_kernels_interpolation() {
+        // corner c = i + 2j + 4k reads the value of node (i, j, k) of the stencil
+        let value = |i: usize, j: usize, k: usize| {
+            let q = (i + 7 * j + 49 * k) as f64;
+            [q.sin(), 1.0 + q * 1e-3, -q.cos() * 1e-7]
+        };
+        let xs = coordinates();
+        for (p, &x) in xs.iter().enumerate() {
+            let x = Vec3::new(x, xs[(p * 7 + 3) % xs.len()], xs[(p * 13 + 5) % xs.len()]);
+            let st = Trilinear::stencil(&x, 0.7, [5, 6, 1]);
+            let t = [st[0][1].1, st[1][1].1, st[2][1].1];
+            let corners = interpolate_corners(t, |c| {
+                value(st[0][c & 1].0, st[1][(c >> 1) & 1].0, st[2][c >> 2].0)
+            });
+            let kernel = Trilinear::interpolate(&st, value);
+            assert_eq!(corners.map(f64::to_bits), kernel.map(f64::to_bits), "{x:?}");
+        }
+    }
+
+    #[test]
+    fn a_coordinate_strictly_inside_its_floors_cell_has_the_fraction_s_minus_floor() {
+        // the friction exchange keeps a point's slots while its scaled coordinate is strictly
+        // between the floor of an earlier call and the next integer, and takes `s - floor` as
+        // its fraction: that is `axis_scaled`'s own fraction and nodes
+        let xs = coordinates();
+        for &earlier in &xs {
+            let (fl, i0, i1, _) = axis_scaled(earlier, 7);
+            for &s in &xs {
+                if s > fl && s < fl + 1.0 {
+                    let (f, j0, j1, t) = axis_scaled(s, 7);
+                    assert_eq!((j0, j1), (i0, i1), "{earlier:e} then {s:e}");
+                    assert_eq!(f, fl);
+                    assert_eq!(t.to_bits(), (s - fl).to_bits(), "{earlier:e} then {s:e}");
+                }
+            }
+        }
+        assert_eq!(axis(2.3, 0.5, 7), {
+            let (_, i0, i1, t) = axis_scaled(scaled(2.3, 0.5), 7);
+            (i0, i1, t)
+        });
+    }
+
     #[test]
     fn the_weights_sum_to_one_and_wrap_periodically() {
         let st = Trilinear::stencil(&Vec3::new(-0.2, 3.9, 2.0), 1.0, [4, 4, 4]);
