@@ -273,28 +273,7 @@ mod tests {
 
     #[test]
     fn floor_and_wrap_are_the_library_ones() {
-        let mut xs = vec![
-            0.0,
-            -0.0,
-            0.5,
-            -0.5,
-            1.0,
-            -1.0,
-            -1e-300,
-            1e-300,
-            4_503_599_627_370_495.5,
-            -4_503_599_627_370_495.5,
-            4_503_599_627_370_496.0,
-            -4_503_599_627_370_497.0,
-            1e300,
-            -1e300,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-            f64::MIN_POSITIVE,
-        ];
-        xs.extend((0..2000).map(|k| (k as f64 - 1000.0) * 0.0137 + (k as f64 * 0.618).fract()));
-        for x in xs {
+        for x in coordinates() {
             assert_eq!(floor(x).to_bits(), x.floor().to_bits(), "{x:e}");
         }
         for n in [1usize, 2, 7, 22] {
@@ -315,8 +294,8 @@ mod tests {
         }
     }
 
-    /// Scaled coordinates of many kinds: inside cells, on nodes, ±0, near the periodic faces,
-    /// large, and not finite.
+    /// Coordinates of many kinds: inside cells, on nodes, ±0, tiny, near and beyond 2⁵² (where
+    /// every value is an integer), huge, and not finite.
     fn coordinates() -> Vec<f64> {
         let mut xs = vec![
             0.0,
@@ -325,12 +304,21 @@ mod tests {
             -0.5,
             1.0,
             -1.0,
-            1e-300,
             -1e-300,
+            1e-300,
             3.0 - 1e-15,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            -4_503_599_627_370_497.0,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
         ];
-        xs.extend([4_503_599_627_370_495.5, 1e300, f64::INFINITY, f64::NAN]);
-        xs.extend((0..600).map(|k| (k as f64 - 300.0) * 0.0419 + (k as f64 * 0.618).fract()));
+        xs.extend((0..2000).map(|k| (k as f64 - 1000.0) * 0.0137 + (k as f64 * 0.618).fract()));
         xs
     }
 
