@@ -52,6 +52,7 @@ use rayon::prelude::*;
 
 use super::real::Real;
 use super::solver::LbFluid;
+use super::stream::Dims;
 use crate::coupling::kernels::trilinear::{interpolate_corners, spread_corners};
 use crate::coupling::kernels::{Kernel, Trilinear, trilinear};
 
@@ -183,12 +184,12 @@ impl Gather {
 
     /// One corner fewer naming slot `s`; the slot is freed when none does.
     #[inline]
-    fn release(&mut self, s: u32, nx: usize, ny: usize) {
+    fn release(&mut self, s: u32, dims: &Dims) {
         let r = &mut self.refs[s as usize];
         *r -= 1;
         if *r == 0 {
             let [i, j, k] = self.nodes[s as usize].map(|c| c as usize);
-            self.slot_of[i + nx * (j + ny * k)] = NONE;
+            self.slot_of[dims.index(i, j, k)] = NONE;
             self.nodes[s as usize] = [NONE; 3];
             self.free.push(s);
         }
@@ -533,7 +534,7 @@ impl<T: Real> LbFluid<T> {
             }
             if old[0] != NONE {
                 for s in old {
-                    g.release(s, nx, ny);
+                    g.release(s, &dims);
                 }
             }
             g.stencils[p] = (slots, [tx, ty, tz]);
@@ -550,7 +551,7 @@ impl<T: Real> LbFluid<T> {
                 continue;
             }
             let (i, j, k) = (i as usize, j as usize, k as usize);
-            let idx = i + nx * (j + ny * k);
+            let idx = dims.index(i, j, k);
             *v = match which {
                 NodeVelocity::HalfForce => self.node_state_at(idx, [i, j, k]).1,
                 NodeVelocity::Populations => self.node_population_velocity_at(idx, [i, j, k]),
