@@ -6,8 +6,9 @@
 //! the step, for both node velocities, both precisions, a small batch (the one-pass loop) and
 //! a large one (the two passes, parallel), on one and two threads, with points whose force is
 //! zero in some or all components (left unwritten: the forces handed to the law start at zero),
-//! two exchanges into one pending field, and points that jump or drift from call to call (the
-//! slots kept for the points that stay in their cell). And `Friction::exchange`, which uses it,
+//! two exchanges into one pending field, and points that jump, drift or settle from call to call
+//! (the slots kept for the points that stay in their cell, and the order of the first parts
+//! kept while no stencil moves and every corner gets a part). And `Friction::exchange`, which uses it,
 //! gives the bits of the former exchange written out here.
 
 use oif_core::Vec3;
@@ -71,13 +72,14 @@ fn fluid<T: Real>(grid: [usize; 3]) -> LbFluid<T> {
 }
 
 /// The force a node's drag returns for the fluid in call `call`, from its interpolated
-/// velocity: zero for every 11th point, other ones in each call (its parts are all skipped, so
-/// the nodes it alone reaches are not touched), and along x only for every 13th (parts zero in
-/// two components).
-fn react(p: usize, u: Vec3, call: usize) -> Vec3 {
+/// velocity: with `zeros`, zero for every 11th point, other ones in each call (its parts are
+/// all skipped, so the nodes it alone reaches are not touched), and along x only for every
+/// 13th (parts zero in two components); without, the drag of every point.
+fn react(p: usize, u: Vec3, call: usize, zeros: bool) -> Vec3 {
     let v = Vec3::new(1e-3 * (p % 5) as f64, -2e-3, 5e-4 * (p % 3) as f64);
     let f = -(u - v) * 1.5 * 0.5;
     match ((p + call) % 11, p % 13) {
+        _ if !zeros => f,
         (0, _) => Vec3::zeros(),
         (_, 0) => Vec3::new(f.x, 0.0, 0.0),
         _ => f,
@@ -109,6 +111,20 @@ enum Motion {
     /// with 7 points fewer. The one-pass exchange keeps each point's slots while its stencil
     /// stays in its cell.
     Drift,
+    /// Calls 0 to 2 at the same points (none on a node centre or a cell face), then a quarter
+    /// of them one cell on for calls 3 and 4; zero forces (as in [`react`]) only in call 1,
+    /// the first of its step. The one-pass exchange keeps the order of the first parts from a
+    /// call that gave every corner a part to the next one that moves no stencil and does too
+    /// (call 4), and lists it again with zero parts (1), after a call with zero parts (2) and
+    /// after a move (3).
+    Settle,
+}
+
+impl Motion {
+    /// Whether call `call` has zero forces.
+    fn zeros(self, call: usize) -> bool {
+        self != Motion::Settle || call == 1
+    }
 }
 
 /// The points of call `call` (counted over the run) in motion `motion`.
@@ -131,6 +147,18 @@ fn moved(motion: Motion, n: usize, grid: [usize; 3], call: u64) -> Vec<Vec3> {
                 })
                 .collect()
         }
+        // off the node centres and cell faces of `points`, where some parts are zero
+        Motion::Settle => points(n, grid, 7)
+            .into_iter()
+            .enumerate()
+            .map(|(p, x)| {
+                let x = x + Vec3::new(0.013, 0.017, 0.021);
+                match (call, p % 4) {
+                    (3.., 1) => x + Vec3::new(1.0, -1.0, 1.0),
+                    _ => x,
+                }
+            })
+            .collect(),
     }
 }
 
@@ -169,7 +197,7 @@ fn run<T: Real>(
                     // the forces start at zero: the law leaves the zero ones unwritten
                     fl.interpolate_and_spread(which, &x, |u, f| {
                         for (p, (f, r)) in f.iter_mut().zip(&mut returned).enumerate() {
-                            *r = react(p, u[p], call);
+                            *r = react(p, u[p], call, motion.zeros(call));
                             if *r != Vec3::zeros() {
                                 *f = *r;
                             }
@@ -178,7 +206,7 @@ fn run<T: Real>(
                 } else {
                     fl.interpolate_velocity_with(Trilinear, which, &x, &mut u);
                     for (p, r) in returned.iter_mut().enumerate() {
-                        *r = react(p, u[p], call);
+                        *r = react(p, u[p], call, motion.zeros(call));
                     }
                     fl.spread_with(Trilinear, &x, &returned);
                 }
@@ -208,7 +236,7 @@ fn one_pass_is_the_two_passes<T: Real>() {
     for which in [NodeVelocity::Populations, NodeVelocity::HalfForce] {
         // 300 points: the one-pass loop; 1500: the parallel two passes on two threads
         for n in [300, 1500] {
-            for motion in [Motion::Jump, Motion::Drift] {
+            for motion in [Motion::Jump, Motion::Drift, Motion::Settle] {
                 let (reference, _) = run::<T>(1, n, which, motion, false);
                 assert!(reference.pending.iter().all(|(_, nodes)| !nodes.is_empty()));
                 for threads in [1, 2] {
@@ -293,4 +321,24 @@ fn friction_gives_the_bits_of_its_former_two_pass_exchange() {
             "step {step}"
         );
     }
+}
+
+#[test]
+#[should_panic(expected = "friction exchange: 5 positions, 4 velocities, 5 forces")]
+fn friction_refuses_nodes_of_different_lengths_instead_of_truncating() {
+    let grid = [8, 6, 7];
+    let mut fl = fluid::<f64>(grid);
+    let x = points(5, grid, 1);
+    let v = vec![Vec3::zeros(); 4];
+    let mut f = vec![Vec3::zeros(); 5];
+    Friction::new(1.5).exchange(
+        &mut fl,
+        Nodes {
+            positions: &x,
+            velocities: &v,
+            forces: &mut f,
+            pinned: &[false; 5],
+        },
+        1.0,
+    );
 }

@@ -124,6 +124,14 @@ impl Coupling for Friction {
         // One call, one trilinear stencil per node for the interpolation of u and the spread
         // of −F (the bits of the two passes: `LbFluid::interpolate_and_spread`).
         let (gamma, velocities, forces) = (self.gamma, nodes.velocities, nodes.forces);
+        // the law below zips the slices: one check per call instead of a silent truncation
+        assert!(
+            velocities.len() == nodes.positions.len() && forces.len() == nodes.positions.len(),
+            "friction exchange: {} positions, {} velocities, {} forces",
+            nodes.positions.len(),
+            velocities.len(),
+            forces.len()
+        );
         fluid.interpolate_and_spread(NodeVelocity::Populations, nodes.positions, &mut |u, out| {
             for (((o, u), v), f) in out.iter_mut().zip(u).zip(velocities).zip(forces.iter_mut()) {
                 let drag = (u - v) * gamma;

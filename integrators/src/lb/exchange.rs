@@ -38,7 +38,11 @@
 //! fills, and every node receives the same additions in the same order from the same value).
 //! The slots are kept from call to call: a point that stays in its cell (most of them, from one
 //! step to the next) keeps its 8 slots and only computes its fractions; one that moved on
-//! looks its new nodes up. The coupling's law is called once per call, over all points.
+//! looks its new nodes up. So is the order of the write-back (the slots in the order of their
+//! first part, which the field's list of touched nodes follows): the spread only notes which
+//! corners of each point got a part, and the order is listed again from those notes only when
+//! a stencil moved or a corner got no part (a zero force) in this call or the last. The
+//! coupling's law is called once per call, over all points.
 //!
 //! Buffers are kept in the fluid (`Exchange`) and reused: after the first calls at a batch
 //! size, neither call allocates. Both run on the calling thread when the batch is small
@@ -129,9 +133,16 @@ struct Gather {
     velocity: Vec<[f64; 3]>,
     /// Per slot, the pending force of the node: the field's, then with this call's parts.
     force: Vec<[f64; 3]>,
-    /// Per slot, whether this call added a part to it; and those slots in first-add order.
-    added: Vec<bool>,
+    /// Per point, which of its 8 corners received a part in this call (bit `c`).
+    corners: Vec<u8>,
+    /// The slots that received a part, in the order of their first part (point after point,
+    /// corner after corner), and per slot whether it is listed (scratch of their listing).
     order: Vec<u32>,
+    added: Vec<bool>,
+    /// Whether `order` is that of every corner of the stencils as they are, all of them
+    /// having received a part: then a call that moves no stencil and gives every corner a
+    /// part has the same order, and keeps it instead of listing it again.
+    order_of_all: bool,
     /// Per point, its interpolated velocity, then the force to spread (lattice units).
     values: Vec<[f64; 3]>,
 }
@@ -153,8 +164,8 @@ impl Gather {
             self.nodes.clear();
             self.refs.clear();
             self.free.clear();
+            self.order_of_all = false;
         }
-        self.order.clear();
     }
 
     /// The slot of node `idx` at (i, j, k), given now if it has none, with one more corner
@@ -513,6 +524,7 @@ impl<T: Real> LbFluid<T> {
         // cell of the last call keeps its slots, with the fractions `s - floor` (the bits of
         // `trilinear::axis`); one in another cell claims the slots of its new nodes, then
         // releases its old ones (so a node both name keeps its slot).
+        let mut moved = false;
         for (p, x) in points.iter().enumerate() {
             let s: [f64; 3] = std::array::from_fn(|a| trilinear::scaled(x[a], spacing));
             let fl = g.floor[p];
@@ -539,13 +551,12 @@ impl<T: Real> LbFluid<T> {
             }
             g.stencils[p] = (slots, [tx, ty, tz]);
             g.floor[p] = [f0, f1, f2];
+            moved = true;
         }
         // (2) the velocity and the pending force of each of those nodes, once
         let n = g.nodes.len();
         g.velocity.resize(n, [0.0; 3]);
         g.force.resize(n, [0.0; 3]);
-        g.added.clear();
-        g.added.resize(n, false);
         for ((&[i, j, k], v), f) in g.nodes.iter().zip(&mut g.velocity).zip(&mut g.force) {
             if i == NONE {
                 continue;
@@ -573,19 +584,37 @@ impl<T: Real> LbFluid<T> {
         }
         // (5) the spread into the slots, in point order: each node receives its parts in the
         // order the field would, starting from the field's value, so the same bits
-        for (&(slots, t), &f) in g.stencils.iter().zip(&g.values) {
+        g.corners.resize(points.len(), 0);
+        let mut all = true;
+        for ((&(slots, t), &f), got) in g.stencils.iter().zip(&g.values).zip(&mut g.corners) {
+            let mut mask = 0u8;
             spread_corners(t, f, |c, v| {
-                let s = slots[c] as usize;
-                let d = &mut g.force[s];
+                let d = &mut g.force[slots[c] as usize];
                 for a in 0..3 {
                     d[a] += v[a];
                 }
-                if !g.added[s] {
-                    g.added[s] = true;
-                    g.order.push(s as u32);
-                }
+                mask |= 1 << c;
             });
+            *got = mask;
+            all &= mask == u8::MAX;
         }
+        // the order of the first parts: the last call's, if it was every corner's of the same
+        // stencils and this one is too (the usual step: no point changed cell, no zero force),
+        // else listed again from the corners that received a part
+        if !(all && g.order_of_all && !moved) {
+            g.order.clear();
+            g.added.clear();
+            g.added.resize(n, false);
+            for (&(slots, _), &got) in g.stencils.iter().zip(&g.corners) {
+                for (c, &s) in slots.iter().enumerate() {
+                    if got & (1 << c) != 0 && !g.added[s as usize] {
+                        g.added[s as usize] = true;
+                        g.order.push(s);
+                    }
+                }
+            }
+        }
+        g.order_of_all = all;
         // (6) the slots' forces back into the field, the nodes touched first listed in the
         // order of their first part, as the spread into the field lists them
         let mut whole = field.whole();
