@@ -281,11 +281,9 @@ fn memory(
             )
         })?;
     }
-    // NOTE: a path that does not resolve counts as its text; loading the mesh reports it.
+    // NOTE: a path that does not resolve counts as empty; loading the mesh reports it.
     let estimate = crate::memory::estimate(spec, &|p| {
-        paths
-            .resolve(p)
-            .unwrap_or_else(|_| std::path::PathBuf::from(p))
+        paths.resolve(p).map_or(0, |path| meshes::file_len(&path))
     });
     crate::memory::check(&estimate, limit).map_err(|what| {
         let near = if spec.fluid.is_some() {

@@ -163,7 +163,7 @@ pub struct RunInfo {
     pub file: String,
     /// The folder the scene's relative paths resolve against (absolute).
     pub dir: PathBuf,
-    /// The folder `@meshes/` resolves against (absolute).
+    /// The folder `@meshes/` resolves against (absolute); empty for the built-in meshes.
     pub mesh_dir: PathBuf,
     /// The run's step cap: the scene's own, or lower after `--steps`.
     pub max_steps: u64,
@@ -809,8 +809,8 @@ impl Checkpointer {
                 name: src.name.clone(),
                 file: src.file.clone(),
                 dir: abs(&src.dir),
-                // NOTE: a run without a mesh folder uses no `@meshes/` path, so none is needed
-                // on resume either.
+                // NOTE: a run without a mesh folder read the built-in meshes: the empty path
+                // says so, and the resumed run reads them too.
                 mesh_dir: opts.mesh_dir.dir.as_deref().map(abs).unwrap_or_default(),
                 max_steps,
                 checkpoint_every: every,
@@ -947,7 +947,11 @@ pub fn resume(
         dir: info.dir.clone(),
     };
     let opts = LoadOptions {
-        mesh_dir: info.mesh_dir.clone().into(),
+        mesh_dir: if info.mesh_dir.as_os_str().is_empty() {
+            crate::meshes::MeshDir::built_in()
+        } else {
+            info.mesh_dir.clone().into()
+        },
         max_memory,
     };
     let mut scene = crate::build::load(&src, &opts)?;

@@ -41,20 +41,21 @@ pub enum SceneError {
         source: Option<Box<dyn std::error::Error + Send + Sync>>,
     },
     /// A mesh file could not be read.
-    #[error("cannot read mesh file {}: {source}; hint: check the path (`@meshes/` resolves against --meshes, else $OIF_MESHES, else the search of docs/SCENES.md; `oif check` prints the folder used)", path.display())]
+    #[error("cannot read mesh file {}: {source}; hint: check the path (`@meshes/` resolves against --meshes, else $OIF_MESHES, else names the built-in meshes; `oif check` prints which)", path.display())]
     Io {
         /// The path tried.
         path: PathBuf,
         /// The I/O error.
         source: std::io::Error,
     },
-    /// A scene names `@meshes/…` and no reference mesh folder was given or found.
-    #[error("{file}: no reference mesh folder for `@meshes/`: --meshes is not given, $OIF_MESHES is not set, and the search found none of:{}\nhint: pass `--meshes DIR` or set `OIF_MESHES=DIR` (the folder of ESPResSo's nodes.dat/triangles.dat files)", searched.iter().map(|p| format!("\n  {}", p.display())).collect::<String>())]
-    NoMeshDir {
+    /// A scene names `@meshes/FILE`, no mesh folder was given, and no built-in mesh has that
+    /// name.
+    #[error("{file}: no built-in mesh of that name (--meshes is not given and $OIF_MESHES is not set, so `@meshes/` names the built-in meshes: {})\nhint: use one of those, or pass `--meshes DIR` or set `OIF_MESHES=DIR` to read `@meshes/` from a folder of your own", known.join(", "))]
+    NoBuiltinMesh {
         /// The path written in the scene.
         file: String,
-        /// Every place the search tried, in order.
-        searched: Vec<PathBuf>,
+        /// The built-in mesh paths.
+        known: Vec<String>,
     },
     /// A mesh file is malformed.
     #[error("{}:{line}: {message}", path.display())]

@@ -159,11 +159,10 @@ pub fn icosphere_nodes(level: u32) -> u64 {
 }
 
 /// The most nodes the mesh of `spec` can have (generators: exactly; files: what their size
-/// can hold, 0 if they cannot be read: the reader reports that). `resolve` turns a scene's
-/// mesh path into a file path.
-fn mesh_nodes(spec: &MeshSpec, resolve: &dyn Fn(&str) -> std::path::PathBuf) -> u64 {
-    let file_nodes =
-        |p: &str| std::fs::metadata(resolve(p)).map_or(0, |m| m.len() / MIN_BYTES_PER_FILE_NODE);
+/// can hold, 0 if they cannot be read: the reader reports that). `file_len` gives the size in
+/// bytes of a scene's mesh file (0 if it cannot be read).
+fn mesh_nodes(spec: &MeshSpec, file_len: &dyn Fn(&str) -> u64) -> u64 {
+    let file_nodes = |p: &str| file_len(p) / MIN_BYTES_PER_FILE_NODE;
     match spec {
         MeshSpec::Triangle { .. } => 3,
         MeshSpec::Tetrahedron => 4,
@@ -175,8 +174,9 @@ fn mesh_nodes(spec: &MeshSpec, resolve: &dyn Fn(&str) -> std::path::PathBuf) -> 
     }
 }
 
-/// The estimate of `spec`; `resolve` turns a mesh path of the scene into a file path.
-pub fn estimate(spec: &SceneSpec, resolve: &dyn Fn(&str) -> std::path::PathBuf) -> Estimate {
+/// The estimate of `spec`; `file_len` gives the size in bytes of a mesh file the scene names
+/// (0 if it cannot be read).
+pub fn estimate(spec: &SceneSpec, file_len: &dyn Fn(&str) -> u64) -> Estimate {
     let mut e = Estimate::default();
     if let Some(f) = &spec.fluid {
         let n = f.grid.iter().fold(1u64, |a, &g| a.saturating_mul(g as u64));
@@ -220,7 +220,7 @@ pub fn estimate(spec: &SceneSpec, resolve: &dyn Fn(&str) -> std::path::PathBuf) 
         }
     }
     let nodes = spec.objects.iter().fold(0u64, |a, o| {
-        a.saturating_add(o.mesh.as_ref().map_or(0, |m| mesh_nodes(m, resolve)))
+        a.saturating_add(o.mesh.as_ref().map_or(0, |m| mesh_nodes(m, file_len)))
     });
     if nodes > 0 {
         e.add(

@@ -33,25 +33,66 @@ pub enum MeshDirSource {
     Given,
     /// `$OIF_MESHES`.
     Env,
-    /// The search of [`MeshDir::SEARCH`].
-    Search,
+    /// Neither: `@meshes/` names the built-in meshes ([`BUILTIN_MESHES`]).
+    BuiltIn,
 }
 
-/// The reference mesh folder that `@meshes/` resolves against, decided at run time: `--meshes
-/// DIR`, else `$OIF_MESHES`, else the first existing `shared/reference/meshes` in the current
-/// folder or one of its ancestors, then in the executable's folder or one of its ancestors.
-/// (So a checkout `repo/` with `shared/` beside it is found from anywhere inside `repo/`, and
-/// from `repo/target/release/oif` wherever it is run.) When none is found, the places searched
-/// are kept for the error of a scene that needs the folder; scenes without `@meshes/` never
-/// ask.
+/// The meshes that `@meshes/FILE` names when no folder is given: the project's
+/// `scenarios/meshes/` (ESPResSo's triangulations, GPL-3.0-or-later, with their triangles
+/// ordered outward; its README states their origin), compiled into the binary so that a bare
+/// clone, and the binary wherever it is copied, runs every built-in scene.
+pub const BUILTIN_MESHES: &[(&str, &str)] = &[
+    ("rbc374nodes.dat", include_str!("../meshes/rbc374nodes.dat")),
+    (
+        "rbc374triangles.dat",
+        include_str!("../meshes/rbc374triangles.dat"),
+    ),
+    ("rbc670nodes.dat", include_str!("../meshes/rbc670nodes.dat")),
+    (
+        "rbc670triangles.dat",
+        include_str!("../meshes/rbc670triangles.dat"),
+    ),
+    (
+        "sphere393nodes.dat",
+        include_str!("../meshes/sphere393nodes.dat"),
+    ),
+    (
+        "sphere393triangles.dat",
+        include_str!("../meshes/sphere393triangles.dat"),
+    ),
+];
+
+/// The prefix of a scene path that names the mesh folder.
+const PREFIX: &str = "@meshes/";
+
+/// The text of the built-in mesh file that a resolved `path` names (`@meshes/FILE` itself, as
+/// [`Paths::resolve`] leaves it when no folder is given), if it is one.
+fn builtin_text(path: &Path) -> Option<&'static str> {
+    let name = path.to_str()?.strip_prefix(PREFIX)?;
+    BUILTIN_MESHES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, text)| *text)
+}
+
+/// The size in bytes of the mesh file a resolved `path` names (built in or on disk), 0 if it
+/// cannot be read (the reader reports that).
+pub fn file_len(path: &Path) -> u64 {
+    match builtin_text(path) {
+        Some(text) => text.len() as u64,
+        None => std::fs::metadata(path).map_or(0, |m| m.len()),
+    }
+}
+
+/// What `@meshes/` resolves against, decided at run time: `--meshes DIR`, else
+/// `$OIF_MESHES`, else the built-in meshes ([`BUILTIN_MESHES`]). A given or environment folder
+/// is used as it is: a file missing there is an error, not replaced by the built-in one.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct MeshDir {
-    /// The folder, if one was given or found.
+    /// The folder, if one was given (`None`: the built-in meshes).
     pub dir: Option<PathBuf>,
     /// How it was decided.
     pub source: MeshDirSource,
-    /// The places the search tried, in order (empty when given or set by the environment).
-    pub searched: Vec<PathBuf>,
 }
 
 impl From<PathBuf> for MeshDir {
@@ -59,70 +100,55 @@ impl From<PathBuf> for MeshDir {
         Self {
             dir: Some(dir),
             source: MeshDirSource::Given,
-            searched: Vec::new(),
         }
     }
 }
 
 impl MeshDir {
-    /// The folder searched for below each candidate directory.
-    pub const SEARCH: &'static str = "shared/reference/meshes";
+    /// The built-in meshes.
+    pub fn built_in() -> Self {
+        Self {
+            dir: None,
+            source: MeshDirSource::BuiltIn,
+        }
+    }
 
-    /// `given` (`--meshes`), else `$OIF_MESHES`, else the search.
+    /// `given` (`--meshes`), else `$OIF_MESHES`, else the built-in meshes.
     pub fn locate(given: Option<PathBuf>) -> Self {
         if let Some(dir) = given {
             return dir.into();
         }
-        if let Some(dir) = std::env::var_os("OIF_MESHES").filter(|d| !d.is_empty()) {
-            return Self {
+        match std::env::var_os("OIF_MESHES").filter(|d| !d.is_empty()) {
+            Some(dir) => Self {
                 dir: Some(dir.into()),
                 source: MeshDirSource::Env,
-                searched: Vec::new(),
-            };
-        }
-        let cwd = std::env::current_dir().ok();
-        let exe = std::env::current_exe()
-            .ok()
-            .and_then(|e| e.parent().map(Path::to_owned));
-        Self::search(cwd.as_deref(), exe.as_deref())
-    }
-
-    /// The search alone: `shared/reference/meshes` in `cwd` and its ancestors, then in `exe_dir`
-    /// and its ancestors; the first folder that exists.
-    pub fn search(cwd: Option<&Path>, exe_dir: Option<&Path>) -> Self {
-        let mut searched: Vec<PathBuf> = Vec::new();
-        for start in [cwd, exe_dir].into_iter().flatten() {
-            for dir in start.ancestors() {
-                let candidate = dir.join(Self::SEARCH);
-                if searched.contains(&candidate) {
-                    continue;
-                }
-                if candidate.is_dir() {
-                    return Self {
-                        dir: Some(candidate),
-                        source: MeshDirSource::Search,
-                        searched,
-                    };
-                }
-                searched.push(candidate);
-            }
-        }
-        Self {
-            dir: None,
-            source: MeshDirSource::Search,
-            searched,
+            },
+            None => Self::built_in(),
         }
     }
 
     /// One line for `oif check`: the folder and how it was decided.
     pub fn describe(&self) -> String {
         match (&self.dir, self.source) {
-            (Some(d), MeshDirSource::Given) => format!("{} (--meshes)", d.display()),
             (Some(d), MeshDirSource::Env) => format!("{} ($OIF_MESHES)", d.display()),
-            (Some(d), MeshDirSource::Search) => format!("{} (found by the search)", d.display()),
-            (None, _) => "none found".to_string(),
+            (Some(d), _) => format!("{} (--meshes)", d.display()),
+            (None, _) => {
+                let shapes: Vec<&str> = builtin_names()
+                    .into_iter()
+                    .filter_map(|n| n.strip_suffix("nodes.dat"))
+                    .collect();
+                format!(
+                    "the built-in meshes (ESPResSo's {}: scenarios/meshes/ in the project)",
+                    shapes.join(", ")
+                )
+            }
         }
     }
+}
+
+/// The file names of [`BUILTIN_MESHES`].
+fn builtin_names() -> Vec<&'static str> {
+    BUILTIN_MESHES.iter().map(|(n, _)| *n).collect()
 }
 
 impl Paths {
@@ -131,15 +157,21 @@ impl Paths {
         MeshDir::locate(None)
     }
 
-    /// Resolves a path written in a scene; `@meshes/…` when no mesh folder was found is the
-    /// error that names every place searched.
+    /// Resolves a path written in a scene: relative to the scene's folder, or for `@meshes/…`
+    /// in the mesh folder, or (none given) as the built-in mesh of that name, which it stays
+    /// (`@meshes/FILE`, read by the mesh readers from the binary). A built-in name that does
+    /// not exist is the error that lists those that do.
     pub fn resolve(&self, p: &str) -> Result<PathBuf, SceneError> {
-        match p.strip_prefix("@meshes/") {
+        match p.strip_prefix(PREFIX) {
             Some(rest) => match &self.mesh_dir.dir {
                 Some(d) => Ok(d.join(rest)),
-                None => Err(SceneError::NoMeshDir {
+                None if builtin_text(Path::new(p)).is_some() => Ok(PathBuf::from(p)),
+                None => Err(SceneError::NoBuiltinMesh {
                     file: p.to_owned(),
-                    searched: self.mesh_dir.searched.clone(),
+                    known: builtin_names()
+                        .iter()
+                        .map(|n| format!("{PREFIX}{n}"))
+                        .collect(),
                 }),
             },
             None => Ok(self.scene_dir.join(p)),
@@ -244,6 +276,9 @@ fn v(t: &[f64; 3]) -> Vec3 {
 }
 
 fn read_text(path: &Path) -> Result<String, SceneError> {
+    if let Some(text) = builtin_text(path) {
+        return Ok(text.to_owned());
+    }
     std::fs::read_to_string(path).map_err(|source| SceneError::Io {
         path: path.to_owned(),
         source,
@@ -483,6 +518,47 @@ mod tests {
             scene_dir: PathBuf::from("."),
             mesh_dir: Paths::default_mesh_dir(),
         }
+    }
+
+    #[test]
+    fn built_in_meshes_are_closed_outward_and_need_no_flip() {
+        let p = Paths {
+            scene_dir: PathBuf::from("."),
+            mesh_dir: MeshDir::built_in(),
+        };
+        for (shape, nodes, triangles) in [
+            ("rbc374", 374, 744),
+            ("rbc670", 670, 1336),
+            ("sphere393", 393, 782),
+        ] {
+            let m = load(
+                &MeshSpec::Espresso {
+                    nodes: format!("@meshes/{shape}nodes.dat"),
+                    triangles: format!("@meshes/{shape}triangles.dat"),
+                },
+                &p,
+            )
+            .unwrap();
+            assert_eq!(
+                (m.positions.len(), m.triangles.len()),
+                (nodes, triangles),
+                "{shape}"
+            );
+            let (_, notices) =
+                oif_core::Mesh::new(&m.positions, &m.triangles, Surface::Closed).unwrap();
+            assert!(notices.is_empty(), "{shape}: {notices:?}");
+            // The estimate reads the built-in file's size, not 0.
+            let len = file_len(&p.resolve(&format!("@meshes/{shape}nodes.dat")).unwrap());
+            assert!(len > 30 * nodes as u64, "{shape}: {len} bytes");
+        }
+        let e = p
+            .resolve("@meshes/rbc999nodes.dat")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("no built-in mesh") && e.contains("@meshes/sphere393nodes.dat"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -28,7 +28,9 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), RunError> {
     std::fs::rename(&tmp, path).map_err(err)
 }
 
-/// The `summary.json` document of the current state.
+/// The `summary.json` document of the current state. `converged` is whether a convergence stop
+/// rule was met; for a rule with a fixed end (`steps`, `time`) it is written as `null`, since
+/// such a run has nothing to converge to.
 pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
     let sim = &scene.sim;
     let names = sim.plan().names();
@@ -85,7 +87,7 @@ pub fn summary(scene: &Scene, wall_seconds: f64, converged: bool) -> Value {
         "steps": sim.step_count(),
         "time": sim.time(),
         "wall_seconds": wall_seconds,
-        "converged": converged,
+        "converged": if scene.stop.is_convergence() { json!(converged) } else { Value::Null },
         "effects": names,
         "effect_seconds": effect_seconds,
         "objects": objects,

@@ -96,6 +96,14 @@ impl Units {
         format!("{}^2/{}", self.length, self.time)
     }
 
+    /// A time with its unit, for messages: at most 9 significant digits, so that the rounding
+    /// of `steps × dt` does not show (`1000 µs`, not `1000.0000000001`; `100 T` in
+    /// simulation units).
+    pub fn time_text(&self, t: f64) -> String {
+        let digits = format!("{t:.8e}").parse::<f64>().unwrap_or(t);
+        format!("{digits} {}", self.time)
+    }
+
     /// The `units` object of `summary.json`: the three base units and the system.
     pub fn json(&self) -> Value {
         let system = if self.simulation {
@@ -125,6 +133,8 @@ mod tests {
             mass: "kg".into(),
         });
         assert_eq!(u.velocity(), "m/T");
+        assert_eq!(u.time_text(0.1 + 0.2), "0.3 T");
+        assert_eq!(u.time_text(1e-7), "0.0000001 T");
         assert_eq!(u.density(), "kg/m^3");
         assert!(u.json()["system"].as_str().unwrap().starts_with("physical"));
         let s = Units::new(&UnitsSpec::default());

@@ -305,12 +305,13 @@ fn exe_in(dir: &Path) -> PathBuf {
 }
 
 #[test]
-fn meshes_resolve_from_the_flag_then_the_environment_then_the_search() {
+fn meshes_resolve_from_the_flag_then_the_environment_then_the_built_in_set() {
     let tmp = tempfile::tempdir().unwrap();
     let t = tmp.path();
     let flag = mesh_dir(&t.join("flag"), 4);
     let env = mesh_dir(&t.join("env"), 5);
-    // The search's find: `shared/reference/meshes` in the working folder's parent.
+    // A `shared/reference/meshes` above the working folder, as in a checkout with the
+    // developers' folder beside it: no longer searched, so it must not be found.
     let work = t.join("checkout/sub");
     std::fs::create_dir_all(&work).unwrap();
     mesh_dir(&t.join("checkout/shared/reference/meshes"), 4);
@@ -328,50 +329,52 @@ fn meshes_resolve_from_the_flag_then_the_environment_then_the_search() {
         "{}",
         text(&o)
     );
-    // $OIF_MESHES before the search.
+    // $OIF_MESHES before the built-in set.
     let o = run(&[], &work, &[("OIF_MESHES", &env)]);
     assert_eq!(nodes_seen(&o), Ok(5));
     assert!(text(&o).contains("($OIF_MESHES)"), "{}", text(&o));
-    // The search, from an ancestor of the working folder.
+    // Neither: `@meshes/` names the built-in meshes, which have no `m.off`; the error lists
+    // them and both settings, and the folder above is not searched.
     let o = run(&[], &work, &[]);
-    assert_eq!(nodes_seen(&o), Ok(4), "{}", text(&o));
-    assert!(
-        text(&o).contains("checkout/shared/reference/meshes (found by the search)"),
-        "{}",
-        text(&o)
-    );
-
-    // Nothing anywhere: the error names every place searched and both settings.
-    let alone = t.join("alone");
-    std::fs::create_dir_all(&alone).unwrap();
-    std::fs::write(alone.join("s.ron"), MESH_SCENE).unwrap();
-    let o = run(&[], &alone, &[]);
     let msg = text(&o);
     assert_eq!(o.status.code(), Some(2), "{msg}");
-    for place in [
-        alone.join("shared/reference/meshes"),
-        t.join("shared/reference/meshes"),
-        t.join("bin/shared/reference/meshes"),
-    ] {
-        assert!(
-            msg.contains(&place.display().to_string()),
-            "{} not in\n{msg}",
-            place.display()
-        );
-    }
     assert!(
-        msg.contains("@meshes/m.off")
+        msg.contains("@meshes/m.off: no built-in mesh of that name")
+            && msg.contains("@meshes/rbc670nodes.dat")
             && msg.contains("--meshes DIR")
             && msg.contains("OIF_MESHES=DIR"),
         "{msg}"
     );
-    // A scene without `@meshes/` does not need the folder.
-    let o = oif_at(&exe, &["check", "paper/triangle"], &alone, &[]);
-    assert!(o.status.success(), "{}", text(&o));
+    assert!(!msg.contains("shared/reference"), "{msg}");
+    // A given folder is used as it is: a built-in name missing there is not read from the
+    // binary.
+    let o = oif_at(
+        &exe,
+        &["check", "espresso/motivation", "--meshes", f],
+        &work,
+        &[],
+    );
+    let msg = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    assert!(msg.contains("rbc374nodes.dat"), "{msg}");
 
-    // The search beside the executable: `shared/` in an ancestor of its folder.
-    let exe2 = exe_in(&t.join("install/bin"));
-    mesh_dir(&t.join("install/shared/reference/meshes"), 5);
-    let o = oif_at(&exe2, &["check", "s.ron"], &alone, &[]);
-    assert_eq!(nodes_seen(&o), Ok(5), "{}", text(&o));
+    // The built-in meshes need nothing beside the binary: a copy of it in a folder of its
+    // own runs the scenes that name them, and `oif check` says where they came from.
+    let alone = t.join("alone");
+    std::fs::create_dir_all(&alone).unwrap();
+    let exe2 = exe_in(&alone.join("bin"));
+    let o = oif_at(&exe2, &["check", "espresso/motivation"], &alone, &[]);
+    let msg = text(&o);
+    assert!(o.status.success(), "{msg}");
+    assert!(
+        msg.contains("meshes: @meshes/ is the built-in meshes (")
+            && msg.contains("scenarios/meshes/ in the project"),
+        "{msg}"
+    );
+    // The shipped triangles point outward: no mesh is flipped, so no notice.
+    assert!(!msg.contains("flipped"), "{msg}");
+    // A scene without `@meshes/` says nothing about meshes.
+    let o = oif_at(&exe2, &["check", "paper/triangle"], &alone, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(!text(&o).contains("meshes: @meshes/"), "{}", text(&o));
 }

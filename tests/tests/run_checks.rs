@@ -15,9 +15,7 @@ fn hard_case(file: &str) -> PathBuf {
 
 fn options() -> LoadOptions {
     LoadOptions {
-        mesh_dir: PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../../shared/reference/meshes")
-            .into(),
+        mesh_dir: oif_scenarios::meshes::MeshDir::built_in(),
         ..LoadOptions::default()
     }
 }

@@ -98,7 +98,9 @@ fn a_run_writes_the_output_contract() {
     assert_eq!(summary["scene"], "outputs");
     assert_eq!(summary["steps"], 25);
     assert!((summary["time"].as_f64().unwrap() - 0.25).abs() < 1e-12);
-    assert_eq!(summary["converged"], false);
+    // A fixed end (`steps(25)`) has nothing to converge to: `null`, not `false`.
+    assert_eq!(summary["converged"], Value::Null);
+    assert_eq!(summary["status"], "done");
     let effects: Vec<&str> = summary["effects"]
         .as_array()
         .unwrap()

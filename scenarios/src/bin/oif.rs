@@ -48,9 +48,8 @@ struct Cli {
     /// Write a Chrome trace (chrome://tracing, Perfetto) of every effect span to FILE.
     #[arg(long, global = true, value_name = "FILE")]
     trace_chrome: Option<PathBuf>,
-    /// Folder that `@meshes/` in scenes resolves against (default: $OIF_MESHES, else the first
-    /// shared/reference/meshes in the current folder or an ancestor, then beside the
-    /// executable or an ancestor of its folder).
+    /// Folder that `@meshes/` in scenes resolves against (default: $OIF_MESHES, else the
+    /// built-in meshes, ESPResSo's rbc374, rbc670 and sphere393).
     #[arg(long, global = true, value_name = "DIR")]
     meshes: Option<PathBuf>,
     /// Refuse scenes estimated to need more memory than SIZE (bytes, or with K, M, G, T, P;
@@ -396,6 +395,7 @@ struct ProgressLine {
     plain: bool,
     name: String,
     dt: f64,
+    units: oif_scenarios::units::Units,
     first: u64,
     t0: Instant,
     last: Instant,
@@ -422,6 +422,7 @@ impl ProgressLine {
             plain: !tty && forced,
             name: scene.name.clone(),
             dt: scene.sim.dt(),
+            units: oif_scenarios::units::Units::new(&scene.units),
             first: scene.sim.step_count(),
             t0: now,
             last: now,
@@ -441,9 +442,9 @@ impl ProgressLine {
         let rate = (step - self.first) as f64 / now.duration_since(self.t0).as_secs_f64();
         let eta = max.saturating_sub(step) as f64 / rate;
         let line = format!(
-            "{}: step {step}/{max}, t = {:.6e}, {rate:.1} steps/s, ETA {}",
+            "{}: step {step}/{max}, t = {}, {rate:.1} steps/s, ETA {}",
             self.name,
-            step as f64 * self.dt,
+            self.units.time_text(step as f64 * self.dt),
             if eta.is_finite() {
                 format!("{:.0} s", eta.ceil())
             } else {
@@ -502,7 +503,7 @@ fn run_scene(
         "{}: {} steps, t = {}, {}, {:.2} s wall; outputs in {}",
         scene.name,
         o.steps,
-        o.time,
+        oif_scenarios::units::Units::new(&scene.units).time_text(o.time),
         if scene.stop.is_convergence() {
             if o.converged {
                 "converged"
@@ -581,7 +582,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
                 "resuming `{}` at step {} (t = {}) up to step {}, outputs in {}",
                 scene.name,
                 scene.sim.step_count(),
-                scene.sim.time(),
+                oif_scenarios::units::Units::new(&scene.units).time_text(scene.sim.time()),
                 scene.stop.max_steps,
                 r.out.display()
             );
