@@ -63,7 +63,7 @@ pub struct Record {
     /// The fluid velocity profile written to `profile.csv`.
     pub profile: Option<ProfileSpec>,
     /// The suspension observables (`crate::suspension`).
-    pub suspension: Option<crate::suspension::SuspensionSpec>,
+    pub suspension: Option<crate::spec::SuspensionSpec>,
 }
 
 /// A validated scene, ready to run.

@@ -271,20 +271,16 @@ pub fn build(
     report.warnings.extend(overlap_warnings);
     let every = match dt {
         None => 1,
-        Some(dt) => {
-            let k = spec.tau / dt;
-            let every = k.round();
-            if !(dt.is_finite() && dt > 0.0 && every >= 1.0 && (k - every).abs() <= 1e-9 * k) {
-                return Err(err(
-                    "dt:",
-                    format!(
-                        "the LB step tau = {} must be a whole multiple of dt = {dt} (tau/dt = {k}); hint: leave `dt` out to use tau, or pick dt = tau/n",
-                        spec.tau
-                    ),
-                ));
-            }
-            every as u64
-        }
+        Some(dt) => steps_per_lb_step(spec.tau, dt).ok_or_else(|| {
+            err(
+                "dt:",
+                format!(
+                    "the LB step tau = {} must be a whole multiple of dt = {dt} (tau/dt = {}); hint: leave `dt` out to use tau, or pick dt = tau/n",
+                    spec.tau,
+                    spec.tau / dt
+                ),
+            )
+        })?,
     };
     let rho = spec.density;
     let u_lb_scale = spec.tau / spec.agrid;
@@ -484,4 +480,53 @@ fn shear_peak(spec: &FluidSpec, rate: f64, y0: f64) -> f64 {
     let lo = 0.5 * spec.agrid;
     let hi = (spec.grid[1] as f64 - 0.5) * spec.agrid;
     (rate * (lo - y0)).abs().max((rate * (hi - y0)).abs())
+}
+
+/// The scene steps per LB step, `tau / dt`, when that is a whole number ≥ 1 (to a relative
+/// 1e-9, the rounding of `tau / n`); `None` otherwise. The one statement of the rule "the
+/// scene step divides the LB step".
+pub fn steps_per_lb_step(tau: f64, dt: f64) -> Option<u64> {
+    let k = tau / dt;
+    let every = k.round();
+    (dt.is_finite() && dt > 0.0 && every >= 1.0 && (k - every).abs() <= 1e-9 * k)
+        .then_some(every as u64)
+}
+
+/// The largest scene step at or below `dt_max` that divides the LB step `tau` (`tau` itself
+/// when `dt_max` is larger): `tau / n` with `n = ceil(tau / dt_max)`, at least 1, which
+/// [`steps_per_lb_step`] accepts.
+pub fn largest_dividing_step(tau: f64, dt_max: f64) -> f64 {
+    tau / (tau / dt_max).ceil().max(1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scene_step_divides_the_lb_step() {
+        assert_eq!(steps_per_lb_step(0.2, 0.05), Some(4));
+        assert_eq!(steps_per_lb_step(0.2, 0.2), Some(1));
+        assert_eq!(steps_per_lb_step(0.2, 0.03), None);
+        assert_eq!(steps_per_lb_step(0.2, 0.4), None);
+        assert_eq!(steps_per_lb_step(0.2, 0.0), None);
+        assert_eq!(steps_per_lb_step(0.2, f64::NAN), None);
+        for (tau, dt_max) in [
+            (0.2, 0.03),
+            (0.05, 0.05),
+            (1.0, 0.3333),
+            (0.2, 7.0),
+            (0.7, 1e-3),
+        ] {
+            let dt = largest_dividing_step(tau, dt_max);
+            assert!(
+                dt <= dt_max.max(tau) * (1.0 + 1e-12),
+                "{tau} {dt_max} -> {dt}"
+            );
+            assert!(
+                steps_per_lb_step(tau, dt).is_some(),
+                "{tau} {dt_max} -> {dt}"
+            );
+        }
+    }
 }

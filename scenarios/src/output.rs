@@ -206,7 +206,7 @@ pub struct Series {
     /// Every column's name and unit, in column order.
     columns: Vec<(String, String)>,
     /// The suspension observables appended to each row (`crate::suspension`).
-    suspension: Option<crate::suspension::SuspensionSpec>,
+    suspension: Option<crate::spec::SuspensionSpec>,
 }
 
 /// The `series.csv` columns of `sim` with their units.
@@ -277,7 +277,7 @@ impl Series {
     pub fn with_suspension(
         mut self,
         sim: &Simulation,
-        spec: crate::suspension::SuspensionSpec,
+        spec: crate::spec::SuspensionSpec,
         units: &Units,
     ) -> Self {
         let extra = crate::suspension::columns(sim, &spec, units);

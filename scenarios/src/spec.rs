@@ -445,7 +445,20 @@ pub struct RecordSpec {
     /// A suspension's observables in `series.csv` and `summary.json`: flow rate,
     /// volume-fraction profile, cell-free layers (`crate::suspension`).
     #[serde(default)]
-    pub suspension: Option<crate::suspension::SuspensionSpec>,
+    pub suspension: Option<SuspensionSpec>,
+}
+
+/// What `record.suspension` asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuspensionSpec {
+    /// The axis across the channel (the walls' normal): the profile's direction.
+    pub across: Axis,
+    /// The flow direction: the flow rate's component.
+    pub flow: Axis,
+    /// Rows at or after this time (scene units) enter the averages of `summary.json`.
+    #[serde(default)]
+    pub average_from: f64,
 }
 
 /// How the `.vtp` and `.vti` files store their arrays.

@@ -28,23 +28,9 @@
 //! series).
 
 use crate::simulation::Simulation;
-use crate::spec::Axis;
+use crate::spec::SuspensionSpec;
 use crate::units::Units;
-use serde::Deserialize;
 use serde_json::{Value, json};
-
-/// What `record.suspension` asks for.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SuspensionSpec {
-    /// The axis across the channel (the walls' normal): the profile's direction.
-    pub across: Axis,
-    /// The flow direction: the flow rate's component.
-    pub flow: Axis,
-    /// Rows at or after this time (scene units) enter the averages of `summary.json`.
-    #[serde(default)]
-    pub average_from: f64,
-}
 
 /// One layer of the profile.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -5,7 +5,8 @@
 //! rate of the fluid-only Poiseuille slab matches f H³ W / (12 ρ ν).
 
 use oif_scenarios::overrides::Override;
-use oif_scenarios::suspension::{SuspensionSpec, observe};
+use oif_scenarios::spec::SuspensionSpec;
+use oif_scenarios::suspension::observe;
 use oif_scenarios::{LoadOptions, SceneSource, load, runner};
 use serde_json::Value;
 

@@ -1053,7 +1053,9 @@ pub fn along_path(
     let mut spec = src.parse().map_err(scene_error)?;
     // With a fluid the step must divide the LB step: the largest tau/n at or below dt_run.
     let dt_run = match &spec.fluid {
-        Some(f) if f.tau > 0.0 && dt_run > 0.0 => f.tau / (f.tau / dt_run).ceil().max(1.0),
+        Some(f) if f.tau > 0.0 && dt_run > 0.0 => {
+            crate::fluid::largest_dividing_step(f.tau, dt_run)
+        }
         _ => dt_run,
     };
     spec.dt = Some(dt_run);
