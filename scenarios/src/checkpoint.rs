@@ -34,10 +34,10 @@
 //! new one is: a `kill -9` at any moment leaves the last complete checkpoint.
 
 use crate::build::{LoadOptions, Scene};
-use crate::error::RunError;
 use crate::fluid::SavedFluid;
 use crate::outlines::Frame;
 use crate::output::Collection;
+use crate::run_error::RunError;
 use crate::scene::SceneSource;
 use crate::simulation::{Simulation, Snapshot};
 use oif_core::Vec3;

@@ -26,6 +26,7 @@ pub mod overrides;
 pub mod plan;
 pub mod plot;
 pub mod predict;
+pub mod run_error;
 pub mod runner;
 pub mod scene;
 pub mod seeding;
@@ -42,7 +43,8 @@ pub mod vtk;
 pub mod vtk_bench;
 
 pub use build::{LoadOptions, Scene, load};
-pub use error::{RunError, SceneError, Unstable};
+pub use error::{SceneError, Unstable};
+pub use run_error::RunError;
 pub use scene::SceneSource;
 
 // NOTE: the moduli register through `inventory`; linking oif-forces here keeps them in every

@@ -7,7 +7,7 @@
 //! `outlines.{png,svg,csv}`, their `.tmp` leftovers, and in `vtk/` the `.vtp`, `.vti` and `.pvd`
 //! files (the folder itself if that empties it). Other files in the folder are kept.
 
-use crate::error::RunError;
+use crate::run_error::RunError;
 use std::path::{Path, PathBuf};
 
 /// The files of the output folder's top level that a run writes.

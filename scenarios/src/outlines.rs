@@ -16,9 +16,10 @@
 //! [`runner::run_recording`](crate::runner::run_recording) takes it beside the scene.
 
 use crate::build::Scene;
-use crate::error::{BuildError, Near, RunError};
+use crate::error::{BuildError, Near};
 use crate::output::write_atomic;
 use crate::plot::{self, OutlineFigure, OutlinePanel, Segment};
+use crate::run_error::RunError;
 use crate::simulation::Simulation;
 use crate::spec::{Axis, OutlinesSpec};
 use oif_core::Vec3;

@@ -2,8 +2,8 @@
 //! Every file is written to a temporary name and renamed, so no half-written file is left.
 
 use crate::build::Scene;
-use crate::error::RunError;
 use crate::fluid::FluidState;
+use crate::run_error::RunError;
 use crate::simulation::Simulation;
 use crate::spec::{ProfileSpec, VtkFormat};
 use crate::units::{ONE, Units};

@@ -4,7 +4,7 @@
 //! plotters' `ab_glyph` backend: no system font is looked up, so a bare machine draws the
 //! same labels.
 
-use crate::error::RunError;
+use crate::run_error::RunError;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;

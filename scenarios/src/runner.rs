@@ -2,9 +2,10 @@
 
 use crate::build::Scene;
 use crate::checkpoint::{Checkpointer, OutputState, Outputs};
-use crate::error::{RunError, Unstable};
+use crate::error::Unstable;
 use crate::outlines::Outlines;
 use crate::output::{Series, VtkWriter, profile_csv, summary, write_atomic};
+use crate::run_error::RunError;
 use crate::units::Units;
 use std::cell::Cell;
 use std::io::Write as _;

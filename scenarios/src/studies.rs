@@ -5,9 +5,9 @@
 //! file, so a study exercises exactly the format users write.
 
 use crate::build::{LoadOptions, Scene, load};
-use crate::error::RunError;
 use crate::output::write_atomic;
 use crate::plot::{self, Curve, Figure};
+use crate::run_error::RunError;
 use crate::runner;
 use crate::scene::SceneSource;
 use serde_json::json;

@@ -21,8 +21,8 @@
 //! forces. Memory is the process's peak resident set (`VmHWM`) less the resident set before
 //! the scene was built, against the scene's estimate ([`crate::memory`]).
 
-use crate::error::RunError;
 use crate::plan::EffectKind;
+use crate::run_error::RunError;
 use crate::scene::SceneSource;
 use crate::{LoadOptions, load};
 use std::fmt::Write as _;

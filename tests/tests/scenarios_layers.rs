@@ -38,6 +38,7 @@ const LAYERS: &[(&str, &[&str])] = &[
         "run",
         &[
             "runner",
+            "run_error",
             "output",
             "outlines",
             "checkpoint",
@@ -66,7 +67,7 @@ const ROOT_ITEMS: &[(&str, &str)] = &[
     ("LoadOptions", "build"),
     ("Scene", "build"),
     ("load", "build"),
-    ("RunError", "error"),
+    ("RunError", "run_error"),
     ("SceneError", "error"),
     ("Unstable", "error"),
     ("SceneSource", "scene"),
@@ -88,11 +89,6 @@ const KNOWN_UPWARD: &[(&str, &str, &str)] = &[
         "build.rs",
         "outlines",
         "the built scene holds the outline recorder (run-time state): it is to leave `Scene`",
-    ),
-    (
-        "error.rs",
-        "checkpoint",
-        "`RunError` wraps `CheckpointError`: the run errors are to move to the run layer",
     ),
 ];
 

@@ -26,8 +26,8 @@
 
 use super::Section;
 use crate::build::LoadOptions;
-use crate::error::RunError;
 use crate::plot::{self, Curve, Figure};
+use crate::run_error::RunError;
 use crate::studies::{self, DragCase, ShearSetup};
 use crate::sweep::{self, estimate};
 use oif_integrators::coupling::kernels::KernelChoice;

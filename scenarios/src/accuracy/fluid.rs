@@ -25,10 +25,10 @@
 
 use super::Section;
 use crate::build::LoadOptions;
-use crate::error::RunError;
 use crate::output::write_atomic;
 use crate::overrides::Override;
 use crate::plot::{Curve, Figure};
+use crate::run_error::RunError;
 use crate::scene::SceneSource;
 use crate::sweep::{self, member::Launcher};
 use std::fmt::Write as _;

@@ -17,9 +17,9 @@
 
 use super::Section;
 use crate::build::LoadOptions;
-use crate::error::RunError;
 use crate::output::write_atomic;
 use crate::plot::{self, Curve, Figure};
+use crate::run_error::RunError;
 use crate::sweep::{self, Sweep, estimate, member::Launcher};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

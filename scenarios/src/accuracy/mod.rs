@@ -18,8 +18,8 @@ pub mod membrane;
 pub mod stability;
 
 use crate::build::LoadOptions;
-use crate::error::RunError;
 use crate::output::write_atomic;
+use crate::run_error::RunError;
 use std::path::{Path, PathBuf};
 
 /// One accuracy study: its name, one line on what it measures, and the function that runs it

@@ -13,9 +13,9 @@
 
 use super::Section;
 use crate::build::LoadOptions;
-use crate::error::RunError;
 use crate::output::write_atomic;
 use crate::plot::{self, Curve, Figure};
+use crate::run_error::RunError;
 use crate::stability::{self as analysis, preflight};
 use crate::sweep::{self, Sweep, member::Launcher};
 use std::fmt::Write as _;

@@ -4,9 +4,10 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use oif_scenarios::build::{LoadOptions, Scene};
 use oif_scenarios::checkpoint::{self, Checkpointer};
-use oif_scenarios::error::{RunError, SceneError};
+use oif_scenarios::error::SceneError;
 use oif_scenarios::outlines::Outlines;
 use oif_scenarios::overrides::Override;
+use oif_scenarios::run_error::RunError;
 use oif_scenarios::{SceneSource, plan, predict, runner, scene, stability, studies, sweep};
 use std::io::Write;
 use std::path::PathBuf;

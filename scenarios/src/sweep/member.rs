@@ -11,9 +11,9 @@
 //! stderr in `stdout.txt` and `stderr.txt`.
 
 use crate::build::LoadOptions;
-use crate::error::RunError;
 use crate::output::write_atomic;
 use crate::overrides::Override;
+use crate::run_error::RunError;
 use crate::scene::SceneSource;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

@@ -24,7 +24,7 @@ pub mod member;
 pub mod observe;
 pub mod report;
 
-use crate::error::RunError;
+use crate::run_error::RunError;
 use crate::scene::SceneSource;
 use knobs::Knob;
 use member::{Finished, Launcher};

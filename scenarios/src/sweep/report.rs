@@ -6,10 +6,10 @@
 //! (no other member cheaper and more accurate) a line through its members.
 
 use super::{Sweep, estimate, usable};
-use crate::error::RunError;
 use crate::names::csv_field;
 use crate::output::write_atomic;
 use crate::plot::{Curve, Figure};
+use crate::run_error::RunError;
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
