@@ -5,10 +5,23 @@
 //! time step, the objects, the integrator, the stop rule, the record). Each returns a typed
 //! [`BuildError`] that carries the lower layer's error as its `source` and says where to point
 //! with a [`Near`]; `build` places it in the text once ([`BuildError::into_scene_error`]).
+//!
+//! The build layer: this module and its children (meshes, seeding, the fluid's set-up, the
+//! memory estimate, the exact distances of seeding, the analytic flows) turn the schema into
+//! runtime types from the schema below them. (The built [`Scene`] still holds its simulation,
+//! run checks and outline recorder, from the layers above: `tests/tests/scenarios_layers.rs`
+//! lists these three imports until they move.)
+
+pub mod analytic;
+pub mod fluid;
+pub mod memory;
+pub mod meshes;
+pub mod seeding;
+pub mod tritri;
 
 use crate::error::{BuildError, Near, SceneError, Unstable};
 use crate::fluid::FluidState;
-use crate::meshes::{self, Paths};
+use crate::meshes::Paths;
 use crate::scene::SceneSource;
 use crate::simulation::{Object, Parts, Simulation};
 use crate::spec::{

@@ -7,46 +7,32 @@
 //! ([`spec`]), validated by [`build`] into a [`Scene`](build::Scene) that owns a
 //! [`Simulation`](simulation::Simulation) and its [`Plan`](plan::Plan), and [`runner::run`]
 //! steps it while the observers of [`output`] write the output contract.
+//!
+//! The modules sit in layers, one folder each, and a module names only modules of its own
+//! layer or of the layers above it in this list (`tests/tests/scenarios_layers.rs` checks it;
+//! `docs/ARCHITECTURE.md` draws it): [`schema`] → [`build`] → [`sim`] → [`analysis`] →
+//! [`run`] → [`study`] → the `oif` binary. Each module is also re-exported here under its
+//! own name (`crate::spec`, `oif_scenarios::runner`), the paths the code uses.
 
-pub mod accuracy;
-pub mod analytic;
+pub mod analysis;
 pub mod build;
-pub mod checkpoint;
-pub mod checks;
-pub mod error;
-pub mod fluid;
-pub mod memory;
-pub mod meshes;
-pub mod moduli;
-pub mod names;
-pub mod outdir;
-pub mod outlines;
-pub mod output;
-pub mod overrides;
-pub mod plan;
-pub mod plot;
-pub mod predict;
-pub mod run_error;
-pub mod runner;
-pub mod scene;
-pub mod seeding;
-pub mod simulation;
-pub mod spec;
-pub mod stability;
-pub mod studies;
-pub mod suspension;
-pub mod suspension_bench;
-pub mod sweep;
-pub mod tritri;
-pub mod units;
-pub mod vtk;
-pub mod vtk_bench;
+pub mod run;
+pub mod schema;
+pub mod sim;
+pub mod study;
+
+pub use analysis::{checks, stability};
+pub use build::{analytic, fluid, memory, meshes, seeding, tritri};
+pub use run::{
+    checkpoint, outdir, outlines, output, plot, predict, run_error, runner, suspension, vtk,
+};
+pub use schema::{error, moduli, names, overrides, scene, spec, units};
+pub use sim::{plan, simulation};
+pub use study::{accuracy, studies, suspension_bench, sweep, vtk_bench};
 
 pub use build::{LoadOptions, Scene, load};
 pub use error::{SceneError, Unstable};
-pub use run_error::RunError;
+pub use run::run_error::RunError;
 pub use scene::SceneSource;
 
-// NOTE: the moduli register through `inventory`; linking oif-forces here keeps them in every
-// binary and test that uses this crate.
 use oif_forces as _;

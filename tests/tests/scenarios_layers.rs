@@ -1,68 +1,19 @@
-//! The layers of the scenarios crate (`docs/ARCHITECTURE.md`, "Layers of scenarios"): every
-//! module of `scenarios/src/` belongs to one layer, and a module names (`crate::…`) only
-//! modules of its own layer or of layers below it. The imports that still point up are listed
-//! in [`KNOWN_UPWARD`], each with what removes it; the test fails on any other, and on a listed
-//! one that is gone (so that the list shrinks as the code moves and never hides a new one).
+//! The layers of the scenarios crate (`docs/ARCHITECTURE.md`, "Layers of scenarios"): each
+//! layer is a folder of `scenarios/src/` (with its module file beside it), lowest first in
+//! [`LAYERS`], and a module names (`crate::…`) only modules of its own layer or of layers
+//! below it. `lib.rs` re-exports every module under its own name (`pub use run::{runner, …}`),
+//! which tells this test which layer a `crate::runner` path names. The imports that still point
+//! up are listed in [`KNOWN_UPWARD`], each with what removes it; the test fails on any other,
+//! and on a listed one that is gone (so that the list shrinks as the code moves and never
+//! hides a new one).
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-/// The layers, lowest first, and the top-level modules of `oif_scenarios` in each.
-const LAYERS: &[(&str, &[&str])] = &[
-    // The scene as text and RON types; the errors a scene can have.
-    (
-        "schema",
-        &[
-            "spec",
-            "scene",
-            "overrides",
-            "names",
-            "units",
-            "moduli",
-            "error",
-        ],
-    ),
-    // Validation into runtime types: meshes, seeding, the fluid's set-up, memory.
-    (
-        "build",
-        &[
-            "build", "seeding", "meshes", "memory", "tritri", "fluid", "analytic",
-        ],
-    ),
-    // The simulation: the one owner of the state, its objects and its plan.
-    ("sim", &["simulation", "plan"]),
-    // What is known of a state before and while it runs: stability, run checks.
-    ("analysis", &["stability", "checks"]),
-    // Running a scene and writing what it gives.
-    (
-        "run",
-        &[
-            "runner",
-            "run_error",
-            "output",
-            "outlines",
-            "checkpoint",
-            "predict",
-            "suspension",
-            "vtk",
-            "outdir",
-            "plot",
-        ],
-    ),
-    // Many runs: studies, sweeps, accuracy, benches.
-    (
-        "study",
-        &[
-            "studies",
-            "sweep",
-            "accuracy",
-            "suspension_bench",
-            "vtk_bench",
-        ],
-    ),
-];
+/// The layers, lowest first: the folders of `scenarios/src/`.
+const LAYERS: &[&str] = &["schema", "build", "sim", "analysis", "run", "study"];
 
-/// The crate root's re-exports and the module each comes from.
+/// The crate root's re-exported items and the module each comes from.
 const ROOT_ITEMS: &[(&str, &str)] = &[
     ("LoadOptions", "build"),
     ("Scene", "build"),
@@ -96,8 +47,40 @@ fn src() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/src")
 }
 
-fn layer_of(module: &str) -> Option<usize> {
-    LAYERS.iter().position(|(_, ms)| ms.contains(&module))
+fn layer_index(layer: &str) -> Option<usize> {
+    LAYERS.iter().position(|l| *l == layer)
+}
+
+/// The layer of each module `lib.rs` re-exports (`pub use LAYER::{a, b};`), and each layer
+/// itself.
+fn module_layers() -> BTreeMap<String, usize> {
+    let lib = std::fs::read_to_string(src().join("lib.rs")).unwrap();
+    let code = code(&lib);
+    let mut map: BTreeMap<String, usize> = LAYERS
+        .iter()
+        .enumerate()
+        .map(|(i, l)| ((*l).to_owned(), i))
+        .collect();
+    for (at, _) in code.match_indices("pub use ") {
+        let rest = &code[at + "pub use ".len()..];
+        let end = rest.find(';').unwrap();
+        let stmt: String = rest[..end].split_whitespace().collect();
+        let Some((layer, group)) = stmt.split_once("::{") else {
+            continue;
+        };
+        let Some(i) = layer_index(layer) else {
+            continue;
+        };
+        // Items of the root (`pub use build::{LoadOptions, Scene, load}`) are no modules.
+        for m in group
+            .trim_end_matches('}')
+            .split(',')
+            .filter(|m| !m.is_empty() && !ROOT_ITEMS.iter().any(|(i, _)| i == m))
+        {
+            map.insert(m.to_owned(), i);
+        }
+    }
+    map
 }
 
 /// Every `.rs` file under `dir` but `bin/`, relative to `scenarios/src`, with its text.
@@ -133,7 +116,7 @@ fn code(text: &str) -> String {
 
 /// The top-level modules a piece of code names: `crate::m`, and the root's re-exports as
 /// `crate::Item` or inside `crate::{…}`.
-fn named_modules(code: &str) -> BTreeSet<String> {
+fn named_modules(code: &str, layers: &BTreeMap<String, usize>) -> BTreeSet<String> {
     let ident = |s: &str| -> String {
         s.chars()
             .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
@@ -141,7 +124,7 @@ fn named_modules(code: &str) -> BTreeSet<String> {
     };
     let mut named = BTreeSet::new();
     let mut name = |word: String| {
-        if layer_of(&word).is_some() {
+        if layers.contains_key(&word) {
             named.insert(word);
         } else if let Some((_, m)) = ROOT_ITEMS.iter().find(|(i, _)| *i == word) {
             named.insert((*m).to_owned());
@@ -163,32 +146,44 @@ fn named_modules(code: &str) -> BTreeSet<String> {
 
 #[test]
 fn every_module_has_a_layer_and_imports_point_only_down() {
-    let lib = std::fs::read_to_string(src().join("lib.rs")).unwrap();
-    let declared: Vec<&str> = lib
-        .lines()
-        .filter_map(|l| l.trim().strip_prefix("pub mod "))
-        .map(|l| l.trim_end_matches(';'))
-        .collect();
-    assert!(declared.len() > 20, "lib.rs declares its modules");
-    for m in &declared {
+    let layers = module_layers();
+    // Every entry of `src/` is the root, the binary, a layer's module file or its folder.
+    for entry in std::fs::read_dir(src()).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        let stem = name.trim_end_matches(".rs");
         assert!(
-            layer_of(m).is_some(),
-            "scenarios/src: module `{m}` has no layer; add it to LAYERS here and to docs/ARCHITECTURE.md"
+            name == "lib.rs" || name == "bin" || layer_index(stem).is_some(),
+            "scenarios/src/{name} is in no layer; hint: move it into the layer folder it belongs to, re-export it in lib.rs, and add it to docs/ARCHITECTURE.md"
         );
     }
+    // Every re-exported module lives in the folder of its layer.
+    for (m, &i) in &layers {
+        if LAYERS.contains(&m.as_str()) {
+            continue;
+        }
+        let dir = src().join(LAYERS[i]);
+        assert!(
+            dir.join(format!("{m}.rs")).is_file() || dir.join(m).join("mod.rs").is_file(),
+            "lib.rs re-exports `{m}` from `{}`, which has no {m}.rs or {m}/mod.rs",
+            LAYERS[i]
+        );
+    }
+    assert!(
+        layers.len() > 30,
+        "lib.rs re-exports the modules: {layers:?}"
+    );
 
     let mut files = Vec::new();
     sources(&src(), &mut files);
     let mut upward = BTreeSet::new();
     for (path, text) in &files {
-        let top = path.split('/').next().unwrap().trim_end_matches(".rs");
-        if top == "lib" {
-            continue; // the module list and the re-exports
+        if path == "lib.rs" {
+            continue; // the layers and the re-exports
         }
-        let own = layer_of(top).unwrap_or_else(|| panic!("{path}: `{top}` has no layer"));
-        for m in named_modules(&code(text)) {
-            let theirs = layer_of(&m).unwrap();
-            if theirs > own {
+        let top = path.split('/').next().unwrap().trim_end_matches(".rs");
+        let own = layer_index(top).unwrap_or_else(|| panic!("{path}: `{top}` is no layer"));
+        for m in named_modules(&code(text), &layers) {
+            if layers[&m] > own {
                 upward.insert((path.clone(), m));
             }
         }
@@ -197,13 +192,16 @@ fn every_module_has_a_layer_and_imports_point_only_down() {
         .iter()
         .map(|(f, m, _)| ((*f).to_owned(), (*m).to_owned()))
         .collect();
+    let layer_of_file = |f: &str| {
+        LAYERS[layer_index(f.split('/').next().unwrap().trim_end_matches(".rs")).unwrap()]
+    };
     let new: Vec<String> = upward
         .difference(&known)
         .map(|(f, m)| {
             format!(
                 "scenarios/src/{f} ({}) names crate::{m} ({})",
-                LAYERS[layer_of(f.split('/').next().unwrap().trim_end_matches(".rs")).unwrap()].0,
-                LAYERS[layer_of(m).unwrap()].0
+                layer_of_file(f),
+                LAYERS[layers[m]]
             )
         })
         .collect();
@@ -225,12 +223,18 @@ fn every_module_has_a_layer_and_imports_point_only_down() {
 
 #[test]
 fn the_import_scanner_sees_paths_groups_and_root_items() {
-    let named = named_modules(&code(
-        "use crate::spec::Axis;\nuse crate::{LoadOptions, units::Units};\n// crate::sweep\nfn f() { crate::runner::run(); }\n#[cfg(test)]\nmod tests { use crate::studies; }",
-    ));
-    let expected: BTreeSet<String> = ["spec", "build", "units", "runner"]
+    let layers = module_layers();
+    let named = named_modules(
+        &code(
+            "use crate::spec::Axis;\nuse crate::{LoadOptions, units::Units};\n// crate::sweep\nfn f() { crate::runner::run(); crate::run::vtk::x(); }\n#[cfg(test)]\nmod tests { use crate::studies; }",
+        ),
+        &layers,
+    );
+    let expected: BTreeSet<String> = ["spec", "build", "units", "runner", "run"]
         .iter()
         .map(|s| (*s).to_owned())
         .collect();
     assert_eq!(named, expected);
+    assert_eq!(layers["runner"], layer_index("run").unwrap());
+    assert_eq!(layers["spec"], 0);
 }

@@ -1,4 +1,4 @@
-//! Checkpoints (`scenarios/src/checkpoint.rs`): a run of 2N steps and a run of N steps resumed
+//! Checkpoints (`scenarios/src/run/checkpoint.rs`): a run of 2N steps and a run of N steps resumed
 //! for N give the same bits — the final `state.bin`, `series.csv`, the VTK files and their
 //! collections, the outlines and the numbers of `summary.json` — for a membrane alone (with
 //! outlines), a fluid alone, Langevin noise, and the friction and immersed-boundary couplings;

@@ -35,7 +35,7 @@ pub struct Figure<'a> {
 
 /// DejaVu Sans 2.37 (Bitstream Vera licence, `scenarios/fonts/LICENSE-DejaVu.txt`), the one
 /// font of every plot.
-const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
+const FONT: &[u8] = include_bytes!("../../fonts/DejaVuSans.ttf");
 
 /// Registers the embedded font as `sans-serif` (plotters' `ab_glyph` backend looks up only
 /// registered fonts, never the system's). False only if the embedded bytes do not parse.

@@ -379,7 +379,7 @@ mod tests {
     /// A probe that goes unstable returns the run's own error instead of a prediction.
     #[test]
     fn an_unstable_probe_is_the_runs_error() {
-        let text = include_str!("../../tests/hard-cases/stiff-sphere-overdamped.ron");
+        let text = include_str!("../../../tests/hard-cases/stiff-sphere-overdamped.ron");
         assert!(text.contains("dt: 1.2e-4,"));
         // Twenty times the step the hard case is already unstable at.
         let text = text.replace("dt: 1.2e-4,", "dt: 2.4e-3,");

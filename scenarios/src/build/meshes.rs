@@ -42,23 +42,29 @@ pub enum MeshDirSource {
 /// ordered outward; its README states their origin), compiled into the binary so that a bare
 /// clone, and the binary wherever it is copied, runs every built-in scene.
 pub const BUILTIN_MESHES: &[(&str, &str)] = &[
-    ("rbc374nodes.dat", include_str!("../meshes/rbc374nodes.dat")),
+    (
+        "rbc374nodes.dat",
+        include_str!("../../meshes/rbc374nodes.dat"),
+    ),
     (
         "rbc374triangles.dat",
-        include_str!("../meshes/rbc374triangles.dat"),
+        include_str!("../../meshes/rbc374triangles.dat"),
     ),
-    ("rbc670nodes.dat", include_str!("../meshes/rbc670nodes.dat")),
+    (
+        "rbc670nodes.dat",
+        include_str!("../../meshes/rbc670nodes.dat"),
+    ),
     (
         "rbc670triangles.dat",
-        include_str!("../meshes/rbc670triangles.dat"),
+        include_str!("../../meshes/rbc670triangles.dat"),
     ),
     (
         "sphere393nodes.dat",
-        include_str!("../meshes/sphere393nodes.dat"),
+        include_str!("../../meshes/sphere393nodes.dat"),
     ),
     (
         "sphere393triangles.dat",
-        include_str!("../meshes/sphere393triangles.dat"),
+        include_str!("../../meshes/sphere393triangles.dat"),
     ),
 ];
 

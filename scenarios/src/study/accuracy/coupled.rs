@@ -815,7 +815,7 @@ fn rbc(out: &Path, opts: &LoadOptions) -> Result<(String, Option<Gain>), RunErro
          `series.csv` rows (every 50 steps). Errors are against Richardson's extrapolation over dt \
          (ratio 2) where the three runs converge monotonically. The runs stop at {RBC_TIME} µs, after the centroid has \
          left the slot: further on, as the cells' rear leaves it, their meshes degenerate to the \
-         run checks' bound (min Q_T 0.02; `RBC_TIME` in `scenarios/src/accuracy/coupled.rs`).\n\n"
+         run checks' bound (min Q_T 0.02; `RBC_TIME` in `scenarios/src/study/accuracy/coupled.rs`).\n\n"
     );
     let mut refs = Vec::new();
     for (name, family) in [("transit", &mut transit), ("length", &mut length)] {

@@ -9,76 +9,76 @@ use std::path::{Path, PathBuf};
 
 /// The built-in scenes, by name.
 pub const BUILTIN: &[(&str, &str)] = &[
-    ("default", include_str!("../scenes/default.ron")),
+    ("default", include_str!("../../scenes/default.ron")),
     (
         "paper/tetrahedron-uniform",
-        include_str!("../scenes/paper/tetrahedron-uniform.ron"),
+        include_str!("../../scenes/paper/tetrahedron-uniform.ron"),
     ),
     (
         "paper/tetrahedron-proportional",
-        include_str!("../scenes/paper/tetrahedron-proportional.ron"),
+        include_str!("../../scenes/paper/tetrahedron-proportional.ron"),
     ),
     (
         "paper/triangle",
-        include_str!("../scenes/paper/triangle.ron"),
+        include_str!("../../scenes/paper/triangle.ron"),
     ),
     (
         "paper/sphere-3x2x1-proportional",
-        include_str!("../scenes/paper/sphere-3x2x1-proportional.ron"),
+        include_str!("../../scenes/paper/sphere-3x2x1-proportional.ron"),
     ),
-    ("paper/rbc", include_str!("../scenes/paper/rbc.ron")),
+    ("paper/rbc", include_str!("../../scenes/paper/rbc.ron")),
     (
         "paper/rbc-opening",
-        include_str!("../scenes/paper/rbc-opening.ron"),
+        include_str!("../../scenes/paper/rbc-opening.ron"),
     ),
     (
         "paper/sphere-3x2x1",
-        include_str!("../scenes/paper/sphere-3x2x1.ron"),
+        include_str!("../../scenes/paper/sphere-3x2x1.ron"),
     ),
     (
         "paper/capsule-shear",
-        include_str!("../scenes/paper/capsule-shear.ron"),
+        include_str!("../../scenes/paper/capsule-shear.ron"),
     ),
     (
         "espresso/sphere393-ks",
-        include_str!("../scenes/espresso/sphere393-ks.ron"),
+        include_str!("../../scenes/espresso/sphere393-ks.ron"),
     ),
     (
         "espresso/sphere393-kslin",
-        include_str!("../scenes/espresso/sphere393-kslin.ron"),
+        include_str!("../../scenes/espresso/sphere393-kslin.ron"),
     ),
     (
         "espresso/motivation",
-        include_str!("../scenes/espresso/motivation.ron"),
+        include_str!("../../scenes/espresso/motivation.ron"),
     ),
     (
         "espresso/motivation-4.2",
-        include_str!("../scenes/espresso/motivation-4.2.ron"),
+        include_str!("../../scenes/espresso/motivation-4.2.ron"),
     ),
     (
         "lb/poiseuille-slab",
-        include_str!("../scenes/lb/poiseuille-slab.ron"),
+        include_str!("../../scenes/lb/poiseuille-slab.ron"),
     ),
     (
         "lb/poiseuille-duct",
-        include_str!("../scenes/lb/poiseuille-duct.ron"),
+        include_str!("../../scenes/lb/poiseuille-duct.ron"),
     ),
-    ("lb/couette", include_str!("../scenes/lb/couette.ron")),
+    ("lb/couette", include_str!("../../scenes/lb/couette.ron")),
     (
         "lb/taylor-green",
-        include_str!("../scenes/lb/taylor-green.ron"),
+        include_str!("../../scenes/lb/taylor-green.ron"),
     ),
     (
         "suspension/channel",
-        include_str!("../scenes/suspension/channel.ron"),
+        include_str!("../../scenes/suspension/channel.ron"),
     ),
     (
         "suspension/constriction",
-        include_str!("../scenes/suspension/constriction.ron"),
+        include_str!("../../scenes/suspension/constriction.ron"),
     ),
     (
         "lb/channel-constriction",
-        include_str!("../scenes/lb/channel-constriction.ron"),
+        include_str!("../../scenes/lb/channel-constriction.ron"),
     ),
 ];
 

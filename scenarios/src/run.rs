@@ -1,0 +1,14 @@
+//! Running a scene and writing what it gives: the runner, the outputs (series, summary, VTK,
+//! outlines, plots), checkpoints, the run-time prediction, the suspension observables and the
+//! run's errors.
+
+pub mod checkpoint;
+pub mod outdir;
+pub mod outlines;
+pub mod output;
+pub mod plot;
+pub mod predict;
+pub mod run_error;
+pub mod runner;
+pub mod suspension;
+pub mod vtk;
