@@ -1,5 +1,7 @@
 //! Validates a parsed [`SceneSpec`] into runtime types: meshes, rest shapes, built moduli, the
-//! integrator, the stop rule, and the [`Simulation`] with its plan.
+//! integrator, the stop rule: a [`Built`] scene, whose [`Parts`] the simulation layer
+//! assembles (`crate::simulation::simulate`) and the run layer loads with its run checks and
+//! outlines (`crate::loaded::load`).
 //!
 //! [`build`] runs one function per scene section (which sections there are, the fluid and
 //! time step, the objects, the integrator, the stop rule, the record). Each returns a typed
@@ -8,22 +10,20 @@
 //!
 //! The build layer: this module and its children (meshes, seeding, the fluid's set-up, the
 //! memory estimate, the exact distances of seeding, the analytic flows) turn the schema into
-//! runtime types from the schema below them. (The built [`Scene`] still holds its simulation,
-//! run checks and outline recorder, from the layers above: `tests/tests/scenarios_layers.rs`
-//! lists these three imports until they move.)
+//! runtime types from the schema below them, and name no layer above.
 
 pub mod analytic;
 pub mod fluid;
 pub mod memory;
 pub mod meshes;
+pub mod parts;
 pub mod seeding;
 pub mod tritri;
 
-use crate::error::{BuildError, Near, SceneError, Unstable};
+use crate::error::{BuildError, Near, SceneError};
 use crate::fluid::FluidState;
 use crate::meshes::Paths;
 use crate::scene::SceneSource;
-use crate::simulation::{Object, Parts, Simulation};
 use crate::spec::{
     DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, TemplateSpec,
     UnitsSpec, VtkFormat, WallsSpec,
@@ -35,6 +35,7 @@ use oif_forces::repulsion::SoftSphere;
 use oif_integrators::coupling::Coupling;
 use oif_integrators::lb::Shape;
 use oif_integrators::{Integrator, Langevin, Overdamped, Verlet};
+use parts::{Object, Parts};
 use std::sync::Arc;
 
 /// When a run ends, in runtime form.
@@ -79,10 +80,12 @@ pub struct Record {
     pub suspension: Option<crate::spec::SuspensionSpec>,
 }
 
-/// A validated scene, ready to run.
+/// A validated scene: its sections built into runtime types, not yet assembled into a
+/// simulation.
 #[derive(Debug)]
-pub struct Scene {
-    /// Name for outputs.
+pub struct Built {
+    /// Name for outputs (the scene's `name`, else the source's), not yet checked as a file
+    /// name ([`scene_name`]).
     pub name: String,
     /// Where it came from (file path or `builtin:NAME`).
     pub file: String,
@@ -94,17 +97,15 @@ pub struct Scene {
     pub stop: Stop,
     /// Recording.
     pub record: Record,
-    /// State and plan.
-    pub sim: Simulation,
+    /// What the simulation is assembled from.
+    pub parts: Parts,
     /// Things the user should know (flipped meshes).
     pub notices: Vec<String>,
     /// The memory the scene was estimated to take before it was built.
     pub memory: crate::memory::Estimate,
-    /// The recorder of `record.outlines`, validated against the built scene; the runner takes
-    /// it out for a run and puts it back.
-    pub outlines: Option<crate::outlines::Outlines>,
-    /// The run checks of the `checks` section (`crate::checks`), which the runner applies.
-    pub checks: crate::checks::Checks,
+    /// The spec after seeding, for the sections the layers above build from it (the run
+    /// checks, the outlines).
+    pub spec: SceneSpec,
 }
 
 /// Options of loading.
@@ -127,12 +128,6 @@ impl Default for LoadOptions {
     }
 }
 
-/// Parses and builds a scene.
-pub fn load(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> {
-    let spec = src.parse()?;
-    build(src, spec, opts)
-}
-
 fn invalid(near: Near, what: String) -> BuildError {
     BuildError::invalid(near, what)
 }
@@ -148,11 +143,12 @@ fn positive(near: &str, what: &str, x: f64) -> Result<f64, BuildError> {
     }
 }
 
-/// Validates `spec` into a [`Scene`], one section after the other (the order decides which
-/// problem a scene with several is refused for): which sections there are, the fluid and the
-/// time step, what objects require, the objects, the integrator, the stop rule, the record,
-/// and finally the forces of the initial configuration.
-pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<Scene, SceneError> {
+/// Validates `spec` into a [`Built`] scene, one section after the other (the order decides
+/// which problem a scene with several is refused for): which sections there are, the fluid and
+/// the time step, what objects require, the objects, the integrator, the stop rule, the record,
+/// the interactions. The forces of the initial configuration are the simulation's
+/// (`crate::simulation::simulate`).
+pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<Built, SceneError> {
     let paths = Paths {
         scene_dir: src.dir.clone(),
         mesh_dir: opts.mesh_dir.clone(),
@@ -176,46 +172,27 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<S
     let stop = stop(&spec.stop, dt).map_err(placed)?;
     let record = record(&spec, fluid.is_some()).map_err(placed)?;
     let interactions = interactions(&spec, fluid.as_ref(), &objects).map_err(placed)?;
-    let sim = Simulation::new(Parts {
-        particles,
-        objects,
-        integrator,
-        dt,
-        fluid,
-        coupling,
-        interactions,
-        boundaries,
-    })
-    .map_err(|u: Unstable| {
-        BuildError::caused(
-            Near::text(format!("\"{}\"", u.object)),
-            format!("the initial configuration cannot run: {}", u.detail),
-            u,
-        )
-    })
-    .map_err(placed)?;
-    let checks = crate::checks::Checks::new(&spec, &sim, &record).map_err(placed)?;
-    let outlines = spec.record.outlines;
-    let name = spec.name.unwrap_or_else(|| src.name.clone());
-    scene_name(&name).map_err(placed)?;
-    let mut scene = Scene {
-        name,
+    Ok(Built {
+        name: spec.name.clone().unwrap_or_else(|| src.name.clone()),
         file: src.file.clone(),
-        description: spec.description,
-        units: spec.units,
+        description: spec.description.clone(),
+        units: spec.units.clone(),
         stop,
         record,
-        sim,
+        parts: Parts {
+            particles,
+            objects,
+            integrator,
+            dt,
+            fluid,
+            coupling,
+            interactions,
+            boundaries,
+        },
         notices,
         memory,
-        outlines: None,
-        checks,
-    };
-    scene.outlines = outlines
-        .map(|o| crate::outlines::Outlines::new(&o, &scene))
-        .transpose()
-        .map_err(placed)?;
-    Ok(scene)
+        spec,
+    })
 }
 
 /// Which sections a scene has: something to simulate, a positive `dt` if one is given, and
@@ -260,7 +237,7 @@ fn sections(spec: &SceneSpec) -> Result<(), BuildError> {
 /// The scene's name, which `oif run` uses as the output folder `out/NAME`: relative
 /// components separated by `/` (as the built-in `paper/rbc`), none empty, `.` or `..`, so that
 /// the folder stays inside `out/`.
-fn scene_name(name: &str) -> Result<(), BuildError> {
+pub fn scene_name(name: &str) -> Result<(), BuildError> {
     let bad = name.is_empty()
         || name.contains(['\\', '\0'])
         || name

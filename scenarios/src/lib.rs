@@ -4,9 +4,10 @@
 //! does I/O.
 //!
 //! Data flows one way: a [`SceneSource`](scene::SceneSource) is parsed into the RON schema
-//! ([`spec`]), validated by [`build`] into a [`Scene`](build::Scene) that owns a
-//! [`Simulation`](simulation::Simulation) and its [`Plan`](plan::Plan), and [`runner::run`]
-//! steps it while the observers of [`output`] write the output contract.
+//! ([`spec`]), validated by [`build`] into its parts, assembled into a
+//! [`Simulation`](simulation::Simulation) with its [`Plan`](plan::Plan) and loaded as a
+//! [`Scene`](loaded::Scene) with its run checks and outlines, and [`runner::run`] steps it
+//! while the observers of [`output`] write the output contract.
 //!
 //! The modules sit in layers, one folder each, and a module names only modules of its own
 //! layer or of the layers above it in this list (`tests/tests/scenarios_layers.rs` checks it;
@@ -24,14 +25,16 @@ pub mod study;
 pub use analysis::{checks, stability};
 pub use build::{analytic, fluid, memory, meshes, seeding, tritri};
 pub use run::{
-    checkpoint, outdir, outlines, output, plot, predict, run_error, runner, suspension, vtk,
+    checkpoint, checkpoint_error, loaded, outdir, outlines, output, plot, predict, run_error,
+    runner, suspension, vtk,
 };
 pub use schema::{error, moduli, names, overrides, scene, spec, units};
 pub use sim::{plan, simulation};
 pub use study::{accuracy, studies, suspension_bench, sweep, vtk_bench};
 
-pub use build::{LoadOptions, Scene, load};
+pub use build::LoadOptions;
 pub use error::{SceneError, Unstable};
+pub use loaded::{Scene, load};
 pub use run::run_error::RunError;
 pub use scene::SceneSource;
 

@@ -3,6 +3,8 @@
 //! run's errors.
 
 pub mod checkpoint;
+pub mod checkpoint_error;
+pub mod loaded;
 pub mod outdir;
 pub mod outlines;
 pub mod output;

@@ -2,10 +2,8 @@
 //! layer is a folder of `scenarios/src/` (with its module file beside it), lowest first in
 //! [`LAYERS`], and a module names (`crate::…`) only modules of its own layer or of layers
 //! below it. `lib.rs` re-exports every module under its own name (`pub use run::{runner, …}`),
-//! which tells this test which layer a `crate::runner` path names. The imports that still point
-//! up are listed in [`KNOWN_UPWARD`], each with what removes it; the test fails on any other,
-//! and on a listed one that is gone (so that the list shrinks as the code moves and never
-//! hides a new one).
+//! which tells this test which layer a `crate::runner` path names. No import points up, and
+//! the modules import each other without a circle, inside a layer too.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -16,31 +14,12 @@ const LAYERS: &[&str] = &["schema", "build", "sim", "analysis", "run", "study"];
 /// The crate root's re-exported items and the module each comes from.
 const ROOT_ITEMS: &[(&str, &str)] = &[
     ("LoadOptions", "build"),
-    ("Scene", "build"),
-    ("load", "build"),
+    ("Scene", "loaded"),
+    ("load", "loaded"),
     ("RunError", "run_error"),
     ("SceneError", "error"),
     ("Unstable", "error"),
     ("SceneSource", "scene"),
-];
-
-/// Imports that still point up: (file under `scenarios/src/`, module it names, what removes it).
-const KNOWN_UPWARD: &[(&str, &str, &str)] = &[
-    (
-        "build.rs",
-        "simulation",
-        "the built scene holds the Simulation it constructs: the simulation is to be made from the built parts one layer up",
-    ),
-    (
-        "build.rs",
-        "checks",
-        "the built scene holds the run checks (run-time state): they are to leave `Scene`",
-    ),
-    (
-        "build.rs",
-        "outlines",
-        "the built scene holds the outline recorder (run-time state): it is to leave `Scene`",
-    ),
 ];
 
 fn src() -> PathBuf {
@@ -188,15 +167,11 @@ fn every_module_has_a_layer_and_imports_point_only_down() {
             }
         }
     }
-    let known: BTreeSet<(String, String)> = KNOWN_UPWARD
-        .iter()
-        .map(|(f, m, _)| ((*f).to_owned(), (*m).to_owned()))
-        .collect();
     let layer_of_file = |f: &str| {
         LAYERS[layer_index(f.split('/').next().unwrap().trim_end_matches(".rs")).unwrap()]
     };
-    let new: Vec<String> = upward
-        .difference(&known)
+    let lines: Vec<String> = upward
+        .iter()
         .map(|(f, m)| {
             format!(
                 "scenarios/src/{f} ({}) names crate::{m} ({})",
@@ -206,19 +181,66 @@ fn every_module_has_a_layer_and_imports_point_only_down() {
         })
         .collect();
     assert!(
-        new.is_empty(),
+        lines.is_empty(),
         "imports that point up a layer:\n  {}\nhint: move the type down to the layer that owns it, or the caller up",
-        new.join("\n  ")
+        lines.join("\n  ")
     );
-    let gone: Vec<String> = known
-        .difference(&upward)
-        .map(|(f, m)| format!("{f} → {m}"))
-        .collect();
-    assert!(
-        gone.is_empty(),
-        "KNOWN_UPWARD lists imports that are gone (remove them from the list): {}",
-        gone.join(", ")
-    );
+}
+
+/// The module a file belongs to: `run/checkpoint.rs` and `analysis/stability/bisect.rs` to
+/// `checkpoint` and `stability`, a layer's own file (`build.rs`) to the layer.
+fn module_of(path: &str) -> String {
+    let mut parts = path.split('/');
+    let first = parts.next().unwrap();
+    match parts.next() {
+        Some(second) => second.trim_end_matches(".rs").to_owned(),
+        None => first.trim_end_matches(".rs").to_owned(),
+    }
+}
+
+#[test]
+fn the_modules_import_each_other_without_a_circle() {
+    let layers = module_layers();
+    let mut files = Vec::new();
+    sources(&src(), &mut files);
+    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for (path, text) in &files {
+        if path == "lib.rs" {
+            continue;
+        }
+        let module = module_of(path);
+        let mut uses = named_modules(&code(text), &layers);
+        uses.remove(&module);
+        graph.entry(module).or_default().extend(uses);
+    }
+    assert!(graph.contains_key("runner") && graph.contains_key("spec"));
+    // Depth-first search; a module met again while still on the path closes a circle.
+    fn visit(
+        m: &str,
+        graph: &BTreeMap<String, BTreeSet<String>>,
+        path: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+    ) {
+        if done.contains(m) {
+            return;
+        }
+        if let Some(at) = path.iter().position(|p| p == m) {
+            panic!(
+                "scenarios' modules import each other in a circle: {} → {m}",
+                path[at..].join(" → ")
+            );
+        }
+        path.push(m.to_owned());
+        for next in graph.get(m).into_iter().flatten() {
+            visit(next, graph, path, done);
+        }
+        path.pop();
+        done.insert(m.to_owned());
+    }
+    let mut done = BTreeSet::new();
+    for m in graph.keys() {
+        visit(m, &graph, &mut Vec::new(), &mut done);
+    }
 }
 
 #[test]

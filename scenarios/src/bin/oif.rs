@@ -2,12 +2,12 @@
 //! the paper's studies, and benchmark the force kernels and the fluid.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use oif_scenarios::build::{LoadOptions, Scene};
 use oif_scenarios::checkpoint::{self, Checkpointer};
 use oif_scenarios::error::SceneError;
 use oif_scenarios::outlines::Outlines;
 use oif_scenarios::overrides::Override;
 use oif_scenarios::run_error::RunError;
+use oif_scenarios::{LoadOptions, Scene};
 use oif_scenarios::{SceneSource, plan, predict, runner, scene, stability, studies, sweep};
 use std::io::Write;
 use std::path::PathBuf;

@@ -33,8 +33,10 @@
 //! previous one and the folder flushed, so that the previous checkpoint stays whole until the
 //! new one is: a `kill -9` at any moment leaves the last complete checkpoint.
 
-use crate::build::{LoadOptions, Scene};
+use crate::build::LoadOptions;
+pub use crate::checkpoint_error::{CheckpointError, FOLDER, MAGIC, RUN_FILE};
 use crate::fluid::SavedFluid;
+use crate::loaded::Scene;
 use crate::outlines::Frame;
 use crate::output::Collection;
 use crate::run_error::RunError;
@@ -47,107 +49,14 @@ use serde::{Deserialize, Serialize};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-/// The first 8 bytes of a `state.bin`.
-pub const MAGIC: &[u8; 8] = b"OIFCKPT\0";
 /// The format version this build writes and reads.
 pub const VERSION: u32 = 1;
-/// The checkpoint's folder inside a run folder.
-pub const FOLDER: &str = "checkpoint";
 /// The state file in the checkpoint folder.
 pub const STATE_FILE: &str = "state.bin";
 /// The scene text in the checkpoint folder.
 pub const SCENE_FILE: &str = "scene.ron";
-/// The run description in the checkpoint folder.
-pub const RUN_FILE: &str = "run.json";
 
 const HEADER: usize = 32;
-
-/// Why a checkpoint cannot be used (exit status 2).
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum CheckpointError {
-    /// The folder holds no checkpoint.
-    #[error(
-        "no checkpoint in {}: expected {}/{RUN_FILE} (or {RUN_FILE} in the folder itself); hint: give the --out folder of a run started with `oif run --checkpoint-every N`, or of a run stopped by Ctrl-C",
-        dir.display(),
-        FOLDER
-    )]
-    Missing {
-        /// The folder given.
-        dir: PathBuf,
-    },
-    /// A file of the checkpoint cannot be read.
-    #[error("cannot read checkpoint file {}: {source}", path.display())]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// `run.json` is malformed.
-    #[error("{}: {message}; hint: the file is written by `oif run`, do not edit it", path.display())]
-    RunInfo {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
-    /// The state file does not start with the magic.
-    #[error("{} is not an oif checkpoint (its first bytes are not {:?})", path.display(), String::from_utf8_lossy(MAGIC))]
-    NotACheckpoint {
-        /// The file.
-        path: PathBuf,
-    },
-    /// The state file has another format version.
-    #[error(
-        "{}: checkpoint format version {found}, this oif reads version {expected}; hint: resume it with the oif that wrote it, or start the run again",
-        path.display()
-    )]
-    Version {
-        /// The file.
-        path: PathBuf,
-        /// The version in the file.
-        found: u32,
-        /// The version this build reads.
-        expected: u32,
-    },
-    /// The state file is shorter or longer than its header says, or ends inside a field.
-    #[error("{}: the checkpoint is truncated or damaged: {what}", path.display())]
-    Damaged {
-        /// The file.
-        path: PathBuf,
-        /// What was found.
-        what: String,
-    },
-    /// The payload's checksum is not the stored one.
-    #[error(
-        "{}: checksum mismatch (stored {stored:#018x}, computed {computed:#018x}): the file is damaged",
-        path.display()
-    )]
-    Checksum {
-        /// The file.
-        path: PathBuf,
-        /// The stored checksum.
-        stored: u64,
-        /// The checksum of the payload read.
-        computed: u64,
-    },
-    /// The state does not fit the scene rebuilt from the checkpoint's `scene.ron`.
-    #[error(
-        "{}: the checkpoint does not fit its scene: {what}: the checkpoint has {found}, the rebuilt scene {expected}; hint: the scene's mesh files may have changed since the run started",
-        path.display()
-    )]
-    Mismatch {
-        /// The file.
-        path: PathBuf,
-        /// Which size.
-        what: String,
-        /// In the checkpoint.
-        found: String,
-        /// In the rebuilt scene.
-        expected: String,
-    },
-}
 
 /// `run.json`: what rebuilding the scene needs besides its text, and the run's overrides.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -954,7 +863,7 @@ pub fn resume(
         },
         max_memory,
     };
-    let mut scene = crate::build::load(&src, &opts)?;
+    let mut scene = crate::loaded::load(&src, &opts)?;
     let ckpt = read(&state_path)?;
     ckpt.restore_into(&mut scene.sim, &state_path)?;
     let at = scene.sim.step_count();

@@ -11,17 +11,16 @@
 //! drawn as squares of side `agrid` about the node: with halfway bounce-back, the fluid's wall
 //! lies on their edges.
 //!
-//! NOTE: the section is part of the scene's `record`, but the runtime `build::Record` does not
-//! carry it yet; [`Outlines::from_source`] reads it from the scene's text, and
-//! [`runner::run_recording`](crate::runner::run_recording) takes it beside the scene.
+//! The recorder is built and validated when the scene is loaded ([`crate::loaded::load`]),
+//! from the simulation and the units alone; the runner takes it out of the scene for a run and
+//! puts it back.
 
-use crate::build::Scene;
 use crate::error::{BuildError, Near};
-use crate::output::write_atomic;
+use crate::outdir::write_atomic;
 use crate::plot::{self, OutlineFigure, OutlinePanel, Segment};
 use crate::run_error::RunError;
 use crate::simulation::Simulation;
-use crate::spec::{Axis, OutlinesSpec};
+use crate::spec::{Axis, OutlinesSpec, UnitsSpec};
 use oif_core::Vec3;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -83,11 +82,14 @@ pub fn cut(p: [&Vec3; 3], axis: usize, c: f64, uv: [usize; 2]) -> Option<Segment
 }
 
 impl Outlines {
-    /// A recorder for `scene`: the times must be finite, ≥ 0 and ascending, and the scene
-    /// must have objects.
-    pub fn new(spec: &OutlinesSpec, scene: &Scene) -> Result<Self, BuildError> {
+    /// A recorder for the simulation `sim` of a scene in `units`: the times must be finite,
+    /// ≥ 0 and ascending, and the scene must have objects.
+    pub fn new(
+        spec: &OutlinesSpec,
+        sim: &Simulation,
+        units: &UnitsSpec,
+    ) -> Result<Self, BuildError> {
         let near = || Near::text("outlines");
-        let sim = &scene.sim;
         if sim.objects().is_empty() {
             return Err(BuildError::invalid(
                 near(),
@@ -165,7 +167,7 @@ impl Outlines {
             solid,
             agrid,
             bounds,
-            units: (scene.units.length.clone(), scene.units.time.clone()),
+            units: (units.length.clone(), units.time.clone()),
         })
     }
 

@@ -1,8 +1,8 @@
 //! The output contract (DESIGN.md): `summary.json`, `series.csv`, `vtk/*.vtp` + `.pvd`.
 //! Every file is written to a temporary name and renamed, so no half-written file is left.
 
-use crate::build::Scene;
 use crate::fluid::FluidState;
+use crate::loaded::Scene;
 use crate::run_error::RunError;
 use crate::simulation::Simulation;
 use crate::spec::{ProfileSpec, VtkFormat};
@@ -10,23 +10,9 @@ use crate::units::{ONE, Units};
 use crate::vtk::{Document, Values};
 use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-/// Writes `contents` to `path` atomically (temporary file, then rename).
-pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), RunError> {
-    let err = |source| RunError::Write {
-        path: path.to_owned(),
-        source,
-    };
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(err)?;
-    }
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, contents).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(err)
-}
+pub use crate::outdir::write_atomic;
 
 /// The `summary.json` document of the current state. `converged` is whether a convergence stop
 /// rule was met; for a rule with a fixed end (`steps`, `time`) it is written as `null`, since

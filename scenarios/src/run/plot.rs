@@ -354,7 +354,7 @@ fn write_drawing(stem: &Path, fig: &impl Drawing) -> Result<(), RunError> {
         )
     })
     .map_err(|w| fail(&stem.with_extension("svg"), w))?;
-    crate::output::write_atomic(&stem.with_extension("svg"), svg.as_bytes())
+    crate::outdir::write_atomic(&stem.with_extension("svg"), svg.as_bytes())
 }
 
 #[cfg(test)]

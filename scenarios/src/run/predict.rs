@@ -24,8 +24,8 @@
 //! The probe changes the simulation it runs on (it advances it): `oif check` runs it last, on
 //! a scene it does not run afterwards.
 
-use crate::build::Scene;
 use crate::error::Unstable;
+use crate::loaded::Scene;
 use crate::output::{Series, VtkWriter};
 use crate::plan::{CouplingHalf, EffectKind};
 use crate::simulation::Simulation;

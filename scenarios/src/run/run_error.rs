@@ -2,7 +2,7 @@
 //! each kind: the run layer's errors. A scene's own errors ([`SceneError`]) and the unstable
 //! state ([`Unstable`]) are in [`crate::error`], below it.
 
-use crate::checkpoint::CheckpointError;
+use crate::checkpoint_error::CheckpointError;
 use crate::error::{SceneError, Unstable};
 use std::path::PathBuf;
 use thiserror::Error;

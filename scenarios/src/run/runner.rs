@@ -1,8 +1,8 @@
 //! Running a scene to its stop rule, with observers writing the output contract.
 
-use crate::build::Scene;
 use crate::checkpoint::{Checkpointer, OutputState, Outputs};
 use crate::error::Unstable;
+use crate::loaded::Scene;
 use crate::outlines::Outlines;
 use crate::output::{Series, VtkWriter, profile_csv, summary, write_atomic};
 use crate::run_error::RunError;

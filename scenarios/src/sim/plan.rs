@@ -10,8 +10,8 @@
 //! [`EffectKind`], so a new kind of effect (a coupling, interactions, a checkpoint) is one
 //! variant, its arm, and the place where `Plan::new` puts it.
 
+use crate::build::parts::Object;
 use crate::fluid::FluidState;
-use crate::simulation::Object;
 use oif_core::Needs;
 use oif_core::interaction::Interaction;
 use oif_integrators::coupling::Coupling;

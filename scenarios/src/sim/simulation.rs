@@ -14,75 +14,19 @@
 //! holds one copy of the lattice (the anchor, [`SNAPSHOT_EVERY`]) from which the guard's states
 //! and the marked state of the run checks ([`Simulation::mark`]) are replayed.
 
-use crate::error::{MEMBRANE_HINT, Unstable, UnstableKind};
+use crate::error::{BuildError, MEMBRANE_HINT, Near, SceneError, Unstable, UnstableKind};
 use crate::fluid::{FluidState, SavedFluid};
 use crate::plan::{CouplingHalf, EffectKind, Plan, Stage};
 use oif_core::interaction::{Interaction, InteractionNodes};
-use oif_core::{
-    BuildContext, ForceContext, ForceSet, Mesh, Needs, ObjectQuantities, Particles, RestShape,
-    SignedDistance, Vec3, geometry,
-};
-use oif_forces::repulsion::{SoftSphere, WallsCache};
+use oif_core::{ForceContext, Needs, ObjectQuantities, Particles, SignedDistance, Vec3, geometry};
 use oif_integrators::coupling::{Coupling, Nodes};
 use oif_integrators::lb::Shape;
 use oif_integrators::{Integrator, IntegratorState};
-use std::ops::Range;
-use std::sync::Arc;
 use std::time::Instant;
 
 mod objects;
+pub use crate::build::parts::{Object, Parts};
 pub use objects::{ALONGSIDE_LB_MIN_NODES, ALONGSIDE_MIN_NODES, PARALLEL_MIN_OBJECT_NODES};
-
-/// One membrane in the simulation.
-#[derive(Debug)]
-pub struct Object {
-    /// Unique name.
-    pub name: String,
-    /// Topology, shared by the copies of one template (`crate::seeding`).
-    pub mesh: Arc<Mesh>,
-    /// Rest geometry.
-    pub rest: RestShape,
-    /// Its particles in the store.
-    pub range: Range<usize>,
-    /// Its moduli, in scene order ([`ForceSet::moduli`]), grouped into the steps that add
-    /// their forces.
-    pub forces: ForceSet,
-    /// Reductions of the current step (only what `needs` asks for).
-    pub quantities: ObjectQuantities,
-    /// Node centroid at the start of the run.
-    pub initial_centroid: Vec3,
-    /// Radius of the rest shape when it is a sphere.
-    pub rest_radius: Option<f64>,
-    /// Half the shortest rest edge: the largest move one step may make.
-    pub max_step_move: f64,
-    /// Node mass.
-    pub mass: f64,
-    /// The repulsion of its nodes from the scene's boundaries.
-    pub walls: Option<SoftSphere>,
-    /// What the walls remember of each node to skip those far from every boundary.
-    pub walls_cache: WallsCache,
-}
-
-impl Object {
-    /// The union of its moduli's needs.
-    pub fn needs(&self) -> Needs {
-        self.forces.needs()
-    }
-
-    /// Sum of the moduli's node stiffness estimates (force / length).
-    pub fn node_stiffness(&self) -> f64 {
-        let ctx = BuildContext {
-            object: &self.name,
-            mesh: &self.mesh,
-            rest: &self.rest,
-        };
-        self.forces
-            .moduli()
-            .iter()
-            .map(|m| m.node_stiffness(&ctx))
-            .sum()
-    }
-}
 
 /// Observable facts about one object at the current step.
 #[derive(Debug, Clone, PartialEq)]
@@ -202,26 +146,18 @@ struct State {
     boundaries: Vec<Shape>,
 }
 
-/// What a [`Simulation`] is assembled from: the built sections of a scene.
-#[derive(Debug)]
-pub struct Parts {
-    /// Every node of every object.
-    pub particles: Particles,
-    /// The membranes, each with its range of `particles`.
-    pub objects: Vec<Object>,
-    /// How the nodes move (unused when the coupling carries them).
-    pub integrator: Box<dyn Integrator>,
-    /// The time step.
-    pub dt: f64,
-    /// The lattice-Boltzmann fluid, if any.
-    pub fluid: Option<FluidState>,
-    /// The fluid–membrane coupling, if any.
-    pub coupling: Option<Box<dyn Coupling>>,
-    /// The interactions between objects, in scene order.
-    pub interactions: Vec<Box<dyn Interaction>>,
-    /// The scene's solid regions (the fluid's boundaries, in scene coordinates): the objects'
-    /// walls repel from them, and a node found inside one stops the run.
-    pub boundaries: Vec<Shape>,
+/// The simulation of a built scene's `parts` from `src`: assembled, with the forces of the
+/// initial configuration computed. A configuration that cannot run is the scene error placed
+/// at its object's name in `src`.
+pub fn simulate(parts: Parts, src: &crate::scene::SceneSource) -> Result<Simulation, SceneError> {
+    Simulation::new(parts).map_err(|u: Unstable| {
+        BuildError::caused(
+            Near::text(format!("\"{}\"", u.object)),
+            format!("the initial configuration cannot run: {}", u.detail),
+            u,
+        )
+        .into_scene_error(&src.file, &src.text)
+    })
 }
 
 /// Seconds and runs per effect, in plan order.

@@ -4,7 +4,8 @@
 //! Every member scene is written as RON text and goes through the same loader as a scene
 //! file, so a study exercises exactly the format users write.
 
-use crate::build::{LoadOptions, Scene, load};
+use crate::build::LoadOptions;
+use crate::loaded::{Scene, load};
 use crate::output::write_atomic;
 use crate::plot::{self, Curve, Figure};
 use crate::run_error::RunError;

@@ -12,6 +12,7 @@
 use crate::build::{LoadOptions, build};
 use crate::error::SceneError;
 use crate::scene::SceneSource;
+use crate::simulation::simulate;
 use std::time::Instant;
 
 /// One run at one dt.
@@ -34,20 +35,20 @@ pub fn trial(
 ) -> Result<Trial, SceneError> {
     let mut spec = src.parse()?;
     spec.dt = Some(dt);
-    let mut scene = build(src, spec, opts)?;
+    let mut sim = simulate(build(src, spec, opts)?.parts, src)?;
     let windows = 10u64;
     let per = (steps / windows).max(1);
     let mut maxima = vec![0.0_f64; windows as usize];
-    let initial = scene.sim.max_force_and_velocity().0;
+    let initial = sim.max_force_and_velocity().0;
     for s in 0..per * windows {
-        if let Err(e) = scene.sim.step() {
+        if let Err(e) = sim.step() {
             return Ok(Trial {
                 dt,
                 stable: false,
                 detail: format!("failed at step {}: {}", e.step, e.detail),
             });
         }
-        let (f, _) = scene.sim.max_force_and_velocity();
+        let (f, _) = sim.max_force_and_velocity();
         if !f.is_finite() {
             return Ok(Trial {
                 dt,

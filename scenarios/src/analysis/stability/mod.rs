@@ -1059,8 +1059,9 @@ pub fn along_path(
         _ => dt_run,
     };
     spec.dt = Some(dt_run);
-    let mut scene = crate::build::build(src, spec, load).map_err(scene_error)?;
-    let Some(scheme) = scheme_of(&scene.sim) else {
+    let built = crate::build::build(src, spec, load).map_err(scene_error)?;
+    let mut sim = crate::simulation::simulate(built.parts, src).map_err(scene_error)?;
+    let Some(scheme) = scheme_of(&sim) else {
         return Ok(());
     };
     let sample = Options {
@@ -1073,17 +1074,17 @@ pub fn along_path(
     // above the bisected limit).
     const SAMPLES: [u64; 13] = [1, 2, 3, 5, 10, 20, 30, 60, 100, 300, 1000, 3000, 10000];
     for step in 1..=opts.path_steps {
-        if scene.sim.step().is_err() {
+        if sim.step().is_err() {
             break;
         }
         if !SAMPLES.contains(&step) {
             continue;
         }
         for r in reports.iter_mut() {
-            let Some(o) = scene.sim.objects().iter().position(|o| o.name == r.object) else {
+            let Some(o) = sim.objects().iter().position(|o| o.name == r.object) else {
                 continue;
             };
-            let mut a = analyse_object(&mut scene.sim, o, At::Initial, scheme, None, &sample)?;
+            let mut a = analyse_object(&mut sim, o, At::Initial, scheme, None, &sample)?;
             a.at = At::Path { step };
             r.path.push(a);
         }

@@ -1,0 +1,101 @@
+//! Why a checkpoint cannot be used ([`CheckpointError`], exit status 2), apart from the
+//! checkpoint's format (`crate::checkpoint`) so that the run's errors (`crate::run_error`)
+//! can wrap it without naming the module that writes and reads checkpoints.
+
+use std::path::PathBuf;
+
+// NOTE: the names and the magic that the messages give live here, beside the messages;
+// `crate::checkpoint` re-exports them.
+/// The checkpoint's folder inside a run folder.
+pub const FOLDER: &str = "checkpoint";
+/// The first 8 bytes of a `state.bin`.
+pub const MAGIC: &[u8; 8] = b"OIFCKPT\0";
+/// The run description in the checkpoint folder.
+pub const RUN_FILE: &str = "run.json";
+
+/// Why a checkpoint cannot be used (exit status 2).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CheckpointError {
+    /// The folder holds no checkpoint.
+    #[error(
+        "no checkpoint in {}: expected {}/{RUN_FILE} (or {RUN_FILE} in the folder itself); hint: give the --out folder of a run started with `oif run --checkpoint-every N`, or of a run stopped by Ctrl-C",
+        dir.display(),
+        FOLDER
+    )]
+    Missing {
+        /// The folder given.
+        dir: PathBuf,
+    },
+    /// A file of the checkpoint cannot be read.
+    #[error("cannot read checkpoint file {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// `run.json` is malformed.
+    #[error("{}: {message}; hint: the file is written by `oif run`, do not edit it", path.display())]
+    RunInfo {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// The state file does not start with the magic.
+    #[error("{} is not an oif checkpoint (its first bytes are not {:?})", path.display(), String::from_utf8_lossy(MAGIC))]
+    NotACheckpoint {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The state file has another format version.
+    #[error(
+        "{}: checkpoint format version {found}, this oif reads version {expected}; hint: resume it with the oif that wrote it, or start the run again",
+        path.display()
+    )]
+    Version {
+        /// The file.
+        path: PathBuf,
+        /// The version in the file.
+        found: u32,
+        /// The version this build reads.
+        expected: u32,
+    },
+    /// The state file is shorter or longer than its header says, or ends inside a field.
+    #[error("{}: the checkpoint is truncated or damaged: {what}", path.display())]
+    Damaged {
+        /// The file.
+        path: PathBuf,
+        /// What was found.
+        what: String,
+    },
+    /// The payload's checksum is not the stored one.
+    #[error(
+        "{}: checksum mismatch (stored {stored:#018x}, computed {computed:#018x}): the file is damaged",
+        path.display()
+    )]
+    Checksum {
+        /// The file.
+        path: PathBuf,
+        /// The stored checksum.
+        stored: u64,
+        /// The checksum of the payload read.
+        computed: u64,
+    },
+    /// The state does not fit the scene rebuilt from the checkpoint's `scene.ron`.
+    #[error(
+        "{}: the checkpoint does not fit its scene: {what}: the checkpoint has {found}, the rebuilt scene {expected}; hint: the scene's mesh files may have changed since the run started",
+        path.display()
+    )]
+    Mismatch {
+        /// The file.
+        path: PathBuf,
+        /// Which size.
+        what: String,
+        /// In the checkpoint.
+        found: String,
+        /// In the rebuilt scene.
+        expected: String,
+    },
+}

@@ -1,0 +1,80 @@
+//! A loaded scene, ready to run: the built scene ([`crate::build`]) assembled into its
+//! simulation ([`crate::simulation::simulate`]), with the run-time parts the runner applies,
+//! the run checks and the outline recorder, validated against it.
+
+use crate::build::{LoadOptions, Record, Stop, scene_name};
+use crate::checks::Checks;
+use crate::error::{BuildError, SceneError};
+use crate::outlines::Outlines;
+use crate::scene::SceneSource;
+use crate::simulation::{Simulation, simulate};
+use crate::spec::{SceneSpec, UnitsSpec};
+
+/// A validated scene, ready to run.
+#[derive(Debug)]
+pub struct Scene {
+    /// Name for outputs.
+    pub name: String,
+    /// Where it came from (file path or `builtin:NAME`).
+    pub file: String,
+    /// Free text.
+    pub description: String,
+    /// Units as stated.
+    pub units: UnitsSpec,
+    /// Stop rule.
+    pub stop: Stop,
+    /// Recording.
+    pub record: Record,
+    /// State and plan.
+    pub sim: Simulation,
+    /// Things the user should know (flipped meshes).
+    pub notices: Vec<String>,
+    /// The memory the scene was estimated to take before it was built.
+    pub memory: crate::memory::Estimate,
+    /// The recorder of `record.outlines`, validated against the built scene; the runner takes
+    /// it out for a run and puts it back.
+    pub outlines: Option<Outlines>,
+    /// The run checks of the `checks` section (`crate::checks`), which the runner applies.
+    pub checks: Checks,
+}
+
+/// Parses and loads a scene.
+pub fn load(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> {
+    let spec = src.parse()?;
+    load_spec(src, spec, opts)
+}
+
+/// Loads `spec` (parsed from `src`, perhaps changed since): builds it ([`crate::build::build`]),
+/// assembles its simulation, then validates its run checks, its name and its outlines against
+/// it, in that order.
+pub fn load_spec(
+    src: &SceneSource,
+    spec: SceneSpec,
+    opts: &LoadOptions,
+) -> Result<Scene, SceneError> {
+    let built = crate::build::build(src, spec, opts)?;
+    let placed = |e: BuildError| e.into_scene_error(&src.file, &src.text);
+    let sim = simulate(built.parts, src)?;
+    let checks = Checks::new(&built.spec, &sim, &built.record).map_err(placed)?;
+    scene_name(&built.name).map_err(placed)?;
+    let outlines = built
+        .spec
+        .record
+        .outlines
+        .map(|o| Outlines::new(&o, &sim, &built.units))
+        .transpose()
+        .map_err(placed)?;
+    Ok(Scene {
+        name: built.name,
+        file: built.file,
+        description: built.description,
+        units: built.units,
+        stop: built.stop,
+        record: built.record,
+        sim,
+        notices: built.notices,
+        memory: built.memory,
+        outlines,
+        checks,
+    })
+}
