@@ -9,6 +9,9 @@
 #   cargo build --release -p oif-scenarios --bin oif
 #   tests/compare-outputs.sh /tmp/old/target/release/oif target/release/oif /tmp/compare
 #
+# For a quicker check, `STEPS=N` runs each scene for N steps only (`oif run --steps N`) and
+# `STUDIES=0` leaves the studies out.
+#
 # Exits 0 when every file of every scene and study agrees, 1 otherwise (listing what differs).
 # The meshes of the ESPResSo scenes come from `--meshes` as usual (OIF_MESHES or the default).
 set -euo pipefail
@@ -28,8 +31,10 @@ run_both() { # kind name
     rm -rf "$work/old/$tag" "$work/new/$tag"
     # the exit status (3: a run that became unstable) is an output like any other
     local eo=0 en=0
-    "$old" "$kind" "$name" --out "$work/old/$tag" >"$work/old-$tag.log" 2>&1 || eo=$?
-    "$new" "$kind" "$name" --out "$work/new/$tag" >"$work/new-$tag.log" 2>&1 || en=$?
+    local limit=()
+    [ "$kind" = run ] && [ -n "${STEPS:-}" ] && limit=(--steps "$STEPS")
+    "$old" "$kind" "$name" "${limit[@]}" --out "$work/old/$tag" >"$work/old-$tag.log" 2>&1 || eo=$?
+    "$new" "$kind" "$name" "${limit[@]}" --out "$work/new/$tag" >"$work/new-$tag.log" 2>&1 || en=$?
     if [ $eo -ne $en ]; then echo "DIFFER $kind $name: exit $eo (old) vs $en (new)"; status=1; fi
     python3 - "$work/old/$tag" "$work/new/$tag" "$kind $name" <<'PY' || status=1
 import json, os, sys
@@ -70,6 +75,8 @@ PY
 }
 
 for s in $scenes; do run_both run "$s"; done
-for s in $studies; do run_both study "$s"; done
+if [ "${STUDIES:-1}" != 0 ]; then
+    for s in $studies; do run_both study "$s"; done
+fi
 [ $status -eq 0 ] && echo "all outputs identical" || echo "SOME OUTPUTS DIFFER"
 exit $status
