@@ -1,0 +1,336 @@
+//! `oif check`, `oif plan` and `oif stability`: what a scene is, what its steps run, and
+//! whether its time step is stable.
+
+use crate::{LoadOptions, load_source, source, stdout_error};
+use oif_scenarios::run_error::RunError;
+use oif_scenarios::{Scene, SceneSource, plan, predict, stability};
+use std::io::Write;
+
+/// `oif check`: the scene validated, its units, plan, memory, fluid, objects and time step,
+/// the stability analysis and the run-time prediction.
+pub(crate) fn check(name: &str, set: &[String], opts: &LoadOptions) -> Result<(), RunError> {
+    let src = source(name, set)?;
+    let uses_meshes = src.text.contains("@meshes/");
+    let mut scene = load_source(&src, opts)?;
+    say!("scene `{}` ({}) is valid", scene.name, scene.file);
+    if uses_meshes {
+        say!("meshes: @meshes/ is {}", opts.mesh_dir.describe());
+    }
+    if !scene.description.is_empty() {
+        say!("  {}", scene.description);
+    }
+    let u = &scene.units;
+    match scene.sim.fluid() {
+        None => say!(
+            "units: length {}, time {}, mass {} (membrane-only scene: no conversion to lattice units)",
+            u.length,
+            u.time,
+            u.mass
+        ),
+        Some(f) => {
+            let p = f.lattice.params();
+            let (a, t) = (p.agrid, p.tau);
+            say!(
+                "units: length {}, time {}, mass {}; the fluid's lattice units: length agrid = {a} {}, time tau = {t} {}, mass kept",
+                u.length,
+                u.time,
+                u.mass,
+                u.length,
+                u.time
+            );
+            say!(
+                "  x_lb = x / {a}, u_lb = u × {:.6e}, nu_lb = nu × {:.6e}, rho_lb = rho × {:.6e}, f_lb = f × {:.6e} (force density)",
+                t / a,
+                t / (a * a),
+                a * a * a,
+                t * t * a * a
+            );
+        }
+    }
+    print_plan(&scene)?;
+    say!("memory: {}", scene.memory);
+    if let Some(f) = scene.sim.fluid() {
+        write!(std::io::stdout(), "{}", f.report).map_err(stdout_error)?;
+        if !scene.sim.objects().is_empty() {
+            match scene.sim.coupling() {
+                None => {
+                    say!("  the objects run side by side with the fluid, without coupling")
+                }
+                Some(c) => say!(
+                    "  coupling: {}, {} membrane step(s) per LB step (lb_every = tau / dt), each spreading 1/{} of its force",
+                    c.label(),
+                    f.every,
+                    f.every
+                ),
+            }
+            if let Some(gamma) = scene.sim.coupling().and_then(|c| c.friction()) {
+                for o in scene.sim.objects() {
+                    say!(
+                        "  object `{}`: γ·dt/m = {:.4} (non-oscillatory below 1, unstable from 2)",
+                        o.name,
+                        gamma * scene.sim.dt() / o.mass
+                    );
+                }
+            }
+        }
+    }
+    let carried = scene.sim.coupling().is_some_and(|c| c.carries_nodes());
+    for o in scene.sim.objects() {
+        say!(
+            "object `{}`: {} nodes, {} triangles, node stiffness ≈ {:.4e}, {}",
+            o.name,
+            o.mesh.nodes(),
+            o.mesh.triangles().len(),
+            o.node_stiffness(),
+            if carried {
+                "massless nodes (carried by the fluid)".to_string()
+            } else {
+                format!("mass {}", o.mass)
+            }
+        );
+    }
+    match scene.sim.stable_dt() {
+        None if scene.sim.objects().is_empty() => {
+            say!("time step: dt = {} (the LB step)", scene.sim.dt())
+        }
+        None => say!(
+            "time step: dt = {}; the nodes are massless and move with the fluid, so no particle-integrator bound applies (the fluid's Mach estimate above and the blow-up guard watch the run)",
+            scene.sim.dt()
+        ),
+        Some(stable) => {
+            say!(
+                "time step: dt = {}, estimated stable dt ≈ {:.4e} ({})",
+                scene.sim.dt(),
+                stable,
+                scene.sim.integrator().name()
+            );
+            if !check_stability(&mut scene, name, &src, opts)? {
+                warn_unstable_dt(&scene);
+            }
+        }
+    }
+    print_prediction(&mut scene)
+}
+
+/// The run-time prediction of `oif check` ([`predict`]): a probe of the scene's first steps,
+/// run last because it advances the simulation. A probe step that goes unstable is a warning
+/// here (the scene is valid; its run would stop there too).
+fn print_prediction(scene: &mut Scene) -> Result<(), RunError> {
+    match predict::predict_run(scene) {
+        Ok(p) => write!(std::io::stdout(), "{p}").map_err(stdout_error)?,
+        Err(u) => say!(
+            "predicted run time: none; warning: the probe run became unstable at step {} ({}): {} (hint: {})",
+            u.step,
+            u.object,
+            u.detail,
+            u.hint
+        ),
+    }
+    Ok(())
+}
+
+pub(crate) fn print_plan(scene: &Scene) -> Result<(), RunError> {
+    say!("plan (each step, in order):");
+    if !scene.sim.objects().is_empty() {
+        say!("  zero forces");
+    }
+    let effects = scene.sim.plan().effects();
+    // Pass names list their moduli and can be long: align the descriptions past the longest.
+    let w = effects
+        .iter()
+        .map(|e| e.name.chars().count() + 2)
+        .fold(40, usize::max);
+    for e in effects {
+        let what = match &e.kind {
+            plan::EffectKind::Quantities { needs, .. } => {
+                format!("reductions: {}", plan::describe_needs(*needs))
+            }
+            plan::EffectKind::Forces { .. } => "forces".to_string(),
+            plan::EffectKind::Walls { .. } => "repulsion from the boundaries".to_string(),
+            plan::EffectKind::Interaction { .. } => {
+                "forces between nodes of different objects".to_string()
+            }
+            plan::EffectKind::Coupling { half } => {
+                let c = scene
+                    .sim
+                    .coupling()
+                    .expect("a coupling effect has a coupling");
+                match (half, c.carries_nodes()) {
+                    (plan::CouplingHalf::Exchange, true) => {
+                        format!("spread the node forces onto the fluid: {}", c.label())
+                    }
+                    (plan::CouplingHalf::Exchange, false) => format!(
+                        "drag γ(u − v) on the nodes, its opposite spread onto the fluid: {}",
+                        c.label()
+                    ),
+                    (plan::CouplingHalf::Carry, _) => {
+                        "move the nodes with the interpolated fluid velocity".to_string()
+                    }
+                }
+            }
+            plan::EffectKind::Integrate => "move particles".to_string(),
+            plan::EffectKind::Fluid { every } => format!(
+                "collide and stream the fluid{}",
+                if *every == 1 {
+                    String::new()
+                } else {
+                    format!(" (every {every} steps)")
+                }
+            ),
+        };
+        say!("  {:<w$}{what}", e.name);
+    }
+    let s = &scene.stop;
+    match (s.max_force, s.max_velocity) {
+        (None, None) => say!("stop: after {} steps", s.max_steps),
+        (f, v) => say!(
+            "stop: converged when{}{} (at most {} steps)",
+            f.map_or(String::new(), |t| format!(" max|F| < {t:e}")),
+            v.map_or(String::new(), |t| format!(" max|v| < {t:e}")),
+            s.max_steps
+        ),
+    }
+    Ok(())
+}
+
+/// Prints the stability analysis's lines and warnings for `oif check`; whether it replaced
+/// the cheap bound's warning (false: no analysis, the cheap bound's warning stands).
+fn check_stability(
+    scene: &mut Scene,
+    name: &str,
+    src: &SceneSource,
+    load: &LoadOptions,
+) -> Result<bool, RunError> {
+    let opts = stability::Options::default();
+    match stability::report::check(&mut scene.sim, name, Some((src, load)), &opts) {
+        Ok(Some(summary)) => {
+            say!(
+                "stability analysis (the linearised dynamics' spectrum; the estimate above is the cheap per-node bound):"
+            );
+            for line in &summary.lines {
+                say!("  {line}");
+            }
+            for w in &summary.warnings {
+                eprintln!("warning: {w}");
+            }
+            Ok(summary.dt.is_some() || !summary.warnings.is_empty())
+        }
+        Ok(None) => Ok(false),
+        Err(e) => {
+            eprintln!("warning: {e}; the cheap bound above stands");
+            Ok(false)
+        }
+    }
+}
+
+/// `oif stability`: the details, and the bisection when asked.
+pub(crate) fn stability(
+    name: &str,
+    set: &[String],
+    bisect: bool,
+    steps: u64,
+    tolerance: f64,
+    opts: &LoadOptions,
+) -> Result<(), RunError> {
+    if !(tolerance > 0.0 && tolerance < 1.0) {
+        return Err(RunError::Usage(format!(
+            "--tolerance must be in (0, 1), found {tolerance}"
+        )));
+    }
+    if steps < 10 {
+        return Err(RunError::Usage(format!(
+            "--steps must be at least 10, found {steps}"
+        )));
+    }
+    let src = source(name, set)?;
+    let mut scene = load_source(&src, opts)?;
+    let sopts = stability::Options {
+        max_nodes: usize::MAX,
+        ..Default::default()
+    };
+    let Some(reports) =
+        stability::analyse(&mut scene.sim, &sopts, true).map_err(|e| RunError::Study {
+            study: "stability".into(),
+            message: e.to_string(),
+        })?
+    else {
+        say!(
+            "scene `{}`: no integrator moves the nodes (none, or a coupling carries them); nothing to analyse",
+            scene.name
+        );
+        return Ok(());
+    };
+    let reports =
+        stability::report::with_path(reports, Some((&src, opts)), &sopts).map_err(|e| {
+            RunError::Study {
+                study: "stability".into(),
+                message: e.to_string(),
+            }
+        })?;
+    write!(
+        std::io::stdout(),
+        "{}",
+        stability::report::details(&reports)
+    )
+    .map_err(stdout_error)?;
+    let predicted = reports
+        .iter()
+        .map(|r| r.dt())
+        .try_fold(f64::INFINITY, |m, d| d.map(|d| m.min(d)))
+        .filter(|d| d.is_finite());
+    let seconds: f64 = reports
+        .iter()
+        .flat_map(|r| r.states.iter().chain(&r.path))
+        .map(|a| a.seconds)
+        .sum();
+    match predicted {
+        Some(dt) => say!(
+            "scene `{}`: predicted stable dt {dt:.4e} (analysis {seconds:.2} s: both states and the relaxation samples)",
+            scene.name
+        ),
+        None => say!(
+            "scene `{}`: no finite predicted stable dt (analysis {seconds:.2} s)",
+            scene.name
+        ),
+    }
+    if bisect {
+        let start = predicted
+            .or_else(|| scene.sim.stable_dt())
+            .unwrap_or(scene.sim.dt());
+        let b = stability::bisect::bisect(&src, opts, start, steps, tolerance)?;
+        for t in &b.trials {
+            say!(
+                "  trial dt = {:.4e}: {} ({})",
+                t.dt,
+                if t.stable { "stable" } else { "unstable" },
+                t.detail
+            );
+        }
+        let fmt = |d: Option<f64>| d.map_or("-".to_string(), |d| format!("{d:.4e}"));
+        say!(
+            "bisection ({steps} steps per trial, {} trials, {:.1} s): largest stable dt {}, smallest unstable {}{}",
+            b.trials.len(),
+            b.seconds,
+            fmt(b.stable),
+            fmt(b.unstable),
+            match (predicted, b.stable) {
+                (Some(p), Some(s)) => format!("; predicted / bisected = {:.3}", p / s),
+                _ => String::new(),
+            }
+        );
+    }
+    Ok(())
+}
+
+/// The cheap bound's warning: dt above the integrator's estimated stable step.
+pub(crate) fn warn_unstable_dt(scene: &Scene) {
+    if let Some(stable) = scene.sim.stable_dt()
+        && scene.sim.dt() > stable
+    {
+        eprintln!(
+            "warning: dt = {} is above the estimated stable time step {:.4e}; hint: lower dt if the run blows up",
+            scene.sim.dt(),
+            stable
+        );
+    }
+}
