@@ -4,6 +4,7 @@
 
 pub mod checkpoint;
 pub mod checkpoint_error;
+pub mod describe;
 pub mod loaded;
 pub mod outdir;
 pub mod outlines;

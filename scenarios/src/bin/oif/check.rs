@@ -3,111 +3,18 @@
 
 use crate::{LoadOptions, load_source, source, stdout_error};
 use oif_scenarios::run_error::RunError;
-use oif_scenarios::{Scene, SceneSource, plan, predict, stability};
+use oif_scenarios::{Scene, SceneSource, describe, predict, stability};
 use std::io::Write;
 
 /// `oif check`: the scene validated, its units, plan, memory, fluid, objects and time step,
 /// the stability analysis and the run-time prediction.
 pub(crate) fn check(name: &str, set: &[String], opts: &LoadOptions) -> Result<(), RunError> {
     let src = source(name, set)?;
-    let uses_meshes = src.text.contains("@meshes/");
+    let meshes = src.text.contains("@meshes/").then_some(&opts.mesh_dir);
     let mut scene = load_source(&src, opts)?;
-    say!("scene `{}` ({}) is valid", scene.name, scene.file);
-    if uses_meshes {
-        say!("meshes: @meshes/ is {}", opts.mesh_dir.describe());
-    }
-    if !scene.description.is_empty() {
-        say!("  {}", scene.description);
-    }
-    let u = &scene.units;
-    match scene.sim.fluid() {
-        None => say!(
-            "units: length {}, time {}, mass {} (membrane-only scene: no conversion to lattice units)",
-            u.length,
-            u.time,
-            u.mass
-        ),
-        Some(f) => {
-            let p = f.lattice.params();
-            let (a, t) = (p.agrid, p.tau);
-            say!(
-                "units: length {}, time {}, mass {}; the fluid's lattice units: length agrid = {a} {}, time tau = {t} {}, mass kept",
-                u.length,
-                u.time,
-                u.mass,
-                u.length,
-                u.time
-            );
-            say!(
-                "  x_lb = x / {a}, u_lb = u × {:.6e}, nu_lb = nu × {:.6e}, rho_lb = rho × {:.6e}, f_lb = f × {:.6e} (force density)",
-                t / a,
-                t / (a * a),
-                a * a * a,
-                t * t * a * a
-            );
-        }
-    }
-    print_plan(&scene)?;
-    say!("memory: {}", scene.memory);
-    if let Some(f) = scene.sim.fluid() {
-        write!(std::io::stdout(), "{}", f.report).map_err(stdout_error)?;
-        if !scene.sim.objects().is_empty() {
-            match scene.sim.coupling() {
-                None => {
-                    say!("  the objects run side by side with the fluid, without coupling")
-                }
-                Some(c) => say!(
-                    "  coupling: {}, {} membrane step(s) per LB step (lb_every = tau / dt), each spreading 1/{} of its force",
-                    c.label(),
-                    f.every,
-                    f.every
-                ),
-            }
-            if let Some(gamma) = scene.sim.coupling().and_then(|c| c.friction()) {
-                for o in scene.sim.objects() {
-                    say!(
-                        "  object `{}`: γ·dt/m = {:.4} (non-oscillatory below 1, unstable from 2)",
-                        o.name,
-                        gamma * scene.sim.dt() / o.mass
-                    );
-                }
-            }
-        }
-    }
-    let carried = scene.sim.coupling().is_some_and(|c| c.carries_nodes());
-    for o in scene.sim.objects() {
-        say!(
-            "object `{}`: {} nodes, {} triangles, node stiffness ≈ {:.4e}, {}",
-            o.name,
-            o.mesh.nodes(),
-            o.mesh.triangles().len(),
-            o.node_stiffness(),
-            if carried {
-                "massless nodes (carried by the fluid)".to_string()
-            } else {
-                format!("mass {}", o.mass)
-            }
-        );
-    }
-    match scene.sim.stable_dt() {
-        None if scene.sim.objects().is_empty() => {
-            say!("time step: dt = {} (the LB step)", scene.sim.dt())
-        }
-        None => say!(
-            "time step: dt = {}; the nodes are massless and move with the fluid, so no particle-integrator bound applies (the fluid's Mach estimate above and the blow-up guard watch the run)",
-            scene.sim.dt()
-        ),
-        Some(stable) => {
-            say!(
-                "time step: dt = {}, estimated stable dt ≈ {:.4e} ({})",
-                scene.sim.dt(),
-                stable,
-                scene.sim.integrator().name()
-            );
-            if !check_stability(&mut scene, name, &src, opts)? {
-                warn_unstable_dt(&scene);
-            }
-        }
+    write!(std::io::stdout(), "{}", describe::check(&scene, meshes)).map_err(stdout_error)?;
+    if scene.sim.stable_dt().is_some() && !check_stability(&mut scene, name, &src, opts)? {
+        warn_unstable_dt(&scene);
     }
     print_prediction(&mut scene)
 }
@@ -129,68 +36,9 @@ fn print_prediction(scene: &mut Scene) -> Result<(), RunError> {
     Ok(())
 }
 
+/// `oif plan`'s report ([`describe::plan`]), printed.
 pub(crate) fn print_plan(scene: &Scene) -> Result<(), RunError> {
-    say!("plan (each step, in order):");
-    if !scene.sim.objects().is_empty() {
-        say!("  zero forces");
-    }
-    let effects = scene.sim.plan().effects();
-    // Pass names list their moduli and can be long: align the descriptions past the longest.
-    let w = effects
-        .iter()
-        .map(|e| e.name.chars().count() + 2)
-        .fold(40, usize::max);
-    for e in effects {
-        let what = match &e.kind {
-            plan::EffectKind::Quantities { needs, .. } => {
-                format!("reductions: {}", plan::describe_needs(*needs))
-            }
-            plan::EffectKind::Forces { .. } => "forces".to_string(),
-            plan::EffectKind::Walls { .. } => "repulsion from the boundaries".to_string(),
-            plan::EffectKind::Interaction { .. } => {
-                "forces between nodes of different objects".to_string()
-            }
-            plan::EffectKind::Coupling { half } => {
-                let c = scene
-                    .sim
-                    .coupling()
-                    .expect("a coupling effect has a coupling");
-                match (half, c.carries_nodes()) {
-                    (plan::CouplingHalf::Exchange, true) => {
-                        format!("spread the node forces onto the fluid: {}", c.label())
-                    }
-                    (plan::CouplingHalf::Exchange, false) => format!(
-                        "drag γ(u − v) on the nodes, its opposite spread onto the fluid: {}",
-                        c.label()
-                    ),
-                    (plan::CouplingHalf::Carry, _) => {
-                        "move the nodes with the interpolated fluid velocity".to_string()
-                    }
-                }
-            }
-            plan::EffectKind::Integrate => "move particles".to_string(),
-            plan::EffectKind::Fluid { every } => format!(
-                "collide and stream the fluid{}",
-                if *every == 1 {
-                    String::new()
-                } else {
-                    format!(" (every {every} steps)")
-                }
-            ),
-        };
-        say!("  {:<w$}{what}", e.name);
-    }
-    let s = &scene.stop;
-    match (s.max_force, s.max_velocity) {
-        (None, None) => say!("stop: after {} steps", s.max_steps),
-        (f, v) => say!(
-            "stop: converged when{}{} (at most {} steps)",
-            f.map_or(String::new(), |t| format!(" max|F| < {t:e}")),
-            v.map_or(String::new(), |t| format!(" max|v| < {t:e}")),
-            s.max_steps
-        ),
-    }
-    Ok(())
+    write!(std::io::stdout(), "{}", describe::plan(scene)).map_err(stdout_error)
 }
 
 /// Prints the stability analysis's lines and warnings for `oif check`; whether it replaced
