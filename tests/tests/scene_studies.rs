@@ -158,18 +158,36 @@ fn paper_tetrahedron_uniform_drifts_and_proportional_stays() {
 }
 
 #[test]
-fn scenes_md_shows_every_builtin_scene() {
-    let doc = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/SCENES.md"),
-    )
-    .unwrap();
+fn scenes_md_lists_every_builtin_scene_with_a_link_to_its_file() {
+    let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs");
+    let doc = std::fs::read_to_string(docs.join("SCENES.md")).unwrap();
+    let table = &doc[doc
+        .find("## Built-in scenes")
+        .expect("a built-in scenes section")..];
     for (name, text) in oif_scenarios::scene::BUILTIN {
-        assert!(doc.contains(&format!("### `{name}`")), "{name} missing");
+        let row = table
+            .lines()
+            .find(|l| l.starts_with(&format!("| `{name}` |")))
+            .unwrap_or_else(|| panic!("SCENES.md lists no `{name}`"));
+        let link = format!("](../scenarios/scenes/{name}.ron)");
         assert!(
-            doc.contains(text.trim_end()),
-            "{name}: SCENES.md shows an old version"
+            row.contains(&link),
+            "{name}: the row links no {link}: {row}"
+        );
+        // The linked file is the one compiled in.
+        let file = std::fs::read_to_string(docs.join(format!("../scenarios/scenes/{name}.ron")))
+            .unwrap_or_else(|e| panic!("{name}: the linked file does not read: {e}"));
+        assert_eq!(
+            &file, text,
+            "{name}: the linked file is not the built-in scene"
         );
     }
+    let rows = table.lines().filter(|l| l.starts_with("| `")).count();
+    assert_eq!(
+        rows,
+        oif_scenarios::scene::BUILTIN.len(),
+        "one row per built-in scene"
+    );
 }
 
 /// The capsule-in-shear study on a small capsule (a = 4, icosphere level 3, an 8a gap) at one
