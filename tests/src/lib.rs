@@ -207,3 +207,73 @@ pub fn ron_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
     files.sort();
     files
 }
+
+/// A circle in the import graph `graph` (module → the modules it names), as the modules along
+/// it from the first to the one that closes it, or `None`. Depth-first in the map's order, so
+/// the same graph always gives the same circle; names without an entry are leaves. The
+/// architecture tests of `core` and `scenarios` share it.
+pub fn import_circle(
+    graph: &std::collections::BTreeMap<String, std::collections::BTreeSet<String>>,
+) -> Option<Vec<String>> {
+    use std::collections::{BTreeMap, BTreeSet};
+    // A module met again while still on the path closes a circle.
+    fn visit(
+        m: &str,
+        graph: &BTreeMap<String, BTreeSet<String>>,
+        path: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+    ) -> Option<Vec<String>> {
+        if done.contains(m) {
+            return None;
+        }
+        if let Some(at) = path.iter().position(|p| p == m) {
+            let mut circle = path[at..].to_vec();
+            circle.push(m.to_owned());
+            return Some(circle);
+        }
+        path.push(m.to_owned());
+        for next in graph.get(m).into_iter().flatten() {
+            if graph.contains_key(next)
+                && let Some(c) = visit(next, graph, path, done)
+            {
+                return Some(c);
+            }
+        }
+        path.pop();
+        done.insert(m.to_owned());
+        None
+    }
+    let mut done = BTreeSet::new();
+    graph
+        .keys()
+        .find_map(|m| visit(m, graph, &mut Vec::new(), &mut done))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::import_circle;
+    use std::collections::{BTreeMap, BTreeSet};
+
+    fn graph(edges: &[(&str, &[&str])]) -> BTreeMap<String, BTreeSet<String>> {
+        edges
+            .iter()
+            .map(|(m, to)| {
+                (
+                    (*m).to_owned(),
+                    to.iter().map(|t| (*t).to_owned()).collect(),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_import_circle_is_found_and_a_tree_has_none() {
+        let g = graph(&[("a", &["b", "x"]), ("b", &["c"]), ("c", &["a"]), ("d", &[])]);
+        assert_eq!(
+            import_circle(&g),
+            Some(vec!["a".into(), "b".into(), "c".into(), "a".into()])
+        );
+        let tree = graph(&[("a", &["b", "c"]), ("b", &["c"]), ("c", &[])]);
+        assert_eq!(import_circle(&tree), None);
+    }
+}

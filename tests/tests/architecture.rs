@@ -95,33 +95,10 @@ fn the_vocabulary_modules_import_each_other_without_a_circle() {
         graph.insert(module, uses);
     }
     assert!(graph.contains_key("mesh") && graph.contains_key("modulus"));
-    // Depth-first search; a module met again while still on the path closes a circle.
-    fn visit(
-        m: &str,
-        graph: &BTreeMap<String, BTreeSet<String>>,
-        path: &mut Vec<String>,
-        done: &mut BTreeSet<String>,
-    ) {
-        if done.contains(m) {
-            return;
-        }
-        if let Some(at) = path.iter().position(|p| p == m) {
-            panic!(
-                "core's modules import each other in a circle: {} → {m}",
-                path[at..].join(" → ")
-            );
-        }
-        path.push(m.to_owned());
-        for next in graph.get(m).into_iter().flatten() {
-            if graph.contains_key(next) {
-                visit(next, graph, path, done);
-            }
-        }
-        path.pop();
-        done.insert(m.to_owned());
-    }
-    let mut done = BTreeSet::new();
-    for m in graph.keys() {
-        visit(m, &graph, &mut Vec::new(), &mut done);
+    if let Some(circle) = oif_tests::import_circle(&graph) {
+        panic!(
+            "core's modules import each other in a circle: {}",
+            circle.join(" → ")
+        );
     }
 }

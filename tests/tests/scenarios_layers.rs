@@ -214,32 +214,11 @@ fn the_modules_import_each_other_without_a_circle() {
         graph.entry(module).or_default().extend(uses);
     }
     assert!(graph.contains_key("runner") && graph.contains_key("spec"));
-    // Depth-first search; a module met again while still on the path closes a circle.
-    fn visit(
-        m: &str,
-        graph: &BTreeMap<String, BTreeSet<String>>,
-        path: &mut Vec<String>,
-        done: &mut BTreeSet<String>,
-    ) {
-        if done.contains(m) {
-            return;
-        }
-        if let Some(at) = path.iter().position(|p| p == m) {
-            panic!(
-                "scenarios' modules import each other in a circle: {} → {m}",
-                path[at..].join(" → ")
-            );
-        }
-        path.push(m.to_owned());
-        for next in graph.get(m).into_iter().flatten() {
-            visit(next, graph, path, done);
-        }
-        path.pop();
-        done.insert(m.to_owned());
-    }
-    let mut done = BTreeSet::new();
-    for m in graph.keys() {
-        visit(m, &graph, &mut Vec::new(), &mut done);
+    if let Some(circle) = oif_tests::import_circle(&graph) {
+        panic!(
+            "scenarios' modules import each other in a circle: {}",
+            circle.join(" → ")
+        );
     }
 }
 
