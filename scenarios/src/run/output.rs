@@ -12,7 +12,7 @@ use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-pub use crate::outdir::write_atomic;
+use crate::outdir::write_atomic;
 
 /// The `summary.json` document of the current state. `converged` is whether a convergence stop
 /// rule was met; for a rule with a fixed end (`steps`, `time`) it is written as `null`, since

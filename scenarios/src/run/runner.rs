@@ -3,8 +3,9 @@
 use crate::checkpoint::{Checkpointer, OutputState, Outputs};
 use crate::error::Unstable;
 use crate::loaded::Scene;
+use crate::outdir::write_atomic;
 use crate::outlines::Outlines;
-use crate::output::{Series, VtkWriter, profile_csv, summary, write_atomic};
+use crate::output::{Series, VtkWriter, profile_csv, summary};
 use crate::run_error::RunError;
 use crate::units::Units;
 use std::cell::Cell;

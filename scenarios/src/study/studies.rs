@@ -6,7 +6,7 @@
 
 use crate::build::LoadOptions;
 use crate::loaded::{Scene, load};
-use crate::output::write_atomic;
+use crate::outdir::write_atomic;
 use crate::plot::{self, Curve, Figure};
 use crate::run_error::RunError;
 use crate::runner;

@@ -9,7 +9,8 @@
 //! for the frames (copying the arrays, and any wait for the writer thread's previous frame;
 //! the final wait included).
 
-use crate::output::{CellFrame, FluidFrame, VtkWriter, image_data, polydata, write_atomic};
+use crate::outdir::write_atomic;
+use crate::output::{CellFrame, FluidFrame, VtkWriter, image_data, polydata};
 use crate::run_error::RunError;
 use crate::scene::SceneSource;
 use crate::spec::VtkFormat;

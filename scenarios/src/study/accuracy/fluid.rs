@@ -25,7 +25,7 @@
 
 use super::Section;
 use crate::build::LoadOptions;
-use crate::output::write_atomic;
+use crate::outdir::write_atomic;
 use crate::overrides::Override;
 use crate::plot::{Curve, Figure};
 use crate::run_error::RunError;

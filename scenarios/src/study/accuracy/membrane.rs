@@ -17,7 +17,7 @@
 
 use super::Section;
 use crate::build::LoadOptions;
-use crate::output::write_atomic;
+use crate::outdir::write_atomic;
 use crate::plot::{self, Curve, Figure};
 use crate::run_error::RunError;
 use crate::sweep::{self, Sweep, estimate, member::Launcher};

@@ -18,7 +18,7 @@ pub mod membrane;
 pub mod stability;
 
 use crate::build::LoadOptions;
-use crate::output::write_atomic;
+use crate::outdir::write_atomic;
 use crate::run_error::RunError;
 use std::path::{Path, PathBuf};
 

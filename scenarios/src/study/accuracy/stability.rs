@@ -13,7 +13,7 @@
 
 use super::Section;
 use crate::build::LoadOptions;
-use crate::output::write_atomic;
+use crate::outdir::write_atomic;
 use crate::plot::{self, Curve, Figure};
 use crate::run_error::RunError;
 use crate::stability::{self as analysis, preflight};

@@ -11,7 +11,7 @@
 //! stderr in `stdout.txt` and `stderr.txt`.
 
 use crate::build::LoadOptions;
-use crate::output::write_atomic;
+use crate::outdir::write_atomic;
 use crate::overrides::Override;
 use crate::run_error::RunError;
 use crate::scene::SceneSource;

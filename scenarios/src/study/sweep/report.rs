@@ -7,7 +7,7 @@
 
 use super::{Sweep, estimate, usable};
 use crate::names::csv_field;
-use crate::output::write_atomic;
+use crate::outdir::write_atomic;
 use crate::plot::{Curve, Figure};
 use crate::run_error::RunError;
 use serde_json::json;
