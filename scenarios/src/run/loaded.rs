@@ -8,7 +8,7 @@ use crate::error::{BuildError, SceneError};
 use crate::outlines::Outlines;
 use crate::scene::SceneSource;
 use crate::simulation::{Simulation, simulate};
-use crate::spec::{SceneSpec, UnitsSpec};
+use crate::spec::UnitsSpec;
 
 /// A validated scene, ready to run.
 #[derive(Debug)]
@@ -38,21 +38,10 @@ pub struct Scene {
     pub checks: Checks,
 }
 
-/// Parses and loads a scene.
+/// Parses and loads a scene: builds it ([`crate::build::build`]), assembles its simulation,
+/// then validates its run checks, its name and its outlines against it, in that order.
 pub fn load(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> {
-    let spec = src.parse()?;
-    load_spec(src, spec, opts)
-}
-
-/// Loads `spec` (parsed from `src`, perhaps changed since): builds it ([`crate::build::build`]),
-/// assembles its simulation, then validates its run checks, its name and its outlines against
-/// it, in that order.
-pub fn load_spec(
-    src: &SceneSource,
-    spec: SceneSpec,
-    opts: &LoadOptions,
-) -> Result<Scene, SceneError> {
-    let built = crate::build::build(src, spec, opts)?;
+    let built = crate::build::build(src, src.parse()?, opts)?;
     let placed = |e: BuildError| e.into_scene_error(&src.file, &src.text);
     let sim = simulate(built.parts, src)?;
     let checks = Checks::new(&built.spec, &sim, &built.record).map_err(placed)?;
