@@ -4,17 +4,10 @@
 //! reads clean: no notice of flipped triangles, the time with its unit, and `converged: null`
 //! beside `status: done` for a run with a fixed end.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-/// What the binary printed: its stdout, then its stderr.
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use common::{oif_at, text};
+use std::path::{Path, PathBuf};
 
 /// Copies the repository's sources (everything but `target/`, `.git/` and `out/`) from `from`
 /// to `to`.
@@ -36,21 +29,8 @@ fn copy_tree(from: &Path, to: &Path) {
 }
 
 /// Runs the copied binary with `args` in `cwd`, with `$OIF_MESHES` unset.
-fn oif_in(exe: &Path, args: &[&str], cwd: &Path) -> Output {
-    let mut c = Command::new(exe);
-    c.args(args).current_dir(cwd).env_remove("OIF_MESHES");
-    // NOTE: a binary just copied can be briefly busy (ETXTBSY) while another test thread
-    // forks; retry a few times.
-    for _ in 0..20 {
-        match c.output() {
-            Ok(o) => return o,
-            Err(e) if e.raw_os_error() == Some(26) => {
-                std::thread::sleep(std::time::Duration::from_millis(50))
-            }
-            Err(e) => panic!("{} does not run: {e}", exe.display()),
-        }
-    }
-    panic!("{} stays busy", exe.display())
+fn oif_in(exe: &Path, args: &[&str], cwd: &Path) -> std::process::Output {
+    oif_at(exe, args, cwd, &[])
 }
 
 #[test]

@@ -1,30 +1,13 @@
 //! `oif show`, `--set PATH=VALUE` and the run-time location of `@meshes/`, end to end through
-//! the binary. The mesh folder depends on the environment, the current folder and the
-//! executable's place, so those tests spawn the binary with their own (never touching this
-//! process's environment, which parallel tests share).
+//! the binary. The mesh folder depends on the flag and the environment, so those tests spawn
+//! the binary with their own (never touching this process's environment, which parallel tests
+//! share).
 
+mod common;
+
+use common::{oif_at, text};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn oif_at(exe: &Path, args: &[&str], cwd: &Path, env: &[(&str, &Path)]) -> Output {
-    let mut c = Command::new(exe);
-    c.args(args).current_dir(cwd).env_remove("OIF_MESHES");
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    // NOTE: a binary just linked or copied can be briefly busy (ETXTBSY) while another test
-    // thread forks; retry a few times.
-    for _ in 0..20 {
-        match c.output() {
-            Ok(o) => return o,
-            Err(e) if e.raw_os_error() == Some(26) => {
-                std::thread::sleep(std::time::Duration::from_millis(50))
-            }
-            Err(e) => panic!("{} does not run: {e}", exe.display()),
-        }
-    }
-    panic!("{} stays busy", exe.display())
-}
+use std::process::Output;
 
 fn oif(args: &[&str], cwd: &Path) -> Output {
     oif_at(Path::new(env!("CARGO_BIN_EXE_oif")), args, cwd, &[])
@@ -32,10 +15,6 @@ fn oif(args: &[&str], cwd: &Path) -> Output {
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", stdout(o), String::from_utf8_lossy(&o.stderr))
 }
 
 fn builtins(cwd: &Path) -> Vec<String> {
