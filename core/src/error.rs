@@ -196,9 +196,11 @@ pub enum ModulusError {
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 #[non_exhaustive]
 pub enum RegistryError {
-    /// No modulus is registered under that name.
-    #[error("unknown modulus `{name}`; registered moduli: {}", known.join(", "))]
+    /// Nothing is registered under that name.
+    #[error("unknown {what} `{name}`; registered: {}", known.join(", "))]
     Unknown {
+        /// What was looked up: `"modulus"`, `"coupling"`, ...
+        what: &'static str,
         /// The name asked for.
         name: String,
         /// The registered names, sorted.
@@ -206,9 +208,11 @@ pub enum RegistryError {
     },
     /// Two crates registered the same name.
     #[error(
-        "modulus name `{name}` is registered twice ({first} and {second}); hint: rename one of them"
+        "{what} name `{name}` is registered twice ({first} and {second}); hint: rename one of them"
     )]
     Duplicate {
+        /// What kind of entry: `"modulus"`, `"coupling"`, ...
+        what: &'static str,
         /// The name.
         name: &'static str,
         /// Summary of the first.

@@ -6,8 +6,7 @@
 //! cannot be split by object without losing the O(N) neighbour search. Like the moduli, each
 //! interaction announces itself with `inventory::submit! { InteractionFactory { .. } }` from the
 //! crate that defines it (`oif-forces` registers `soft_sphere`), and a scene's `interactions`
-//! section finds it by name; the listing and lookup are core's generic [`crate::registry`]
-//! functions.
+//! section finds it by name (the registry is declared with [`crate::registry!`]).
 //!
 //! ```
 //! use oif_core::interaction::{InteractionBuild, InteractionNodes};
@@ -21,7 +20,6 @@
 
 use crate::Vec3;
 use crate::mesh::Mesh;
-use serde::de::DeserializeOwned;
 
 /// Every node of the scene, in the particle store's order.
 #[derive(Debug, Clone, Copy)]
@@ -95,59 +93,10 @@ pub trait InteractionSpec: Send + Sync + std::fmt::Debug {
     fn build(&self, ctx: &InteractionBuild<'_>) -> Result<Box<dyn Interaction>, InteractionError>;
 }
 
-/// Parses an interaction's parameters from any self-describing format.
-pub type ParseFn = fn(
-    &mut dyn erased_serde::Deserializer<'_>,
-) -> Result<Box<dyn InteractionSpec>, erased_serde::Error>;
-
-/// A registered interaction: its name, a one-line summary and its parameter parser.
-#[derive(Debug)]
-pub struct InteractionFactory {
-    /// The name used in scenes, e.g. `"soft_sphere"`.
-    pub name: &'static str,
-    /// One line: the law and its parameters.
-    pub summary: &'static str,
-    /// Parses the typed parameters (a `deny_unknown_fields` struct).
-    pub parse: ParseFn,
-}
-
-inventory::collect!(InteractionFactory);
-
-impl crate::registry::Entry for InteractionFactory {
-    fn name(&self) -> &'static str {
-        self.name
+crate::registry! {
+    /// A registered interaction: its name, a one-line summary and its parameter parser.
+    pub struct InteractionFactory for dyn InteractionSpec {
+        what: "interaction",
+        example: "`soft_sphere(a: 0.001, n: 1.2, cutoff: 0.3)`",
     }
-    fn summary(&self) -> &'static str {
-        self.summary
-    }
-}
-
-/// The [`ParseFn`] of a parameter struct `T`.
-pub fn parse_spec<T>(
-    d: &mut dyn erased_serde::Deserializer<'_>,
-) -> Result<Box<dyn InteractionSpec>, erased_serde::Error>
-where
-    T: InteractionSpec + DeserializeOwned + 'static,
-{
-    Ok(Box::new(erased_serde::deserialize::<T>(d)?))
-}
-
-/// Every registered interaction, sorted by name.
-pub fn all() -> Vec<&'static InteractionFactory> {
-    crate::registry::entries()
-}
-
-/// Every registered name, sorted.
-pub fn names() -> Vec<&'static str> {
-    all().iter().map(|f| f.name).collect()
-}
-
-/// The interaction registered as `name`.
-pub fn find(name: &str) -> Option<&'static InteractionFactory> {
-    crate::registry::entry(name)
-}
-
-/// Two interactions that share a name, if any.
-pub fn duplicate() -> Option<[&'static InteractionFactory; 2]> {
-    crate::registry::duplicate()
 }

@@ -30,12 +30,12 @@
 //! ```
 
 use crate::common::non_negative;
+use oif_core::ModulusFactory;
 use oif_core::engine::geometry::{dihedral_angle_and_gradient_x4, wrap_angle_x4};
 use oif_core::engine::kernels::{self, LaneKernel};
 use oif_core::engine::lanes::{self, F4, V4};
 use oif_core::engine::{BondLanes, LaneChunk, Law};
 use oif_core::geometry::{dihedral_angle, wrap_angle};
-use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{Bond, BuildContext, ForceContext, ModulusError, ModulusSpec, Vec3};
 use serde::Deserialize;
 
@@ -56,7 +56,7 @@ inventory::submit! {
     ModulusFactory {
         name: NAME,
         summary: "dihedral springs: E = ½ kb (θ−θ0)² [/θ0 with normalize: true], exact gradient; parameters kb, normalize",
-        parse: parse_spec::<Bending>,
+        parse: ModulusFactory::parse_spec::<Bending>,
     }
 }
 

@@ -61,7 +61,7 @@ use crate::repulsion::{Evaluation, SoftSphere};
 use oif_core::Vec3;
 use oif_core::interaction::{
     Interaction, InteractionBuild, InteractionError, InteractionFactory, InteractionNodes,
-    InteractionSpec, parse_spec,
+    InteractionSpec,
 };
 use oif_core::neighbors::{CellList, NeighborError};
 use oif_core::parallel::{CHUNK, worth_parallel};
@@ -74,7 +74,7 @@ inventory::submit! {
     InteractionFactory {
         name: NAME,
         summary: "soft-sphere repulsion between nodes of different objects: V = a (r − offset)^(−n) for r < cutoff + offset; parameters a, n, cutoff, offset (default 0)",
-        parse: parse_spec::<SoftSphereContact>,
+        parse: InteractionFactory::parse_spec::<SoftSphereContact>,
     }
 }
 

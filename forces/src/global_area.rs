@@ -40,13 +40,13 @@
 //! ```
 
 use crate::common::{PROPORTIONAL_FRAME, corners, non_negative};
+use oif_core::ModulusFactory;
 use oif_core::engine::frame::FrameX4;
 use oif_core::engine::kernels::{self, LaneKernel};
 #[cfg(test)]
 use oif_core::engine::lanes;
 use oif_core::engine::lanes::V4;
 use oif_core::engine::{LaneChunk, Law, TriangleLanes};
-use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, FrameNeeds, ModulusError, ModulusSpec, Needs, Triangle,
     TriangleFrame, Vec3, parallel,
@@ -76,7 +76,7 @@ inventory::submit! {
     ModulusFactory {
         name: UNIFORM,
         summary: "global area, uniform allocation: F_X = kag ΔSg/Sg0 · w_X; parameter kag",
-        parse: parse_spec::<GlobalAreaUniform>,
+        parse: ModulusFactory::parse_spec::<GlobalAreaUniform>,
     }
 }
 
@@ -84,7 +84,7 @@ inventory::submit! {
     ModulusFactory {
         name: PROPORTIONAL,
         summary: "global area, proportional allocation: F_X = kag S ΔSg/Sg0 · m_X/Σt²; force- and torque-free; parameter kag",
-        parse: parse_spec::<GlobalAreaProportional>,
+        parse: ModulusFactory::parse_spec::<GlobalAreaProportional>,
     }
 }
 

@@ -45,11 +45,11 @@
 //! ```
 
 use crate::common::{PROPORTIONAL_FRAME, non_negative, phi};
+use oif_core::ModulusFactory;
 use oif_core::engine::frame::FrameX4;
 use oif_core::engine::kernels::{self, LaneKernel};
 use oif_core::engine::lanes::{self, V4};
 use oif_core::engine::{LaneChunk, Law, TriangleLanes};
-use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, FrameNeeds, ModulusError, ModulusSpec, Triangle, TriangleFrame,
     Vec3, geometry,
@@ -79,7 +79,7 @@ inventory::submit! {
     ModulusFactory {
         name: UNIFORM,
         summary: "local area, Dupin allocation: F_X = kal (S−S0)/√S · w_X; parameter kal",
-        parse: parse_spec::<LocalAreaUniform>,
+        parse: ModulusFactory::parse_spec::<LocalAreaUniform>,
     }
 }
 
@@ -87,7 +87,7 @@ inventory::submit! {
     ModulusFactory {
         name: PROPORTIONAL,
         summary: "local area, proportional allocation: F_X = kal (S−S0) m_X / Σt²; force- and torque-free; parameter kal",
-        parse: parse_spec::<LocalAreaProportional>,
+        parse: ModulusFactory::parse_spec::<LocalAreaProportional>,
     }
 }
 

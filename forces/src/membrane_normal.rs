@@ -88,7 +88,7 @@ use crate::repulsion::{Evaluation, SoftSphere};
 use oif_core::Vec3;
 use oif_core::interaction::{
     Interaction, InteractionBuild, InteractionError, InteractionFactory, InteractionNodes,
-    InteractionObject, InteractionSpec, parse_spec,
+    InteractionObject, InteractionSpec,
 };
 use oif_core::mesh::Surface;
 use oif_core::neighbors::{CellList, NeighborError};
@@ -102,7 +102,7 @@ inventory::submit! {
     InteractionFactory {
         name: NAME,
         summary: "repulsion of each node from the nearest point of every other object's surface, along that surface's normal, its reaction on the nearest triangle's corners: V = a (d − offset)^(−n) for d < cutoff + offset; parameters a, n, cutoff, offset (default 0)",
-        parse: parse_spec::<MembraneNormalContact>,
+        parse: InteractionFactory::parse_spec::<MembraneNormalContact>,
     }
 }
 

@@ -25,12 +25,12 @@
 //! ```
 
 use crate::common::non_negative;
+use oif_core::ModulusFactory;
 use oif_core::engine::kernels::{self, LaneKernel};
 #[cfg(test)]
 use oif_core::engine::lanes;
 use oif_core::engine::lanes::{LANES, V4};
 use oif_core::engine::{BondLanes, LaneChunk, Law};
-use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{Bond, BuildContext, ForceContext, ModulusError, ModulusSpec, Needs, Vec3};
 use serde::Deserialize;
 
@@ -48,7 +48,7 @@ inventory::submit! {
     ModulusFactory {
         name: NAME,
         summary: "edge dashpots: F_A = kvisc ((v_B − v_A)·e) e; stores no energy; parameter kvisc",
-        parse: parse_spec::<MembraneViscosity>,
+        parse: ModulusFactory::parse_spec::<MembraneViscosity>,
     }
 }
 

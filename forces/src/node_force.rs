@@ -32,8 +32,8 @@
 //! assert!((law.energy(&ctx) + 42.0).abs() < 1e-12);
 //! ```
 
+use oif_core::ModulusFactory;
 use oif_core::engine::Law;
-use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{BuildContext, ForceContext, Modulus, ModulusError, ModulusSpec, Vec3, parallel};
 use serde::Deserialize;
 
@@ -51,7 +51,7 @@ inventory::submit! {
     ModulusFactory {
         name: NAME,
         summary: "constant external force on every node: F_i = f, E = −f·Σ(x_i − x_i,rest); parameter f: (fx, fy, fz)",
-        parse: parse_spec::<NodeForce>,
+        parse: ModulusFactory::parse_spec::<NodeForce>,
     }
 }
 

@@ -36,10 +36,10 @@
 //! ```
 
 use crate::common::non_negative;
+use oif_core::ModulusFactory;
 use oif_core::engine::kernels::{self, LaneKernel};
 use oif_core::engine::lanes::{self, F4, V4};
 use oif_core::engine::{BondLanes, LaneChunk, Law};
-use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{Bond, BuildContext, ForceContext, ModulusError, ModulusSpec, Vec3};
 use serde::Deserialize;
 
@@ -60,7 +60,7 @@ inventory::submit! {
     ModulusFactory {
         name: NAME,
         summary: "neo-Hookean edge springs: F = −(kslin + ks κ(λ)) ΔL e; parameters ks, kslin",
-        parse: parse_spec::<Stretching>,
+        parse: ModulusFactory::parse_spec::<Stretching>,
     }
 }
 

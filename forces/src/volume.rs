@@ -30,6 +30,7 @@
 //! ```
 
 use crate::common::{non_negative, x_minus_ln1p};
+use oif_core::ModulusFactory;
 use oif_core::engine::frame::FrameX4;
 use oif_core::engine::kernels::{self, LaneKernel};
 #[cfg(test)]
@@ -37,7 +38,6 @@ use oif_core::engine::lanes;
 use oif_core::engine::lanes::{F4, V4};
 use oif_core::engine::{LaneChunk, Law, TriangleLanes};
 use oif_core::mesh::Surface;
-use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{
     BuildContext, ForceContext, FrameNeeds, Modulus, ModulusError, ModulusSpec, Needs, Triangle,
     TriangleFrame, Vec3, parallel,
@@ -67,7 +67,7 @@ inventory::submit! {
     ModulusFactory {
         name: UNIFORM,
         summary: "volume, per triangle: F_X = −kv ΔV/V0 · S n̂/3, E = kv ΔV²/(2 V0); parameter kv",
-        parse: parse_spec::<VolumeUniform>,
+        parse: ModulusFactory::parse_spec::<VolumeUniform>,
     }
 }
 
@@ -75,7 +75,7 @@ inventory::submit! {
     ModulusFactory {
         name: PROPORTIONAL,
         summary: "volume, per node: F_i = kv ΔV m_i/Σ|m_j|² towards the centroid; force- and torque-free; parameter kv",
-        parse: parse_spec::<VolumeProportional>,
+        parse: ModulusFactory::parse_spec::<VolumeProportional>,
     }
 }
 

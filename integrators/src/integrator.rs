@@ -1,4 +1,14 @@
-//! The [`Integrator`] trait every particle integrator implements.
+//! The [`Integrator`] trait every particle integrator implements, and their registry: each
+//! integrator announces itself with `inventory::submit! { IntegratorFactory { .. } }` beside
+//! its parameter struct (an [`IntegratorSpec`]), and a scene's `integrator` section finds it
+//! by name, as the moduli and couplings are found.
+//!
+//! ```
+//! use oif_integrators::IntegratorFactory;
+//! assert_eq!(IntegratorFactory::names(), ["langevin", "overdamped", "verlet"]);
+//! let e = IntegratorFactory::find("euler").unwrap_err().to_string();
+//! assert_eq!(e, "unknown integrator `euler`; registered: langevin, overdamped, verlet");
+//! ```
 
 use oif_core::Particles;
 use std::fmt::Debug;
@@ -38,6 +48,15 @@ pub trait Integrator: Send + Sync + Debug {
     /// forces of its own, such as a thermostat's, into `particles.forces`).
     fn kick(&mut self, particles: &mut Particles, dt: f64);
 
+    /// Whether, with nothing driving the objects, the integrator can only take energy out of
+    /// them (friction without noise), so that their energy never rises: what the run's energy
+    /// check relies on.
+    fn dissipates(&self) -> bool;
+
+    /// Whether the nodes carry momentum (their kinetic energy is part of the objects'
+    /// energy); `false` for overdamped motion.
+    fn inertial(&self) -> bool;
+
     /// The largest stable time step for a node of mass `mass` held by a spring of stiffness
     /// `stiffness` (force per length), with a safety factor already applied.
     fn stable_dt(&self, stiffness: f64, mass: f64) -> f64;
@@ -66,6 +85,54 @@ pub trait Integrator: Send + Sync + Debug {
         let mut state = IntegratorState::default();
         self.save_state(&mut state);
         state
+    }
+}
+
+/// Why an integrator's parameters do not make one.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("integrator `{integrator}`: {what}")]
+pub struct IntegratorError {
+    /// The registered name.
+    pub integrator: &'static str,
+    /// What is wrong, with a hint.
+    pub what: String,
+}
+
+/// An integrator's parsed, typed parameters.
+pub trait IntegratorSpec: Send + Sync + Debug {
+    /// The registered name.
+    fn name(&self) -> &'static str;
+    /// Validates the parameters and builds the integrator.
+    fn build(&self) -> Result<Box<dyn Integrator>, IntegratorError>;
+}
+
+oif_core::registry! {
+    /// A registered integrator: its name, a one-line summary and its parameter parser.
+    pub struct IntegratorFactory for dyn IntegratorSpec {
+        what: "integrator",
+        example: "`overdamped(gamma: 1.0)`",
+    }
+}
+
+/// `value` if it is finite and at least `min` (`> 0` when `strict`), else the error naming
+/// `param` of `integrator`.
+pub(crate) fn check_param(
+    integrator: &'static str,
+    param: &str,
+    value: f64,
+    strict: bool,
+) -> Result<f64, IntegratorError> {
+    let ok = value.is_finite() && if strict { value > 0.0 } else { value >= 0.0 };
+    if ok {
+        Ok(value)
+    } else {
+        Err(IntegratorError {
+            integrator,
+            what: format!(
+                "`{param}` must be finite and {} 0, found {value}",
+                if strict { ">" } else { "≥" }
+            ),
+        })
     }
 }
 

@@ -12,9 +12,45 @@
 //! a xoshiro256++ generator seeded from the scene's seed and drawn in particle order, so a run
 //! is reproducible bit for bit.
 
-use crate::integrator::{Integrator, IntegratorState, verlet_stable_dt};
+use crate::integrator::{
+    Integrator, IntegratorError, IntegratorFactory, IntegratorSpec, IntegratorState, check_param,
+    verlet_stable_dt,
+};
 use crate::verlet::{half_kick, half_kick_and_drift};
 use oif_core::{Particles, Vec3};
+
+/// The parameters of `langevin`.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LangevinSpec {
+    /// Friction γ (mass / time).
+    pub gamma: f64,
+    /// Temperature kT (energy), default 0.
+    #[serde(default, rename = "kT")]
+    pub kt: f64,
+    /// Seed of the noise, default 0.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+impl IntegratorSpec for LangevinSpec {
+    fn name(&self) -> &'static str {
+        "langevin"
+    }
+    fn build(&self) -> Result<Box<dyn Integrator>, IntegratorError> {
+        let gamma = check_param("langevin", "gamma", self.gamma, true)?;
+        let kt = check_param("langevin", "kT", self.kt, false)?;
+        Ok(Box::new(Langevin::new(gamma, kt, self.seed)))
+    }
+}
+
+inventory::submit! {
+    IntegratorFactory {
+        name: "langevin",
+        summary: "velocity Verlet with friction gamma and uniform noise at temperature kT, seeded; parameters gamma, kT (default 0), seed (default 0)",
+        parse: IntegratorFactory::parse_spec::<LangevinSpec>,
+    }
+}
 
 /// Langevin dynamics: velocity Verlet with friction and thermal noise.
 #[derive(Debug, Clone)]
@@ -62,6 +98,14 @@ impl Integrator for Langevin {
             p.forces[i] += f;
         }
         half_kick(p, dt);
+    }
+
+    fn dissipates(&self) -> bool {
+        self.gamma > 0.0 && self.kt == 0.0
+    }
+
+    fn inertial(&self) -> bool {
+        true
     }
 
     fn scheme(&self) -> Option<crate::integrator::Scheme> {

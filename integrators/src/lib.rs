@@ -10,7 +10,9 @@ pub mod lb;
 pub mod overdamped;
 pub mod verlet;
 
-pub use integrator::{Integrator, IntegratorState, Scheme};
+pub use integrator::{
+    Integrator, IntegratorError, IntegratorFactory, IntegratorSpec, IntegratorState, Scheme,
+};
 pub use langevin::Langevin;
 pub use overdamped::Overdamped;
 pub use verlet::Verlet;

@@ -18,8 +18,45 @@
 //! assert_eq!(p.positions[0].x, 1.0 - 0.5 * 2.0 / 4.0);
 //! ```
 
-use crate::integrator::Integrator;
+use crate::integrator::{
+    Integrator, IntegratorError, IntegratorFactory, IntegratorSpec, check_param,
+};
 use oif_core::{Particles, Vec3};
+
+/// The parameters of `overdamped`.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OverdampedSpec {
+    /// Friction γ (mass / time), default 1.
+    #[serde(default = "one")]
+    pub gamma: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl IntegratorSpec for OverdampedSpec {
+    fn name(&self) -> &'static str {
+        "overdamped"
+    }
+    fn build(&self) -> Result<Box<dyn Integrator>, IntegratorError> {
+        Ok(Box::new(Overdamped::new(check_param(
+            "overdamped",
+            "gamma",
+            self.gamma,
+            true,
+        )?)))
+    }
+}
+
+inventory::submit! {
+    IntegratorFactory {
+        name: "overdamped",
+        summary: "explicit Euler on x' = F/gamma, no inertia; parameter gamma (default 1)",
+        parse: IntegratorFactory::parse_spec::<OverdampedSpec>,
+    }
+}
 
 /// Overdamped (first-order) dynamics with friction coefficient γ.
 #[derive(Debug, Clone)]
@@ -58,6 +95,14 @@ impl Integrator for Overdamped {
     }
 
     fn kick(&mut self, _p: &mut Particles, _dt: f64) {}
+
+    fn dissipates(&self) -> bool {
+        true
+    }
+
+    fn inertial(&self) -> bool {
+        false
+    }
 
     fn scheme(&self) -> Option<crate::integrator::Scheme> {
         Some(crate::integrator::Scheme::Overdamped { gamma: self.gamma })

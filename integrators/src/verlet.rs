@@ -12,8 +12,41 @@
 //! scheme stays explicit. Without damping it is symplectic: the energy error stays bounded and
 //! shrinks as dt². `c` is a friction coefficient (mass / time).
 
-use crate::integrator::{Integrator, verlet_stable_dt};
+use crate::integrator::{
+    Integrator, IntegratorError, IntegratorFactory, IntegratorSpec, check_param, verlet_stable_dt,
+};
 use oif_core::{Particles, Vec3};
+
+/// The parameters of `verlet`.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VerletSpec {
+    /// Damping c (mass / time), default 0.
+    #[serde(default)]
+    pub damping: f64,
+}
+
+impl IntegratorSpec for VerletSpec {
+    fn name(&self) -> &'static str {
+        "verlet"
+    }
+    fn build(&self) -> Result<Box<dyn Integrator>, IntegratorError> {
+        Ok(Box::new(Verlet::new(check_param(
+            "verlet",
+            "damping",
+            self.damping,
+            false,
+        )?)))
+    }
+}
+
+inventory::submit! {
+    IntegratorFactory {
+        name: "verlet",
+        summary: "velocity Verlet with a mass per node and damping −c·v of the half-step velocity; parameter damping (default 0)",
+        parse: IntegratorFactory::parse_spec::<VerletSpec>,
+    }
+}
 
 /// Velocity Verlet with optional linear damping.
 #[derive(Debug, Clone)]
@@ -68,6 +101,14 @@ impl Integrator for Verlet {
             }
         }
         half_kick(p, dt);
+    }
+
+    fn dissipates(&self) -> bool {
+        self.damping > 0.0
+    }
+
+    fn inertial(&self) -> bool {
+        true
     }
 
     fn scheme(&self) -> Option<crate::integrator::Scheme> {

@@ -25,8 +25,8 @@ use crate::fluid::FluidState;
 use crate::meshes::Paths;
 use crate::scene::SceneSource;
 use crate::spec::{
-    DeformSpec, IntegratorSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, TemplateSpec,
-    UnitsSpec, VtkFormat, WallsSpec,
+    DeformSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, TemplateSpec, UnitsSpec, VtkFormat,
+    WallsSpec,
 };
 use oif_core::engine::Layout;
 use oif_core::interaction::{Interaction, InteractionBuild, InteractionObject};
@@ -34,7 +34,7 @@ use oif_core::{BuildContext, ForceSet, Mesh, ObjectQuantities, Particles, RestSh
 use oif_forces::repulsion::SoftSphere;
 use oif_integrators::coupling::Coupling;
 use oif_integrators::lb::Shape;
-use oif_integrators::{Integrator, Langevin, Overdamped, Verlet};
+use oif_integrators::{Integrator, Overdamped};
 use parts::{Object, Parts};
 use std::sync::Arc;
 
@@ -489,7 +489,7 @@ fn object_requirements(
                 ),
             ));
         }
-        if c.friction().is_some() && !matches!(spec.integrator, Some(IntegratorSpec::Verlet { .. }))
+        if c.friction().is_some() && spec.integrator.as_ref().map(|i| i.0.name()) != Some("verlet")
         {
             return Err(invalid(
                 Near::text(if spec.integrator.is_some() {
@@ -804,37 +804,16 @@ fn object(
     })
 }
 
-/// The `integrator` section.
+/// The `integrator` section: the registered integrator, built.
 fn integrator(spec: &SceneSpec) -> Result<Box<dyn Integrator>, BuildError> {
     // NOTE: a scene without objects has no integrator; the placeholder never enters the plan.
-    let integrator_spec = spec
-        .integrator
-        .clone()
-        .unwrap_or(IntegratorSpec::Overdamped { gamma: 1.0 });
-    Ok(match integrator_spec {
-        IntegratorSpec::Overdamped { gamma } => {
-            Box::new(Overdamped::new(positive("overdamped", "`gamma`", gamma)?))
-        }
-        IntegratorSpec::Verlet { damping } => {
-            if !(damping.is_finite() && damping >= 0.0) {
-                return Err(invalid(
-                    Near::text("damping"),
-                    format!("`damping` must be finite and ≥ 0, found {damping}"),
-                ));
-            }
-            Box::new(Verlet::new(damping))
-        }
-        IntegratorSpec::Langevin { gamma, kt, seed } => {
-            let gamma = positive("langevin", "`gamma`", gamma)?;
-            if !(kt.is_finite() && kt >= 0.0) {
-                return Err(invalid(
-                    Near::text("kT"),
-                    format!("`kT` must be finite and ≥ 0, found {kt}"),
-                ));
-            }
-            Box::new(Langevin::new(gamma, kt, seed))
-        }
-    })
+    let Some(entry) = &spec.integrator else {
+        return Ok(Box::new(Overdamped::new(1.0)));
+    };
+    entry
+        .0
+        .build()
+        .map_err(|e| BuildError::caused(Near::text("integrator:"), e.to_string(), e))
 }
 
 /// The `stop` section, with the scene's time step `dt`.

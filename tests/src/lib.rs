@@ -3,7 +3,7 @@
 
 use oif_core::{
     BuildContext, ForceContext, ForceSet, Law, Mesh, ModulusError, ObjectQuantities, RestShape,
-    Surface, Vec3, registry, shapes,
+    Surface, Vec3, shapes,
 };
 
 pub mod fuzz;
@@ -99,7 +99,7 @@ impl Body {
 
 /// Builds registered modulus `name` from RON `params` through the registry, as a scene would.
 pub fn build(name: &str, params: &str, body: &Body) -> Result<Law, String> {
-    let factory = registry::find(name).map_err(|e| e.to_string())?;
+    let factory = oif_core::ModulusFactory::find(name).map_err(|e| e.to_string())?;
     let mut de = ron::Deserializer::from_str(params).map_err(|e| e.to_string())?;
     let spec = (factory.parse)(&mut <dyn erased_serde::Deserializer>::erase(&mut de))
         .map_err(|e| e.to_string())?;

@@ -4,7 +4,7 @@
 //! and, if it reads velocities, its damping C = −∂F/∂v is symmetric and positive
 //! semi-definite. The run checks and the stability analysis trust the claim.
 
-use oif_core::{BuildContext, Law, ModulusSpec, Vec3, registry};
+use oif_core::{BuildContext, Law, ModulusFactory, ModulusSpec, Vec3};
 use oif_tests::{Body, Rng, build, perturb};
 
 /// The parameters each registered law is built with here: oif-forces's benchmark set, and the
@@ -99,7 +99,7 @@ fn every_registered_claim_matches_the_symmetry_of_its_stiffness() {
         .map(|p| Vec3::new(1.2 * p.x, p.y, 0.9 * p.z))
         .collect();
     let mut seen = Vec::new();
-    for f in registry::all() {
+    for f in ModulusFactory::all() {
         let mut m = law(f.name, &body);
         let (k_asym, _) = asymmetry(&body, &mut m, &x, false);
         let dissipates = if m.needs().velocities {
@@ -195,7 +195,7 @@ fn every_registered_interaction_claims_what_its_stiffness_shows() {
         objects: &objects,
     };
     let mut claimed = Vec::new();
-    for f in oif_core::interaction::all() {
+    for f in oif_core::interaction::InteractionFactory::all() {
         let mut i = interaction(f.name)
             .build(&ctx)
             .expect("the parameters build");

@@ -1,13 +1,13 @@
 //! A law defined in a crate of its own (`docs/examples/custom-modulus`) is found by name,
 //! runs in the shared pass as its scalar law says, and behaves as documented.
 
-use oif_core::{Bond, ForceContext, ForceSet, ObjectQuantities, Vec3, registry};
+use oif_core::{Bond, ForceContext, ForceSet, ObjectQuantities, Vec3};
 use oif_custom_modulus::{NAME, Spring};
 use oif_tests::{Body, Rng, perturb};
 
 #[test]
 fn harmonic_spring_is_registered_and_its_gradient_is_its_force() {
-    assert!(registry::names().contains(&NAME));
+    assert!(oif_core::ModulusFactory::names().contains(&NAME));
     let body = Body::icosphere(1);
     let mut m = body.modulus(NAME, "(k: 2.5)");
     let mut rng = Rng(1);

@@ -1,6 +1,6 @@
 //! The registry lists exactly the moduli linked into this binary and fails usefully otherwise.
 
-use oif_core::{RegistryError, registry};
+use oif_core::{ModulusFactory, RegistryError};
 use oif_tests::{Body, build};
 
 #[test]
@@ -10,9 +10,9 @@ fn registered_names_are_the_expected_list() {
     let mut expected: Vec<&str> = oif_forces::registered();
     expected.push(oif_custom_modulus::NAME);
     expected.sort_unstable();
-    assert_eq!(registry::names(), expected);
+    assert_eq!(ModulusFactory::names(), expected);
     assert_eq!(
-        registry::names(),
+        ModulusFactory::names(),
         [
             "bending",
             "global_area_proportional",
@@ -27,22 +27,23 @@ fn registered_names_are_the_expected_list() {
             "volume_uniform",
         ]
     );
-    registry::check().expect("no name is registered twice");
-    for f in registry::all() {
+    ModulusFactory::check().expect("no name is registered twice");
+    for f in ModulusFactory::all() {
         assert!(!f.summary.is_empty(), "{} has a summary", f.name);
     }
 }
 
 #[test]
 fn an_unknown_name_lists_the_known_ones() {
-    let err = registry::find("local_area").unwrap_err();
-    let RegistryError::Unknown { name, known } = &err else {
+    let err = ModulusFactory::find("local_area").unwrap_err();
+    let RegistryError::Unknown { what, name, known } = &err else {
         panic!("wrong error {err:?}")
     };
+    assert_eq!(*what, "modulus");
     assert_eq!(name, "local_area");
-    assert_eq!(known, &registry::names());
+    assert_eq!(known, ModulusFactory::names());
     let msg = err.to_string();
-    for n in registry::names() {
+    for n in ModulusFactory::names() {
         assert!(msg.contains(n), "message lists {n}: {msg}");
     }
 }
@@ -66,4 +67,37 @@ fn parameters_are_typed_and_strict() {
     );
     let needs_closed = build("volume_proportional", "(kv: 1.0)", &open).unwrap_err();
     assert!(needs_closed.contains("closed"), "{needs_closed}");
+}
+
+#[test]
+fn every_registry_lists_sorted_unique_names_with_summaries() {
+    use oif_core::interaction::InteractionFactory;
+    use oif_core::registry::{self, Entry};
+    use oif_integrators::IntegratorFactory;
+    use oif_integrators::coupling::CouplingFactory;
+    fn holds<E: Entry>(expected: &[&str]) {
+        registry::check::<E>().unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(E::names(), expected, "{}", E::WHAT);
+        for e in registry::all::<E>() {
+            assert!(
+                !e.summary().is_empty(),
+                "{} `{}` has a summary",
+                E::WHAT,
+                e.name()
+            );
+            assert_eq!(registry::find::<E>(e.name()).unwrap().name(), e.name());
+        }
+        let err = registry::find::<E>("no_such_style")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with(&format!("unknown {} `no_such_style`", E::WHAT)),
+            "{err}"
+        );
+        assert!(expected.iter().all(|n| err.contains(n)), "{err}");
+    }
+    holds::<CouplingFactory>(&["friction", "immersed_boundary"]);
+    holds::<InteractionFactory>(&["membrane_normal", "soft_sphere"]);
+    holds::<IntegratorFactory>(&["langevin", "overdamped", "verlet"]);
+    holds::<ModulusFactory>(ModulusFactory::names());
 }

@@ -47,7 +47,7 @@
 //! assert!((fluid.applied_force() + f[0]).norm() < 1e-15);
 //! ```
 
-use super::registry::{CouplingError, CouplingFactory, CouplingSpec, parse_spec};
+use super::registry::{CouplingError, CouplingFactory, CouplingSpec};
 use super::scheme::{Coupling, Nodes};
 use crate::lb::{LatticeFluid, NodeVelocity};
 
@@ -82,7 +82,7 @@ inventory::submit! {
     CouplingFactory {
         name: "friction",
         summary: "massive nodes feel the drag F = gamma (u(x) − v) of the trilinearly interpolated fluid velocity; the fluid gets −F at the same 8 nodes",
-        parse: parse_spec::<FrictionSpec>,
+        parse: CouplingFactory::parse_spec::<FrictionSpec>,
     }
 }
 

@@ -20,11 +20,11 @@
 //! applied next to a wall.
 //!
 //! ```
-//! use oif_integrators::coupling::registry;
+//! use oif_integrators::coupling::CouplingFactory;
 //! use oif_integrators::lb::{FluidParams, Precision, new_fluid};
 //! use oif_integrators::coupling::Nodes;
 //! use oif_core::Vec3;
-//! let spec = (registry::find("immersed_boundary").unwrap().parse)(
+//! let spec = (CouplingFactory::find("immersed_boundary").unwrap().parse)(
 //!     &mut <dyn erased_serde::Deserializer>::erase(
 //!         serde::de::value::MapDeserializer::<_, serde::de::value::Error>::new(
 //!             [("kernel", "roma3")].into_iter(),
@@ -43,7 +43,7 @@
 //! ```
 
 use super::kernels::KernelChoice;
-use super::registry::{CouplingError, CouplingFactory, CouplingSpec, parse_spec};
+use super::registry::{CouplingError, CouplingFactory, CouplingSpec};
 use super::scheme::{Coupling, Nodes};
 use crate::lb::LatticeFluid;
 use oif_core::Vec3;
@@ -71,7 +71,7 @@ inventory::submit! {
     CouplingFactory {
         name: "immersed_boundary",
         summary: "massless nodes move with the fluid velocity interpolated with `kernel` (trilinear | roma3 | peskin4); their forces are spread with the same kernel",
-        parse: parse_spec::<ImmersedBoundarySpec>,
+        parse: CouplingFactory::parse_spec::<ImmersedBoundarySpec>,
     }
 }
 

@@ -34,7 +34,7 @@
 use crate::build::Record;
 use crate::error::{BuildError, Near, Unstable, UnstableKind};
 use crate::simulation::Simulation;
-use crate::spec::{ChecksSpec, IntegratorSpec, SceneSpec};
+use crate::spec::{ChecksSpec, SceneSpec};
 use crate::stability::preflight::RunAnalysis;
 use oif_core::{Mesh, Vec3};
 
@@ -157,9 +157,7 @@ impl Checks {
             )));
         }
         let (damped, inertia) = match &spec.integrator {
-            Some(IntegratorSpec::Overdamped { .. }) => (true, false),
-            Some(IntegratorSpec::Verlet { damping }) => (*damping > 0.0, true),
-            Some(IntegratorSpec::Langevin { gamma, kt, .. }) => (*gamma > 0.0 && *kt == 0.0, true),
+            Some(_) => (sim.integrator().dissipates(), sim.integrator().inertial()),
             None => (false, false),
         };
         // NOTE: walls count: their soft-sphere potential against the scene's fixed boundaries

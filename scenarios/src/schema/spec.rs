@@ -4,7 +4,7 @@
 //! These types are the file format; nothing at run time holds them. `docs/SCENES.md`
 //! documents every field with examples.
 
-use crate::moduli::{CouplingEntry, InteractionEntry, ModulusEntry};
+use crate::moduli::{CouplingEntry, IntegratorEntry, InteractionEntry, ModulusEntry};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
@@ -39,7 +39,7 @@ pub struct SceneSpec {
     pub seeding: Vec<SeedSpec>,
     /// How particles move (required when there are objects).
     #[serde(default)]
-    pub integrator: Option<IntegratorSpec>,
+    pub integrator: Option<IntegratorEntry>,
     /// Time step (time unit); with a fluid it defaults to the LB step `tau`, of which it
     /// must be a whole fraction.
     #[serde(default)]
@@ -367,35 +367,6 @@ pub enum About {
     Centroid,
     /// The coordinate origin.
     Origin,
-}
-
-/// The particle integrator (`MODEL.md` §3).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub enum IntegratorSpec {
-    /// x' = F/γ.
-    Overdamped {
-        /// Friction γ (mass / time), default 1.
-        #[serde(default = "one")]
-        gamma: f64,
-    },
-    /// Velocity Verlet with optional damping −c·v.
-    Verlet {
-        /// Damping c (mass / time), default 0.
-        #[serde(default)]
-        damping: f64,
-    },
-    /// Velocity Verlet with Langevin friction and noise.
-    Langevin {
-        /// Friction γ (mass / time).
-        gamma: f64,
-        /// Temperature kT (energy), default 0.
-        #[serde(default, rename = "kT")]
-        kt: f64,
-        /// Seed of the noise, default 0.
-        #[serde(default)]
-        seed: u64,
-    },
 }
 
 /// When a run ends.

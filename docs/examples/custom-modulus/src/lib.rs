@@ -37,8 +37,8 @@
 //! assert!((law.energy(&ctx) - want).abs() < 1e-12 * want);
 //! ```
 
+use oif_core::ModulusFactory;
 use oif_core::modulus::non_negative;
-use oif_core::registry::{ModulusFactory, parse_spec};
 use oif_core::{Bond, BuildContext, ForceContext, Law, ModulusError, ModulusSpec, Vec3};
 use serde::Deserialize;
 
@@ -57,7 +57,7 @@ inventory::submit! {
     ModulusFactory {
         name: NAME,
         summary: "linear edge springs to the rest length: F = −k (L − L0) e; parameter k (example crate)",
-        parse: parse_spec::<HarmonicSpring>,
+        parse: ModulusFactory::parse_spec::<HarmonicSpring>,
     }
 }
 

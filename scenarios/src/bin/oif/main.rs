@@ -218,6 +218,8 @@ pub(crate) enum ListWhat {
     Couplings,
     /// Registered interactions between objects (contact).
     Interactions,
+    /// Registered particle integrators.
+    Integrators,
     /// Built-in scenes.
     Scenes,
     /// Studies.

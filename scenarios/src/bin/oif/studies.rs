@@ -10,21 +10,10 @@ use std::path::Path;
 /// `oif list`.
 pub(crate) fn list(what: ListWhat) -> Result<(), RunError> {
     match what {
-        ListWhat::Moduli => {
-            for f in oif_core::registry::all() {
-                say!("{:<26} {}", f.name, f.summary);
-            }
-        }
-        ListWhat::Couplings => {
-            for f in oif_integrators::coupling::registry::all() {
-                say!("{:<26} {}", f.name, f.summary);
-            }
-        }
-        ListWhat::Interactions => {
-            for f in oif_core::interaction::all() {
-                say!("{:<26} {}", f.name, f.summary);
-            }
-        }
+        ListWhat::Moduli => entries::<oif_core::ModulusFactory>()?,
+        ListWhat::Couplings => entries::<oif_integrators::coupling::CouplingFactory>()?,
+        ListWhat::Interactions => entries::<oif_core::interaction::InteractionFactory>()?,
+        ListWhat::Integrators => entries::<oif_integrators::IntegratorFactory>()?,
         ListWhat::Scenes => {
             for n in scene::builtin_names() {
                 say!("{n}");
@@ -38,6 +27,14 @@ pub(crate) fn list(what: ListWhat) -> Result<(), RunError> {
                 say!("{:<28} {}", s.name, s.what);
             }
         }
+    }
+    Ok(())
+}
+
+/// One line per registered entry of kind `E`: its name and summary.
+fn entries<E: oif_core::registry::Entry>() -> Result<(), RunError> {
+    for f in oif_core::registry::all::<E>() {
+        say!("{:<26} {}", f.name(), f.summary());
     }
     Ok(())
 }
