@@ -69,7 +69,7 @@ pub enum NeighborError {
 /// are 0.29 nodes per µm³, and a cap of 2 cells per point coarsened a 0.5 cutoff to cells of
 /// side 2, whose 27-cell stencils hold ≈ 150 nodes to test, where cells of side 0.79 (8 per
 /// point, the sides grown by 2^(1/3) at a time) hold ≈ 25: at 10 cells the contact fell from
-/// 85 % to 63 % of the step (docs/PERFORMANCE.md, § Suspensions).
+/// 85 % to 63 % of the step (docs/perf-log/suspensions.md).
 pub const CELLS_PER_POINT: usize = 8;
 
 /// Points binned into cells of side ≥ the cutoff (see the module documentation).

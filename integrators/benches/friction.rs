@@ -4,7 +4,7 @@
 //! spiral). Only the exchange is timed; an untimed LB step between calls alternates the AA
 //! parities and lets the flow develop, as in the scene. The points do not move, so every call
 //! after the first keeps every point's slots: in the scene, 213–255 of the 748 nodes entered
-//! another cell per 1000 calls (`docs/PERFORMANCE.md`, "Slots kept across calls").
+//! another cell per 1000 calls (`docs/perf-log/coupled-scenes.md`, "Slots kept across calls").
 //!
 //! `OIF_FRICTION_BENCH=STEPS` instead times STEPS exchanges and prints the median, min and
 //! max ns per point (`cargo bench -p oif-integrators --bench friction`), the figure

@@ -75,3 +75,55 @@ fn architecture_names_only_folders_that_exist() {
         "the code map names the workspace folders ({named} found)"
     );
 }
+
+/// The Markdown files of the project's own documents: `README.md`, `docs/` (with
+/// `docs/perf-log/`), and the READMEs beside data.
+fn documents() -> Vec<PathBuf> {
+    let mut out = vec![root().join("README.md")];
+    let mut dirs = vec![
+        root().join("docs"),
+        root().join("scenarios"),
+        root().join("tests"),
+    ];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+            let path = entry.path();
+            let name = entry.file_name();
+            if path.is_dir() && name != "target" {
+                dirs.push(path);
+            } else if path.extension().is_some_and(|e| e == "md") {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn every_relative_link_of_the_documents_resolves() {
+    let mut broken = Vec::new();
+    let docs = documents();
+    assert!(docs.len() > 10, "found the documents: {docs:?}");
+    for doc in docs {
+        let text = std::fs::read_to_string(&doc).unwrap();
+        // `](target)` of inline links; the target ends at `)` or at a space (a title).
+        for (at, _) in text.match_indices("](") {
+            let rest = &text[at + 2..];
+            let end = rest.find([')', ' ']).unwrap_or(rest.len());
+            let target = &rest[..end];
+            if target.is_empty() || target.contains("://") || target.starts_with('#') {
+                continue;
+            }
+            let file = target.split('#').next().unwrap();
+            let path = doc.parent().unwrap().join(file);
+            if !path.exists() {
+                broken.push(format!(
+                    "{}: ]({target}) does not exist",
+                    doc.strip_prefix(root()).unwrap().display()
+                ));
+            }
+        }
+    }
+    assert!(broken.is_empty(), "broken links:\n{}", broken.join("\n"));
+}

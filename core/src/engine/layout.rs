@@ -8,7 +8,7 @@ use crate::topology::ElementKind;
 
 /// Elements per chunk of a pass: the chunk's corner and contribution buffers and triangle
 /// frames stay in the level-1 cache while every law of the pass reads and adds to them, and a
-/// color holds enough chunks to keep two threads busy (`docs/PERFORMANCE.md` has the
+/// color holds enough chunks to keep two threads busy (`docs/perf-log/forces.md` has the
 /// measurements behind the choice).
 pub const PASS_CHUNK: usize = 128;
 

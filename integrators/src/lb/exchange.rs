@@ -64,7 +64,7 @@ use crate::coupling::kernels::{Kernel, Trilinear, trilinear};
 /// the calling thread, where a parallel region would cost more than it saves: twice core's
 /// `PARALLEL_MIN_ITEMS`, 20–160 µs of serial work at the one-thread costs of
 /// `oif bench coupling`. Provisional: the host was too loaded to measure the crossover
-/// (`docs/PERFORMANCE.md`, "Coupling exchange").
+/// (`docs/perf-log/coupling.md`).
 pub const PARALLEL_MIN_NODES: usize = 8192;
 
 /// Slabs a spread cuts the grid into, at most (fewer when they would be thinner than twice

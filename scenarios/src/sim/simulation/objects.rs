@@ -42,14 +42,14 @@ use std::time::Instant;
 /// Membrane nodes (over all objects) from which the objects of a step run in parallel.
 ///
 /// NOTE: a region over objects costs a few microseconds (one `rayon::join` per object) against
-/// ≈ 60 µs of force work per 642-node cell (docs/PERFORMANCE.md, § Membrane forces), so two
+/// ≈ 60 µs of force work per 642-node cell (docs/perf-log/forces.md), so two
 /// such cells qualify. This is an estimate, not a measured crossover: on the saturated host of
 /// its sitting `oif bench suspension --cells 2` against `--serial-objects` showed only noise
-/// (docs/PERFORMANCE.md, § Suspensions); measure it again on a quiet host.
+/// (docs/perf-log/suspensions.md); measure it again on a quiet host.
 pub const PARALLEL_MIN_OBJECT_NODES: usize = 1024;
 
 /// Membrane nodes (over all objects) from which a coupling that does not read the forces runs
-/// alongside the objects' effects. Measured on a quiet host (docs/PERFORMANCE.md, § The
+/// alongside the objects' effects. Measured on a quiet host (docs/perf-log/coupled-scenes.md, § The
 /// coupling alongside the membranes): `espresso/motivation` (374 nodes) and
 /// `espresso/motivation-4.2` (748) both gain; scenes below it were not measured.
 pub const ALONGSIDE_MIN_NODES: usize = 256;
@@ -57,7 +57,7 @@ pub const ALONGSIDE_MIN_NODES: usize = 256;
 /// Fluid nodes from which the LB streams in parallel when the coupling runs alongside the
 /// membranes (the LB's own threshold is `lb::stream::PARALLEL_MIN_NODES` = 16,384): the
 /// worker that ran the membranes is still awake when the fluid's step starts. Measured on a
-/// quiet host (docs/PERFORMANCE.md, § The coupling alongside the membranes): the LB of
+/// quiet host (docs/perf-log/coupled-scenes.md, § The coupling alongside the membranes): the LB of
 /// `espresso/motivation-4.2` (3,016 fluid nodes) gains, that of `espresso/motivation` (928)
 /// does not; this lies between them.
 pub const ALONGSIDE_LB_MIN_NODES: usize = 2048;
