@@ -21,12 +21,19 @@
 //! the nodes within r_c + δ of a partner's box. A node within r_c + δ of another object's node
 //! is within it of that object's box, so no pair is lost; in a dilute suspension whose cells do
 //! not touch there is no candidate at all, and between touching cells only the facing caps.
-//! The pairs closer than r_c + δ among the candidates come from a [`CellList`] over them, so
-//! the cost is O(N) in the number of nodes (plus O(runs) for similar objects), with no
-//! allocation once the buffers have grown. Each candidate sums the pushes of its own
-//! neighbours in the cell list's fixed order into a buffer (one pass; the buffer is added to
-//! the forces only when no node failed); candidates are processed in fixed chunks, in parallel
-//! when there are enough of them: the forces have the same bits for any number of threads.
+//! The pairs among the candidates come from a [`CellList`] over them, so the cost is O(N) in
+//! the number of nodes (plus O(runs) for similar objects), with no allocation once the buffers
+//! have grown.
+//!
+//! That search runs only now and then: it builds a pair list (a Verlet list) of the pairs
+//! closer than r_c + δ + s, the skin s = [`SKIN`] · (r_c + δ) (less where a period is short),
+//! and the evaluations that follow reuse it until some node has moved s/2 from where it was
+//! at the build, which no pair within r_c + δ can escape. Each listed node sums the pushes of
+//! its partners within r_c + δ by ascending node index into a buffer (one pass; the buffer is
+//! added to the forces only when no node failed), so the forces are a function of the
+//! positions alone, whenever the list was built and whatever the skin; listed nodes are
+//! processed in fixed chunks, in parallel when there are enough of them: the forces have the
+//! same bits for any number of threads.
 //! Each pair is evaluated from both ends with the displacement negated, so F_ij = −F_ji
 //! exactly and the total force vanishes to the round-off of the sums.
 //!
@@ -212,34 +219,96 @@ struct Candidates {
     candidates: Vec<u32>,
     x: Vec<Vec3>,
     owner: Vec<u32>,
-    /// The force on each candidate of the last evaluation.
+}
+
+/// The pairs of nodes of different objects closer than `reach + skin` when the list was built
+/// (a Verlet list), each node's partners by ascending node index, and what the list was built
+/// for.
+///
+/// NOTE: while no node has moved more than `skin / 2` from where it was at the build, every
+/// pair now closer than `reach` was closer than `reach + skin` then, so the list holds it; the
+/// pairs beyond `reach` are skipped when evaluated. The forces are therefore those of the
+/// pairs within `reach` summed by ascending partner index, a function of the positions alone:
+/// the same bits whenever the list was built, for any skin (also after a restore or a resume,
+/// which rebuild it or find it stale).
+#[derive(Debug, Clone, Default)]
+struct PairList {
+    /// Whether the list was built (and for `x0` and `owner`).
+    built: bool,
+    /// Every node's position and owner at the build.
+    x0: Vec<Vec3>,
+    owner: Vec<u32>,
+    /// The nodes with at least one partner, ascending.
+    nodes: Vec<u32>,
+    /// The partners of `nodes[k]` are `partners[starts[k]..starts[k + 1]]`, ascending.
+    starts: Vec<u32>,
+    partners: Vec<u32>,
+    /// The force on each listed node of the last evaluation.
     force: Vec<Vec3>,
+    /// A node's partners while building.
+    scratch: Vec<u32>,
+    /// How many times the list was built.
+    builds: u64,
 }
 
 /// The soft-sphere contact between nodes of different objects (see the module documentation).
 #[derive(Debug, Clone)]
 pub struct NodeContact {
     law: SoftSphere,
-    /// The cell list over the candidate nodes.
+    /// The cell list over the candidate nodes, with the cutoff `reach + skin`.
     cells: CellList,
     broad: Candidates,
+    /// The range of the law, `cutoff + offset`.
+    reach: f64,
+    /// How much farther than `reach` the pair list looks (module documentation).
+    skin: f64,
+    list: PairList,
 }
+
+/// The skin of the pair list as a fraction of the law's reach: the list is rebuilt when a
+/// node has moved half of it, and each evaluation checks the pairs closer than `reach + skin`
+/// at the build. A wider skin means fewer builds and more pairs per evaluation; the forces do
+/// not depend on it.
+pub const SKIN: f64 = 0.4;
 
 impl NodeContact {
     /// The contact of `law` with `periods[axis]` the period of a periodic axis (`None` open).
     pub fn new(law: SoftSphere, periods: [Option<f64>; 3]) -> Result<Self, ContactError> {
         let reach = law.cutoff() + law.offset();
+        // The law's own reach is checked first (its error names the law's cutoff); the skin
+        // then shrinks to what the shortest period allows (a pair list needs reach + skin at
+        // most half a period, for one minimum image), down to none.
+        CellList::new(reach, periods)?;
+        let half_period = periods
+            .iter()
+            .flatten()
+            .fold(f64::INFINITY, |m, p| m.min(0.5 * p));
+        let skin = (SKIN * reach).min(half_period - reach).max(0.0);
+        let listed = reach + skin;
         Ok(NodeContact {
             law,
-            cells: CellList::new(reach, periods)?,
+            cells: CellList::new(listed, periods)?,
             broad: Candidates {
-                broad: Broad::new(reach, periods)?,
+                broad: Broad::new(listed, periods)?,
                 candidates: Vec::new(),
                 x: Vec::new(),
                 owner: Vec::new(),
-                force: Vec::new(),
             },
+            reach,
+            skin,
+            list: PairList::default(),
         })
+    }
+
+    /// How much farther than the law's reach the pair list looks.
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+
+    /// How many times the pair list has been built (the first evaluation builds it; later ones
+    /// rebuild it when a node has moved half the skin since).
+    pub fn builds(&self) -> u64 {
+        self.list.builds
     }
 
     /// The law.
@@ -247,8 +316,8 @@ impl NodeContact {
         &self.law
     }
 
-    /// The nodes of the last evaluation that the broad phase kept (those within the cutoff of
-    /// another object's bounding box), ascending.
+    /// The nodes the broad phase kept at the last build of the pair list (those within
+    /// `reach + skin` of another object's bounding box), ascending.
     pub fn candidates(&self) -> &[u32] {
         &self.broad.candidates
     }
@@ -296,47 +365,102 @@ impl NodeContact {
         Ok(())
     }
 
-    /// The force on candidate `k` and the energy of its pairs with higher-indexed nodes (so
-    /// that each pair's energy counts once).
-    fn node(&self, k: usize) -> Result<(Vec3, f64), ContactError> {
-        let b = &self.broad;
+    /// Whether the pair list holds every pair within reach at `positions`: it was built for
+    /// these owners and no node has moved more than half the skin since (a non-finite position
+    /// fails the test, so the build reports it).
+    fn list_holds(&self, positions: &[Vec3], owner: &[u32]) -> bool {
+        let l = &self.list;
+        // NOTE: a relative 10⁻⁶ below half the skin, far above the round-off of the
+        // distances, so that a pair at the edge is never lost to rounding.
+        let limit = 0.5 * self.skin * (1.0 - 1e-6);
+        let limit2 = limit * limit;
+        l.built
+            && l.x0.len() == positions.len()
+            && l.owner == owner
+            && positions
+                .iter()
+                .zip(&l.x0)
+                .all(|(x, x0)| (x - x0).norm_squared() <= limit2)
+    }
+
+    /// Builds the pair list at `positions`: the broad phase and the cell list with the cutoff
+    /// `reach + skin`, then each candidate's partners of other objects, ascending.
+    fn build(&mut self, positions: &[Vec3], owner: &[u32]) -> Result<(), ContactError> {
+        self.list.built = false;
+        self.prepare(positions, owner)?;
+        let (cells, b, l) = (&self.cells, &self.broad, &mut self.list);
+        l.nodes.clear();
+        l.partners.clear();
+        l.starts.clear();
+        l.starts.push(0);
+        for k in 0..b.candidates.len() {
+            l.scratch.clear();
+            cells.for_each_neighbor(&b.x, k, |j, _, _| {
+                if b.owner[j] != b.owner[k] {
+                    l.scratch.push(b.candidates[j]);
+                }
+            });
+            if !l.scratch.is_empty() {
+                l.scratch.sort_unstable();
+                l.nodes.push(b.candidates[k]);
+                l.partners.extend_from_slice(&l.scratch);
+                // NOTE: pair counts fit in u32 (4 billion pairs would not fit in memory).
+                l.starts.push(l.partners.len() as u32);
+            }
+        }
+        l.x0.clear();
+        l.x0.extend_from_slice(positions);
+        l.owner.clear();
+        l.owner.extend_from_slice(owner);
+        l.built = true;
+        l.builds += 1;
+        Ok(())
+    }
+
+    /// The force on listed node `k` (`list.nodes[k]`) and the energy of its pairs with
+    /// higher-indexed nodes (so that each pair's energy counts once), its partners within
+    /// reach in ascending order.
+    fn node(&self, positions: &[Vec3], k: usize) -> Result<(Vec3, f64), ContactError> {
+        let l = &self.list;
+        let i = l.nodes[k] as usize;
+        let xi = &positions[i];
+        let rc2 = self.reach * self.reach;
         let mut f = Vec3::zeros();
         let mut e = 0.0;
-        let mut err = None;
-        self.cells.for_each_neighbor(&b.x, k, |j, d, r2| {
-            if b.owner[j] == b.owner[k] || err.is_some() {
-                return;
+        for &j in &l.partners[l.starts[k] as usize..l.starts[k + 1] as usize] {
+            let j = j as usize;
+            let d = self.cells.displacement(xi, &positions[j]);
+            let r2 = d.norm_squared();
+            if r2 >= rc2 {
+                continue;
             }
             let r = r2.sqrt();
             match self.law.evaluate(r) {
                 Evaluation::Beyond => {}
                 Evaluation::Value { energy, force } => {
                     f += d * (force / r);
-                    if j > k {
+                    if j > i {
                         e += energy;
                     }
                 }
                 Evaluation::Penetrated => {
-                    err = Some(ContactError::Penetrated {
-                        node: b.candidates[k] as usize,
-                        other: b.candidates[j] as usize,
+                    return Err(ContactError::Penetrated {
+                        node: i,
+                        other: j,
                         distance: r,
                         offset: self.law.offset(),
-                    })
+                    });
                 }
                 Evaluation::Overflow => {
-                    err = Some(ContactError::Overflow {
-                        node: b.candidates[k] as usize,
-                        other: b.candidates[j] as usize,
+                    return Err(ContactError::Overflow {
+                        node: i,
+                        other: j,
                         distance: r,
-                    })
+                    });
                 }
             }
-        });
-        match err {
-            Some(e) => Err(e),
-            None => Ok((f, e)),
         }
+        Ok((f, e))
     }
 
     /// Adds to `forces[i]` the repulsion of node `i` (at `positions[i]`, of object `owner[i]`)
@@ -348,15 +472,17 @@ impl NodeContact {
         forces: &mut [Vec3],
     ) -> Result<(), ContactError> {
         Self::check(positions.len(), owner.len(), forces.len())?;
-        self.prepare(positions, owner)?;
-        // One pass into a buffer of the candidates' forces, added when no node failed.
-        let mut buffer = std::mem::take(&mut self.broad.force);
+        if !self.list_holds(positions, owner) {
+            self.build(positions, owner)?;
+        }
+        // One pass into a buffer of the listed nodes' forces, added when no node failed.
+        let mut buffer = std::mem::take(&mut self.list.force);
         buffer.clear();
-        buffer.resize(self.broad.candidates.len(), Vec3::zeros());
+        buffer.resize(self.list.nodes.len(), Vec3::zeros());
         let this = &*self;
         let fill = |(c, chunk): (usize, &mut [Vec3])| -> Option<ContactError> {
             for (k, f) in chunk.iter_mut().enumerate() {
-                match this.node(c * CHUNK + k) {
+                match this.node(positions, c * CHUNK + k) {
                     Ok((df, _)) => *f = df,
                     Err(e) => return Some(e),
                 }
@@ -377,11 +503,11 @@ impl NodeContact {
                 .min_by_key(ContactError::node)
         };
         if error.is_none() {
-            for (&i, df) in self.broad.candidates.iter().zip(&buffer) {
+            for (&i, df) in self.list.nodes.iter().zip(&buffer) {
                 forces[i as usize] += *df;
             }
         }
-        self.broad.force = buffer;
+        self.list.force = buffer;
         match error {
             Some(e) => Err(e),
             None => Ok(()),
@@ -393,10 +519,10 @@ impl NodeContact {
     pub fn energy(&self, positions: &[Vec3], owner: &[u32]) -> Result<f64, ContactError> {
         Self::check(positions.len(), owner.len(), positions.len())?;
         let mut this = self.clone();
-        this.prepare(positions, owner)?;
+        this.build(positions, owner)?;
         let mut e = 0.0;
-        for k in 0..this.broad.candidates.len() {
-            e += this.node(k)?.1;
+        for k in 0..this.list.nodes.len() {
+            e += this.node(positions, k)?.1;
         }
         Ok(e)
     }
@@ -575,13 +701,15 @@ mod tests {
     #[test]
     fn separated_objects_have_no_candidates() {
         let law = SoftSphere::new(0.01, 1.2, 0.3, 0.0).unwrap();
-        let mut c = NodeContact::new(law, [Some(40.0), None, None]).unwrap();
-        // Gap 0.31 between the spheres' surfaces, and 0.31 across the periodic boundary.
+        let mut c = NodeContact::new(law, [Some(13.0 * 2.43), None, None]).unwrap();
+        assert!((c.skin() - SKIN * 0.3).abs() < 1e-15);
+        // Gap 0.43 between the spheres' surfaces, and 0.43 across the periodic boundary:
+        // beyond the list's reach 0.3 + 0.12.
         let (points, _) = icosphere(3);
         let (mut x, mut owner) = (Vec::new(), Vec::new());
         for o in 0..13u32 {
             for p in &points {
-                x.push(p + Vec3::new(2.31 * o as f64, 0.0, 0.0));
+                x.push(p + Vec3::new(2.43 * o as f64, 0.0, 0.0));
                 owner.push(o);
             }
         }
@@ -589,13 +717,101 @@ mod tests {
         c.add_forces(&x, &owner, &mut f).unwrap();
         assert!(c.candidates().is_empty(), "{}", c.candidates().len());
         assert!(f.iter().all(|f| *f == Vec3::zeros()));
-        // Closer: the facing caps become candidates, not the far sides.
+        // Closer by more than half the skin: the list is rebuilt, and the facing caps become
+        // candidates, not the far sides.
         for (k, p) in x.iter_mut().enumerate() {
-            p.x -= 0.02 * (k / points.len()) as f64;
+            p.x -= 0.1 * (k / points.len()) as f64;
         }
         c.add_forces(&x, &owner, &mut f).unwrap();
+        assert_eq!(c.builds(), 2);
         let kept = c.candidates().len();
         assert!(kept > 0 && kept < x.len() / 4, "{kept} of {}", x.len());
+    }
+
+    /// Forces of a contact that keeps its pair list over many small moves, against a contact
+    /// built afresh at every configuration and against the brute force summed by ascending
+    /// index: the same bits, with the list rebuilt only now and then.
+    #[test]
+    fn the_pair_list_gives_the_forces_of_the_positions_alone() {
+        let law = SoftSphere::new(0.01, 1.2, 0.3, 0.02).unwrap();
+        for periods in [[None; 3], [Some(8.0), None, Some(2.9)]] {
+            let (mut x, owner) = two_spheres(0.12);
+            // A fixed linear congruential sequence in [−1, 1).
+            let mut state = 7u64;
+            let mut jitter = || {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                2.0 * ((state >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+            };
+            let mut kept = NodeContact::new(law, periods).unwrap();
+            let steps = 60;
+            let mut touched = 0;
+            for step in 0..steps {
+                // The second sphere drifts toward the first and every node jitters.
+                for (i, p) in x.iter_mut().enumerate() {
+                    let drift = if owner[i] == 1 { -0.0015 } else { 0.0 };
+                    *p += Vec3::new(drift + 0.002 * jitter(), 0.002 * jitter(), 0.002 * jitter());
+                }
+                let mut f = vec![Vec3::zeros(); x.len()];
+                kept.add_forces(&x, &owner, &mut f).unwrap();
+                let mut fresh = NodeContact::new(law, periods).unwrap();
+                let mut g = vec![Vec3::zeros(); x.len()];
+                fresh.add_forces(&x, &owner, &mut g).unwrap();
+                assert_eq!(f, g, "step {step}: the kept list differs from a fresh one");
+                assert_eq!(f, brute(&law, periods, &x, &owner), "step {step}");
+                touched = touched.max(f.iter().filter(|f| f.norm() > 0.0).count());
+                assert_eq!(
+                    kept.energy(&x, &owner).unwrap(),
+                    fresh.energy(&x, &owner).unwrap()
+                );
+            }
+            assert!(touched > 20, "{touched} nodes in contact");
+            let builds = kept.builds();
+            assert!(
+                builds > 1 && builds < steps / 3,
+                "{builds} builds in {steps} steps"
+            );
+        }
+    }
+
+    #[test]
+    fn a_jump_rebuilds_the_list_and_a_non_finite_node_is_an_error() {
+        let law = SoftSphere::new(1.0, 1.0, 0.5, 0.0).unwrap();
+        let mut c = NodeContact::new(law, [None; 3]).unwrap();
+        let mut x = vec![Vec3::zeros(), Vec3::new(3.0, 0.0, 0.0)];
+        let mut f = vec![Vec3::zeros(); 2];
+        c.add_forces(&x, &[0, 1], &mut f).unwrap();
+        assert_eq!(f, vec![Vec3::zeros(); 2]);
+        // Node 1 jumps next to node 0 (a restore, a resume): the list must see it.
+        x[1] = Vec3::new(0.25, 0.0, 0.0);
+        c.add_forces(&x, &[0, 1], &mut f).unwrap();
+        assert!(f[0].x < 0.0 && f[1].x > 0.0, "{f:?}");
+        assert_eq!(c.builds(), 2);
+        // The same positions under other owners: one object, no contact.
+        let mut g = vec![Vec3::zeros(); 2];
+        c.add_forces(&x, &[0, 0], &mut g).unwrap();
+        assert_eq!(g, vec![Vec3::zeros(); 2]);
+        x[0].y = f64::NAN;
+        let err = c.add_forces(&x, &[0, 1], &mut g).unwrap_err();
+        assert!(matches!(err, ContactError::Neighbors(_)), "{err:?}");
+        assert_eq!(g, vec![Vec3::zeros(); 2]);
+    }
+
+    #[test]
+    fn a_short_period_shrinks_the_skin() {
+        let law = SoftSphere::new(1.0, 1.0, 0.5, 0.0).unwrap();
+        let skin = NodeContact::new(law, [Some(1.1), None, None])
+            .unwrap()
+            .skin();
+        assert!((skin - 0.05).abs() < 1e-15, "{skin}");
+        assert_eq!(
+            NodeContact::new(law, [Some(1.0), None, None])
+                .unwrap()
+                .skin(),
+            0.0
+        );
+        assert!(NodeContact::new(law, [Some(0.9), None, None]).is_err());
     }
 
     #[test]
