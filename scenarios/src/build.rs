@@ -33,7 +33,7 @@ use oif_core::interaction::{Interaction, InteractionBuild, InteractionObject};
 use oif_core::{BuildContext, ForceSet, Mesh, ObjectQuantities, Particles, RestShape, Vec3};
 use oif_forces::repulsion::SoftSphere;
 use oif_integrators::coupling::Coupling;
-use oif_integrators::lb::Shape;
+use oif_integrators::lb::{PeriodicShape, Shape};
 use oif_integrators::{Integrator, Overdamped};
 use parts::{Object, Parts};
 use std::sync::Arc;
@@ -168,7 +168,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<B
     if let (Some(c), Some(f)) = (&coupling, &fluid) {
         notices.extend(coupling_rates(&spec, &**c, &objects, dt, f).map_err(placed)?);
     }
-    let boundaries = boundaries(&spec, fluid.as_ref()).map_err(placed)?;
+    let boundaries = boundaries(&spec, fluid.as_ref(), &objects).map_err(placed)?;
     let stop = stop(&spec.stop, dt).map_err(placed)?;
     let record = record(&spec, fluid.is_some()).map_err(placed)?;
     let interactions = interactions(&spec, fluid.as_ref(), &objects).map_err(placed)?;
@@ -306,14 +306,7 @@ fn interactions(
     fluid: Option<&FluidState>,
     objects: &[Object],
 ) -> Result<Vec<Box<dyn Interaction>>, BuildError> {
-    let periods = match fluid {
-        Some(f) => {
-            let p = f.lattice.params();
-            let g = f.lattice.grid();
-            [0, 1, 2].map(|a| Some(g[a] as f64 * p.agrid))
-        }
-        None => [None; 3],
-    };
+    let periods = periods(fluid);
     let surfaces: Vec<InteractionObject<'_>> = objects
         .iter()
         .map(|o| InteractionObject {
@@ -412,30 +405,62 @@ fn coupling_rates(
     Ok(notices)
 }
 
+/// The scene's periodic box: with a fluid every axis is periodic with the lattice's length
+/// (the fluid's box wraps); without one every axis is open.
+fn periods(fluid: Option<&FluidState>) -> [Option<f64>; 3] {
+    match fluid {
+        Some(f) => {
+            let p = f.lattice.params();
+            let g = f.lattice.grid();
+            [0, 1, 2].map(|a| Some(g[a] as f64 * p.agrid))
+        }
+        None => [None; 3],
+    }
+}
+
 /// The `boundaries` section as shapes in scene coordinates (for the walls and the guard): the
-/// fluid's, validated with it, or, in a scene without a fluid, from the section.
-fn boundaries(spec: &SceneSpec, fluid: Option<&FluidState>) -> Result<Vec<Shape>, BuildError> {
-    if let Some(f) = fluid {
-        return Ok(f
+/// fluid's, validated with it, or, in a scene without a fluid, from the section; seen through
+/// the periodic box, so that a node carried a period on meets them as the fluid does
+/// (`oif_integrators::lb::periodic`), with the copies a node can reach across a face within
+/// the objects' widest wall range (and a lattice spacing more).
+fn boundaries(
+    spec: &SceneSpec,
+    fluid: Option<&FluidState>,
+    objects: &[Object],
+) -> Result<Vec<PeriodicShape>, BuildError> {
+    let shapes: Vec<Shape> = match fluid {
+        Some(f) => f
             .lattice
             .params()
             .boundaries
             .iter()
             .map(|b| b.shape.clone())
-            .collect());
-    }
-    spec.boundaries
-        .iter()
-        .enumerate()
-        .map(|(b, bs)| {
-            crate::fluid::shape(&bs.shape).map_err(|what| {
-                invalid(
-                    Near::Nth("shape:".into(), b),
-                    format!("boundary {b}: {what}"),
-                )
+            .collect(),
+        None => spec
+            .boundaries
+            .iter()
+            .enumerate()
+            .map(|(b, bs)| {
+                crate::fluid::shape(&bs.shape).map_err(|what| {
+                    invalid(
+                        Near::Nth("shape:".into(), b),
+                        format!("boundary {b}: {what}"),
+                    )
+                })
             })
-        })
-        .collect()
+            .collect::<Result<_, _>>()?,
+    };
+    let reach = objects
+        .iter()
+        .filter_map(|o| o.walls.as_ref())
+        .map(|w| w.cutoff() + w.offset())
+        .fold(0.0, f64::max);
+    let margin = reach + fluid.map_or(0.0, |f| f.lattice.params().agrid);
+    let periods = periods(fluid);
+    Ok(shapes
+        .into_iter()
+        .map(|s| PeriodicShape::new(s, periods, margin))
+        .collect())
 }
 
 /// The `fluid` and `boundaries` sections, and the scene's time step (the LB step when a fluid

@@ -378,3 +378,47 @@ fn a_coupled_node_that_starts_inside_a_boundary_is_refused_at_load() {
         "{m}"
     );
 }
+
+/// A cell carried a period or two along the periodic box meets the boundaries as the fluid
+/// does: its walls push it off the block's copy with the force they give next to the block
+/// itself (before, a node past the box's end saw the block where it was written, far away).
+#[test]
+fn walls_repel_a_cell_a_period_away_as_next_to_the_block() {
+    let mut s = scene(
+        "block",
+        "(fluid: (grid: (20, 12, 12), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 0.1666666),
+          coupling: immersed_boundary(kernel: trilinear),
+          boundaries: [(shape: box(lower: (8.0, -1.0, -1.0), upper: (12.0, 4.0, 13.0)))],
+          objects: [(name: \"cell\", mesh: icosphere(level: 1, radius: 1.5), place: (translate: (6.0, 5.0, 6.0)),
+            moduli: [stretching(ks: 0.1)], walls: soft_sphere(a: 1e-3, n: 1.2, cutoff: 1.0))],
+          stop: steps(1), record: (vtk: false))",
+    );
+    assert_eq!(s.sim.boundaries()[0].copies(), 1);
+    let x0 = s.sim.particles().positions.clone();
+    let v = vec![Vec3::zeros(); x0.len()];
+    let walls_only = [false];
+    let mut walls = |shift: f64| {
+        let x: Vec<Vec3> = x0.iter().map(|p| p + Vec3::new(shift, 0.0, 0.0)).collect();
+        let mut f = vec![Vec3::zeros(); x.len()];
+        s.sim
+            .object_forces(0, &x, &v, Some(&walls_only), &mut f)
+            .unwrap();
+        f
+    };
+    let here = walls(0.0);
+    let push: f64 = here.iter().map(|f| f.norm()).sum();
+    assert!(push > 0.0, "the cell is within reach of the block");
+    assert!(
+        here.iter().all(|f| f.x <= 0.0),
+        "pushed away from the block"
+    );
+    for shift in [20.0, 60.0, -40.0] {
+        let there = walls(shift);
+        for (a, b) in here.iter().zip(&there) {
+            assert!(
+                (a - b).norm() <= 1e-9 * push,
+                "shifted by {shift}: {a:?} against {b:?}"
+            );
+        }
+    }
+}

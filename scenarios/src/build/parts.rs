@@ -7,7 +7,7 @@ use oif_core::{BuildContext, ForceSet, Mesh, Needs, ObjectQuantities, Particles,
 use oif_forces::repulsion::{SoftSphere, WallsCache};
 use oif_integrators::Integrator;
 use oif_integrators::coupling::Coupling;
-use oif_integrators::lb::Shape;
+use oif_integrators::lb::PeriodicShape;
 use std::ops::Range;
 use std::sync::Arc;
 
@@ -82,5 +82,5 @@ pub struct Parts {
     pub interactions: Vec<Box<dyn Interaction>>,
     /// The scene's solid regions (the fluid's boundaries, in scene coordinates): the objects'
     /// walls repel from them, and a node found inside one stops the run.
-    pub boundaries: Vec<Shape>,
+    pub boundaries: Vec<PeriodicShape>,
 }

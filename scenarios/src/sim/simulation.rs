@@ -20,7 +20,7 @@ use crate::plan::{CouplingHalf, EffectKind, Plan, Stage};
 use oif_core::interaction::{Interaction, InteractionNodes};
 use oif_core::{ForceContext, Needs, ObjectQuantities, Particles, SignedDistance, Vec3, geometry};
 use oif_integrators::coupling::{Coupling, Nodes};
-use oif_integrators::lb::Shape;
+use oif_integrators::lb::PeriodicShape;
 use oif_integrators::{Integrator, IntegratorState};
 use std::time::Instant;
 
@@ -58,7 +58,7 @@ pub struct ObjectState {
 }
 
 /// The first of `boundaries` that `x` lies inside, with its (negative) signed distance.
-fn inside(boundaries: &[Shape], x: &Vec3) -> Option<(usize, f64)> {
+fn inside(boundaries: &[PeriodicShape], x: &Vec3) -> Option<(usize, f64)> {
     boundaries
         .iter()
         .enumerate()
@@ -143,7 +143,7 @@ struct State {
     /// The object of each particle, for the interactions.
     owner: Vec<u32>,
     /// The scene's boundaries: what the walls repel from and what no node may enter.
-    boundaries: Vec<Shape>,
+    boundaries: Vec<PeriodicShape>,
 }
 
 /// The simulation of a built scene's `parts` from `src`: assembled, with the forces of the
@@ -394,8 +394,9 @@ impl Simulation {
             .collect()
     }
 
-    /// The scene's boundaries.
-    pub fn boundaries(&self) -> &[Shape] {
+    /// The scene's boundaries, seen through the periodic box (their distances at a position
+    /// modulo the box, `oif_integrators::lb::periodic`).
+    pub fn boundaries(&self) -> &[PeriodicShape] {
         &self.state.boundaries
     }
 
@@ -1227,7 +1228,7 @@ impl State {
 
     /// The boundaries object `obj` must stay out of: all of them if it has walls or the scene
     /// couples it to the fluid, none for an object that runs beside the fluid uncoupled.
-    fn boundaries_of(&self, obj: &Object) -> &[Shape] {
+    fn boundaries_of(&self, obj: &Object) -> &[PeriodicShape] {
         if obj.walls.is_some() || self.coupling.is_some() {
             &self.boundaries
         } else {

@@ -35,7 +35,7 @@ use crate::error::{MEMBRANE_HINT, Unstable, UnstableKind};
 use crate::plan::{CouplingHalf, EffectKind, Plan, Stage};
 use oif_core::{ForceContext, Vec3};
 use oif_integrators::coupling::Coupling;
-use oif_integrators::lb::Shape;
+use oif_integrators::lb::PeriodicShape;
 use std::ops::Range;
 use std::time::Instant;
 
@@ -192,7 +192,7 @@ pub(super) struct Shared<'a> {
     pub(super) plan: &'a Plan,
     pub(super) positions: &'a [Vec3],
     pub(super) velocities: &'a [Vec3],
-    pub(super) boundaries: &'a [Shape],
+    pub(super) boundaries: &'a [PeriodicShape],
     pub(super) effects: &'a [Range<usize>],
     /// The step being taken (for the errors).
     pub(super) step: u64,
