@@ -348,6 +348,22 @@ fn another_format_version_a_damaged_file_and_another_scene_are_refused() {
         text.replace("icosphere(level: 2)", "icosphere(level: 1)"),
     )
     .unwrap();
+    // The edit itself is refused first, naming the line.
+    let e = resume(&out, Some(1)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            RunError::Checkpoint(CheckpointError::SceneEdited { line: 1, .. })
+        ),
+        "{e}"
+    );
+    // A checkpoint without the scene's text (written before it was kept), or a mesh file
+    // changed under the same text: the sizes do not fit.
+    let run = out.join("checkpoint/run.json");
+    let mut info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&run).unwrap()).unwrap();
+    info.as_object_mut().unwrap().remove("scene");
+    std::fs::write(&run, info.to_string()).unwrap();
     let e = resume(&out, Some(1)).unwrap_err();
     let msg = e.to_string();
     assert!(
@@ -395,4 +411,50 @@ fn periodic_checkpoints_replace_each_other_and_a_fresh_run_drops_an_old_one() {
     })
     .unwrap();
     assert_eq!(before_first, Some(false));
+}
+
+/// A `scene.ron` edited between the checkpoint and the resume is refused with the line it
+/// changed (before, a new body force was dropped while a new stop rule took effect: half an
+/// edit); undone, the same checkpoint resumes to the bits of an uninterrupted run.
+#[test]
+fn an_edited_scene_is_refused_at_resume_naming_the_line_and_resumes_once_undone() {
+    let whole = tempfile::tempdir().unwrap();
+    run_fresh(SUSPENSION, 40, 20, whole.path(), None, &mut |_, _| {}).unwrap();
+    let cut = tempfile::tempdir().unwrap();
+    run_fresh(SUSPENSION, 20, 20, cut.path(), None, &mut |_, _| {}).unwrap();
+    let scene = cut.path().join("checkpoint").join("scene.ron");
+    let original = std::fs::read_to_string(&scene).unwrap();
+    let edited = original.replace(
+        "body_force_density: (0.001, 0.0, 0.0)",
+        "body_force_density: (0.002, 0.0, 0.0)",
+    );
+    assert_ne!(edited, original);
+    std::fs::write(&scene, &edited).unwrap();
+    let err = resume(cut.path(), Some(20)).unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, RunError::Checkpoint(_)), "{err:?}");
+    assert_eq!(err.exit_code(), 2);
+    let line = original
+        .lines()
+        .position(|l| l.contains("body_force_density"))
+        .unwrap()
+        + 1;
+    assert!(
+        msg.contains(&format!("scene.ron:{line}: the scene was edited")),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("(0.001, 0.0, 0.0)") && msg.contains("(0.002, 0.0, 0.0)"),
+        "{msg}"
+    );
+    assert!(msg.contains("hint:"), "{msg}");
+    // A line removed at the end is named too.
+    let shorter: String = original.lines().take(2).collect::<Vec<_>>().join("\n");
+    std::fs::write(&scene, shorter).unwrap();
+    let msg = resume(cut.path(), Some(20)).unwrap_err().to_string();
+    assert!(msg.contains("now `end of file`"), "{msg}");
+    // Undone: the resume runs, to the uninterrupted run's outputs.
+    std::fs::write(&scene, &original).unwrap();
+    resume(cut.path(), Some(20)).unwrap();
+    same_outputs(whole.path(), cut.path());
 }

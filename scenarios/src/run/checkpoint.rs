@@ -79,6 +79,11 @@ pub struct RunInfo {
     /// Steps between two checkpoints (`--checkpoint-every`); none when only an interruption
     /// wrote the checkpoint.
     pub checkpoint_every: Option<u64>,
+    /// The scene's text as the run was built from it, to refuse a `scene.ron` edited before a
+    /// resume ([`CheckpointError::SceneEdited`]); absent in checkpoints written before it was
+    /// kept.
+    #[serde(default)]
+    pub scene: Option<String>,
 }
 
 /// What the outputs had recorded at a checkpoint, read back: the parts of the output files
@@ -723,6 +728,7 @@ impl Checkpointer {
                 mesh_dir: opts.mesh_dir.dir.as_deref().map(abs).unwrap_or_default(),
                 max_steps,
                 checkpoint_every: every,
+                scene: Some(src.text.clone()),
             },
             text: src.text.clone(),
             described: false,
@@ -849,10 +855,24 @@ pub fn resume(
         }
         .into());
     }
+    let text = read_text(SCENE_FILE)?;
+    if let Some((line, was, now)) = info
+        .scene
+        .as_deref()
+        .and_then(|was| crate::checkpoint_error::first_difference(was, &text))
+    {
+        return Err(CheckpointError::SceneEdited {
+            path: folder.join(SCENE_FILE),
+            line,
+            was,
+            now,
+        }
+        .into());
+    }
     let src = SceneSource {
         name: info.name.clone(),
         file: info.file.clone(),
-        text: read_text(SCENE_FILE)?,
+        text,
         dir: info.dir.clone(),
     };
     let opts = LoadOptions {

@@ -98,4 +98,45 @@ pub enum CheckpointError {
         /// In the rebuilt scene.
         expected: String,
     },
+    /// `scene.ron` is not the text the checkpointed run was built from.
+    #[error(
+        "{}:{line}: the scene was edited after the checkpoint was written: line {line} was `{was}`, now `{now}`; a resume continues the scene it checkpointed, and its state would keep part of what the edit changes (the fluid's forcing, the objects' rest shapes); hint: undo the edit to resume it (`oif resume DIR --steps N` runs on for N more steps), or run the edited scene from its start (`oif run {}`)",
+        path.display(),
+        path.display()
+    )]
+    SceneEdited {
+        /// The edited `scene.ron`.
+        path: PathBuf,
+        /// The first line that differs (1-based).
+        line: usize,
+        /// That line as the run had it (`end of file` past its end).
+        was: String,
+        /// That line now.
+        now: String,
+    },
+}
+
+/// The first line (1-based) at which `now` differs from `was`, with both lines (`end of
+/// file` for a text that ends before it); `None` when they are the same text.
+pub(crate) fn first_difference(was: &str, now: &str) -> Option<(usize, String, String)> {
+    if was == now {
+        return None;
+    }
+    let mut a = was.lines();
+    let mut b = now.lines();
+    let mut line = 1;
+    loop {
+        match (a.next(), b.next()) {
+            (Some(x), Some(y)) if x == y => line += 1,
+            (None, None) => {
+                // Only the line ends differ (a final newline, `\r\n`).
+                return Some((line, "a line end".into(), "another line end".into()));
+            }
+            (x, y) => {
+                let show =
+                    |l: Option<&str>| l.map_or("end of file".to_owned(), |l| l.trim().to_owned());
+                return Some((line, show(x), show(y)));
+            }
+        }
+    }
 }
