@@ -26,6 +26,7 @@ pub mod measure;
 pub mod mesh;
 pub mod modulus;
 pub mod neighbors;
+pub mod number;
 pub mod parallel;
 pub mod particles;
 pub mod registry;

@@ -25,13 +25,18 @@
 //! assert!((u.tau_plus(1.5).unwrap() - 2.3).abs() < 1e-14);
 //! ```
 
+use oif_core::number::significant;
 use thiserror::Error;
 
 /// Errors of the lattice-Boltzmann layer (configuration and set-up).
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum LbError {
     /// The relaxation time is not larger than ½: the viscosity would be zero or negative.
-    #[error("LB relaxation time tau+ = {tau_plus} (nu_lb = {nu_lb}) must exceed 1/2; hint: {hint}")]
+    #[error(
+        "LB relaxation time tau+ = {} (nu_lb = {}) must exceed 1/2; hint: {hint}",
+        significant(*.tau_plus, 6),
+        significant(*.nu_lb, 6)
+    )]
     TauTooSmall {
         /// The symmetric relaxation time $3\nu_{lb} + \tfrac12$.
         tau_plus: f64,
@@ -174,7 +179,8 @@ impl LbUnits {
                 // tau_plus rounds to 1/2: the viscosity is too small for this agrid and tau.
                 format!(
                     "increase tau or decrease agrid so that nu*tau/agrid^2 is well above 0 \
-                     (tau+ near 1 is most accurate; now nu*tau/agrid^2 = {nu_lb:e})"
+                     (tau+ near 1 is most accurate; now nu*tau/agrid^2 = {})",
+                    significant(nu_lb, 6)
                 )
             };
             Err(LbError::TauTooSmall {
