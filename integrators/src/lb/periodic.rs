@@ -41,6 +41,10 @@ use oif_core::{SignedDistance, Vec3};
 pub struct PeriodicShape {
     shape: Shape,
     periods: [Option<f64>; 3],
+    /// The box per axis, `[0, L)` on a periodic axis and the whole line on an open one: a
+    /// position inside it on every axis is its own wrap.
+    lower: [f64; 3],
+    upper: [f64; 3],
     /// The copies evaluated besides the shape itself: `d_shape(w − s)` for each `s`.
     shifts: Vec<Vec3>,
 }
@@ -79,6 +83,8 @@ impl PeriodicShape {
         PeriodicShape {
             shape,
             periods,
+            lower: periods.map(|p| if p.is_some() { 0.0 } else { f64::NEG_INFINITY }),
+            upper: periods.map(|p| p.unwrap_or(f64::INFINITY)),
             shifts,
         }
     }
@@ -94,10 +100,19 @@ impl PeriodicShape {
     }
 
     /// `x` modulo the box on the periodic axes.
+    #[inline]
     pub fn wrap(&self, x: &Vec3) -> Vec3 {
+        // NOTE: a position already in the box is its own wrap, found with six comparisons and
+        // no `floor` (a library call on baseline x86-64): the guard asks every node of a
+        // carried object against every boundary each step, and most have not left the box.
+        if (0..3).all(|a| x[a] >= self.lower[a] && x[a] < self.upper[a]) {
+            return *x;
+        }
         let mut w = *x;
         for (axis, period) in self.periods.iter().enumerate() {
-            if let Some(l) = *period {
+            if let Some(l) = *period
+                && !(0.0..l).contains(&w[axis])
+            {
                 w[axis] -= l * (w[axis] / l).floor();
             }
         }
@@ -105,10 +120,13 @@ impl PeriodicShape {
     }
 }
 
-impl SignedDistance for PeriodicShape {
-    fn distance_and_normal(&self, x: &Vec3) -> (f64, Vec3) {
-        let w = self.wrap(x);
-        let mut best = self.shape.distance_and_normal(&w);
+impl PeriodicShape {
+    /// [`SignedDistance::distance_and_normal`] at `w`, a position already wrapped by
+    /// [`PeriodicShape::wrap`] (of this shape or of any shape of the same box): for callers
+    /// that ask one position against many shapes and wrap it once.
+    #[inline]
+    pub fn distance_and_normal_wrapped(&self, w: &Vec3) -> (f64, Vec3) {
+        let mut best = self.shape.distance_and_normal(w);
         for s in &self.shifts[1..] {
             let c = self.shape.distance_and_normal(&(w - s));
             if c.0 < best.0 {
@@ -116,6 +134,18 @@ impl SignedDistance for PeriodicShape {
             }
         }
         best
+    }
+
+    /// Whether `other` wraps positions into the same box.
+    pub fn same_box(&self, other: &PeriodicShape) -> bool {
+        self.periods == other.periods
+    }
+}
+
+impl SignedDistance for PeriodicShape {
+    #[inline]
+    fn distance_and_normal(&self, x: &Vec3) -> (f64, Vec3) {
+        self.distance_and_normal_wrapped(&self.wrap(x))
     }
 }
 

@@ -18,7 +18,7 @@ use crate::error::{BuildError, MEMBRANE_HINT, Near, SceneError, Unstable, Unstab
 use crate::fluid::{FluidState, SavedFluid};
 use crate::plan::{CouplingHalf, EffectKind, Plan, Stage};
 use oif_core::interaction::{Interaction, InteractionNodes};
-use oif_core::{ForceContext, Needs, ObjectQuantities, Particles, SignedDistance, Vec3, geometry};
+use oif_core::{ForceContext, Needs, ObjectQuantities, Particles, Vec3, geometry};
 use oif_integrators::coupling::{Coupling, Nodes};
 use oif_integrators::lb::PeriodicShape;
 use oif_integrators::{Integrator, IntegratorState};
@@ -59,10 +59,15 @@ pub struct ObjectState {
 
 /// The first of `boundaries` that `x` lies inside, with its (negative) signed distance.
 fn inside(boundaries: &[PeriodicShape], x: &Vec3) -> Option<(usize, f64)> {
+    // NOTE: the scene's boundaries share one box, so `x` is wrapped once for all of them.
+    let w = boundaries.first()?.wrap(x);
     boundaries
         .iter()
         .enumerate()
-        .map(|(b, s)| (b, s.distance(x)))
+        .map(|(b, s)| {
+            debug_assert!(s.same_box(&boundaries[0]));
+            (b, s.distance_and_normal_wrapped(&w).0)
+        })
         .find(|&(_, d)| d < 0.0)
 }
 
