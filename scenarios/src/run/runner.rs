@@ -8,7 +8,6 @@ use crate::outlines::Outlines;
 use crate::output::{Series, VtkWriter, profile_csv, summary};
 use crate::run_error::RunError;
 use crate::units::Units;
-use std::cell::Cell;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -86,25 +85,157 @@ pub fn run_with(
     result
 }
 
-/// Appends what `series` holds past `flushed` bytes to the open `series.csv`.
-fn flush_series(
-    file: &mut Option<(std::fs::File, PathBuf)>,
-    series: &Option<Series>,
-    flushed: &mut usize,
-) -> Result<(), RunError> {
-    if let (Some((f, path)), Some(s)) = (file.as_mut(), series) {
-        let text = s.text();
-        if text.len() > *flushed {
-            f.write_all(&text.as_bytes()[*flushed..])
-                .and_then(|()| f.flush())
+/// What a run writes as it goes: `series.csv` (its rows kept in memory, appended to the open
+/// file as they are recorded), the VTK collections, and the step of the last row.
+struct Recorders {
+    series: Option<Series>,
+    vtk: Option<VtkWriter>,
+    /// The open `series.csv` and its path, and how many bytes of the series it holds.
+    series_file: Option<(std::fs::File, PathBuf)>,
+    flushed: usize,
+    last_row: Option<u64>,
+}
+
+impl Recorders {
+    /// The recorders of `scene` writing into `out` (none without it), continuing `resume`'s
+    /// series and collections for a resumed run.
+    fn new(scene: &Scene, out: Option<&Path>, resume: &OutputState) -> Result<Self, RunError> {
+        let units = Units::new(&scene.units);
+        let series = out.map(|_| {
+            let s = match resume.series.clone() {
+                Some(text) => Series::resumed(text, &scene.sim, &units),
+                None => Series::new(&scene.sim, &units),
+            };
+            match scene.record.suspension {
+                Some(spec) => s.with_suspension(&scene.sim, spec, &units),
+                None => s,
+            }
+        });
+        let format = scene.record.vtk_format;
+        let vtk = match out {
+            Some(dir) if scene.record.vtk => Some(match resume.vtk.clone() {
+                Some((objects, fluid)) => {
+                    VtkWriter::resumed(dir.join("vtk"), objects, fluid, format, units.clone())
+                }
+                None => VtkWriter::new(
+                    dir.join("vtk"),
+                    scene.sim.objects().len(),
+                    format,
+                    units.clone(),
+                ),
+            }),
+            _ => None,
+        };
+        let mut series_file = None;
+        if let Some(dir) = out
+            && series.is_some()
+        {
+            let path = dir.join("series.csv");
+            let file = std::fs::create_dir_all(dir)
+                .and_then(|()| std::fs::File::create(&path))
                 .map_err(|source| RunError::Write {
                     path: path.clone(),
                     source,
                 })?;
-            *flushed = text.len();
+            series_file = Some((file, path));
         }
+        Ok(Recorders {
+            series,
+            vtk,
+            series_file,
+            flushed: 0,
+            last_row: resume.last_row,
+        })
     }
-    Ok(())
+
+    /// Records the current step where it is due (every step when `force_all`): a series row
+    /// (once per step) and the VTK frames.
+    fn observe(&mut self, scene: &Scene, force_all: bool) -> Result<(), RunError> {
+        let step = scene.sim.step_count();
+        if let Some(s) = &mut self.series
+            && (force_all || step.is_multiple_of(scene.record.series_every))
+            && self.last_row != Some(step)
+        {
+            s.record(&scene.sim);
+            self.last_row = Some(step);
+        }
+        if let Some(w) = &mut self.vtk
+            && (force_all
+                || scene
+                    .record
+                    .vtk_every
+                    .is_some_and(|k| step.is_multiple_of(k)))
+        {
+            w.write(&scene.sim)?;
+        }
+        Ok(())
+    }
+
+    /// Appends what the series holds past the bytes flushed to the open `series.csv`.
+    fn flush(&mut self) -> Result<(), RunError> {
+        if let (Some((f, path)), Some(s)) = (self.series_file.as_mut(), &self.series) {
+            let text = s.text();
+            if text.len() > self.flushed {
+                f.write_all(&text.as_bytes()[self.flushed..])
+                    .and_then(|()| f.flush())
+                    .map_err(|source| RunError::Write {
+                        path: path.clone(),
+                        source,
+                    })?;
+                self.flushed = text.len();
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the checkpoint of the current step with what the outputs hold (before the run's
+    /// end forces a last row and VTK frame, which a resumed run must not see).
+    fn checkpoint(
+        &mut self,
+        checkpointer: &mut Option<Checkpointer>,
+        scene: &Scene,
+        outlines: Option<&Outlines>,
+    ) -> Result<(), RunError> {
+        if let Some(c) = checkpointer {
+            // The files a checkpoint lists must be on disk: the frame in flight first.
+            if let Some(w) = self.vtk.as_mut() {
+                w.finish()?;
+            }
+            c.write(
+                &scene.sim,
+                Outputs {
+                    series: self.series.as_ref().map(Series::text),
+                    last_row: self.last_row,
+                    vtk: self.vtk.as_ref().map(VtkWriter::written),
+                    outlines: outlines.map(Outlines::progress),
+                },
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Records the last state, closes `series.csv` and the VTK collections, and returns the
+    /// collections written.
+    fn close(&mut self, scene: &Scene) -> Result<Vec<PathBuf>, RunError> {
+        self.observe(scene, true)?;
+        self.flush()?;
+        self.series_file = None;
+        if let Some(w) = self.vtk.as_mut() {
+            w.finish()?;
+        }
+        Ok(self
+            .vtk
+            .as_ref()
+            .map(VtkWriter::collections)
+            .unwrap_or_default())
+    }
+}
+
+/// How the step loop ended, for `summary.json` and the result.
+struct End {
+    converged: bool,
+    unstable: Option<Unstable>,
+    interrupted: Option<i32>,
 }
 
 fn run_recording(
@@ -115,7 +246,6 @@ fn run_recording(
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, RunError> {
     let t0 = Instant::now();
-    let max = scene.stop.max_steps;
     let Control {
         checkpoint: mut checkpointer,
         resume,
@@ -123,32 +253,7 @@ fn run_recording(
     } = control;
     let resumed = resume.is_some();
     let resume = resume.unwrap_or_default();
-    let units = Units::new(&scene.units);
-    let mut series = out.map(|_| {
-        let s = match resume.series.clone() {
-            Some(text) => Series::resumed(text, &scene.sim, &units),
-            None => Series::new(&scene.sim, &units),
-        };
-        match scene.record.suspension {
-            Some(spec) => s.with_suspension(&scene.sim, spec, &units),
-            None => s,
-        }
-    });
-    let format = scene.record.vtk_format;
-    let mut vtk = match out {
-        Some(dir) if scene.record.vtk => Some(match resume.vtk.clone() {
-            Some((objects, fluid)) => {
-                VtkWriter::resumed(dir.join("vtk"), objects, fluid, format, units.clone())
-            }
-            None => VtkWriter::new(
-                dir.join("vtk"),
-                scene.sim.objects().len(),
-                format,
-                units.clone(),
-            ),
-        }),
-        _ => None,
-    };
+    let mut rec = Recorders::new(scene, out, &resume)?;
     if let (Some(o), Some((next, frames))) = (outlines.as_deref_mut(), resume.outlines.clone()) {
         o.resume_from(next, frames);
     }
@@ -161,53 +266,71 @@ fn run_recording(
     if let Some(every) = checkpointer.as_ref().and_then(Checkpointer::every) {
         scene.checks.check_checkpoints(every);
     }
-    let mut series_file = None;
-    let mut flushed = 0;
-    if let Some(dir) = out
-        && series.is_some()
-    {
-        let path = dir.join("series.csv");
-        let file = std::fs::create_dir_all(dir)
-            .and_then(|()| std::fs::File::create(&path))
-            .map_err(|source| RunError::Write {
-                path: path.clone(),
-                source,
-            })?;
-        series_file = Some((file, path));
-    }
-    let last_row = Cell::new(resume.last_row);
-    let observe = |scene: &Scene,
-                   series: &mut Option<Series>,
-                   vtk: &mut Option<VtkWriter>,
-                   force_all: bool|
-     -> Result<(), RunError> {
-        let step = scene.sim.step_count();
-        if let Some(s) = series
-            && (force_all || step.is_multiple_of(scene.record.series_every))
-            && last_row.get() != Some(step)
-        {
-            s.record(&scene.sim);
-            last_row.set(Some(step));
-        }
-        if let Some(w) = vtk
-            && (force_all
-                || scene
-                    .record
-                    .vtk_every
-                    .is_some_and(|k| step.is_multiple_of(k)))
-        {
-            w.write(&scene.sim)?;
-        }
-        Ok(())
-    };
     // A resumed run's first step was observed by the run that wrote the checkpoint.
     if !resumed {
-        observe(scene, &mut series, &mut vtk, true)?;
+        rec.observe(scene, true)?;
         if let Some(o) = outlines.as_deref_mut() {
             o.observe(&scene.sim);
         }
     }
-    flush_series(&mut series_file, &series, &mut flushed)?;
+    rec.flush()?;
+    let end = step_loop(
+        scene,
+        &mut rec,
+        outlines.as_deref_mut(),
+        &mut checkpointer,
+        resumed,
+        interrupt,
+        progress,
+    )?;
+    let files = rec.close(scene)?;
+    let wall_seconds = t0.elapsed().as_secs_f64();
+    let mut files = files;
+    if let Some(dir) = out {
+        if let Some(o) = outlines {
+            o.finish(&scene.sim);
+            files.extend(o.write(dir)?);
+        }
+        write_final(scene, dir, &rec, &end, wall_seconds)?;
+    }
+    let End {
+        converged,
+        unstable,
+        interrupted,
+    } = end;
+    if let Some(u) = unstable {
+        return Err(u.into());
+    }
+    if let Some(signal) = interrupted {
+        return Err(RunError::Interrupted {
+            signal,
+            step: scene.sim.step_count(),
+            checkpoint: checkpointer.map(|c| c.out().to_owned()),
+        });
+    }
+    Ok(Outcome {
+        steps: scene.sim.step_count(),
+        time: scene.sim.time(),
+        converged,
+        wall_seconds,
+        files,
+        warnings: scene.checks.warnings().to_vec(),
+    })
+}
+
+/// Steps `scene` until its stop rule, a signal or a failed step or check, recording and
+/// checkpointing as due; then the final checkpoint of a run that has periodic ones or was
+/// stopped by a signal, after checks on its state.
+fn step_loop(
+    scene: &mut Scene,
+    rec: &mut Recorders,
+    mut outlines: Option<&mut Outlines>,
+    checkpointer: &mut Option<Checkpointer>,
+    resumed: bool,
+    interrupt: Option<&AtomicUsize>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<End, RunError> {
+    let max = scene.stop.max_steps;
     let converged_now = |scene: &Scene| {
         let (f, v) = scene.sim.max_force_and_velocity();
         scene.stop.converged(f, v)
@@ -220,31 +343,6 @@ fn run_recording(
     scene.sim.mark();
     let mut unstable: Option<Unstable> = None;
     let mut interrupted = None;
-    // The checkpoint of the current step, from what the outputs hold before the run's end
-    // forces a last row and VTK file (a resumed run must not see those).
-    let checkpoint_now = |checkpointer: &mut Option<Checkpointer>,
-                          scene: &Scene,
-                          series: &Option<Series>,
-                          vtk: &mut Option<VtkWriter>,
-                          outlines: Option<&Outlines>|
-     -> Result<(), RunError> {
-        if let Some(c) = checkpointer {
-            // The files a checkpoint lists must be on disk: the frame in flight first.
-            if let Some(w) = vtk.as_mut() {
-                w.finish()?;
-            }
-            c.write(
-                &scene.sim,
-                Outputs {
-                    series: series.as_ref().map(Series::text),
-                    last_row: last_row.get(),
-                    vtk: vtk.as_ref().map(VtkWriter::written),
-                    outlines: outlines.map(Outlines::progress),
-                },
-            )?;
-        }
-        Ok(())
-    };
     while !converged && scene.sim.step_count() < max {
         if let Some(flag) = interrupt {
             let signal = flag.load(Ordering::Relaxed);
@@ -265,22 +363,16 @@ fn run_recording(
             break;
         }
         converged = converged_now(scene);
-        observe(scene, &mut series, &mut vtk, false)?;
+        rec.observe(scene, false)?;
         if let Some(o) = outlines.as_deref_mut() {
             o.observe(&scene.sim);
         }
-        flush_series(&mut series_file, &series, &mut flushed)?;
+        rec.flush()?;
         if checkpointer
             .as_ref()
             .is_some_and(|c| c.due(scene.sim.step_count()))
         {
-            checkpoint_now(
-                &mut checkpointer,
-                scene,
-                &series,
-                &mut vtk,
-                outlines.as_deref(),
-            )?;
+            rec.checkpoint(checkpointer, scene, outlines.as_deref())?;
         }
         progress(scene.sim.step_count(), max);
     }
@@ -294,75 +386,53 @@ fn run_recording(
         unstable = Some(scene.checks.diagnose(u, &scene.sim));
     }
     if final_checkpoint && unstable.is_none() {
-        checkpoint_now(
-            &mut checkpointer,
-            scene,
-            &series,
-            &mut vtk,
-            outlines.as_deref(),
-        )?;
+        rec.checkpoint(checkpointer, scene, outlines.as_deref())?;
     }
-    observe(scene, &mut series, &mut vtk, true)?;
-    flush_series(&mut series_file, &series, &mut flushed)?;
-    drop(series_file);
-    if let Some(w) = vtk.as_mut() {
-        w.finish()?;
-    }
-    let wall_seconds = t0.elapsed().as_secs_f64();
-    let mut files = vtk.as_ref().map(VtkWriter::collections).unwrap_or_default();
-    if let Some(dir) = out {
-        if let Some(o) = outlines {
-            o.finish(&scene.sim);
-            files.extend(o.write(dir)?);
-        }
-        if let Some(s) = &series {
-            write_atomic(&dir.join("series.csv"), s.text().as_bytes())?;
-            let text = serde_json::to_string_pretty(&s.units()).unwrap_or_default();
-            write_atomic(&dir.join("series.units.json"), text.as_bytes())?;
-        }
-        if let (Some(p), Some(f)) = (&scene.record.profile, scene.sim.fluid()) {
-            write_atomic(&dir.join("profile.csv"), profile_csv(f, p).as_bytes())?;
-        }
-        let mut doc = summary(scene, wall_seconds, converged);
-        doc["status"] = serde_json::json!(match (&unstable, interrupted, converged) {
-            (Some(_), _, _) => "unstable",
-            (None, Some(_), _) => "interrupted",
-            (None, None, true) => "converged",
-            (None, None, false) => "done",
-        });
-        doc["diagnosis"] = unstable.as_ref().map_or(serde_json::Value::Null, |u| {
-            serde_json::json!({
-                "kind": u.kind.name(),
-                "step": u.step,
-                "object": u.object,
-                "detail": u.detail,
-                "hint": u.hint,
-            })
-        });
-        doc["warnings"] = serde_json::json!(scene.checks.warnings());
-        if let Some(spec) = &scene.record.suspension {
-            doc["suspension"] =
-                crate::suspension::summary(&scene.sim, spec, series.as_ref().map(Series::text));
-        }
-        let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
-        write_atomic(&dir.join("summary.json"), text.as_bytes())?;
-    }
-    if let Some(u) = unstable {
-        return Err(u.into());
-    }
-    if let Some(signal) = interrupted {
-        return Err(RunError::Interrupted {
-            signal,
-            step: scene.sim.step_count(),
-            checkpoint: checkpointer.map(|c| c.out().to_owned()),
-        });
-    }
-    Ok(Outcome {
-        steps: scene.sim.step_count(),
-        time: scene.sim.time(),
+    Ok(End {
         converged,
-        wall_seconds,
-        files,
-        warnings: scene.checks.warnings().to_vec(),
+        unstable,
+        interrupted,
     })
+}
+
+/// The files written once at the end into `dir`: `series.csv` whole with its units, the
+/// profile, and `summary.json` with how the run ended.
+fn write_final(
+    scene: &Scene,
+    dir: &Path,
+    rec: &Recorders,
+    end: &End,
+    wall_seconds: f64,
+) -> Result<(), RunError> {
+    if let Some(s) = &rec.series {
+        write_atomic(&dir.join("series.csv"), s.text().as_bytes())?;
+        let text = serde_json::to_string_pretty(&s.units()).unwrap_or_default();
+        write_atomic(&dir.join("series.units.json"), text.as_bytes())?;
+    }
+    if let (Some(p), Some(f)) = (&scene.record.profile, scene.sim.fluid()) {
+        write_atomic(&dir.join("profile.csv"), profile_csv(f, p).as_bytes())?;
+    }
+    let mut doc = summary(scene, wall_seconds, end.converged);
+    doc["status"] = serde_json::json!(match (&end.unstable, end.interrupted, end.converged) {
+        (Some(_), _, _) => "unstable",
+        (None, Some(_), _) => "interrupted",
+        (None, None, true) => "converged",
+        (None, None, false) => "done",
+    });
+    doc["diagnosis"] = end.unstable.as_ref().map_or(serde_json::Value::Null, |u| {
+        serde_json::json!({
+            "kind": u.kind.name(),
+            "step": u.step,
+            "object": u.object,
+            "detail": u.detail,
+            "hint": u.hint,
+        })
+    });
+    doc["warnings"] = serde_json::json!(scene.checks.warnings());
+    if let Some(spec) = &scene.record.suspension {
+        doc["suspension"] =
+            crate::suspension::summary(&scene.sim, spec, rec.series.as_ref().map(Series::text));
+    }
+    let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
+    write_atomic(&dir.join("summary.json"), text.as_bytes())
 }
