@@ -171,7 +171,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<B
     let boundaries = boundaries(&spec, fluid.as_ref(), &objects).map_err(placed)?;
     let stop = stop(&spec.stop, dt).map_err(placed)?;
     let record = record(&spec, fluid.is_some()).map_err(placed)?;
-    let interactions = interactions(&spec, fluid.as_ref(), &objects).map_err(placed)?;
+    let interactions = interactions(&spec, &objects).map_err(placed)?;
     Ok(Built {
         name: spec.name.clone().unwrap_or_else(|| src.name.clone()),
         file: src.file.clone(),
@@ -298,15 +298,13 @@ fn coupling(spec: &SceneSpec) -> Result<Option<Box<dyn Coupling>>, BuildError> {
         .map_err(|e| BuildError::caused(Near::text("coupling:"), e.to_string(), e))
 }
 
-/// The `interactions` section, built for the scene's periodic box (with a fluid every axis is
-/// periodic with the lattice's length, the fluid's box wraps; without one every axis is open)
+/// The `interactions` section, built for the scene's periodic box ([`SceneSpec::periods`])
 /// and its objects (where each one's nodes are and its mesh).
 fn interactions(
     spec: &SceneSpec,
-    fluid: Option<&FluidState>,
     objects: &[Object],
 ) -> Result<Vec<Box<dyn Interaction>>, BuildError> {
-    let periods = periods(fluid);
+    let periods = spec.periods();
     let surfaces: Vec<InteractionObject<'_>> = objects
         .iter()
         .map(|o| InteractionObject {
@@ -405,19 +403,6 @@ fn coupling_rates(
     Ok(notices)
 }
 
-/// The scene's periodic box: with a fluid every axis is periodic with the lattice's length
-/// (the fluid's box wraps); without one every axis is open.
-fn periods(fluid: Option<&FluidState>) -> [Option<f64>; 3] {
-    match fluid {
-        Some(f) => {
-            let p = f.lattice.params();
-            let g = f.lattice.grid();
-            [0, 1, 2].map(|a| Some(g[a] as f64 * p.agrid))
-        }
-        None => [None; 3],
-    }
-}
-
 /// The `boundaries` section as shapes in scene coordinates (for the walls and the guard): the
 /// fluid's, validated with it, or, in a scene without a fluid, from the section; seen through
 /// the periodic box, so that a node carried a period on meets them as the fluid does
@@ -456,7 +441,7 @@ fn boundaries(
         .map(|w| w.cutoff() + w.offset())
         .fold(0.0, f64::max);
     let margin = reach + fluid.map_or(0.0, |f| f.lattice.params().agrid);
-    let periods = periods(fluid);
+    let periods = spec.periods();
     Ok(shapes
         .into_iter()
         .map(|s| PeriodicShape::new(s, periods, margin))

@@ -329,13 +329,9 @@ fn closed_mesh(raw: &RawMesh, x: &[Vec3]) -> Result<Option<Arc<Mesh>>, String> {
 impl Seeder {
     /// The cells written out in `objects` (placed and deformed as they start).
     fn new(spec: &SceneSpec, paths: &Paths) -> Result<Seeder, BuildError> {
-        let periods = match &spec.fluid {
-            Some(f) => [0, 1, 2].map(|a| Some(f.grid[a] as f64 * f.agrid)),
-            None => [None; 3],
-        };
         let mut seeder = Seeder {
             placed: Vec::new(),
-            periods,
+            periods: spec.periods(),
             raw: HashMap::new(),
             grid: None,
         };

@@ -69,6 +69,19 @@ pub struct SceneSpec {
     pub checks: ChecksSpec,
 }
 
+impl SceneSpec {
+    /// The scene's periodic box: with a fluid every axis is periodic with the lattice's
+    /// length (grid × agrid; the fluid's box wraps); without one every axis is open. The one
+    /// owner of that rule: the seeding's overlap tests, the boundaries' wrap and the
+    /// interactions' minimum image read it.
+    pub fn periods(&self) -> [Option<f64>; 3] {
+        match &self.fluid {
+            Some(f) => [0, 1, 2].map(|a| Some(f.grid[a] as f64 * f.agrid)),
+            None => [None; 3],
+        }
+    }
+}
+
 /// The unit system a scene is written in.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
