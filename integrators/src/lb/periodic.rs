@@ -41,10 +41,6 @@ use oif_core::{SignedDistance, Vec3};
 pub struct PeriodicShape {
     shape: Shape,
     periods: [Option<f64>; 3],
-    /// The box per axis, `[0, L)` on a periodic axis and the whole line on an open one: a
-    /// position inside it on every axis is its own wrap.
-    lower: [f64; 3],
-    upper: [f64; 3],
     /// The copies evaluated besides the shape itself: `d_shape(w − s)` for each `s`.
     shifts: Vec<Vec3>,
 }
@@ -83,8 +79,6 @@ impl PeriodicShape {
         PeriodicShape {
             shape,
             periods,
-            lower: periods.map(|p| if p.is_some() { 0.0 } else { f64::NEG_INFINITY }),
-            upper: periods.map(|p| p.unwrap_or(f64::INFINITY)),
             shifts,
         }
     }
@@ -105,7 +99,7 @@ impl PeriodicShape {
         // NOTE: a position already in the box is its own wrap, found with six comparisons and
         // no `floor` (a library call on baseline x86-64): the guard asks every node of a
         // carried object against every boundary each step, and most have not left the box.
-        if (0..3).all(|a| x[a] >= self.lower[a] && x[a] < self.upper[a]) {
+        if (0..3).all(|a| self.periods[a].is_none_or(|l| (0.0..l).contains(&x[a]))) {
             return *x;
         }
         let mut w = *x;

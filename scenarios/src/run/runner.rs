@@ -283,9 +283,8 @@ fn run_recording(
         interrupt,
         progress,
     )?;
-    let files = rec.close(scene)?;
+    let mut files = rec.close(scene)?;
     let wall_seconds = t0.elapsed().as_secs_f64();
-    let mut files = files;
     if let Some(dir) = out {
         if let Some(o) = outlines {
             o.finish(&scene.sim);

@@ -37,11 +37,6 @@ pub struct InteractionEntry(pub Box<dyn InteractionSpec>);
 #[derive(Debug)]
 pub struct IntegratorEntry(pub Box<dyn IntegratorSpec>);
 
-/// The registered modulus names.
-pub fn registered_names() -> &'static [&'static str] {
-    ModulusFactory::names()
-}
-
 /// Reads one entry of registry `R`.
 fn read<'de, R: Entry, D: Deserializer<'de>>(d: D) -> Result<Box<R::Spec>, D::Error> {
     d.deserialize_enum(R::WHAT, R::names(), EntryVisitor::<R>(PhantomData))
