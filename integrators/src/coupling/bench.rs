@@ -3,7 +3,10 @@
 //! `nodes` points on a sphere of radius $N/4$ at the centre of a periodic $N^3$ box (spacing 1,
 //! the points spread like a membrane's vertices by a golden-angle spiral), a fluid at rest in
 //! f64. One timed step is one [`LbFluid::spread_with`] of a force on every point followed by
-//! one [`LbFluid::interpolate_with`] at every point; the LB step itself is not run, so the
+//! one [`LbFluid::interpolate_with`] at every point, the points shifted by 10⁻³ along each
+//! axis every other step (so that each spread computes its stencils, as in a run where the
+//! membrane moves, and the interpolation after it finds them made, as the carry of a step
+//! does); the LB step itself is not run, so the
 //! spread forces accumulate in the pending field (adding costs the same). Reported:
 //! nanoseconds per node per step for each half and their sum, run on a worker of the current
 //! rayon pool (`RAYON_NUM_THREADS` sets its size; the exchange is parallel over the points
@@ -146,12 +149,16 @@ fn run_kernel<K: Kernel + Copy>(
     // one untimed round touches the force field and warms the caches
     fluid.spread_with(kernel, &points, &forces);
     fluid.interpolate_with(kernel, &points, &mut out);
+    // the points move between steps, as a membrane's do, by a small shift alternately on and
+    // off: each step's spread makes new stencils, its interpolation reads them again
+    let shifted: Vec<Vec3> = points.iter().map(|p| p + Vec3::repeat(1e-3)).collect();
     let (mut spread, mut interp) = (0.0, 0.0);
-    for _ in 0..steps {
+    for step in 0..steps {
+        let points = if step % 2 == 0 { &shifted } else { &points };
         let t0 = Instant::now();
-        fluid.spread_with(kernel, &points, &forces);
+        fluid.spread_with(kernel, points, &forces);
         let t1 = Instant::now();
-        fluid.interpolate_with(kernel, &points, &mut out);
+        fluid.interpolate_with(kernel, points, &mut out);
         let t2 = Instant::now();
         spread += (t1 - t0).as_secs_f64();
         interp += (t2 - t1).as_secs_f64();

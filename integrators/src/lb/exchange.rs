@@ -3,15 +3,20 @@
 //! pending force field ([`LbFluid::spread_with`]), parallel over the points of a large batch,
 //! with the bits of the serial loop for any number of threads.
 //!
-//! **Interpolation** reads each node's velocity $u = (\sum_q f_q c_q + F/2)/\rho$ once per
-//! call: the first stencil that reads a node computes it into a per-node cache the fluid keeps
-//! (stamped with the call's generation), later ones read it back. Points are interpolated in
-//! parallel for a large batch. A node's velocity is a function of the fluid state alone and
-//! every point's sum runs in the kernel's order, so the result is the bits of the per-point
-//! loop that recomputed each stencil node's velocity, whatever the thread count. Computing
-//! each node once instead of once per stencil it is in is what makes it faster: the 2562
-//! points of `oif bench coupling` read 163,968 stencil nodes with the 4-point kernel, 4,813
-//! distinct ones, each 34 times (the trilinear kernel: 20,496 reads of 2,213 nodes).
+//! **Interpolation** computes each node velocity $u = (\sum_q f_q c_q + F/2)/\rho$ it needs
+//! once per call, row by row: (1) the stencils note, per x-row of the grid, which of its nodes
+//! they read (a bit per node, words cleared for the rows this call stamps); (2) each noted row
+//! computes those nodes' velocities into a per-node array the fluid keeps
+//! ([`LbFluid::row_velocities`]: a row's populations lie one after another in each of the 19
+//! arrays, so the loads stream and four nodes are computed at once as vectors); (3) each point
+//! sums its stencil over that array. A node's velocity is a function of the fluid state
+//! alone, computed by the same operations as [`LbFluid::node_state_lb`], and every point's sum
+//! runs in the kernel's order, so the result is the bits of the per-point loop that
+//! recomputed each stencil node's velocity, whatever the thread count (rows and points are
+//! parallel for a large batch). The trilinear kernel sums its 8 corners with its own loop
+//! (`trilinear::interpolate_corners`, the same bits) over stencils the exchange keeps
+//! ([`Stencils`]): the spread of a step makes them and the carry after it, at the same
+//! positions, finds them made.
 //!
 //! **Spreading** keeps the serial order of the additions: every node receives its parts in
 //! the order of the points, then of the kernel's loop, exactly as the serial loop adds them,
@@ -48,7 +53,6 @@
 //! size, neither call allocates. Both run on the calling thread when the batch is small
 //! ([`worth_parallel`]).
 
-use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 use oif_core::Vec3;
@@ -73,6 +77,10 @@ const SLABS: usize = 8;
 
 /// Points interpolated per work item.
 const POINTS_PER_ITEM: usize = 128;
+
+/// Rows whose velocities are computed per work item of a parallel interpolation (most of
+/// them not needed by a small batch, and skipped).
+const ROWS_PER_ITEM: usize = 16;
 
 /// Whether a batch of `points` points with a kernel of `nodes` stencil nodes is worth a
 /// parallel region: at least [`PARALLEL_MIN_NODES`] stencil nodes and more than one thread.
@@ -222,50 +230,153 @@ impl Clone for Exchange {
 
 #[derive(Debug, Default)]
 struct Interpolation {
-    /// The generation of this call; `stamp[idx] == generation` once node `idx`'s velocity of
-    /// this call is in `velocity`.
+    /// The generation of this call; `stamp[row] == generation` once some of row `row`'s
+    /// nodes are needed, then computed into `velocity`: those whose bits are set in the row's
+    /// `words` words of `needed` (bit `i % 64` of word `i / 64` for node `i`).
     generation: u32,
-    stamp: Vec<AtomicU32>,
-    /// Per node, the bits of a velocity (lattice units), valid where the stamp says so.
-    velocity: Vec<[AtomicU64; 3]>,
+    stamp: Vec<u32>,
+    words: usize,
+    needed: Vec<u64>,
+    /// Per node, a velocity (lattice units), valid where needed in the stamped rows.
+    velocity: Vec<[f64; 3]>,
+    /// The trilinear stencils of the last call's points (interpolation or spread).
+    stencils: Stencils,
 }
 
 impl Interpolation {
-    /// Starts a call on a grid of `n` nodes: a new generation, no velocity valid.
-    fn begin(&mut self, n: usize) {
-        if self.stamp.len() != n {
-            self.stamp = (0..n).map(|_| AtomicU32::new(0)).collect();
-            self.velocity = (0..n).map(|_| Default::default()).collect();
+    /// Starts a call on the grid `dims`: a new generation, no node needed.
+    fn begin(&mut self, dims: &Dims) {
+        let rows = dims.ny * dims.nz;
+        if self.velocity.len() != dims.n() || self.stamp.len() != rows {
+            self.stamp = vec![0; rows];
+            self.words = dims.nx.div_ceil(64);
+            self.needed = vec![0; rows * self.words];
+            self.velocity = vec![[0.0; 3]; dims.n()];
             self.generation = 0;
         }
         if self.generation == u32::MAX {
-            self.stamp.iter_mut().for_each(|s| *s.get_mut() = 0);
+            self.stamp.fill(0);
             self.generation = 0;
         }
         self.generation += 1;
     }
 
-    /// The velocity of node `idx`: this call's cached value, or `compute(idx)`, then cached.
-    ///
-    /// NOTE: the velocity is stored before the stamp (release), and read after the stamp
-    /// (acquire), so a matching stamp means the value is there. Two workers that miss the same
-    /// node at once both compute it and store the same bits: a node's velocity depends on the
-    /// fluid state alone, which the shared borrow freezes for the call. Either way the value
-    /// is the bits of `compute(idx)`.
+    /// Notes that node `i` of row `row` is needed.
     #[inline]
-    fn velocity(&self, idx: usize, compute: impl FnOnce(usize) -> [f64; 3]) -> [f64; 3] {
-        let cached = &self.velocity[idx];
-        if self.stamp[idx].load(Ordering::Acquire) == self.generation {
-            return cached
-                .each_ref()
-                .map(|c| f64::from_bits(c.load(Ordering::Relaxed)));
+    fn need(&mut self, row: usize, i: usize) {
+        let w = self.words;
+        let words = &mut self.needed[row * w..(row + 1) * w];
+        if self.stamp[row] != self.generation {
+            self.stamp[row] = self.generation;
+            words.fill(0);
         }
-        let v = compute(idx);
-        for (c, x) in cached.iter().zip(v) {
-            c.store(x.to_bits(), Ordering::Relaxed);
+        words[i / 64] |= 1 << (i % 64);
+    }
+
+    /// The velocity of node `i` of row `row` (index `idx`): the one computed for this call,
+    /// or `compute(idx)` for a node not noted as needed (none, unless a point's stencil
+    /// placed its nodes other than the rule of the notes, as a non-finite position may).
+    #[inline]
+    fn velocity(
+        &self,
+        idx: usize,
+        i: usize,
+        row: usize,
+        compute: impl FnOnce(usize) -> [f64; 3],
+    ) -> [f64; 3] {
+        if self.stamp[row] == self.generation
+            && self.needed[row * self.words + i / 64] & (1 << (i % 64)) != 0
+        {
+            self.velocity[idx]
+        } else {
+            compute(idx)
         }
-        self.stamp[idx].store(self.generation, Ordering::Release);
-        v
+    }
+}
+
+/// A point's trilinear stencil as the exchange keeps it: its nodes, by row and along x, and
+/// its fractions `t` (the bits of [`Trilinear::stencil`]).
+#[derive(Debug, Clone, Copy)]
+struct Corners {
+    /// The rows `j + ny k` of its four (j, k): (j0, k0), (j1, k0), (j0, k1), (j1, k1), so
+    /// that corner `c = i + 2j + 4k` is in row `rows[c >> 1]`.
+    rows: [u32; 4],
+    /// The lower and upper node along x, and along z.
+    i: [u32; 2],
+    k: [u32; 2],
+    t: [f64; 3],
+}
+
+impl Corners {
+    /// The stencil of `x` on the grid `dims` of nodes `spacing` apart.
+    #[inline]
+    fn of(x: &Vec3, spacing: f64, dims: &Dims) -> Self {
+        let grid = [dims.nx, dims.ny, dims.nz];
+        let [(_, i0, i1, tx), (_, j0, j1, ty), (_, k0, k1, tz)] = std::array::from_fn(|a| {
+            trilinear::axis_scaled(trilinear::scaled(x[a], spacing), grid[a])
+        });
+        let ny = dims.ny;
+        // NOTE: node indices fit in u32 (the set-up refuses larger grids)
+        Corners {
+            rows: [j0 + ny * k0, j1 + ny * k0, j0 + ny * k1, j1 + ny * k1].map(|r| r as u32),
+            i: [i0 as u32, i1 as u32],
+            k: [k0 as u32, k1 as u32],
+            t: [tx, ty, tz],
+        }
+    }
+
+    /// The row and node index of corner `c` in a grid `nx` nodes wide.
+    #[inline(always)]
+    fn node(&self, c: usize, nx: usize) -> (usize, usize) {
+        let row = self.rows[c >> 1] as usize;
+        (row, self.i[c & 1] as usize + nx * row)
+    }
+}
+
+/// The trilinear stencils of a batch of points, and the positions they are of: a call at the
+/// same positions (the carry after the spread of one step) finds them made.
+#[derive(Debug, Default)]
+struct Stencils {
+    at: Vec<Vec3>,
+    corners: Vec<Corners>,
+    /// The grid they are on.
+    dims: Option<Dims>,
+}
+
+impl Stencils {
+    /// Makes the stencils those of `points`: a point at the bits of the position its stencil
+    /// was made for keeps it (the same function of the same bits), the others are made.
+    fn update(&mut self, points: &[Vec3], spacing: f64, dims: &Dims, parallel: bool) {
+        if self.dims != Some(*dims) || self.at.len() != points.len() {
+            self.dims = Some(*dims);
+            self.at.clear();
+            self.at
+                .extend(points.iter().map(|_| Vec3::repeat(f64::NAN)));
+            self.corners.clear();
+            self.corners
+                .resize(points.len(), Corners::of(&Vec3::zeros(), spacing, dims));
+        }
+        let same = |a: &Vec3, b: &Vec3| (0..3).all(|i| a[i].to_bits() == b[i].to_bits());
+        let one = |((x, at), st): ((&Vec3, &mut Vec3), &mut Corners)| {
+            if !same(x, at) {
+                *st = Corners::of(x, spacing, dims);
+                *at = *x;
+            }
+        };
+        if parallel {
+            points
+                .par_iter()
+                .zip(self.at.par_iter_mut())
+                .zip(self.corners.par_iter_mut())
+                .with_min_len(POINTS_PER_ITEM)
+                .for_each(one);
+        } else {
+            points
+                .iter()
+                .zip(self.at.iter_mut())
+                .zip(self.corners.iter_mut())
+                .for_each(one);
+        }
     }
 }
 
@@ -333,31 +444,116 @@ impl<T: Real> LbFluid<T> {
             .interpolation
             .lock()
             .unwrap_or_else(PoisonError::into_inner);
-        guard.begin(dims.n());
+        let (nx, ny) = (dims.nx, dims.ny);
+        guard.begin(&dims);
+        // (1) the rows the stencils reach, and in each the run of nodes along x: for the
+        // trilinear kernel its stencil itself (kept for (3)), for the others the kernel's
+        // nodes floor(s - (W/2 - 1)) and the W - 1 after it along each axis, wrapped
+        if K::TRILINEAR {
+            let mut stencils = std::mem::take(&mut guard.stencils);
+            stencils.update(points, spacing, &dims, parallel);
+            for c in &stencils.corners {
+                for &r in &c.rows {
+                    guard.need(r as usize, c.i[0] as usize);
+                    guard.need(r as usize, c.i[1] as usize);
+                }
+            }
+            guard.stencils = stencils;
+        } else {
+            let shift = K::WIDTH as f64 / 2.0 - 1.0;
+            for x in points {
+                let first: [usize; 3] = std::array::from_fn(|a| {
+                    let f = trilinear::floor(x[a] / spacing - 0.5 - shift);
+                    trilinear::wrap(f as i64, grid[a])
+                });
+                let mut k = first[2];
+                for _ in 0..K::WIDTH {
+                    let mut j = first[1];
+                    for _ in 0..K::WIDTH {
+                        let mut i = first[0];
+                        for _ in 0..K::WIDTH {
+                            guard.need(j + ny * k, i);
+                            i = if i + 1 == nx { 0 } else { i + 1 };
+                        }
+                        j = if j + 1 == ny { 0 } else { j + 1 };
+                    }
+                    k = if k + 1 == dims.nz { 0 } else { k + 1 };
+                }
+            }
+        }
+        // (2) the velocity of every needed node, row after row: the populations of a row
+        // lie one after another, so the loads stream instead of jumping node to node
+        let compute = |idx: usize, ijk: [usize; 3]| match which {
+            NodeVelocity::HalfForce => self.node_state_at(idx, ijk).1,
+            NodeVelocity::Populations => self.node_population_velocity_at(idx, ijk),
+        };
+        let generation = guard.generation;
+        let Interpolation {
+            stamp,
+            words,
+            needed,
+            velocity,
+            ..
+        } = &mut *guard;
+        let (stamp, needed, w) = (&*stamp, &*needed, *words);
+        let row = |(row, out): (usize, &mut [[f64; 3]])| {
+            if stamp[row] == generation {
+                self.row_velocities(which, row, &needed[row * w..(row + 1) * w], out);
+            }
+        };
+        if parallel {
+            velocity
+                .par_chunks_mut(nx)
+                .enumerate()
+                .with_min_len(ROWS_PER_ITEM)
+                .for_each(row);
+        } else {
+            velocity.chunks_mut(nx).enumerate().for_each(row);
+        }
+        // (3) each point's sum over its stencil, from those velocities
         let cache = &*guard;
         let units = self.units;
-        let one = |(x, o): (&Vec3, &mut Vec3)| {
-            let st = K::stencil(x, spacing, grid);
-            let u = K::interpolate(&st, |i, j, k| {
-                cache.velocity(dims.index(i, j, k), |idx| match which {
-                    NodeVelocity::HalfForce => self.node_state_at(idx, [i, j, k]).1,
-                    NodeVelocity::Populations => self.node_population_velocity_at(idx, [i, j, k]),
-                })
-            });
-            *o = Vec3::new(
+        let physical = |u: [f64; 3]| {
+            Vec3::new(
                 units.velocity_from_lattice(u[0]),
                 units.velocity_from_lattice(u[1]),
                 units.velocity_from_lattice(u[2]),
-            );
+            )
         };
-        if parallel {
-            points
-                .par_iter()
-                .zip(out.par_iter_mut())
-                .with_min_len(POINTS_PER_ITEM)
-                .for_each(one);
+        if K::TRILINEAR {
+            // the kernel's own sum over the corners (the bits of `Trilinear::interpolate`)
+            let one = |(st, o): (&Corners, &mut Vec3)| {
+                let v = &cache.velocity;
+                *o = physical(interpolate_corners(st.t, |c| v[st.node(c, nx).1]));
+            };
+            let corners = &cache.stencils.corners;
+            if parallel {
+                corners
+                    .par_iter()
+                    .zip(out.par_iter_mut())
+                    .with_min_len(POINTS_PER_ITEM)
+                    .for_each(one);
+            } else {
+                corners.iter().zip(out.iter_mut()).for_each(one);
+            }
         } else {
-            points.iter().zip(out.iter_mut()).for_each(one);
+            let one = |(x, o): (&Vec3, &mut Vec3)| {
+                let st = K::stencil(x, spacing, grid);
+                let u = K::interpolate(&st, |i, j, k| {
+                    let row = j + ny * k;
+                    cache.velocity(i + nx * row, i, row, |idx| compute(idx, [i, j, k]))
+                });
+                *o = physical(u);
+            };
+            if parallel {
+                points
+                    .par_iter()
+                    .zip(out.par_iter_mut())
+                    .with_min_len(POINTS_PER_ITEM)
+                    .for_each(one);
+            } else {
+                points.iter().zip(out.iter_mut()).for_each(one);
+            }
         }
     }
 
@@ -392,7 +588,74 @@ impl<T: Real> LbFluid<T> {
             ]
         };
         let (nx, ny, nz) = (dims.nx, dims.ny, dims.nz);
-        if slabs.count > 1 && worth_parallel(points.len(), K::NODES) {
+        let parallel = slabs.count > 1 && worth_parallel(points.len(), K::NODES);
+        if K::TRILINEAR {
+            // the kept stencils (the carry of this step reads them again), the kernel's own
+            // loop over the corners: the bits of `Trilinear::spread`
+            let interpolation = self
+                .exchange
+                .interpolation
+                .get_mut()
+                .unwrap_or_else(PoisonError::into_inner);
+            let stencils = &mut interpolation.stencils;
+            stencils.update(points, spacing, &dims, parallel);
+            let corners = &stencils.corners;
+            if parallel {
+                s.points.iter_mut().for_each(Vec::clear);
+                for (p, c) in corners.iter().enumerate() {
+                    // NOTE: point indices fit in u32 (see below)
+                    let p = p as u32;
+                    let (b0, b1) = (
+                        c.k[0] as usize / slabs.planes,
+                        c.k[1] as usize / slabs.planes,
+                    );
+                    s.points[b0].push(p);
+                    if b1 != b0 {
+                        s.points[b1].push(p);
+                    }
+                }
+                let (slab_fields, touched) = field.slabs(nx, slabs.planes * ny);
+                slab_fields
+                    .zip(s.touched.par_iter_mut())
+                    .zip(s.points.par_iter())
+                    .with_max_len(1)
+                    .enumerate()
+                    .for_each(|(b, ((mut slab, first), mine))| {
+                        first.clear();
+                        let planes = b * slabs.planes..(b + 1) * slabs.planes;
+                        for &p in mine {
+                            let st = &corners[p as usize];
+                            let f = lattice(&forces[p as usize]);
+                            spread_corners(st.t, f, |c, v| {
+                                if planes.contains(&(st.k[c >> 2] as usize)) {
+                                    let (row, node) = st.node(c, nx);
+                                    if slab.add(node, row, v) {
+                                        first.push(node as u32);
+                                    }
+                                }
+                            });
+                        }
+                    });
+                touched.extend(s.touched.iter().flatten().map(|&i| i as usize));
+            } else {
+                s.touched.iter_mut().for_each(Vec::clear);
+                let first = &mut s.touched;
+                let mut whole = field.whole();
+                for (st, f) in corners.iter().zip(forces) {
+                    spread_corners(st.t, lattice(f), |c, v| {
+                        let (row, node) = st.node(c, nx);
+                        if whole.add(node, row, v) {
+                            first[st.k[c >> 2] as usize / slabs.planes].push(node as u32);
+                        }
+                    });
+                }
+                field
+                    .touched
+                    .extend(first.iter().flatten().map(|&i| i as usize));
+            }
+            return;
+        }
+        if parallel {
             // (A) which slabs each point's support reaches: its z-nodes as the kernels place
             // them, floor(x/a - 1/2 - (W/2 - 1)) and the W - 1 after it, wrapped
             let shift = K::WIDTH as f64 / 2.0 - 1.0;

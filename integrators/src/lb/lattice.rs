@@ -92,9 +92,85 @@ pub fn moments(f: &[f64; Q]) -> (f64, [f64; 3]) {
     (rho, [jx, jy, jz])
 }
 
+/// [`moments`] of `L` nodes at once, lane `l` of each population row the node `l`'s: the same
+/// operations in the same order lane by lane (so the bits of [`moments`] of each node), in a
+/// form the compiler turns into vector instructions.
+#[inline(always)]
+pub(crate) fn moments_lanes<const L: usize>(f: &[[f64; L]; Q]) -> ([f64; L], [[f64; L]; 3]) {
+    let mut rho = [0.0; L];
+    for fq in f {
+        for l in 0..L {
+            rho[l] += fq[l];
+        }
+    }
+    // the signed terms of `moments`, in its order
+    const X: [(usize, bool); 10] = [
+        (1, true),
+        (2, false),
+        (7, true),
+        (8, false),
+        (9, true),
+        (10, false),
+        (11, true),
+        (12, false),
+        (13, true),
+        (14, false),
+    ];
+    const Y: [(usize, bool); 10] = [
+        (3, true),
+        (4, false),
+        (7, true),
+        (8, false),
+        (9, false),
+        (10, true),
+        (15, true),
+        (16, false),
+        (17, true),
+        (18, false),
+    ];
+    const Z: [(usize, bool); 10] = [
+        (5, true),
+        (6, false),
+        (11, true),
+        (12, false),
+        (13, false),
+        (14, true),
+        (15, true),
+        (16, false),
+        (17, false),
+        (18, true),
+    ];
+    let sum = |terms: &[(usize, bool); 10]| {
+        let mut s = [0.0; L];
+        for &(q, plus) in terms {
+            for l in 0..L {
+                s[l] = if plus { s[l] + f[q][l] } else { s[l] - f[q][l] };
+            }
+        }
+        s
+    };
+    (rho, [sum(&X), sum(&Y), sum(&Z)])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn moments_of_lanes_are_the_moments_of_each_node() {
+        let nodes: Vec<[f64; Q]> = (0..8)
+            .map(|n| std::array::from_fn(|q| ((n * 19 + q) as f64 * 0.618).fract() * 0.1 - 0.02))
+            .collect();
+        let lanes: [[f64; 8]; Q] = std::array::from_fn(|q| std::array::from_fn(|l| nodes[l][q]));
+        let (rho, j) = moments_lanes(&lanes);
+        for (l, f) in nodes.iter().enumerate() {
+            let (r, m) = moments(f);
+            assert_eq!(rho[l].to_bits(), r.to_bits());
+            for a in 0..3 {
+                assert_eq!(j[a][l].to_bits(), m[a].to_bits(), "lane {l} axis {a}");
+            }
+        }
+    }
 
     #[test]
     fn opposites_are_negated_velocities() {

@@ -47,6 +47,9 @@ use super::trt::TrtRates;
 use super::units::{LbError, LbUnits};
 use crate::coupling::kernels::Trilinear;
 
+/// Nodes [`LbFluid::row_velocities`] computes at once.
+const ROW_LANES: usize = 4;
+
 /// A D3Q19 lattice-Boltzmann fluid whose populations are stored as `T` (`f64` or `f32`).
 #[derive(Debug, Clone)]
 pub struct LbFluid<T: Real = f64> {
@@ -320,6 +323,84 @@ impl<T: Real> LbFluid<T> {
         f
     }
 
+    /// The velocity `which` (lattice units) of the nodes of row `row` (`j + ny k`) whose bits
+    /// are set in `needed` (bit `i % 64` of word `i / 64` for node `i`) into `out[i]` (`out`
+    /// the row's nodes; the others are left as they are, or written): the bits of
+    /// [`LbFluid::node_state_at`] / [`LbFluid::node_population_velocity_at`] of each node.
+    /// The populations of a row lie one after another in each of the 19 arrays, so the nodes
+    /// whose populations are at fixed offsets (every node after an even step, the ones off
+    /// the grid's faces after an odd one) are read [`ROW_LANES`] at a time, as vectors.
+    pub(super) fn row_velocities(
+        &self,
+        which: NodeVelocity,
+        row: usize,
+        needed: &[u64],
+        out: &mut [[f64; 3]],
+    ) {
+        let d = &self.dims;
+        let (j, k) = (row % d.ny, row / d.ny);
+        let odd = self.odd();
+        let base = d.nx * row;
+        let one = |i: usize| {
+            let idx = base + i;
+            match which {
+                NodeVelocity::HalfForce => self.node_state_at(idx, [i, j, k]).1,
+                NodeVelocity::Populations => self.node_population_velocity_at(idx, [i, j, k]),
+            }
+        };
+        // the nodes at fixed offsets: [a, b)
+        let (a, b) = if !odd {
+            (0, d.nx)
+        } else if j > 0 && j + 1 < d.ny && k > 0 && k + 1 < d.nz {
+            (1, d.nx - 1)
+        } else {
+            (0, 0)
+        };
+        let pull = &self.pull[usize::from(odd)];
+        let forced = self.last.active();
+        // NOTE: 64 is a multiple of ROW_LANES, so a chunk's bits lie in one word
+        for i in (0..d.nx).step_by(ROW_LANES) {
+            let mask = (needed[i / 64] >> (i % 64)) & ((1 << ROW_LANES) - 1);
+            if mask == 0 {
+                continue;
+            }
+            if i < a || i + ROW_LANES > b {
+                for l in 0..ROW_LANES.min(d.nx - i) {
+                    if mask & (1 << l) != 0 {
+                        out[i + l] = one(i + l);
+                    }
+                }
+                continue;
+            }
+            let idx = base + i;
+            let f: [[f64; ROW_LANES]; Q] = std::array::from_fn(|q| {
+                let at = idx.wrapping_add_signed(pull[q]);
+                let p = &self.pops[at..at + ROW_LANES];
+                std::array::from_fn(|l| p[l].to_f64())
+            });
+            let (rho, m) = super::lattice::moments_lanes(&f);
+            for l in 0..ROW_LANES {
+                let node = idx + l;
+                out[i + l] = if self.flags[node] != FLUID {
+                    self.wall_velocity[(self.flags[node] - 1) as usize]
+                } else {
+                    match which {
+                        NodeVelocity::HalfForce => {
+                            let field = if forced {
+                                self.last.data[node]
+                            } else {
+                                [0.0; 3]
+                            };
+                            let force: [f64; 3] = std::array::from_fn(|a| self.body[a] + field[a]);
+                            std::array::from_fn(|a| (m[a][l] + 0.5 * force[a]) / rho[l])
+                        }
+                        NodeVelocity::Populations => std::array::from_fn(|a| m[a][l] / rho[l]),
+                    }
+                };
+            }
+        }
+    }
+
     /// Density and velocity of node `idx` in lattice units, $u = (\sum f c + F/2)/\rho$.
     /// Boundary nodes report the reference density and their wall velocity.
     pub fn node_state_lb(&self, idx: usize) -> (f64, [f64; 3]) {
@@ -510,6 +591,61 @@ mod tests {
                     let one: [usize; Q] =
                         std::array::from_fn(|q| stream::location(&d, idx, q, odd));
                     assert_eq!(stream::locations(&d, idx, odd), one, "{grid:?} {idx} {odd}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn row_velocities_are_the_node_velocities_for_both_layouts() {
+        use crate::lb::exchange::NodeVelocity;
+        // a grid whose rows are longer than a word of the needed-bits, a wall, a force field,
+        // every row (the faces too) after an even and after an odd step
+        let p = FluidParams::new([70, 5, 4], 1.0, 1.0, 1.0, 0.1)
+            .with_boundary(Boundary::fixed(Shape::slab(1, 1.0, 4.0)));
+        let mut fl = LbFluid::<f64>::new(p).unwrap();
+        let n = fl.dims.n();
+        for idx in 0..n {
+            if fl.flags[idx] == FLUID {
+                let f: [f64; Q] = std::array::from_fn(|q| {
+                    W[q] * (1.0 + 0.1 * ((idx * Q + q) as f64 * 0.618).fract())
+                });
+                fl.set_populations(idx, &f);
+            }
+        }
+        for parity in 0..2 {
+            let points: Vec<Vec3> = (0..40)
+                .map(|m| Vec3::new(m as f64 * 1.7 + 0.3, 1.5 + (m % 3) as f64, 0.7 * m as f64))
+                .collect();
+            let forces = vec![Vec3::new(1e-3, -2e-3, 5e-4); points.len()];
+            fl.spread(&points, &forces);
+            fl.advance().unwrap();
+            assert_eq!(fl.odd(), parity == 0);
+            let d = fl.dims;
+            let words = d.nx.div_ceil(64);
+            for which in [NodeVelocity::HalfForce, NodeVelocity::Populations] {
+                for row in 0..d.ny * d.nz {
+                    // every node needed, and every other one
+                    for pattern in [u64::MAX, 0x5555_5555_5555_5555] {
+                        let needed = vec![pattern; words];
+                        let mut out = vec![[f64::NAN; 3]; d.nx];
+                        fl.row_velocities(which, row, &needed, &mut out);
+                        for (i, u) in out.iter().enumerate() {
+                            let idx = i + d.nx * row;
+                            let ijk = d.coords(idx);
+                            let want = match which {
+                                NodeVelocity::HalfForce => fl.node_state_at(idx, ijk).1,
+                                NodeVelocity::Populations => {
+                                    fl.node_population_velocity_at(idx, ijk)
+                                }
+                            };
+                            // a node not needed is left, or written with its velocity
+                            let needed = pattern >> (i % 64) & 1 == 1;
+                            if needed || !u[0].is_nan() {
+                                assert_eq!(u.map(f64::to_bits), want.map(f64::to_bits), "{idx}");
+                            }
+                        }
+                    }
                 }
             }
         }

@@ -62,6 +62,9 @@ pub trait Kernel {
     /// Nodes in a stencil, `WIDTH`³ (8, 27, 64): the work of one point, by which the fluid
     /// sizes its parallel regions.
     const NODES: usize = Self::WIDTH * Self::WIDTH * Self::WIDTH;
+    /// Whether this is the [`Trilinear`] kernel, whose 8 corners the fluid's exchange reads
+    /// through its own loops (`trilinear::interpolate_corners`, the same bits).
+    const TRILINEAR: bool = false;
     /// The stencil of `x` (physical units).
     fn stencil(x: &Vec3, spacing: f64, grid: [usize; 3]) -> Self::Stencil;
     /// $\sum_n w_n v_n$ over the stencil's nodes, where `value(i, j, k)` is the node value.

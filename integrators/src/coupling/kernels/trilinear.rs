@@ -51,6 +51,7 @@ pub type Stencil = [[(usize, f64, f64); 2]; 3];
 impl Kernel for Trilinear {
     type Stencil = Stencil;
     const WIDTH: usize = 2;
+    const TRILINEAR: bool = true;
 
     #[inline]
     fn stencil(x: &Vec3, spacing: f64, grid: [usize; 3]) -> Stencil {
