@@ -66,7 +66,12 @@ pub struct Observed {
 pub fn mean_min(y: [f64; 3], c: f64) -> f64 {
     let mut s = y;
     s.sort_by(f64::total_cmp);
-    let [y0, y1, y2] = s;
+    mean_min_sorted(s, c)
+}
+
+/// [`mean_min`] of values already sorted ascending.
+#[inline]
+fn mean_min_sorted([y0, y1, y2]: [f64; 3], c: f64) -> f64 {
     let mean = (y0 + y1 + y2) / 3.0;
     if c >= y2 {
         mean
@@ -89,13 +94,31 @@ pub fn volume_below(
     axis: usize,
     c: f64,
 ) -> f64 {
-    let mut v = 0.0;
+    let mut v = [0.0];
+    volumes_below(positions, triangles, axis, &[c], &mut v);
+    v[0]
+}
+
+/// [`volume_below`] of each plane x_axis = `planes[p]` into `out[p]`, with the same sums (each
+/// plane's over the triangles in order) and so the same bits, for the work of one triangle's
+/// area and sorted values per triangle instead of one per triangle and plane.
+pub fn volumes_below(
+    positions: &[oif_core::Vec3],
+    triangles: &[[usize; 3]],
+    axis: usize,
+    planes: &[f64],
+    out: &mut [f64],
+) {
+    out.fill(0.0);
     for &[a, b, d] in triangles {
         let (pa, pb, pd) = (&positions[a], &positions[b], &positions[d]);
         let s = 0.5 * (pb - pa).cross(&(pd - pa))[axis];
-        v += s * mean_min([pa[axis], pb[axis], pd[axis]], c);
+        let mut y = [pa[axis], pb[axis], pd[axis]];
+        y.sort_by(f64::total_cmp);
+        for (v, &c) in out.iter_mut().zip(planes) {
+            *v += s * mean_min_sorted(y, c);
+        }
     }
-    v
 }
 
 /// The observables of `sim`'s current state; `None` without a fluid.
@@ -122,17 +145,25 @@ pub fn observe(sim: &Simulation, spec: &SuspensionSpec) -> Option<Observed> {
             (&positions[o.range.clone()], tris)
         })
         .collect();
-    let below = |c: f64| {
-        closed
-            .iter()
-            .map(|(x, t)| volume_below(x, t, a, c))
-            .sum::<f64>()
-    };
+    // each layer's lower and upper plane, and each cell's volume below each plane
+    let planes: Vec<f64> = profile
+        .iter()
+        .flat_map(|p| [p.position - 0.5 * agrid, p.position + 0.5 * agrid])
+        .collect();
+    let per_cell: Vec<Vec<f64>> = closed
+        .iter()
+        .map(|(x, t)| {
+            let mut v = vec![0.0; planes.len()];
+            volumes_below(x, t, a, &planes, &mut v);
+            v
+        })
+        .collect();
+    let below = |plane: usize| per_cell.iter().map(|v| v[plane]).sum::<f64>();
     let layers: Vec<Layer> = profile
         .iter()
-        .map(|p| {
-            let (lo, hi) = (p.position - 0.5 * agrid, p.position + 0.5 * agrid);
-            let cell_volume = below(hi) - below(lo);
+        .enumerate()
+        .map(|(l, p)| {
+            let cell_volume = below(2 * l + 1) - below(2 * l);
             Layer {
                 position: p.position,
                 fluid_nodes: p.nodes,
@@ -318,6 +349,34 @@ fn average(text: &str, spec: &SuspensionSpec, o: &Observed) -> Value {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn volumes_below_many_planes_are_the_bits_of_one_plane_at_a_time() {
+        // an icosphere of radius 3 (its vertices on the unit sphere, scaled), moved off zero
+        let (unit, triangles) = oif_core::shapes::icosphere(2);
+        let positions: Vec<oif_core::Vec3> = unit
+            .iter()
+            .map(|p| p * 3.0 + oif_core::Vec3::new(1.0, 5.2, -0.3))
+            .collect();
+        let planes: Vec<f64> = (0..40).map(|k| 1.0 + 0.25 * k as f64).collect();
+        let mut many = vec![f64::NAN; planes.len()];
+        volumes_below(&positions, &triangles, 1, &planes, &mut many);
+        for (c, v) in planes.iter().zip(&many) {
+            let one = volume_below(&positions, &triangles, 1, *c);
+            assert_eq!(v.to_bits(), one.to_bits(), "plane {c}");
+        }
+        // below the cell nothing, above it the whole cell: the polyhedron's volume
+        let whole: f64 = triangles
+            .iter()
+            .map(|&[i, j, k]| positions[i].dot(&positions[j].cross(&positions[k])) / 6.0)
+            .sum();
+        assert!(many[0].abs() < 1e-12);
+        assert!(
+            (many[39] - whole).abs() < 1e-9 * whole,
+            "{} vs {whole}",
+            many[39]
+        );
+    }
 
     #[test]
     fn mean_min_matches_sampling() {
