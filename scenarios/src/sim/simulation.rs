@@ -1249,7 +1249,7 @@ impl State {
         // boundary included), so the scan here would only repeat them; after a coupling's carry
         // nothing follows before the next step, so the scan stays.
         let carried = self.coupling.as_ref().is_some_and(|c| c.carries_nodes());
-        for obj in &self.objects {
+        let check = |obj: &Object| -> Result<(), Unstable> {
             let boundaries = if obj.walls.is_some() && !carried {
                 &[]
             } else {
@@ -1285,6 +1285,21 @@ impl State {
                     });
                 }
             }
+            Ok(())
+        };
+        // NOTE: objects in parallel when there are several and enough nodes; the failure
+        // reported is the first object's in order (`find_map_first`), as in the serial loop
+        if self.objects.len() > 1
+            && oif_core::parallel::worth_parallel(self.particles.positions.len())
+        {
+            use rayon::prelude::*;
+            return match self.objects.par_iter().find_map_first(|o| check(o).err()) {
+                Some(e) => Err(e),
+                None => Ok(()),
+            };
+        }
+        for obj in &self.objects {
+            check(obj)?;
         }
         Ok(())
     }
