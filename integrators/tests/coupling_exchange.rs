@@ -497,3 +497,46 @@ fn the_parts_of_a_large_batch_sum_to_the_spread_force() {
         }
     }
 }
+
+fn odd_positions_read_what_the_per_point_loop_reads<K: Kernel + Copy>(kernel: K, name: &str) {
+    let mut fl = LbFluid::<f64>::new(FluidParams::new([9, 8, 7], 1.0, 1.0, 1.0, 0.1)).unwrap();
+    fl.initialize_with(|x| (1.0, Vec3::new(1e-3 * x.y, -2e-3 * x.z, 5e-4 * x.x)));
+    // non-finite, huge, negative and far-outside coordinates: the nodes the interpolation
+    // computes are the ones the stencils read (debug builds assert it), and the values are
+    // the per-point loop's
+    let odd = [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        1e300,
+        -1e300,
+        4_503_599_627_370_497.0,
+        -3.7,
+        -1e-300,
+        8.999_999_999_999_998,
+        123.4,
+    ];
+    let points: Vec<Vec3> = (0..odd.len() * 3)
+        .map(|m| {
+            let mut p = Vec3::new(2.5, 3.25, 1.75);
+            p[m % 3] = odd[m / 3];
+            p
+        })
+        .collect();
+    let mut out = vec![Vec3::zeros(); points.len()];
+    fl.interpolate_with(kernel, &points, &mut out);
+    let want = reference_interpolate::<f64, K>(&fl, &points);
+    for ((p, o), w) in points.iter().zip(&out).zip(&want) {
+        for a in 0..3 {
+            let same = o[a].to_bits() == w[a].to_bits() || (o[a].is_nan() && w[a].is_nan());
+            assert!(same, "{name} at {p:?}: {o:?} vs {w:?}");
+        }
+    }
+}
+
+#[test]
+fn non_finite_and_huge_positions_interpolate_as_the_per_point_loop() {
+    odd_positions_read_what_the_per_point_loop_reads(Trilinear, "trilinear");
+    odd_positions_read_what_the_per_point_loop_reads(Roma3, "roma3");
+    odd_positions_read_what_the_per_point_loop_reads(Peskin4, "peskin4");
+}

@@ -261,36 +261,53 @@ impl Interpolation {
         self.generation += 1;
     }
 
-    /// Notes that node `i` of row `row` is needed.
+    /// The words of row `row`'s needed nodes, cleared if this call had not stamped it yet.
     #[inline]
-    fn need(&mut self, row: usize, i: usize) {
+    fn row(&mut self, row: usize) -> &mut [u64] {
         let w = self.words;
         let words = &mut self.needed[row * w..(row + 1) * w];
         if self.stamp[row] != self.generation {
             self.stamp[row] = self.generation;
             words.fill(0);
         }
-        words[i / 64] |= 1 << (i % 64);
+        words
     }
 
-    /// The velocity of node `i` of row `row` (index `idx`): the one computed for this call,
-    /// or `compute(idx)` for a node not noted as needed (none, unless a point's stencil
-    /// placed its nodes other than the rule of the notes, as a non-finite position may).
+    /// Notes that nodes `i` and `i + 1` (wrapped in a row of `nx`) of row `row` are needed.
     #[inline]
-    fn velocity(
-        &self,
-        idx: usize,
-        i: usize,
-        row: usize,
-        compute: impl FnOnce(usize) -> [f64; 3],
-    ) -> [f64; 3] {
-        if self.stamp[row] == self.generation
-            && self.needed[row * self.words + i / 64] & (1 << (i % 64)) != 0
-        {
-            self.velocity[idx]
-        } else {
-            compute(idx)
+    fn need_pair(&mut self, row: usize, i: usize, nx: usize) {
+        let words = self.row(row);
+        let j = if i + 1 == nx { 0 } else { i + 1 };
+        words[i / 64] |= 1 << (i % 64);
+        words[j / 64] |= 1 << (j % 64);
+    }
+
+    /// Notes that the `width` nodes from `first` on (wrapped in a row of `nx`) of row `row`
+    /// are needed.
+    #[inline]
+    fn need_run(&mut self, row: usize, first: usize, width: usize, nx: usize) {
+        let words = self.row(row);
+        let mut i = first;
+        for _ in 0..width {
+            words[i / 64] |= 1 << (i % 64);
+            i = if i + 1 == nx { 0 } else { i + 1 };
         }
+    }
+
+    /// The velocity of node `i` of row `row` (index `idx`) computed for this call.
+    ///
+    /// NOTE: no test whether the node was noted: the notes take each axis's nodes by the
+    /// separable kernels' own rule (`separable::stencil`: the floor of `s - (W/2 - 1)`, as an
+    /// `i64`, wrapped by a Euclidean remainder, the same value for every input, NaN and
+    /// infinities included), so every node a stencil reads is noted; debug builds check it.
+    #[inline]
+    fn velocity(&self, idx: usize, i: usize, row: usize) -> [f64; 3] {
+        debug_assert!(
+            self.stamp[row] == self.generation
+                && self.needed[row * self.words + i / 64] & (1 << (i % 64)) != 0,
+            "node {i} of row {row} read but not noted"
+        );
+        self.velocity[idx]
     }
 }
 
@@ -454,8 +471,7 @@ impl<T: Real> LbFluid<T> {
             stencils.update(points, spacing, &dims, parallel);
             for c in &stencils.corners {
                 for &r in &c.rows {
-                    guard.need(r as usize, c.i[0] as usize);
-                    guard.need(r as usize, c.i[1] as usize);
+                    guard.need_pair(r as usize, c.i[0] as usize, nx);
                 }
             }
             guard.stencils = stencils;
@@ -470,11 +486,7 @@ impl<T: Real> LbFluid<T> {
                 for _ in 0..K::WIDTH {
                     let mut j = first[1];
                     for _ in 0..K::WIDTH {
-                        let mut i = first[0];
-                        for _ in 0..K::WIDTH {
-                            guard.need(j + ny * k, i);
-                            i = if i + 1 == nx { 0 } else { i + 1 };
-                        }
+                        guard.need_run(j + ny * k, first[0], K::WIDTH, nx);
                         j = if j + 1 == ny { 0 } else { j + 1 };
                     }
                     k = if k + 1 == dims.nz { 0 } else { k + 1 };
@@ -483,10 +495,6 @@ impl<T: Real> LbFluid<T> {
         }
         // (2) the velocity of every needed node, row after row: the populations of a row
         // lie one after another, so the loads stream instead of jumping node to node
-        let compute = |idx: usize, ijk: [usize; 3]| match which {
-            NodeVelocity::HalfForce => self.node_state_at(idx, ijk).1,
-            NodeVelocity::Populations => self.node_population_velocity_at(idx, ijk),
-        };
         let generation = guard.generation;
         let Interpolation {
             stamp,
@@ -541,7 +549,7 @@ impl<T: Real> LbFluid<T> {
                 let st = K::stencil(x, spacing, grid);
                 let u = K::interpolate(&st, |i, j, k| {
                     let row = j + ny * k;
-                    cache.velocity(i + nx * row, i, row, |idx| compute(idx, [i, j, k]))
+                    cache.velocity(i + nx * row, i, row)
                 });
                 *o = physical(u);
             };
