@@ -336,6 +336,51 @@ fn save_step_restore_step_gives_the_same_bits() {
 }
 
 #[test]
+fn a_snapshot_listing_only_its_forced_nodes_restores_the_same_state() {
+    // Earlier saves listed the touched nodes one by one (some twice), not whole rows: such a
+    // list, in any order, restores the same field and the same continuation.
+    let mut fluid = flowing::<f64>();
+    let x = points(30, 0.3);
+    let f = forces(30);
+    fluid.spread(&x, &f);
+    fluid.step().unwrap();
+    fluid.spread(&x[5..], &f[5..]);
+    let mut snap = FluidSnapshot::default();
+    fluid.save_state(&mut snap);
+    let mut old = snap.clone();
+    for (nodes, forces) in [
+        (&mut old.pending_nodes, &snap.pending_forces),
+        (&mut old.last_nodes, &snap.last_forces),
+    ] {
+        let mut forced: Vec<u32> = nodes
+            .iter()
+            .copied()
+            .filter(|&i| forces[i as usize] != [0.0; 3])
+            .collect();
+        assert!(forced.len() < nodes.len(), "whole rows are listed");
+        forced.reverse();
+        forced.push(forced[0]);
+        *nodes = forced;
+    }
+    let mut a = LbFluid::<f64>::new(fluid.params().clone()).unwrap();
+    let mut b = LbFluid::<f64>::new(fluid.params().clone()).unwrap();
+    a.restore_state(&snap).unwrap();
+    b.restore_state(&old).unwrap();
+    assert_eq!(state_bits(&a), state_bits(&b));
+    for fl in [&mut a, &mut b] {
+        fl.step().unwrap();
+        fl.spread(&x, &f);
+        fl.run(2).unwrap();
+    }
+    assert_eq!(state_bits(&a), state_bits(&b));
+    // and the two save the same list again
+    let (mut sa, mut sb) = (FluidSnapshot::default(), FluidSnapshot::default());
+    a.save_state(&mut sa);
+    b.save_state(&mut sb);
+    assert_eq!(sa.pending_nodes, sb.pending_nodes);
+}
+
+#[test]
 fn a_snapshot_without_forces_restores_an_unforced_fluid() {
     let mut fluid = flowing::<f64>();
     fluid.run(2).unwrap();

@@ -27,10 +27,10 @@
 //! land on its own planes. A point near a slab face is computed by both slabs (each keeps its
 //! own parts), which is the price of not storing parts: a buffer of every part (node and
 //! force, 32 bytes each) was tried first, and writing it out (5 MB for 2562 points with the
-//! 4-point kernel) cost more than the whole serial spread. A node touched for the first time
-//! is listed per slab and the slab lists are appended in slab order, so the touched list,
-//! which snapshots save, is the same in the serial path and for any thread count. A grid
-//! too thin for two slabs spreads serially.
+//! 4-point kernel) cost more than the whole serial spread. A row touched for the first time
+//! is listed per slab and the slab lists are appended in slab order (the field clears its
+//! touched rows; snapshots list their nodes in ascending order, the same for any thread
+//! count). A grid too thin for two slabs spreads serially.
 //!
 //! **Both in one call** ([`LbFluid::interpolate_and_spread`], trilinear): a drag coupling
 //! (friction) interpolates u at a point and spreads a force computed from it at the same point;
@@ -44,7 +44,7 @@
 //! The slots are kept from call to call: a point that stays in its cell (most of them, from one
 //! step to the next) keeps its 8 slots and only computes its fractions; one that moved on
 //! looks its new nodes up. So is the order of the write-back (the slots in the order of their
-//! first part, which the field's list of touched nodes follows): the spread only notes which
+//! first part): the spread only notes which
 //! corners of each point got a part, and the order is listed again from those notes only when
 //! a stencil moved or a corner got no part (a zero force) in this call or the last. The
 //! coupling's law is called once per call, over all points.
@@ -401,7 +401,7 @@ impl Stencils {
 struct Spreading {
     /// Per slab, the points whose support reaches it, in slice order.
     points: Vec<Vec<u32>>,
-    /// Per slab, the nodes this call touched first, in serial order.
+    /// Per slab, the rows this call touched first, in serial order.
     touched: Vec<Vec<u32>>,
 }
 
@@ -638,7 +638,7 @@ impl<T: Real> LbFluid<T> {
                                 if planes.contains(&(st.k[c >> 2] as usize)) {
                                     let (row, node) = st.node(c, nx);
                                     if slab.add(node, row, v) {
-                                        first.push(node as u32);
+                                        first.push(row as u32);
                                     }
                                 }
                             });
@@ -653,7 +653,7 @@ impl<T: Real> LbFluid<T> {
                     spread_corners(st.t, lattice(f), |c, v| {
                         let (row, node) = st.node(c, nx);
                         if whole.add(node, row, v) {
-                            first[st.k[c >> 2] as usize / slabs.planes].push(node as u32);
+                            first[st.k[c >> 2] as usize / slabs.planes].push(row as u32);
                         }
                     });
                 }
@@ -699,9 +699,9 @@ impl<T: Real> LbFluid<T> {
                                 let row = j + ny * k;
                                 let node = i + nx * row;
                                 if slab.add(node, row, v) {
-                                    // NOTE: node indices fit in u32 (the set-up refuses larger
+                                    // NOTE: row indices fit in u32 (the set-up refuses larger
                                     // grids).
-                                    first.push(node as u32);
+                                    first.push(row as u32);
                                 }
                             }
                         });
@@ -718,7 +718,7 @@ impl<T: Real> LbFluid<T> {
                     let row = j + ny * k;
                     let node = i + nx * row;
                     if whole.add(node, row, v) {
-                        first[k / slabs.planes].push(node as u32);
+                        first[k / slabs.planes].push(row as u32);
                     }
                 });
             }
@@ -741,7 +741,7 @@ impl<T: Real> LbFluid<T> {
     /// [`LbFluid::spread_with`] (trilinear) of the forces, for any number of threads: the
     /// interpolation reads the populations and the last step's force field, never the pending
     /// field the spread fills; each point's sum runs in the kernel's order and each node
-    /// receives its parts in point order, as in the two passes; the touched nodes are listed
+    /// receives its parts in point order, as in the two passes; the touched rows are listed
     /// per slab in the serial spread's order. A batch large enough for the parallel paths
     /// ([`worth_parallel`]) runs the two passes (buffers kept in the fluid).
     pub fn interpolate_and_spread(
@@ -886,7 +886,7 @@ impl<T: Real> LbFluid<T> {
             }
         }
         g.order_of_all = all;
-        // (6) the slots' forces back into the field, the nodes touched first listed in the
+        // (6) the slots' forces back into the field, the rows touched first listed in the
         // order of their first part, as the spread into the field lists them
         let mut whole = field.whole();
         for &s in &g.order {
@@ -894,8 +894,8 @@ impl<T: Real> LbFluid<T> {
             let row = j + ny * k;
             let node = i + nx * row;
             if whole.set(node, row, g.force[s as usize]) {
-                // NOTE: node indices fit in u32 (the set-up refuses larger grids).
-                first[k / slabs.planes].push(node as u32);
+                // NOTE: row indices fit in u32 (the set-up refuses larger grids).
+                first[k / slabs.planes].push(row as u32);
             }
         }
         field

@@ -1,10 +1,12 @@
 //! The force field that spreading fills between two steps (lattice units: force per cell).
 //!
 //! Stored densely, one $[F_x, F_y, F_z]$ per node, allocated at the first spread; a per-row
-//! flag tells the stream kernel which rows carry a force, and the list of touched nodes (each
-//! node once, a per-node mark says whether it is listed) lets the step clear the field
-//! sparsely. The field is "active" as soon as one node was touched, even if its forces
-//! cancelled to zero, and the step then takes the forced path.
+//! flag tells the stream kernel which rows carry a force, and the list of those rows (each
+//! once) lets the step clear the field row by row: the nodes outside them are zero. Touching
+//! a node costs the test of its row's flag, a byte among a few hundred that stays in the
+//! first-level cache (a flag per node, tried first, cost a fifth of the spread of
+//! `suspension/channel`). The field is "active" as soon as one node was touched, even if its
+//! forces cancelled to zero, and the step then takes the forced path.
 //!
 //! Spreading adds through `Slab`s, disjoint ranges of whole rows, so that the slabs of one
 //! field can be filled in parallel (`exchange`).
@@ -19,9 +21,10 @@ use super::stream::Dims;
 pub(super) struct ForceField {
     pub(super) data: Vec<[f64; 3]>,
     pub(super) rows: Vec<bool>,
-    /// Whether each node is in `touched`.
-    marks: Vec<bool>,
+    /// The rows whose flag is set, each once.
     pub(super) touched: Vec<usize>,
+    /// Nodes per row.
+    nx: usize,
 }
 
 /// The part of a [`ForceField`] that covers the rows `first_row..` (whole rows, so the nodes
@@ -29,14 +32,13 @@ pub(super) struct ForceField {
 pub(super) struct Slab<'a> {
     data: &'a mut [[f64; 3]],
     rows: &'a mut [bool],
-    marks: &'a mut [bool],
     first_node: usize,
     first_row: usize,
 }
 
 impl Slab<'_> {
     /// Adds `f` to node `node` of row `row` (both global indices, inside the slab); returns
-    /// whether the node was touched for the first time since the field was cleared, in which
+    /// whether the row was touched for the first time since the field was cleared, in which
     /// case the caller lists it.
     #[inline]
     pub(super) fn add(&mut self, node: usize, row: usize, f: [f64; 3]) -> bool {
@@ -45,29 +47,24 @@ impl Slab<'_> {
         for a in 0..3 {
             d[a] += f[a];
         }
-        self.mark(local, row)
+        self.mark(row)
     }
 
     /// Sets node `node` of row `row` (global indices, inside the slab) to `f`, a sum of its
-    /// value and parts added elsewhere; returns, as [`Slab::add`] does, whether the node was
+    /// value and parts added elsewhere; returns, as [`Slab::add`] does, whether the row was
     /// touched for the first time since the field was cleared.
     #[inline]
     pub(super) fn set(&mut self, node: usize, row: usize, f: [f64; 3]) -> bool {
         let local = node - self.first_node;
         self.data[local] = f;
-        self.mark(local, row)
+        self.mark(row)
     }
 
-    /// Marks the slab's node `local` and its row `row` (global) touched; returns whether the
-    /// node was not yet.
+    /// Flags row `row` (global) touched; returns whether it was not yet.
     #[inline(always)]
-    fn mark(&mut self, local: usize, row: usize) -> bool {
-        if self.marks[local] {
-            return false;
-        }
-        self.marks[local] = true;
-        self.rows[row - self.first_row] = true;
-        true
+    fn mark(&mut self, row: usize) -> bool {
+        let r = &mut self.rows[row - self.first_row];
+        !std::mem::replace(r, true)
     }
 }
 
@@ -77,7 +74,7 @@ impl ForceField {
         if self.data.is_empty() {
             self.data = vec![[0.0; 3]; d.n()];
             self.rows = vec![false; d.ny * d.nz];
-            self.marks = vec![false; d.n()];
+            self.nx = d.nx;
         }
     }
 
@@ -86,14 +83,13 @@ impl ForceField {
         Slab {
             data: &mut self.data,
             rows: &mut self.rows,
-            marks: &mut self.marks,
             first_node: 0,
             first_row: 0,
         }
     }
 
     /// The field cut into slabs of `rows_per_slab` rows of `nx` nodes (the last one shorter),
-    /// in order, for parallel filling; and the list of touched nodes, which the caller extends.
+    /// in order, for parallel filling; and the list of touched rows, which the caller extends.
     pub(super) fn slabs(
         &mut self,
         nx: usize,
@@ -107,12 +103,10 @@ impl ForceField {
             .data
             .par_chunks_mut(nodes)
             .zip(self.rows.par_chunks_mut(rows_per_slab))
-            .zip(self.marks.par_chunks_mut(nodes))
             .enumerate()
-            .map(move |(b, ((data, rows), marks))| Slab {
+            .map(move |(b, (data, rows))| Slab {
                 data,
                 rows,
-                marks,
                 first_node: b * nodes,
                 first_row: b * rows_per_slab,
             });
@@ -120,10 +114,9 @@ impl ForceField {
     }
 
     pub(super) fn clear(&mut self, d: &Dims) {
-        for &idx in &self.touched {
-            self.data[idx] = [0.0; 3];
-            self.rows[idx / d.nx] = false;
-            self.marks[idx] = false;
+        for &row in &self.touched {
+            self.data[row * d.nx..(row + 1) * d.nx].fill([0.0; 3]);
+            self.rows[row] = false;
         }
         self.touched.clear();
     }
@@ -140,15 +133,21 @@ impl ForceField {
         }
     }
 
-    /// Copies the field into snapshot buffers: the dense forces and the touched nodes, both
-    /// empty when the field is inactive.
+    /// Copies the field into snapshot buffers: the dense forces and the nodes of the touched
+    /// rows in ascending order (the others are zero), both empty when the field is inactive.
     pub(super) fn save(&self, forces: &mut Vec<[f64; 3]>, nodes: &mut Vec<u32>) {
         forces.clear();
         nodes.clear();
         if self.active() {
             forces.extend_from_slice(&self.data);
+            let mut rows = self.touched.clone();
+            rows.sort_unstable();
+            let nx = self.nx;
             // NOTE: node indices fit in u32 (the set-up refuses larger grids).
-            nodes.extend(self.touched.iter().map(|&i| i as u32));
+            nodes.extend(
+                rows.iter()
+                    .flat_map(|&r| (r * nx..(r + 1) * nx).map(|i| i as u32)),
+            );
         }
     }
 
@@ -168,7 +167,8 @@ impl ForceField {
     }
 
     /// Makes the field the one `save` described (checked by `check`). Only the listed nodes'
-    /// forces are read: the others are zero in a saved field.
+    /// forces are read: the others are zero in a saved field (which lists the nodes of its
+    /// touched rows; earlier saves listed the touched nodes, and read the same).
     pub(super) fn restore(&mut self, d: &Dims, forces: &[[f64; 3]], nodes: &[u32]) {
         if !self.data.is_empty() {
             self.clear(d);
@@ -179,12 +179,12 @@ impl ForceField {
         self.ensure(d);
         for &i in nodes {
             let idx = i as usize;
-            // NOTE: a node listed twice (as older saves did, one entry per part) is listed once.
-            if !self.marks[idx] {
-                self.data[idx] = forces[idx];
-                self.rows[idx / d.nx] = true;
-                self.marks[idx] = true;
-                self.touched.push(idx);
+            self.data[idx] = forces[idx];
+            // NOTE: a row is listed once however many of its nodes are (older saves listed a
+            // node once per part)
+            let row = idx / d.nx;
+            if !std::mem::replace(&mut self.rows[row], true) {
+                self.touched.push(row);
             }
         }
     }
