@@ -1,6 +1,7 @@
 //! `oif bench suspension --cells N`: a suspension of N cells in a periodic box, its time per
-//! step split into the fluid, the membrane forces, the coupling, the contact and the rest,
-//! per cell and per membrane node, and its memory per cell.
+//! step split into the fluid, the membrane forces, the coupling's spread and carry, the
+//! contact and the rest, per cell and per node (the lattice's for the fluid, the membranes'
+//! for the others), and its memory per cell.
 //!
 //! The scene: N spheres of radius [`RADIUS`] µm (icosphere level 3: 642 nodes, 1280
 //! triangles; the red cell's moduli of `paper/rbc-opening`), centred on a simple cubic
@@ -21,7 +22,7 @@
 //! forces. Memory is the process's peak resident set (`VmHWM`) less the resident set before
 //! the scene was built, against the scene's estimate ([`crate::memory`]).
 
-use crate::plan::EffectKind;
+use crate::plan::{CouplingHalf, EffectKind};
 use crate::run_error::RunError;
 use crate::scene::SceneSource;
 use crate::{LoadOptions, load};
@@ -143,8 +144,10 @@ pub fn scene_with_contact(n: usize, steps: u64, gap: Option<f64>, contact: &[&st
     )
 }
 
-/// The parts of a step, in report order.
-const PARTS: [&str; 5] = ["LB", "membranes", "coupling", "contact", "rest"];
+/// The parts of a step, in report order: the coupling's two halves apart ("spread" is the
+/// exchange, which with the immersed boundary spreads the membrane forces; "carry" moves the
+/// nodes with the interpolated velocity).
+const PARTS: [&str; 6] = ["LB", "membranes", "spread", "carry", "contact", "rest"];
 
 /// One benchmark's figures.
 #[derive(Debug, Clone, PartialEq)]
@@ -162,7 +165,7 @@ pub struct Figures {
     /// Mean wall seconds per step.
     pub mean_step: f64,
     /// Mean seconds per step of each of [`PARTS`].
-    pub parts: [f64; 5],
+    pub parts: [f64; 6],
     /// Mean seconds per step of each interaction (the part "contact" split), in scene order.
     pub contacts: Vec<(&'static str, f64)>,
     /// Peak resident bytes less the resident bytes before set-up.
@@ -255,7 +258,7 @@ pub fn measure_with_contact(
         times.push(t.elapsed().as_secs_f64());
     }
     let cpu_step = cpu0.zip(cpu_seconds()).map(|(a, b)| (b - a) / steps as f64);
-    let mut parts = [0.0; 5];
+    let mut parts = [0.0; 6];
     let mut contacts = Vec::new();
     for ((e, s), s0) in sim
         .plan()
@@ -269,12 +272,17 @@ pub fn measure_with_contact(
             EffectKind::Quantities { .. }
             | EffectKind::Forces { .. }
             | EffectKind::Walls { .. } => 1,
-            EffectKind::Coupling { .. } => 2,
+            EffectKind::Coupling {
+                half: CouplingHalf::Exchange,
+            } => 2,
+            EffectKind::Coupling {
+                half: CouplingHalf::Carry,
+            } => 3,
             EffectKind::Interaction { index } => {
                 contacts.push((sim.interactions()[index].name(), (s - s0) / steps as f64));
-                3
+                4
             }
-            EffectKind::Integrate => 4,
+            EffectKind::Integrate => 5,
         };
         parts[part] += s - s0;
     }
@@ -284,7 +292,7 @@ pub fn measure_with_contact(
     // The rest (the integrator's seconds among it, if the scene had one) is what the parts do
     // not account for.
     let total: f64 = times.iter().sum();
-    parts[4] = total - parts[..4].iter().sum::<f64>();
+    parts[5] = total - parts[..5].iter().sum::<f64>();
     let n = steps as f64;
     for p in &mut parts {
         *p /= n;
@@ -432,12 +440,19 @@ pub fn run_with_contact(
         .ok();
     }
     for (name, s) in PARTS.iter().zip(f.parts) {
+        // per node of what the part works on: the lattice's for the LB, else the membranes'
+        let (per, of) = if *name == "LB" {
+            (f.lattice, "lattice")
+        } else {
+            (f.nodes, "membrane")
+        };
         writeln!(
             r,
-            "  {name:<10} {:>9.2} ms per step  {:>5.1} %  {:>8.1} µs per cell",
+            "  {name:<10} {:>9.2} ms per step  {:>5.1} %  {:>8.1} µs per cell  {:>6.1} ns per {of} node",
             ms(s),
             100.0 * s / f.mean_step,
-            1e6 * s / f.cells as f64
+            1e6 * s / f.cells as f64,
+            1e9 * s / per.max(1) as f64
         )
         .ok();
         if *name == "contact" {

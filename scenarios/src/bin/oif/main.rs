@@ -241,8 +241,8 @@ pub(crate) enum BenchWhat {
     Vtk,
     /// A suspension of --cells 642-node cells at 11.4 % volume fraction in a periodic box
     /// growing with the cells (immersed boundary, soft-sphere contact): ms per step split into
-    /// LB, membrane forces, coupling and contact, per cell, and memory per cell (--steps
-    /// steps, --threads threads).
+    /// LB, membrane forces, the coupling's spread and carry, and contact, per cell and per
+    /// node, and memory per cell (--steps steps, --threads threads).
     Suspension,
 }
 
