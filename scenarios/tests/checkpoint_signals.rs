@@ -1,7 +1,9 @@
 //! The `oif` binary stopped by signals: SIGINT and SIGTERM write a final checkpoint, the
 //! outputs so far and `summary.json` with `status: "interrupted"`, and exit 130 and 143;
-//! `kill -9` loses at most one checkpoint interval. In each case `oif resume` continues the
-//! run, and its files are those of a run that was never stopped (same bits).
+//! `kill -9` loses at most one checkpoint interval, also when it strikes 20 times at moments
+//! drawn at random (the run, then each resume of it, killed in turn). In each case `oif
+//! resume` continues the run, and its files are those of a run that was never stopped (same
+//! bits).
 //!
 //! The scene's step cap is far beyond what the tests wait for, so the signal always finds the
 //! run going; the uninterrupted reference then runs to the step the resumed run ended at.
@@ -26,15 +28,23 @@ use common::{oif, text};
 /// Starts `oif run scene.ron --checkpoint-every EVERY --out NAME` in `dir`.
 fn start(dir: &Path, name: &str) -> Child {
     let every = EVERY.to_string();
-    Command::new(env!("CARGO_BIN_EXE_oif"))
-        .args([
+    spawn(
+        dir,
+        &[
             "run",
             "scene.ron",
             "--checkpoint-every",
             &every,
             "--out",
             name,
-        ])
+        ],
+    )
+}
+
+/// Starts `oif ARGS` in `dir`, its output captured.
+fn spawn(dir: &Path, args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_oif"))
+        .args(args)
         .current_dir(dir)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -200,6 +210,59 @@ fn kill_9_loses_at_most_one_checkpoint_interval() {
         last >= resumed_from && last - resumed_from <= EVERY,
         "killed after step {last}, resumed from {resumed_from}: more than one interval lost"
     );
+    resume_and_compare(dir.path(), "killed", "killed-reference");
+}
+
+/// The step of the checkpoint in run folder `out`, read and checked as `oif resume` reads it.
+fn checkpoint_step(out: &Path) -> u64 {
+    oif_scenarios::checkpoint::read(&out.join("checkpoint/state.bin"))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .snapshot
+        .step()
+}
+
+#[test]
+fn twenty_kill_9_at_random_moments_lose_nothing_a_resume_cannot_restore() {
+    let dir = scene_dir();
+    let run = dir.path().join("killed");
+    let mut child = start(dir.path(), "killed");
+    wait_for_checkpoint(&run, &mut child);
+    // the moments: 0 to 199 ms after the start of each process (a fixed-seed LCG; every fifth
+    // one 0, 2, 4 or 6 ms), so that kills fall before a process has read its checkpoint,
+    // while it steps, while it writes rows, VTK files or a checkpoint
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+    let (mut moments, mut first) = (Vec::new(), 0);
+    for kill in 0..20 {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        let ms = if kill % 5 == 0 {
+            2 * kill / 5
+        } else {
+            (seed >> 33) % 200
+        };
+        moments.push(ms);
+        std::thread::sleep(Duration::from_millis(ms));
+        let _ = child.kill();
+        child.wait().unwrap();
+        // the checkpoint on disk is always a whole one: the next process resumes from it
+        let step = checkpoint_step(&run);
+        assert_eq!(
+            step % EVERY,
+            0,
+            "kill {kill} at {ms} ms: a checkpoint of step {step}"
+        );
+        if kill == 0 {
+            first = step;
+        }
+        child = spawn(dir.path(), &["resume", "killed"]);
+    }
+    let _ = child.kill();
+    child.wait().unwrap();
+    assert!(moments.iter().any(|&m| m > 150), "{moments:?}");
+    // no kill took the run back before a checkpoint it had written
+    let last = checkpoint_step(&run);
+    assert!(last >= first, "checkpoints of steps {first} and {last}");
     resume_and_compare(dir.path(), "killed", "killed-reference");
 }
 
