@@ -683,11 +683,18 @@ pub fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);
-    let mut f = std::fs::File::create(&tmp).map_err(err)?;
-    f.write_all(bytes).map_err(err)?;
-    f.sync_all().map_err(err)?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(err)?;
+    // NOTE: a temporary file that could not be written whole (a full disk) is removed; the
+    // previous checkpoint stays
+    std::fs::File::create(&tmp)
+        .and_then(|mut f| {
+            f.write_all(bytes)?;
+            f.sync_all()
+        })
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            err(e)
+        })?;
     // The rename is durable once the folder's entry is.
     std::fs::File::open(dir)
         .and_then(|d| d.sync_all())

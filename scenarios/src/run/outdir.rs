@@ -78,8 +78,14 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), RunError> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, contents).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(err)
+    // NOTE: a temporary file that could not be written whole (a full disk) is removed, so
+    // that nothing half-written stays beside the outputs
+    std::fs::write(&tmp, contents)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            err(e)
+        })
 }
 
 #[cfg(test)]

@@ -31,8 +31,9 @@ pub enum RunError {
         /// What failed, with the member it failed on.
         message: String,
     },
-    /// Writing outputs failed.
-    #[error("cannot write {}: {source}; hint: check that the output folder is writable", path.display())]
+    /// Writing outputs failed (the outputs written before stay whole: `series.csv` holds
+    /// whole rows, a file being replaced keeps its old content, no temporary file is left).
+    #[error("cannot write {}: {source}; hint: {}", path.display(), write_hint(source))]
     Write {
         /// The path.
         path: PathBuf,
@@ -81,5 +82,41 @@ impl RunError {
             RunError::Checkpoint(_) => 2,
             RunError::Interrupted { signal, .. } => 128 + signal,
         }
+    }
+}
+
+/// What to do about a failed write, by its kind.
+fn write_hint(e: &std::io::Error) -> &'static str {
+    match e.kind() {
+        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => {
+            "the disk is full: free space or write to another folder (--out); the outputs so far are kept, whole"
+        }
+        std::io::ErrorKind::FileTooLarge => {
+            "a file outgrew the largest size allowed (`ulimit -f`, the file system's limit): raise the limit, or write fewer or smaller outputs (record.series_every, record.vtk_every)"
+        }
+        _ => "check that the output folder is writable",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_full_disk_and_a_file_too_large_get_their_own_hint() {
+        let write = |kind| RunError::Write {
+            path: PathBuf::from("out/series.csv"),
+            source: std::io::Error::from(kind),
+        };
+        let full = write(std::io::ErrorKind::StorageFull).to_string();
+        assert!(full.starts_with("cannot write out/series.csv: "), "{full}");
+        assert!(full.contains("hint: the disk is full"), "{full}");
+        let large = write(std::io::ErrorKind::FileTooLarge).to_string();
+        assert!(large.contains("ulimit -f"), "{large}");
+        let denied = write(std::io::ErrorKind::PermissionDenied).to_string();
+        assert!(
+            denied.contains("hint: check that the output folder is writable"),
+            "{denied}"
+        );
     }
 }

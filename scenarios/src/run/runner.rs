@@ -178,9 +178,14 @@ impl Recorders {
             if text.len() > self.flushed {
                 f.write_all(&text.as_bytes()[self.flushed..])
                     .and_then(|()| f.flush())
-                    .map_err(|source| RunError::Write {
-                        path: path.clone(),
-                        source,
+                    .map_err(|source| {
+                        // NOTE: a row written in part (a full disk) is cut off again, so that
+                        // the file holds whole rows; shortening a file needs no space
+                        let _ = f.set_len(self.flushed as u64);
+                        RunError::Write {
+                            path: path.clone(),
+                            source,
+                        }
                     })?;
                 self.flushed = text.len();
             }
