@@ -352,7 +352,26 @@ impl Checks {
         };
         let dt = sim.dt();
         let stable = sim.stable_dt();
-        for o in 0..sim.objects().len() {
+        // NOTE: what each object's checks read, computed for all objects first (in parallel
+        // when there are several and enough nodes): its state and its self-crossings, the
+        // costly parts; the checks then run object after object, so the failure reported is
+        // the first object's, as before
+        let objects = sim.objects();
+        let crossings_on = self.spec.self_intersection.on().is_some();
+        let measure = |o: usize| {
+            let obj = &objects[o];
+            let crossings = crossings_on
+                .then(|| self_crossings(&obj.mesh, &sim.particles().positions[obj.range.clone()]));
+            (sim.object_state(o), crossings)
+        };
+        let measured: Vec<_> =
+            if objects.len() > 1 && oif_core::parallel::worth_parallel(sim.particles().len()) {
+                use rayon::prelude::*;
+                (0..objects.len()).into_par_iter().map(measure).collect()
+            } else {
+                (0..objects.len()).map(measure).collect()
+            };
+        for (o, (st, crossings)) in measured.into_iter().enumerate() {
             let obj = &sim.objects()[o];
             let name = obj.name.as_str();
             if let Some(osc) = self.spec.oscillation.on() {
@@ -386,7 +405,6 @@ impl Checks {
                     ));
                 }
             }
-            let st = sim.object_state(o);
             if let Some(g) = self.spec.energy_growth.on()
                 && self.energy_applies[o]
                 && let Some(energy) = tracked_energy(sim, o, &st.energies, self.inertia)
@@ -438,21 +456,20 @@ impl Checks {
                     degenerate_hint(dt, stable),
                 ));
             }
-            if let Some(s) = self.spec.self_intersection.on() {
-                let (n, first) = self_crossings(&obj.mesh, x);
-                if n > s.max_crossings {
-                    let (e, tri) = first.unwrap_or_default();
-                    let edge = obj.mesh.edges()[e];
-                    return Err(fail(
-                        name,
-                        UnstableKind::MeshDegenerate,
-                        format!(
-                            "the surface crosses itself: {n} edge–triangle crossings (the first: edge {}–{} through triangle {tri})",
-                            edge.a, edge.b
-                        ),
-                        degenerate_hint(dt, stable),
-                    ));
-                }
+            if let (Some(s), Some((n, first))) = (self.spec.self_intersection.on(), crossings)
+                && n > s.max_crossings
+            {
+                let (e, tri) = first.unwrap_or_default();
+                let edge = obj.mesh.edges()[e];
+                return Err(fail(
+                    name,
+                    UnstableKind::MeshDegenerate,
+                    format!(
+                        "the surface crosses itself: {n} edge–triangle crossings (the first: edge {}–{} through triangle {tri})",
+                        edge.a, edge.b
+                    ),
+                    degenerate_hint(dt, stable),
+                ));
             }
             if let (Some(v), Some(v0)) = (self.spec.volume.on(), obj.rest.volume) {
                 let has_law = self.objects[o].has_volume_law;
