@@ -43,6 +43,19 @@ pub struct PeriodicShape {
     periods: [Option<f64>; 3],
     /// The copies evaluated besides the shape itself: `d_shape(w − s)` for each `s`.
     shifts: Vec<Vec3>,
+    /// For a half-space (a wall, which has no copies), its normal, the normal's length and
+    /// unit normal, and its offset: [`Shape`]'s own formula without the square root and the
+    /// division of the normal per call (the same values, so the same bits).
+    plane: Option<Plane>,
+}
+
+/// A half-space's terms of [`Shape::distance_and_normal`], computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Plane {
+    normal: Vec3,
+    length: f64,
+    unit: Vec3,
+    offset: f64,
 }
 
 impl PeriodicShape {
@@ -76,10 +89,24 @@ impl PeriodicShape {
                 }
             }
         }
+        let plane = match &shape {
+            Shape::HalfSpace { normal, offset } => {
+                let length = normal.norm();
+                // NOTE: a degenerate normal keeps the shape's own answer (the empty set)
+                (length > 0.0).then(|| Plane {
+                    normal: *normal,
+                    length,
+                    unit: normal / length,
+                    offset: *offset,
+                })
+            }
+            _ => None,
+        };
         PeriodicShape {
             shape,
             periods,
             shifts,
+            plane,
         }
     }
 
@@ -120,6 +147,11 @@ impl PeriodicShape {
     /// that ask one position against many shapes and wrap it once.
     #[inline]
     pub fn distance_and_normal_wrapped(&self, w: &Vec3) -> (f64, Vec3) {
+        if let Some(p) = &self.plane
+            && self.shifts.len() == 1
+        {
+            return (p.normal.dot(w) / p.length - p.offset, p.unit);
+        }
         let mut best = self.shape.distance_and_normal(w);
         for s in &self.shifts[1..] {
             let c = self.shape.distance_and_normal(&(w - s));
@@ -177,6 +209,31 @@ fn extent(shape: &Shape, axis: usize) -> Option<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_wall_answers_with_the_bits_of_its_shape() {
+        let periods = [Some(40.0), None, Some(16.0)];
+        for (normal, offset) in [
+            (Vec3::new(0.0, 1.0, 0.0), 1.0),
+            (Vec3::new(0.3, -2.0, 0.7), -25.0),
+            (Vec3::zeros(), 0.0),
+        ] {
+            let shape = Shape::HalfSpace { normal, offset };
+            let wall = PeriodicShape::new(shape.clone(), periods, 1.0);
+            for k in 0..200 {
+                let q = k as f64;
+                let x = Vec3::new(
+                    (q * 0.618).fract() * 40.0,
+                    q * 0.13 - 3.0,
+                    (q * 0.414).fract() * 16.0,
+                );
+                let (d, n) = wall.distance_and_normal(&x);
+                let (e, m) = shape.distance_and_normal(&x);
+                assert_eq!(d.to_bits(), e.to_bits(), "{normal:?} at {x:?}");
+                assert_eq!(n.map(f64::to_bits), m.map(f64::to_bits));
+            }
+        }
+    }
 
     fn block() -> Shape {
         Shape::Cuboid {
