@@ -61,6 +61,7 @@ use rayon::prelude::*;
 use super::real::Real;
 use super::solver::LbFluid;
 use super::stream::Dims;
+use super::units::LbUnits;
 use crate::coupling::kernels::trilinear::{interpolate_corners, spread_corners};
 use crate::coupling::kernels::{Kernel, Trilinear, trilinear};
 
@@ -588,13 +589,6 @@ impl<T: Real> LbFluid<T> {
         s.points.resize_with(slabs.count, Vec::new);
         let field = &mut self.pending;
         field.ensure(&dims);
-        let lattice = |f: &Vec3| {
-            [
-                units.force_to_lattice(f[0]),
-                units.force_to_lattice(f[1]),
-                units.force_to_lattice(f[2]),
-            ]
-        };
         let (nx, ny, nz) = (dims.nx, dims.ny, dims.nz);
         let parallel = slabs.count > 1 && worth_parallel(points.len(), K::NODES);
         if K::TRILINEAR {
@@ -609,9 +603,11 @@ impl<T: Real> LbFluid<T> {
             stencils.update(points, spacing, &dims, parallel);
             let corners = &stencils.corners;
             if parallel {
+                // (A) the slabs of each point's two z-nodes
                 s.points.iter_mut().for_each(Vec::clear);
                 for (p, c) in corners.iter().enumerate() {
-                    // NOTE: point indices fit in u32 (see below)
+                    // NOTE: point indices fit in u32 (a batch of 4 billion points would not
+                    // fit in memory with its forces and velocities)
                     let p = p as u32;
                     let (b0, b1) = (
                         c.k[0] as usize / slabs.planes,
@@ -622,45 +618,14 @@ impl<T: Real> LbFluid<T> {
                         s.points[b1].push(p);
                     }
                 }
-                let (slab_fields, touched) = field.slabs(nx, slabs.planes * ny);
-                slab_fields
-                    .zip(s.touched.par_iter_mut())
-                    .zip(s.points.par_iter())
-                    .with_max_len(1)
-                    .enumerate()
-                    .for_each(|(b, ((mut slab, first), mine))| {
-                        first.clear();
-                        let planes = b * slabs.planes..(b + 1) * slabs.planes;
-                        for &p in mine {
-                            let st = &corners[p as usize];
-                            let f = lattice(&forces[p as usize]);
-                            spread_corners(st.t, f, |c, v| {
-                                if planes.contains(&(st.k[c >> 2] as usize)) {
-                                    let (row, node) = st.node(c, nx);
-                                    if slab.add(node, row, v) {
-                                        first.push(row as u32);
-                                    }
-                                }
-                            });
-                        }
-                    });
-                touched.extend(s.touched.iter().flatten().map(|&i| i as usize));
-            } else {
-                s.touched.iter_mut().for_each(Vec::clear);
-                let first = &mut s.touched;
-                let mut whole = field.whole();
-                for (st, f) in corners.iter().zip(forces) {
-                    spread_corners(st.t, lattice(f), |c, v| {
-                        let (row, node) = st.node(c, nx);
-                        if whole.add(node, row, v) {
-                            first[st.k[c >> 2] as usize / slabs.planes].push(row as u32);
-                        }
-                    });
-                }
-                field
-                    .touched
-                    .extend(first.iter().flatten().map(|&i| i as usize));
             }
+            let parts = CornerParts {
+                corners,
+                forces,
+                units,
+                nx,
+            };
+            spread_points(field, s, slabs, nx, ny, parallel, &parts);
             return;
         }
         if parallel {
@@ -671,8 +636,6 @@ impl<T: Real> LbFluid<T> {
             for (p, x) in points.iter().enumerate() {
                 let first = (x[2] / spacing - 0.5 - shift).floor();
                 let mut k = (first as i64).rem_euclid(nz as i64) as usize;
-                // NOTE: point indices fit in u32 (a batch of 4 billion points would not fit in
-                // memory with its forces and velocities).
                 let p = p as u32;
                 for _ in 0..K::WIDTH {
                     let list = &mut s.points[k / slabs.planes];
@@ -682,50 +645,149 @@ impl<T: Real> LbFluid<T> {
                     k = if k + 1 == nz { 0 } else { k + 1 };
                 }
             }
-            // (B) each slab spreads its points in slice order, keeping the parts on its planes
-            let (slab_fields, touched) = field.slabs(nx, slabs.planes * ny);
-            slab_fields
-                .zip(s.touched.par_iter_mut())
-                .zip(s.points.par_iter())
-                .with_max_len(1)
-                .enumerate()
-                .for_each(|(b, ((mut slab, first), mine))| {
-                    first.clear();
-                    let planes = b * slabs.planes..(b + 1) * slabs.planes;
-                    for &p in mine {
-                        let st = K::stencil(&points[p as usize], spacing, grid);
-                        K::spread(&st, lattice(&forces[p as usize]), |i, j, k, v| {
-                            if planes.contains(&k) {
-                                let row = j + ny * k;
-                                let node = i + nx * row;
-                                if slab.add(node, row, v) {
-                                    // NOTE: row indices fit in u32 (the set-up refuses larger
-                                    // grids).
-                                    first.push(row as u32);
-                                }
-                            }
-                        });
-                    }
-                });
-            touched.extend(s.touched.iter().flatten().map(|&i| i as usize));
-        } else {
-            s.touched.iter_mut().for_each(Vec::clear);
-            let first = &mut s.touched;
-            let mut whole = field.whole();
-            for (x, f) in points.iter().zip(forces) {
-                let st = K::stencil(x, spacing, grid);
-                K::spread(&st, lattice(f), |i, j, k, v| {
-                    let row = j + ny * k;
-                    let node = i + nx * row;
-                    if whole.add(node, row, v) {
-                        first[k / slabs.planes].push(row as u32);
-                    }
-                });
-            }
-            field
-                .touched
-                .extend(first.iter().flatten().map(|&i| i as usize));
         }
+        let parts = KernelParts::<K> {
+            points,
+            forces,
+            units,
+            spacing,
+            grid,
+            kernel: std::marker::PhantomData,
+        };
+        spread_points(field, s, slabs, nx, ny, parallel, &parts);
+    }
+}
+
+/// The parts a batch spreads, point by point: [`spread_points`]'s input.
+trait PointParts: Sync {
+    /// Points in the batch.
+    fn count(&self) -> usize;
+    /// Calls `add(k, row, node, part)` for each part of point `p`, in the kernel's order.
+    fn parts(&self, p: usize, nx: usize, ny: usize, add: impl FnMut(usize, usize, usize, [f64; 3]));
+}
+
+/// Forces (physical units) in lattice units.
+#[inline(always)]
+fn lattice_force(units: &LbUnits, f: &Vec3) -> [f64; 3] {
+    [0, 1, 2].map(|a| units.force_to_lattice(f[a]))
+}
+
+/// The trilinear parts over kept stencils ([`Corners`]): `trilinear::spread_corners`, the
+/// bits of [`Trilinear::spread`].
+struct CornerParts<'a> {
+    corners: &'a [Corners],
+    forces: &'a [Vec3],
+    units: LbUnits,
+    nx: usize,
+}
+
+impl PointParts for CornerParts<'_> {
+    fn count(&self) -> usize {
+        self.corners.len()
+    }
+
+    #[inline(always)]
+    fn parts(
+        &self,
+        p: usize,
+        _: usize,
+        _: usize,
+        mut add: impl FnMut(usize, usize, usize, [f64; 3]),
+    ) {
+        let st = &self.corners[p];
+        spread_corners(st.t, lattice_force(&self.units, &self.forces[p]), |c, v| {
+            let (row, node) = st.node(c, self.nx);
+            add(st.k[c >> 2] as usize, row, node, v);
+        });
+    }
+}
+
+/// Any kernel's parts, its stencil made per point.
+struct KernelParts<'a, K> {
+    points: &'a [Vec3],
+    forces: &'a [Vec3],
+    units: LbUnits,
+    spacing: f64,
+    grid: [usize; 3],
+    kernel: std::marker::PhantomData<fn() -> K>,
+}
+
+impl<K: Kernel> PointParts for KernelParts<'_, K> {
+    fn count(&self) -> usize {
+        self.points.len()
+    }
+
+    #[inline(always)]
+    fn parts(
+        &self,
+        p: usize,
+        nx: usize,
+        ny: usize,
+        mut add: impl FnMut(usize, usize, usize, [f64; 3]),
+    ) {
+        let st = K::stencil(&self.points[p], self.spacing, self.grid);
+        K::spread(
+            &st,
+            lattice_force(&self.units, &self.forces[p]),
+            |i, j, k, v| {
+                let row = j + ny * k;
+                add(k, row, i + nx * row, v);
+            },
+        );
+    }
+}
+
+/// Spreads the points of `parts` into `field`: serially in point order, or with `parallel`
+/// (B) each slab of `slabs`, in parallel, spreading the points `s.points` lists for it, in
+/// order, and keeping the parts on its planes. Either way every node receives its parts in
+/// point order and the touched rows are listed slab after slab, each slab's in the order of
+/// their first part.
+///
+/// NOTE: generic over the parts, not a `dyn` call per part: that was tried, and made the
+/// spread of `suspension/channel` 1.5× slower and peskin4's in `oif bench coupling` 2.8×.
+fn spread_points<P: PointParts>(
+    field: &mut super::force_field::ForceField,
+    s: &mut Spreading,
+    slabs: Slabs,
+    nx: usize,
+    ny: usize,
+    parallel: bool,
+    parts: &P,
+) {
+    if parallel {
+        let (slab_fields, touched) = field.slabs(nx, slabs.planes * ny);
+        slab_fields
+            .zip(s.touched.par_iter_mut())
+            .zip(s.points.par_iter())
+            .with_max_len(1)
+            .enumerate()
+            .for_each(|(b, ((mut slab, first), mine))| {
+                first.clear();
+                let planes = b * slabs.planes..(b + 1) * slabs.planes;
+                for &p in mine {
+                    parts.parts(p as usize, nx, ny, |k, row, node, v| {
+                        // NOTE: row indices fit in u32 (the set-up refuses larger grids)
+                        if planes.contains(&k) && slab.add(node, row, v) {
+                            first.push(row as u32);
+                        }
+                    });
+                }
+            });
+        touched.extend(s.touched.iter().flatten().map(|&i| i as usize));
+    } else {
+        s.touched.iter_mut().for_each(Vec::clear);
+        let first = &mut s.touched;
+        let mut whole = field.whole();
+        for p in 0..parts.count() {
+            parts.parts(p, nx, ny, |k, row, node, v| {
+                if whole.add(node, row, v) {
+                    first[k / slabs.planes].push(row as u32);
+                }
+            });
+        }
+        field
+            .touched
+            .extend(first.iter().flatten().map(|&i| i as usize));
     }
 }
 
