@@ -23,7 +23,7 @@ const SCENE: &str = "(objects: [(name: \"cell\", mesh: icosphere(level: 2),
 const EVERY: u64 = 50;
 
 mod common;
-use common::{oif, text};
+use common::{oif, text, walk};
 
 /// Starts `oif run scene.ron --checkpoint-every EVERY --out NAME` in `dir`.
 fn start(dir: &Path, name: &str) -> Child {
@@ -130,19 +130,6 @@ fn resume_and_compare(dir: &Path, out: &str, reference: &str) {
             );
         }
     }
-}
-
-fn walk(d: &Path) -> Vec<PathBuf> {
-    let mut v = Vec::new();
-    for e in std::fs::read_dir(d).unwrap().flatten() {
-        let p = e.path();
-        if p.is_dir() {
-            v.extend(walk(&p));
-        } else {
-            v.push(p);
-        }
-    }
-    v
 }
 
 fn scene_dir() -> tempfile::TempDir {

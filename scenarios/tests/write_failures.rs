@@ -12,7 +12,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 mod common;
-use common::text;
+use common::{text, walk};
 
 /// A membrane (an icosphere of `level`) that records a series row every step and, with
 /// `vtk`, a VTK frame every step.
@@ -37,20 +37,6 @@ fn run_limited(dir: &Path, blocks: u32) -> Output {
         .current_dir(dir)
         .output()
         .expect("sh runs")
-}
-
-/// Every file under `d`.
-fn walk(d: &Path) -> Vec<std::path::PathBuf> {
-    let mut v = Vec::new();
-    for e in std::fs::read_dir(d).unwrap().flatten() {
-        let p = e.path();
-        if p.is_dir() {
-            v.extend(walk(&p));
-        } else {
-            v.push(p);
-        }
-    }
-    v
 }
 
 /// What must hold of the run folder `out` after a failed write: whole rows in `series.csv`

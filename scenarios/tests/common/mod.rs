@@ -4,7 +4,7 @@
 // NOTE: each test crate includes this module and uses some of its helpers, not all.
 #![allow(dead_code)]
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// Runs `oif ARGS` in `cwd` and waits for it.
@@ -45,4 +45,18 @@ pub fn oif_at(exe: &Path, args: &[&str], cwd: &Path, env: &[(&str, &Path)]) -> O
         }
     }
     panic!("{} stays busy", exe.display())
+}
+
+/// Every file under `d`, in the folder's order (sort the paths to compare two folders).
+pub fn walk(d: &Path) -> Vec<PathBuf> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(d).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            v.extend(walk(&p));
+        } else {
+            v.push(p);
+        }
+    }
+    v
 }
