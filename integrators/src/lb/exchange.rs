@@ -43,11 +43,9 @@
 //! fills, and every node receives the same additions in the same order from the same value).
 //! The slots are kept from call to call: a point that stays in its cell (most of them, from one
 //! step to the next) keeps its 8 slots and only computes its fractions; one that moved on
-//! looks its new nodes up. So is the order of the write-back (the slots in the order of their
-//! first part): the spread only notes which
-//! corners of each point got a part, and the order is listed again from those notes only when
-//! a stencil moved or a corner got no part (a zero force) in this call or the last. The
-//! coupling's law is called once per call, over all points.
+//! looks its new nodes up. The slots that received a part are written back in slot order (the
+//! field keeps touched rows, so the order changes no bit of it). The coupling's law is called
+//! once per call, over all points.
 //!
 //! Buffers are kept in the fluid (`Exchange`) and reused: after the first calls at a batch
 //! size, neither call allocates. Both run on the calling thread when the batch is small
@@ -121,8 +119,8 @@ pub(super) struct Exchange {
 /// The slots are kept from call to call: a point still strictly inside the cell of its last
 /// call's stencil keeps its 8 slots, and only a point that moved into another cell looks its
 /// nodes up (and gives back the slots no stencil names any more). A slot's number changes no
-/// value: each node's velocity, its sum of parts (from the field's value, in point order) and
-/// the order of the write-back (the first part's) are those of the node, whatever its slot.
+/// value: each node's velocity and its sum of parts (from the field's value, in point order)
+/// are those of the node, whatever its slot.
 #[derive(Debug, Default)]
 struct Gather {
     /// Per grid node, its slot, or [`NONE`].
@@ -142,16 +140,8 @@ struct Gather {
     velocity: Vec<[f64; 3]>,
     /// Per slot, the pending force of the node: the field's, then with this call's parts.
     force: Vec<[f64; 3]>,
-    /// Per point, which of its 8 corners received a part in this call (bit `c`).
-    corners: Vec<u8>,
-    /// The slots that received a part, in the order of their first part (point after point,
-    /// corner after corner), and per slot whether it is listed (scratch of their listing).
-    order: Vec<u32>,
+    /// Per slot, whether it received a part in this call (scratch, all false between calls).
     added: Vec<bool>,
-    /// Whether `order` is that of every corner of the stencils as they are, all of them
-    /// having received a part: then a call that moves no stencil and gives every corner a
-    /// part has the same order, and keeps it instead of listing it again.
-    order_of_all: bool,
     /// Per point, its interpolated velocity, then the force to spread (lattice units).
     values: Vec<[f64; 3]>,
 }
@@ -173,7 +163,6 @@ impl Gather {
             self.nodes.clear();
             self.refs.clear();
             self.free.clear();
-            self.order_of_all = false;
         }
     }
 
@@ -857,7 +846,6 @@ impl<T: Real> LbFluid<T> {
         // cell of the last call keeps its slots, with the fractions `s - floor` (the bits of
         // `trilinear::axis`); one in another cell claims the slots of its new nodes, then
         // releases its old ones (so a node both name keeps its slot).
-        let mut moved = false;
         for (p, x) in points.iter().enumerate() {
             let s: [f64; 3] = std::array::from_fn(|a| trilinear::scaled(x[a], spacing));
             let fl = g.floor[p];
@@ -884,7 +872,6 @@ impl<T: Real> LbFluid<T> {
             }
             g.stencils[p] = (slots, [tx, ty, tz]);
             g.floor[p] = [f0, f1, f2];
-            moved = true;
         }
         // (2) the velocity and the pending force of each of those nodes, once
         let n = g.nodes.len();
@@ -917,45 +904,29 @@ impl<T: Real> LbFluid<T> {
         }
         // (5) the spread into the slots, in point order: each node receives its parts in the
         // order the field would, starting from the field's value, so the same bits
-        g.corners.resize(points.len(), 0);
-        let mut all = true;
-        for ((&(slots, t), &f), got) in g.stencils.iter().zip(&g.values).zip(&mut g.corners) {
-            let mut mask = 0u8;
+        g.added.resize(n, false);
+        for (&(slots, t), &f) in g.stencils.iter().zip(&g.values) {
             spread_corners(t, f, |c, v| {
-                let d = &mut g.force[slots[c] as usize];
+                let s = slots[c] as usize;
+                let d = &mut g.force[s];
                 for a in 0..3 {
                     d[a] += v[a];
                 }
-                mask |= 1 << c;
+                g.added[s] = true;
             });
-            *got = mask;
-            all &= mask == u8::MAX;
         }
-        // the order of the first parts: the last call's, if it was every corner's of the same
-        // stencils and this one is too (the usual step: no point changed cell, no zero force),
-        // else listed again from the corners that received a part
-        if !(all && g.order_of_all && !moved) {
-            g.order.clear();
-            g.added.clear();
-            g.added.resize(n, false);
-            for (&(slots, _), &got) in g.stencils.iter().zip(&g.corners) {
-                for (c, &s) in slots.iter().enumerate() {
-                    if got & (1 << c) != 0 && !g.added[s as usize] {
-                        g.added[s as usize] = true;
-                        g.order.push(s);
-                    }
-                }
-            }
-        }
-        g.order_of_all = all;
-        // (6) the slots' forces back into the field, the rows touched first listed in the
-        // order of their first part, as the spread into the field lists them
+        // (6) the forces of the slots that received a part back into the field (in slot order:
+        // the field keeps touched rows, which snapshots list in ascending order, so the order
+        // of the write-back changes nothing)
         let mut whole = field.whole();
-        for &s in &g.order {
-            let [i, j, k] = g.nodes[s as usize].map(|c| c as usize);
+        for (s, added) in g.added.iter_mut().enumerate() {
+            if !std::mem::take(added) {
+                continue;
+            }
+            let [i, j, k] = g.nodes[s].map(|c| c as usize);
             let row = j + ny * k;
             let node = i + nx * row;
-            if whole.set(node, row, g.force[s as usize]) {
+            if whole.set(node, row, g.force[s]) {
                 // NOTE: row indices fit in u32 (the set-up refuses larger grids).
                 first[k / slabs.planes].push(row as u32);
             }
