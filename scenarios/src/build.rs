@@ -188,6 +188,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<B
             coupling,
             interactions,
             boundaries,
+            forces_every: spec.forces_every.unwrap_or(1),
         },
         notices,
         memory,
@@ -206,6 +207,23 @@ fn sections(spec: &SceneSpec) -> Result<(), BuildError> {
     }
     if let Some(dt) = spec.dt {
         positive("dt:", "`dt`", dt)?;
+    }
+    match spec.forces_every {
+        Some(0) => {
+            return Err(invalid(
+                Near::text("forces_every:"),
+                "`forces_every` is the number of steps between evaluations of the objects' forces and must be at least 1, found 0; hint: `forces_every: 1` (the default) evaluates them at every step".into(),
+            ));
+        }
+        Some(k) if k > 1 && spec.objects.is_empty() => {
+            return Err(invalid(
+                Near::text("forces_every:"),
+                format!(
+                    "`forces_every: {k}` holds the objects' forces between evaluations, and the scene has no objects; hint: remove `forces_every`"
+                ),
+            ));
+        }
+        _ => {}
     }
     let walls = spec.objects.iter().any(|o| o.walls.is_some());
     if !spec.boundaries.is_empty() && spec.fluid.is_none() && !walls {

@@ -221,6 +221,58 @@ fn a_suspension_with_contact_resumes_bit_for_bit_with_its_averages() {
 }
 
 #[test]
+fn held_forces_resume_bit_for_bit_between_evaluations() {
+    // Multi-rate stepping: N is no multiple of k, so the resumed run starts by applying the
+    // held forces the checkpoint kept.
+    let held = |text: &str, k: u64| {
+        text.replacen(
+            "stop: steps(1000)",
+            &format!("forces_every: {k}, stop: steps(1000)"),
+            1,
+        )
+    };
+    two_n_equals_n_plus_n(&held(SUSPENSION, 4), 13, 5);
+    two_n_equals_n_plus_n(&held(FRICTION, 3), 22, 5);
+}
+
+#[test]
+fn a_version_1_checkpoint_resumes_bit_for_bit() {
+    // Version 1 is version 2 without the held forces' list (its length, 0, after the forces).
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, split) = (dir.path().join("whole"), dir.path().join("split"));
+    run_fresh(LANGEVIN, 16, 50, &whole, None, &mut |_, _| {}).unwrap();
+    run_fresh(LANGEVIN, 8, 50, &split, None, &mut |_, _| {}).unwrap();
+    damage(&split, |b| {
+        // No held forces, then the four words of the Langevin noise.
+        let mut pattern = vec![0u8; 8];
+        pattern.extend(4u64.to_le_bytes());
+        let at: Vec<usize> = (32..b.len() - 16)
+            .filter(|&i| b[i..i + 16] == pattern[..])
+            .collect();
+        assert_eq!(at.len(), 1, "{at:?}");
+        b.drain(at[0]..at[0] + 8);
+        b[8..12].copy_from_slice(&1u32.to_le_bytes());
+        let len = (b.len() - 32) as u64;
+        b[16..24].copy_from_slice(&len.to_le_bytes());
+        let sum = checkpoint::checksum(&b[32..]);
+        b[24..32].copy_from_slice(&sum.to_le_bytes());
+    });
+    let info = split.join("checkpoint/run.json");
+    let text = std::fs::read_to_string(&info).unwrap();
+    assert!(text.contains("\"version\": 2"), "{text}");
+    std::fs::write(&info, text.replace("\"version\": 2", "\"version\": 1")).unwrap();
+    assert_eq!(
+        checkpoint::read(&split.join("checkpoint/state.bin"))
+            .unwrap()
+            .snapshot
+            .step(),
+        8
+    );
+    resume(&split, Some(8)).unwrap();
+    same_outputs(&whole, &split);
+}
+
+#[test]
 fn an_interrupted_run_writes_its_outputs_and_a_checkpoint_that_resumes_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
     let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
@@ -297,14 +349,14 @@ fn another_format_version_a_damaged_file_and_another_scene_are_refused() {
             e,
             RunError::Checkpoint(CheckpointError::Version {
                 found: 7,
-                expected: 1,
+                expected: 2,
                 ..
             })
         ),
         "{msg}"
     );
     assert!(
-        msg.contains("state.bin") && msg.contains("version 7") && msg.contains("version 1"),
+        msg.contains("state.bin") && msg.contains("version 7") && msg.contains("versions 1 to 2"),
         "{msg}"
     );
 

@@ -83,4 +83,7 @@ pub struct Parts {
     /// The scene's solid regions (the fluid's boundaries, in scene coordinates): the objects'
     /// walls repel from them, and a node found inside one stops the run.
     pub boundaries: Vec<PeriodicShape>,
+    /// Steps between evaluations of the objects' forces and the interactions (≥ 1; held in
+    /// between: the scene's `forces_every`).
+    pub forces_every: u64,
 }

@@ -10,7 +10,7 @@
 //! - `state.bin`: the state, in the binary format below.
 //!
 //! The state is the simulation's one [`Snapshot`] (particle positions, velocities and forces,
-//! the integrator's [`IntegratorState`](oif_integrators::IntegratorState), the fluid's
+//! the held forces of multi-rate stepping, the integrator's [`IntegratorState`](oif_integrators::IntegratorState), the fluid's
 //! [`FluidSnapshot`], step and time) plus what the outputs have accumulated that the state
 //! cannot give back: the `series.csv` text, the files of the `.pvd` collections and the
 //! outline recorder's frames. Everything else (meshes, rest shapes, masses, the plan) is
@@ -24,8 +24,8 @@
 //! ([`VERSION`], `u32`), 4 reserved bytes (zero), the payload's length (`u64`) and its
 //! checksum (`u64`, [`checksum`]); then the payload: the scene's sizes, the state, the
 //! outputs' state, each list prefixed by its length as `u64`, each string as its UTF-8 length
-//! and bytes, each optional part by a `u8` (0 absent, 1 present). A file of another version
-//! is refused naming the found and expected versions; a short file, a wrong length or a wrong
+//! and bytes, each optional part by a `u8` (0 absent, 1 present). A file of a version this
+//! build does not read ([`READS`]) is refused naming the found and expected versions; a short file, a wrong length or a wrong
 //! checksum is refused before anything is restored.
 //!
 //! ## Writing
@@ -49,8 +49,12 @@ use serde::{Deserialize, Serialize};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-/// The format version this build writes and reads.
-pub const VERSION: u32 = 1;
+/// The format version this build writes. Version 2 added the held forces of multi-rate
+/// stepping after the forces.
+pub const VERSION: u32 = 2;
+/// The format versions this build reads: version 1 is version 2 without the held forces
+/// (written before multi-rate stepping existed, by scenes that held none).
+pub const READS: [u32; 2] = [1, 2];
 /// The state file in the checkpoint folder.
 pub const STATE_FILE: &str = "state.bin";
 /// The scene text in the checkpoint folder.
@@ -322,6 +326,8 @@ pub fn encode(sim: &Simulation, outputs: Outputs<'_>) -> Vec<u8> {
     e.vec3s(&snap.positions);
     e.vec3s(&snap.velocities);
     e.vec3s(&snap.forces);
+    e.len(snap.held.len());
+    e.vec3s(&snap.held);
     let words = snap.integrator.words();
     e.len(words.len());
     words.iter().for_each(|&w| e.u64(w));
@@ -415,7 +421,7 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<Checkpoint, CheckpointError> 
         u64::from_le_bytes(b)
     };
     let found = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-    if found != VERSION {
+    if !READS.contains(&found) {
         return Err(CheckpointError::Version {
             path: path.to_owned(),
             found,
@@ -469,6 +475,10 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<Checkpoint, CheckpointError> 
     snapshot.positions = d.vec3s(n, "positions")?;
     snapshot.velocities = d.vec3s(n, "velocities")?;
     snapshot.forces = d.vec3s(n, "forces")?;
+    if found >= 2 {
+        let held = d.len(24, "held forces")?;
+        snapshot.held = d.vec3s(held, "held forces")?;
+    }
     let n_words = d.len(8, "integrator state")?;
     let words = (0..n_words)
         .map(|_| d.u64("integrator state"))
@@ -643,6 +653,14 @@ impl Checkpoint {
                 "particles",
                 self.snapshot.positions.len().to_string(),
                 n.to_string(),
+            ));
+        }
+        let held = if sim.plan().forces_every() > 1 { n } else { 0 };
+        if self.snapshot.held.len() != held {
+            return Err(mismatch(
+                "held forces (multi-rate stepping, `forces_every`)",
+                self.snapshot.held.len().to_string(),
+                held.to_string(),
             ));
         }
         let words = sim.integrator().state().words().len();
@@ -847,7 +865,7 @@ pub fn resume(
             path: run_path.clone(),
             message: e.to_string(),
         })?;
-    if info.version != VERSION {
+    if !READS.contains(&info.version) {
         return Err(CheckpointError::Version {
             path: run_path,
             found: info.version,

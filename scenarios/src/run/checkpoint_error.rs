@@ -51,7 +51,7 @@ pub enum CheckpointError {
     },
     /// The state file has another format version.
     #[error(
-        "{}: checkpoint format version {found}, this oif reads version {expected}; hint: resume it with the oif that wrote it, or start the run again",
+        "{}: checkpoint format version {found}, this oif reads versions 1 to {expected}; hint: resume it with the oif that wrote it, or start the run again",
         path.display()
     )]
     Version {

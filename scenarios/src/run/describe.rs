@@ -128,7 +128,15 @@ pub fn check(scene: &Scene, meshes: Option<&MeshDir>) -> String {
 pub fn plan(scene: &Scene) -> String {
     let mut out = String::new();
     w!(out, "plan (each step, in order):");
-    if !scene.sim.objects().is_empty() {
+    let k = scene.sim.plan().forces_every();
+    if k > 1 {
+        w!(
+            out,
+            "  zero forces, at steps 0, {k}, {}, ..; the {} steps between apply the forces held from the last of them (forces_every: {k})",
+            2 * k,
+            k - 1
+        );
+    } else if !scene.sim.objects().is_empty() {
         w!(out, "  zero forces");
     }
     let effects = scene.sim.plan().effects();
@@ -174,6 +182,18 @@ pub fn plan(scene: &Scene) -> String {
                     format!(" (every {every} steps)")
                 }
             ),
+        };
+        let held = matches!(
+            e.kind,
+            plan::EffectKind::Quantities { .. }
+                | plan::EffectKind::Forces { .. }
+                | plan::EffectKind::Walls { .. }
+                | plan::EffectKind::Interaction { .. }
+        );
+        let what = if held && k > 1 {
+            format!("{what} (every {k} steps, held between)")
+        } else {
+            what
         };
         w!(out, "  {:<w$}{what}", e.name);
     }

@@ -27,7 +27,7 @@
 use crate::error::Unstable;
 use crate::loaded::Scene;
 use crate::output::{Series, VtkWriter};
-use crate::plan::{CouplingHalf, EffectKind};
+use crate::plan::EffectKind;
 use crate::simulation::Simulation;
 use crate::units::Units;
 use std::fmt;
@@ -177,28 +177,15 @@ fn elements(sim: &Simulation, kind: &EffectKind) -> (&'static str, u64) {
     }
 }
 
-/// Runs per scene step of effect `kind`.
-fn runs_per_step(kind: &EffectKind) -> f64 {
-    match kind {
-        EffectKind::Fluid { every } => 1.0 / (*every).max(1) as f64,
-        EffectKind::Coupling {
-            half: CouplingHalf::Exchange | CouplingHalf::Carry,
-        }
-        | EffectKind::Quantities { .. }
-        | EffectKind::Forces { .. }
-        | EffectKind::Walls { .. }
-        | EffectKind::Interaction { .. }
-        | EffectKind::Integrate => 1.0,
-    }
-}
-
 /// Probes `sim` (advancing it) and predicts a run of `steps` steps. An unstable probe step
 /// is returned as the error: the run would stop there too.
 pub fn predict(sim: &mut Simulation, steps: u64) -> Result<Prediction, Unstable> {
     // The warm-up step: first-touch page faults, caches, the thread pool's start.
     sim.step()?;
     let lb_every = sim.fluid().map(|f| f.every).unwrap_or(1);
-    let min_steps = MIN_PROBE_STEPS.max(2 * lb_every);
+    // Whole cycles of the fluid's and the forces' rates, at least two of each.
+    let cycle = lb_every.max(sim.plan().forces_every());
+    let min_steps = MIN_PROBE_STEPS.max(2 * cycle).div_ceil(cycle) * cycle;
     let seconds0 = sim.effect_seconds().to_vec();
     let runs0 = sim.effect_runs().to_vec();
     let start = Instant::now();
@@ -218,7 +205,7 @@ pub fn predict(sim: &mut Simulation, steps: u64) -> Result<Prediction, Unstable>
         in_effects += secs;
         let (per, n) = elements(sim, &e.kind);
         let per_run = if runs > 0 { secs / runs as f64 } else { 0.0 };
-        let rps = runs_per_step(&e.kind);
+        let rps = sim.plan().runs_per_step(i);
         effects.push(EffectCost {
             name: e.name.clone(),
             per,

@@ -25,7 +25,7 @@
 //! and `suspension.phi[AXIS=POS]` per fluid layer; `summary.json` gets `suspension` with the
 //! final values and the profile and flow rate averaged over the rows at or after
 //! `average_from` (read back from `series.csv`'s text, so a resumed run averages its whole
-//! series).
+//! series), and `cells`, the closed objects' shapes at the end ([`cells`]).
 
 use crate::simulation::Simulation;
 use crate::spec::SuspensionSpec;
@@ -264,10 +264,54 @@ pub fn summary(sim: &Simulation, spec: &SuspensionSpec, series: Option<&str>) ->
         "cell_free_upper": num(o.cell_free_upper),
         "profile": profile,
     });
+    doc["cells"] = cells(sim, spec);
     if let Some(text) = series {
         doc["average"] = average(text, spec, &o);
     }
     doc
+}
+
+/// The closed objects' shapes in `sim`'s state: their number; the mean and largest Taylor
+/// deformation D in the plane of `flow` and `across` (`oif_core::measure::taylor_deformation`
+/// about the third axis; a red cell's rest shape has D > 0 in most orientations, so D is a
+/// measure to compare runs by, not a deformation from rest); the largest relative area and
+/// volume errors |A − A₀|/A₀ and |V − V₀|/V₀. `null` entries without closed objects.
+pub fn cells(sim: &Simulation, spec: &SuspensionSpec) -> Value {
+    use oif_core::measure::{Axis, taylor_deformation};
+    let (a, f) = (spec.across.index(), spec.flow.index());
+    let normal = match 3 - a - f {
+        0 => Axis::X,
+        1 => Axis::Y,
+        _ => Axis::Z,
+    };
+    let positions = &sim.particles().positions;
+    let (mut n, mut d_sum) = (0usize, 0.0);
+    let (mut d_max, mut area_max, mut volume_max) = (f64::NAN, f64::NAN, f64::NAN);
+    let max = |m: f64, x: f64| if m.is_nan() || x > m { x } else { m };
+    for o in sim.objects() {
+        let Some(v0) = o.rest.volume else { continue };
+        let x = &positions[o.range.clone()];
+        let (mut area, mut volume) = (0.0, 0.0);
+        for t in o.mesh.triangles() {
+            let [i, j, k] = t.0;
+            area += oif_core::geometry::area(&x[i], &x[j], &x[k]);
+            volume += oif_core::geometry::signed_volume_term(&x[i], &x[j], &x[k]);
+        }
+        area_max = max(area_max, ((area - o.rest.area) / o.rest.area).abs());
+        volume_max = max(volume_max, ((volume - v0) / v0).abs());
+        // NOTE: a cell whose moments fail (a degenerate mesh) counts for the errors, not D
+        let d = taylor_deformation(&o.mesh, x, normal).map_or(f64::NAN, |t| t.deformation);
+        d_sum += d;
+        d_max = max(d_max, d);
+        n += 1;
+    }
+    json!({
+        "count": n,
+        "deformation_mean": num(if n > 0 { d_sum / n as f64 } else { f64::NAN }),
+        "deformation_max": num(d_max),
+        "area_error_max": num(area_max),
+        "volume_error_max": num(volume_max),
+    })
 }
 
 /// The means of the suspension columns over the rows of `text` with time ≥ `average_from`.
@@ -327,7 +371,14 @@ fn average(text: &str, spec: &SuspensionSpec, o: &Observed) -> Value {
         }
     }
     if rows == 0 {
-        return json!({"from": spec.average_from, "rows": 0});
+        return json!({
+            "from": spec.average_from,
+            "rows": 0,
+            "flow_rate": null,
+            "cell_free_lower": null,
+            "cell_free_upper": null,
+            "profile": null,
+        });
     }
     let n = rows as f64;
     let profile: Vec<Value> = o

@@ -44,6 +44,13 @@ pub struct SceneSpec {
     /// must be a whole fraction.
     #[serde(default)]
     pub dt: Option<f64>,
+    /// Multi-rate stepping: the objects' forces (their moduli and walls) and the interactions
+    /// between objects are evaluated at every `forces_every`-th scene step (steps 0, k, 2k, ..
+    /// of the run, counted from its start) and held in between, while the fluid, the coupling
+    /// and the integrator run every step (HemoCell's `stepMaterialEvery`). Default 1: every
+    /// step. An accuracy-for-time trade: docs/ACCURACY.md "Multi-rate stepping".
+    #[serde(default)]
+    pub forces_every: Option<u64>,
     /// When the run ends.
     pub stop: StopSpec,
     /// What is recorded and how often.

@@ -9,6 +9,11 @@
 //! [`crate::simulation::Simulation`] runs the stages with one arm per [`Stage`] and one arm per
 //! [`EffectKind`], so a new kind of effect (a coupling, interactions, a checkpoint) is one
 //! variant, its arm, and the place where `Plan::new` puts it.
+//!
+//! With multi-rate stepping (the scene's `forces_every: k` > 1) a step runs one of two stage
+//! lists: at steps 0, k, 2k, .. the list that evaluates the forces and then holds them
+//! ([`Stage::Hold`]), at the others the same list with the evaluation replaced by the held
+//! forces ([`Stage::Held`]); [`Plan::stages_at`] picks.
 
 use crate::build::parts::Object;
 use crate::fluid::FluidState;
@@ -120,6 +125,12 @@ pub enum Stage {
     Run(usize),
     /// The integrator's second half, timed under effect `.0`; it completes one run of it.
     Kick(usize),
+    /// Multi-rate stepping: the forces just evaluated (the objects' and the interactions')
+    /// are kept as the held forces.
+    Hold,
+    /// Multi-rate stepping: the forces are set to the held forces, in place of zeroing them
+    /// and evaluating the objects' effects and the interactions.
+    Held,
 }
 
 /// The ordered effects of a scene and the stages a step runs.
@@ -127,7 +138,11 @@ pub enum Stage {
 pub struct Plan {
     effects: Vec<Effect>,
     stages: Vec<Stage>,
+    /// The stages of a step that holds the forces (empty when `forces_every` is 1).
+    held_stages: Vec<Stage>,
     setup: Vec<Stage>,
+    /// Steps between evaluations of the forces.
+    forces_every: u64,
 }
 
 impl Plan {
@@ -144,14 +159,23 @@ impl Plan {
     /// the nodes (`immersed_boundary`, Krüger's order): zero forces, the object effects, the
     /// exchange (spreading), the fluid (when due), the carry (interpolation and move), the
     /// guard on the moves. Set-up runs: zero forces, the object effects (the forces of the
-    /// initial configuration, without the coupling).
+    /// initial configuration, without the coupling). With `forces_every` > 1 the evaluation
+    /// (zero forces, the object effects, the interactions) is followed by [`Stage::Hold`] in
+    /// the steps that evaluate, and replaced by [`Stage::Held`] in the others.
     pub fn new(
         objects: &[Object],
         integrator: &str,
         fluid: Option<&FluidState>,
         coupling: Option<&dyn Coupling>,
         interactions: &[Box<dyn Interaction>],
+        forces_every: u64,
     ) -> Plan {
+        // Without objects there is nothing to hold.
+        let forces_every = if objects.is_empty() {
+            1
+        } else {
+            forces_every.max(1)
+        };
         let mut effects: Vec<Effect> = Vec::new();
         for (o, obj) in objects.iter().enumerate() {
             let reductions = Needs {
@@ -195,6 +219,12 @@ impl Plan {
         }
         let mut setup = vec![Stage::ZeroForces];
         setup.extend((0..effects.len()).map(Stage::Run));
+        // What a step that evaluates the forces runs of them; where it starts in `stages`.
+        let mut evaluation = setup.clone();
+        if forces_every > 1 {
+            evaluation.push(Stage::Hold);
+        }
+        let mut evaluation_at = 0;
         let mut stages = Vec::new();
         let push = |effects: &mut Vec<Effect>, name: String, kind: EffectKind| {
             effects.push(Effect { name, kind });
@@ -218,7 +248,8 @@ impl Plan {
                         half: CouplingHalf::Exchange,
                     },
                 );
-                stages.extend(&setup);
+                evaluation_at = stages.len();
+                stages.extend(&evaluation);
                 stages.push(Stage::Run(exchange));
                 stages.push(fluid_effect(&mut effects, f));
                 let carry = push(
@@ -249,7 +280,8 @@ impl Plan {
                     );
                     stages.push(Stage::Drift(integrate));
                     stages.push(Stage::CheckMoves);
-                    stages.extend(&setup);
+                    evaluation_at = stages.len();
+                    stages.extend(&evaluation);
                     stages.extend(exchange.map(Stage::Run));
                     stages.push(Stage::Kick(integrate));
                 }
@@ -258,10 +290,55 @@ impl Plan {
                 }
             }
         }
+        let held_stages = if forces_every > 1 {
+            let rest = evaluation_at + evaluation.len();
+            let mut held = stages[..evaluation_at].to_vec();
+            held.push(Stage::Held);
+            held.extend_from_slice(&stages[rest..]);
+            held
+        } else {
+            Vec::new()
+        };
         Plan {
             effects,
             stages,
+            held_stages,
             setup,
+            forces_every,
+        }
+    }
+
+    /// Steps between evaluations of the objects' forces and the interactions (1: every step).
+    pub fn forces_every(&self) -> u64 {
+        self.forces_every
+    }
+
+    /// Whether the step after `done` steps evaluates the forces (or holds them).
+    pub fn evaluates_forces(&self, done: u64) -> bool {
+        done.is_multiple_of(self.forces_every)
+    }
+
+    /// What the step after `done` steps executes: [`Plan::stages`], or with multi-rate
+    /// stepping, in a step that holds the forces, those stages with the evaluation replaced
+    /// by [`Stage::Held`].
+    pub fn stages_at(&self, done: u64) -> &[Stage] {
+        if self.evaluates_forces(done) {
+            &self.stages
+        } else {
+            &self.held_stages
+        }
+    }
+
+    /// Runs of effect `e` per scene step: `1/every` for the fluid, `1/forces_every` for the
+    /// object effects and the interactions, 1 for the others.
+    pub fn runs_per_step(&self, e: usize) -> f64 {
+        match self.effects[e].kind {
+            EffectKind::Fluid { every } => 1.0 / every.max(1) as f64,
+            EffectKind::Quantities { .. }
+            | EffectKind::Forces { .. }
+            | EffectKind::Walls { .. }
+            | EffectKind::Interaction { .. } => 1.0 / self.forces_every as f64,
+            EffectKind::Coupling { .. } | EffectKind::Integrate => 1.0,
         }
     }
 
@@ -270,7 +347,7 @@ impl Plan {
         &self.effects
     }
 
-    /// What one step executes, in order.
+    /// What one step executes, in order (one that evaluates the forces: [`Plan::stages_at`]).
     pub fn stages(&self) -> &[Stage] {
         &self.stages
     }

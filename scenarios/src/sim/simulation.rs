@@ -112,6 +112,9 @@ pub struct Snapshot {
     pub(crate) positions: Vec<Vec3>,
     pub(crate) velocities: Vec<Vec3>,
     pub(crate) forces: Vec<Vec3>,
+    /// The held forces of multi-rate stepping (empty when the forces are evaluated at every
+    /// step).
+    pub(crate) held: Vec<Vec3>,
     pub(crate) integrator: IntegratorState,
     pub(crate) fluid: SavedFluid,
     /// LB steps of the state this snapshot stands for. An exact snapshot's `fluid` holds the
@@ -149,6 +152,9 @@ struct State {
     owner: Vec<u32>,
     /// The scene's boundaries: what the walls repel from and what no node may enter.
     boundaries: Vec<PeriodicShape>,
+    /// With multi-rate stepping, the forces of the last evaluation, one per particle, which
+    /// the steps in between apply ([`Stage::Held`]); empty otherwise.
+    held: Vec<Vec3>,
 }
 
 /// The simulation of a built scene's `parts` from `src`: assembled, with the forces of the
@@ -235,6 +241,7 @@ impl Simulation {
             coupling,
             interactions,
             boundaries,
+            forces_every,
         } = parts;
         let plan = Plan::new(
             &objects,
@@ -242,7 +249,13 @@ impl Simulation {
             fluid.as_ref(),
             coupling.as_deref(),
             &interactions,
+            forces_every,
         );
+        let held = if plan.forces_every() > 1 {
+            vec![Vec3::zeros(); particles.len()]
+        } else {
+            Vec::new()
+        };
         let mut owner = vec![0u32; particles.len()];
         for (o, obj) in objects.iter().enumerate() {
             owner[obj.range.clone()].fill(o as u32);
@@ -272,6 +285,7 @@ impl Simulation {
                 interactions,
                 owner,
                 boundaries,
+                held,
             },
             plan,
             timing: Timing {
@@ -523,7 +537,7 @@ impl Simulation {
             runs: vec![0; n],
         };
         'replay: while self.state.step < to.step {
-            for &stage in self.plan.stages() {
+            for &stage in self.plan.stages_at(self.state.step) {
                 if matches!(stage, Stage::CheckMoves) {
                     continue;
                 }
@@ -615,7 +629,8 @@ impl Simulation {
             self.mark();
         }
         self.refresh_anchor();
-        let result = match &self.objects_block {
+        let evaluates = self.plan.evaluates_forces(self.state.step);
+        let result = match self.objects_block.as_ref().filter(|_| evaluates) {
             Some(block) => run_stages_with_block(
                 block,
                 &self.plan,
@@ -625,15 +640,19 @@ impl Simulation {
                 &mut self.objects_wall_seconds,
                 &mut self.alongside_forces,
             ),
-            None => self.plan.stages().iter().try_for_each(|&stage| {
-                run_stage(
-                    stage,
-                    &self.plan,
-                    &mut self.state,
-                    &mut self.timing,
-                    &self.last_good,
-                )
-            }),
+            None => self
+                .plan
+                .stages_at(self.state.step)
+                .iter()
+                .try_for_each(|&stage| {
+                    run_stage(
+                        stage,
+                        &self.plan,
+                        &mut self.state,
+                        &mut self.timing,
+                        &self.last_good,
+                    )
+                }),
         };
         match result {
             Ok(()) => {
@@ -644,6 +663,13 @@ impl Simulation {
             }
             Err(mut e) => {
                 self.last_good_is_previous = false;
+                let k = self.plan.forces_every();
+                if k > 1 {
+                    e.hint = format!(
+                        "`forces_every: {k}` held the forces {k} steps: lower it (1 evaluates them at every step; docs/ACCURACY.md \"Multi-rate stepping\"), or {}",
+                        e.hint
+                    );
+                }
                 // NOTE: the anchor is refreshed only at a state whose densities passed, which
                 // no LB step can fail on reading, so it is at or before `before_fluid` whenever
                 // a fluid failure needs it; the test is a guard against a density that the
@@ -1011,6 +1037,8 @@ fn run_stage(
         }),
         Stage::CheckMoves => state.check_moves(last_good)?,
         Stage::ZeroForces => state.particles.zero_forces(),
+        Stage::Hold => state.held.copy_from_slice(&state.particles.forces),
+        Stage::Held => state.particles.forces.copy_from_slice(&state.held),
         Stage::Kick(e) => timed(plan, timing, e, true, || {
             state.integrator.kick(&mut state.particles, dt)
         }),
@@ -1181,6 +1209,7 @@ impl State {
             (&mut into.positions, &p.positions),
             (&mut into.velocities, &p.velocities),
             (&mut into.forces, &p.forces),
+            (&mut into.held, &self.held),
         ] {
             to.clear();
             to.extend_from_slice(from);
@@ -1208,6 +1237,7 @@ impl State {
         p.positions.copy_from_slice(&from.positions);
         p.velocities.copy_from_slice(&from.velocities);
         p.forces.copy_from_slice(&from.forces);
+        self.held.copy_from_slice(&from.held);
         self.integrator.restore_state(&from.integrator);
         if let Some(fluid) = &mut self.fluid
             && from.fluid.lb_steps().is_some()

@@ -166,7 +166,10 @@ impl Observable {
                     };
                     v = next.ok_or_else(|| Missing::NoKey(summary_keys(s)))?;
                 }
-                v.as_f64().ok_or_else(|| Missing::NoKey(summary_keys(s)))
+                match v {
+                    Value::Null => Err(Missing::Null),
+                    v => v.as_f64().ok_or_else(|| Missing::NoKey(summary_keys(s))),
+                }
             }
             Source::Series(c) | Source::Rate(c) | Source::Cross(c, _) | Source::At(c, _, _) => {
                 let (header, rows) = files.series.as_ref().ok_or(Missing::NoFile("series.csv"))?;
@@ -246,6 +249,9 @@ pub enum Missing {
     NoKey(Vec<String>),
     /// The file has no rows (or a rate has too few points to fit).
     Empty,
+    /// The key exists and is `null` in this run's `summary.json` (a value the run had none
+    /// of, as an average over no rows).
+    Null,
 }
 
 impl fmt::Display for Missing {
@@ -254,6 +260,7 @@ impl fmt::Display for Missing {
             Missing::NoFile(n) => write!(f, "the run wrote no {n}"),
             Missing::NoKey(_) => write!(f, "no such key"),
             Missing::Empty => write!(f, "too few rows"),
+            Missing::Null => write!(f, "null in summary.json: the run has no value for it"),
         }
     }
 }
@@ -269,7 +276,7 @@ pub fn summary_keys(v: &Value) -> Vec<String> {
             }
         };
         match v {
-            Value::Number(_) => out.push(at.to_owned()),
+            Value::Number(_) | Value::Null => out.push(at.to_owned()),
             Value::Object(m) => {
                 // The units' descriptions are text, not observables.
                 for (k, x) in m {
