@@ -433,6 +433,22 @@ impl Simulation {
         self.state.fluid.as_mut()
     }
 
+    /// The fluid and the coupling, mutably, for an analysis that drives them by hand
+    /// ([`crate::stability::hold`]); as with [`Simulation::fluid_mut`], the saved records are
+    /// dropped, and the caller puts the state back with [`Simulation::restore`].
+    pub(crate) fn fluid_and_coupling_mut(
+        &mut self,
+    ) -> Option<(&mut FluidState, &mut dyn Coupling)> {
+        self.fluid_mut()?;
+        match (
+            self.state.fluid.as_mut(),
+            self.state.coupling.as_deref_mut(),
+        ) {
+            (Some(f), Some(c)) => Some((f, c)),
+            _ => None,
+        }
+    }
+
     /// The current state in a new snapshot.
     pub fn snapshot(&self) -> Snapshot {
         let mut s = Snapshot::default();

@@ -37,6 +37,7 @@
 
 pub mod bisect;
 pub mod eigen;
+pub mod immersed;
 pub mod preflight;
 pub mod report;
 

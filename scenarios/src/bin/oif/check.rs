@@ -16,7 +16,26 @@ pub(crate) fn check(name: &str, set: &[String], opts: &LoadOptions) -> Result<()
     if scene.sim.stable_dt().is_some() && !check_stability(&mut scene, name, &src, opts)? {
         warn_unstable_dt(&scene);
     }
+    print_hold_limits(&mut scene)?;
     print_prediction(&mut scene)
+}
+
+/// The immersed-boundary step's stability ([`stability::immersed`]): whether the plain step
+/// is stable at the scene's dt, and the same number for forces held over `forces_every` steps.
+fn print_hold_limits(scene: &mut Scene) -> Result<(), RunError> {
+    let Some((lines, warnings)) = stability::immersed::report(&mut scene.sim) else {
+        return Ok(());
+    };
+    say!(
+        "immersed boundary: μ(k), the largest eigenvalue of M_k·K (the lattice's k-step response at rest times the membrane's stiffness), predicted stable while μ(1) < 2 (docs/STABILITY.md):"
+    );
+    for line in &lines {
+        say!("  {line}");
+    }
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(())
 }
 
 /// The run-time prediction of `oif check` ([`predict`]): a probe of the scene's first steps,
