@@ -40,6 +40,7 @@ pub mod bench;
 pub mod bending;
 pub mod contact;
 pub mod global_area;
+pub mod load;
 pub mod local_area;
 pub mod membrane_normal;
 pub mod membrane_viscosity;

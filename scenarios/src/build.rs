@@ -25,8 +25,8 @@ use crate::fluid::FluidState;
 use crate::meshes::Paths;
 use crate::scene::SceneSource;
 use crate::spec::{
-    DeformSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, TemplateSpec, UnitsSpec, VtkFormat,
-    WallsSpec,
+    DeformSpec, NodeSetSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, TemplateSpec, UnitsSpec,
+    VtkFormat, WallsSpec,
 };
 use oif_core::engine::Layout;
 use oif_core::interaction::{Interaction, InteractionBuild, InteractionObject};
@@ -560,19 +560,33 @@ fn objects(
     let mut objects = Vec::new();
     let mut notices = Vec::new();
     file_names(spec)?;
+    if let Some(l) = spec
+        .loads
+        .iter()
+        .find(|l| !spec.objects.iter().any(|o| o.name == l.object))
+    {
+        let names: Vec<String> = spec
+            .objects
+            .iter()
+            .map(|o| format!("`{}`", o.name))
+            .collect();
+        return Err(invalid(
+            Near::text(format!("\"{}\"", l.object)),
+            format!(
+                "`loads`: no object is named `{}`; hint: the objects are {}",
+                l.object,
+                names.join(", ")
+            ),
+        ));
+    }
     let mut shared = Shared::default();
     let mut seen: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
     for o in &spec.objects {
         let earlier = seen.entry(o.name.as_str()).or_default();
-        let template = o.template.as_ref().and_then(|t| {
-            spec.templates
-                .get_key_value(t)
-                .map(|(name, t)| (name.as_str(), t))
-        });
         objects.push(object(
             o,
             *earlier,
-            template,
+            spec,
             &mut shared,
             paths,
             &mut particles,
@@ -620,18 +634,30 @@ struct SharedMesh {
     layout: Arc<Layout>,
 }
 
-/// One object, after `earlier` objects of the same name (an error unless 0); a copy of
-/// `template` (its name and spec) takes its mesh and moduli from it and shares the topology
-/// and layout in `shared` with the other copies at the same scale.
+/// One object of `scene`, after `earlier` objects of the same name (an error unless 0); a copy
+/// of a template takes its mesh and moduli from it and shares the topology and layout in
+/// `shared` with the other copies at the same scale; the scene's `loads` on it become `load`
+/// laws after its moduli.
 fn object(
     o: &ObjectSpec,
     earlier: usize,
-    template: Option<(&str, &TemplateSpec)>,
+    scene: &SceneSpec,
     shared: &mut Shared,
     paths: &Paths,
     particles: &mut Particles,
     notices: &mut Vec<String>,
 ) -> Result<Object, BuildError> {
+    let template: Option<(&str, &TemplateSpec)> = o.template.as_ref().and_then(|t| {
+        scene
+            .templates
+            .get_key_value(t)
+            .map(|(name, t)| (name.as_str(), t))
+    });
+    let loads = scene
+        .loads
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.object == o.name);
     let near = format!("\"{}\"", o.name);
     if earlier > 0 {
         return Err(invalid(
@@ -778,6 +804,23 @@ fn object(
             BuildError::caused(at(), format!("object `{}`: {source}", o.name), source)
         })?;
         moduli.push(m);
+    }
+    for (k, l) in loads {
+        let (axis, fraction, largest) = match l.nodes {
+            NodeSetSpec::Largest { axis, fraction } => (axis, fraction, true),
+            NodeSetSpec::Smallest { axis, fraction } => (axis, fraction, false),
+        };
+        let here = || Near::Nth("loads:".to_owned(), 0);
+        let nodes = oif_forces::load::select(&rest.positions, axis.index(), fraction, largest)
+            .map_err(|e| invalid(here(), format!("loads[{k}] (object `{}`): {e}", o.name)))?;
+        let law = oif_forces::load::Load::new(nodes, Vec3::from(l.total)).map_err(|source| {
+            BuildError::caused(
+                here(),
+                format!("loads[{k}] (object `{}`): {source}", o.name),
+                source,
+            )
+        })?;
+        moduli.push(oif_core::engine::Law::object(law));
     }
     let forces = match layout {
         Some(layout) => ForceSet::with_layout(moduli, &mesh, layout),

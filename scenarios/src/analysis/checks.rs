@@ -19,7 +19,8 @@
 //! - `energy_growth`: under a damping integrator (overdamped, damped Verlet, Langevin at
 //!   kT = 0) with nothing driving the object (no coupling, no noise), the energy (stored
 //!   elastic energy, the walls' soft-sphere potential against the boundaries, which do not
-//!   move, and kinetic energy with inertia) can only fall for conservative laws. A rise at `window` checks in a row to `factor` × its lowest value is either a time
+//!   move, and kinetic energy with inertia) can only fall for conservative laws. A rise at `window` checks in a row to `factor` × its lowest value (and by more than 1 % of the
+//!   larger of the starting and the lowest energy's magnitudes) is either a time
 //!   step too large (dt near or above `Simulation::stable_dt`) or, at a dt well below it, laws
 //!   that are dynamically unstable here: the laws whose `Law::conservative` is false (the
 //!   area laws and `volume_proportional`) are not gradients of an energy, their stiffness is
@@ -417,9 +418,12 @@ impl Checks {
                 }
                 t.energy_last = energy;
                 // NOTE: near rest the energy is small and Verlet's discretisation alone moves it
-                // by more than a factor; a rise counts only beyond 1 % of the starting energy.
+                // by more than a factor; a rise counts only beyond 1 % of the energy's scale, the
+                // larger of the starting and the lowest energy's magnitudes (an external load's
+                // potential takes the energy below zero, where no factor of the lowest applies)
+                let scale = t.energy_start.abs().max(t.energy_min.abs());
                 let grown = energy - t.energy_min > (g.factor - 1.0) * t.energy_min.max(0.0)
-                    && energy - t.energy_min > t.energy_floor + 1e-2 * t.energy_start.abs();
+                    && energy - t.energy_min > t.energy_floor + 1e-2 * scale;
                 if t.rises >= g.window && grown {
                     return Err(self.energy_failure(sim, o, energy, &st.energies));
                 }

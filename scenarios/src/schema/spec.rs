@@ -74,6 +74,45 @@ pub struct SceneSpec {
     /// each on by default.
     #[serde(default)]
     pub checks: ChecksSpec,
+    /// Constant external forces on chosen sets of an object's nodes (an optical-tweezers
+    /// stretch), each added to its object's laws as `load` (`oif_forces::load`).
+    #[serde(default)]
+    pub loads: Vec<LoadSpec>,
+}
+
+/// One `loads` entry: the total force `total` split equally over the nodes `nodes` of object
+/// `object`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadSpec {
+    /// The object's name.
+    pub object: String,
+    /// Which of its nodes, chosen on its rest shape.
+    pub nodes: NodeSetSpec,
+    /// The total force on the set, (Fx, Fy, Fz) in scene units.
+    pub total: Triple,
+}
+
+/// A set of an object's nodes, chosen on its rest shape (`oif_forces::load::select`).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum NodeSetSpec {
+    /// The `fraction` (in (0, 0.5]) of the nodes with the largest coordinate along `axis`.
+    #[serde(rename = "largest")]
+    Largest {
+        /// The axis.
+        axis: Axis,
+        /// The share of the object's nodes, round(fraction · N), at least one.
+        fraction: f64,
+    },
+    /// The `fraction` of the nodes with the smallest coordinate along `axis`.
+    #[serde(rename = "smallest")]
+    Smallest {
+        /// The axis.
+        axis: Axis,
+        /// The share of the object's nodes.
+        fraction: f64,
+    },
 }
 
 impl SceneSpec {
