@@ -489,3 +489,53 @@ fn a_modulus_listed_twice_has_both_energies_named_apart() {
         fields(row)
     );
 }
+
+#[test]
+fn resume_set_continues_with_the_change_and_refuses_a_fixed_field() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("still.ron"),
+        "(fluid: (grid: (8, 8, 8), agrid: 1.0, tau: 1.0, density: 1.0, kinematic_viscosity: 0.1666666),
+          coupling: immersed_boundary(kernel: roma3),
+          objects: [(name: \"capsule\", mesh: icosphere(level: 1, radius: 2.0), place: (translate: (4.0, 4.0, 4.0)),
+            moduli: [stretching(ks: 0.05), volume_uniform(kv: 0.5)])],
+          stop: steps(8), record: (series_every: 2))",
+    )
+    .unwrap();
+    let o = oif(
+        &["run", "still.ron", "--out", "r", "--checkpoint-every", "4"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = oif(
+        &[
+            "resume",
+            "r",
+            "--steps",
+            "4",
+            "--set",
+            "fluid.body_force_density=(0.001, 0.0, 0.0)",
+        ],
+        dir.path(),
+    );
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("with fluid.body_force_density=(0.001, 0.0, 0.0)"),
+        "{t}"
+    );
+    let log = std::fs::read_to_string(dir.path().join("r/changes.csv")).unwrap();
+    assert!(log.starts_with("step,time,set\n8,"), "{log}");
+    let o = oif(
+        &["resume", "r", "--steps", "2", "--set", "fluid.tau=0.5"],
+        dir.path(),
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(
+        t.contains("`fluid.tau` cannot change in a running state"),
+        "{t}"
+    );
+    let o = oif(&["resume", "r", "--set", "fluid.tau"], dir.path());
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+}

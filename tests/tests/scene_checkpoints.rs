@@ -10,8 +10,9 @@
 //! `scenarios/tests/checkpoint_signals.rs`.
 
 use oif_scenarios::checkpoint::{self, CheckpointError, Checkpointer};
+use oif_scenarios::overrides::Override;
 use oif_scenarios::runner::{self, Control};
-use oif_scenarios::{LoadOptions, RunError, SceneSource, load};
+use oif_scenarios::{LoadOptions, RunError, Scene, SceneSource, load};
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -99,8 +100,22 @@ fn run_fresh(
 
 /// Resumes the run in `out` for at most `steps` more steps.
 fn resume(out: &Path, steps: Option<u64>) -> Result<runner::Outcome, RunError> {
-    let mut r = checkpoint::resume(out, steps, Default::default())?;
-    runner::run_with(
+    resume_with(out, steps, &[]).map(|(o, _)| o)
+}
+
+/// Resumes the run in `out` for at most `steps` more steps with `changes` (`--set`), returning
+/// the outcome and the scene after the run.
+fn resume_with(
+    out: &Path,
+    steps: Option<u64>,
+    changes: &[&str],
+) -> Result<(runner::Outcome, Scene), RunError> {
+    let changes: Vec<Override> = changes
+        .iter()
+        .map(|c| Override::parse(c).unwrap())
+        .collect();
+    let mut r = checkpoint::resume_with(out, steps, Default::default(), &changes)?;
+    let o = runner::run_with(
         &mut r.scene,
         Some(&r.out),
         Control {
@@ -109,7 +124,8 @@ fn resume(out: &Path, steps: Option<u64>) -> Result<runner::Outcome, RunError> {
             interrupt: None,
         },
         &mut |_, _| {},
-    )
+    )?;
+    Ok((o, r.scene))
 }
 
 /// `summary.json` without what measures the wall clock.
@@ -270,6 +286,123 @@ fn a_version_1_checkpoint_resumes_bit_for_bit() {
     );
     resume(&split, Some(8)).unwrap();
     same_outputs(&whole, &split);
+}
+
+/// [`resume_with`] for `steps` more steps, the scene after the run.
+fn resume_changed(out: &Path, steps: u64, changes: &[&str]) -> Result<Scene, RunError> {
+    resume_with(out, Some(steps), changes).map(|(_, s)| s)
+}
+
+#[test]
+fn a_resume_with_a_change_applies_it_whole_from_the_resumed_step() {
+    // The capsule at rest in a fluid without forcing, then the body force switched on and the
+    // volume law stiffened: "equilibrate, then switch on the flow".
+    let still = IBM.replace(
+        "body_force_density: (0.001, 0.0, 0.0)",
+        "body_force_density: (0.0, 0.0, 0.0)",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    run_fresh(&still, 12, 6, &out, None, &mut |_, _| {}).unwrap();
+    let changes = [
+        "fluid.body_force_density=(0.002, 0.0, 0.0)",
+        "objects[capsule].moduli[volume_uniform].kv=0.8",
+    ];
+    let resumed = resume_changed(&out, 12, &changes).unwrap();
+    // The same bits as the scene changed in place at step 12: the change applies whole there.
+    let src = SceneSource::from_text("ckpt", still.clone());
+    let mut reference = load(&src, &LoadOptions::default()).unwrap();
+    for _ in 0..12 {
+        reference.sim.step().unwrap();
+    }
+    let changed = src
+        .with_overrides(&[Override::parse(changes[1]).unwrap()])
+        .unwrap();
+    let mut reference_changed = load(&changed, &LoadOptions::default()).unwrap();
+    reference_changed.sim.restore(&reference.sim.snapshot());
+    reference_changed
+        .sim
+        .fluid_mut()
+        .unwrap()
+        .lattice
+        .set_body_force_density(oif_core::Vec3::new(0.002, 0.0, 0.0));
+    for _ in 0..12 {
+        reference_changed.sim.step().unwrap();
+    }
+    let bits = |s: &Scene| {
+        s.sim
+            .particles()
+            .positions
+            .iter()
+            .flat_map(|x| x.iter().map(|c| c.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(resumed.sim.step_count(), 24);
+    assert_eq!(bits(&resumed), bits(&reference_changed));
+    assert_ne!(bits(&resumed), {
+        let mut r = reference;
+        for _ in 0..12 {
+            r.sim.step().unwrap();
+        }
+        bits(&r)
+    });
+    // Recorded: the changes with their step, the checkpoint's scene carries them, and a
+    // later resume without --set continues with them.
+    let log = std::fs::read_to_string(out.join("changes.csv")).unwrap();
+    assert_eq!(
+        log,
+        "step,time,set\n12,1.2e1,\"fluid.body_force_density=(0.002, 0.0, 0.0)\"\n12,1.2e1,objects[capsule].moduli[volume_uniform].kv=0.8\n"
+    );
+    let scene = std::fs::read_to_string(out.join("checkpoint/scene.ron")).unwrap();
+    assert!(
+        scene.contains("(0.002, 0.0, 0.0)") && scene.contains("kv: 0.8"),
+        "{scene}"
+    );
+    resume(&out, Some(3)).unwrap();
+    let s = numbers(&out);
+    assert_eq!(s["steps"], 27);
+    assert_eq!(s["fluid"]["body_force_density"][0], 0.002);
+}
+
+#[test]
+fn a_resume_refuses_a_change_a_running_state_cannot_take_and_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    run_fresh(IBM, 6, 3, &out, None, &mut |_, _| {}).unwrap();
+    let before: Vec<(std::path::PathBuf, Vec<u8>)> = walk(&out)
+        .into_iter()
+        .map(|p| {
+            let b = std::fs::read(&p).unwrap();
+            (p, b)
+        })
+        .collect();
+    for (change, what) in [
+        (
+            "objects[0].mesh.level=3",
+            "`objects[0].mesh.level` cannot change in a running state",
+        ),
+        (
+            "fluid.grid=(12, 10, 10)",
+            "`fluid.grid` cannot change in a running state",
+        ),
+        ("dt=0.5", "`dt` cannot change in a running state"),
+        ("seeding=[]", "`seeding` cannot change in a running state"),
+        (
+            "interactions=[soft_sphere(a: 1e-3, n: 1.2, cutoff: 0.4)]",
+            "would change the columns of `series.csv`",
+        ),
+    ] {
+        let e = resume_changed(&out, 3, &[change]).unwrap_err();
+        assert_eq!(e.exit_code(), 2, "{change}: {e}");
+        assert!(e.to_string().contains(what), "{change}: {e}");
+    }
+    // an integrator the coupling refuses: the scene's own error
+    let e = resume_changed(&out, 3, &["integrator=verlet()"]).unwrap_err();
+    assert!(matches!(e, RunError::Scene(_)), "{e}");
+    for (p, b) in &before {
+        assert_eq!(&std::fs::read(p).unwrap(), b, "{} changed", p.display());
+    }
+    assert!(!out.join("changes.csv").exists());
 }
 
 #[test]

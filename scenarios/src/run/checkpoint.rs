@@ -799,14 +799,18 @@ impl Checkpointer {
         }
     }
 
+    /// The `run.json` text of this run.
+    fn info_json(&self) -> String {
+        serde_json::to_string_pretty(&self.info).unwrap_or_default()
+    }
+
     /// Writes the checkpoint of `sim` and `outputs` (with `scene.ron` and `run.json` the
     /// first time).
     pub fn write(&mut self, sim: &Simulation, outputs: Outputs<'_>) -> Result<(), RunError> {
         let dir = self.folder();
         if !self.described {
             write_durable(&dir.join(SCENE_FILE), self.text.as_bytes())?;
-            let json = serde_json::to_string_pretty(&self.info).unwrap_or_default();
-            write_durable(&dir.join(RUN_FILE), json.as_bytes())?;
+            write_durable(&dir.join(RUN_FILE), self.info_json().as_bytes())?;
             self.described = true;
         }
         write_durable(&dir.join(STATE_FILE), &encode(sim, outputs))
@@ -854,6 +858,83 @@ pub fn resume(
     steps: Option<u64>,
     max_memory: crate::memory::Limit,
 ) -> Result<Resumed, RunError> {
+    resume_with(dir, steps, max_memory, &[])
+}
+
+/// The file of the run folder that lists the changes resumes made (`oif resume --set`).
+pub const CHANGES_FILE: &str = "changes.csv";
+
+/// Why the field at `path` cannot change in a running state, or `None` when a resume can
+/// apply it whole. A resume rebuilds everything from the changed scene and restores the
+/// positions, velocities, forces, held forces, integrator state and populations: a field that
+/// only describes those at the start (meshes, placements, seeding, the fluid's initial state)
+/// would be silently overridden, and one that sizes or sets up the state (the lattice, the
+/// boundaries, the time step, `forces_every`) does not fit it.
+pub fn fixed_field(path: &crate::overrides::FieldPath) -> Option<&'static str> {
+    use crate::overrides::Segment;
+    let field = |i: usize| match path.0.get(i) {
+        Some(Segment::Field(f)) => Some(f.as_str()),
+        _ => None,
+    };
+    const SHAPE: &str = "an object's mesh, name, placement and deformation are its initial state, which the checkpoint's positions replace, and its rest shape, which its state was integrated against";
+    const LATTICE: &str = "the lattice's grid, spacing, tau, density, precision and initial state are set up once, and the checkpoint's populations belong to them";
+    match field(0) {
+        Some(
+            "stop" | "record" | "checks" | "interactions" | "coupling" | "integrator" | "loads"
+            | "description",
+        ) => None,
+        Some("fluid") => match field(1) {
+            Some("body_force_density" | "kinematic_viscosity" | "collision") => None,
+            _ => Some(LATTICE),
+        },
+        Some("objects" | "templates") => match (path.0.get(1), field(2)) {
+            (Some(_), Some("moduli" | "walls" | "mass" | "max_step_move")) => None,
+            (Some(_), Some(_)) => Some(SHAPE),
+            _ => Some(
+                "the objects and templates are the state's objects: their number, names and meshes must stay",
+            ),
+        },
+        Some("seeding") => Some(
+            "the seeded cells' number, places and orientations are the initial state, which the checkpoint's positions replace",
+        ),
+        Some("boundaries") => {
+            Some("the boundaries make the lattice's solid nodes and links, set up once")
+        }
+        Some("dt") => Some(
+            "the time step sets the time of every step so far (t = steps × dt) and the LB rate",
+        ),
+        Some("forces_every") => {
+            Some("the held forces of multi-rate stepping are part of the state on its schedule")
+        }
+        Some("units") => Some("the units convert every number of the scene and the state"),
+        Some("name") => Some("the name is the run's"),
+        _ => Some("not a field a resume knows to apply to a running state"),
+    }
+}
+
+/// [`resume`] with `changes` (`oif resume --set`) applied to the checkpoint's scene: each must
+/// be a field a running state can take ([`fixed_field`]), the changed scene must fit the
+/// checkpoint (objects, integrator, fluid, held forces) and keep the columns of `series.csv`;
+/// then the scene is rebuilt from the changed text and the state restored into it, so the change
+/// applies whole from the resumed step on. The changed text replaces the checkpoint's
+/// `scene.ron` (a later resume continues with it), and [`CHANGES_FILE`] in the run folder gets
+/// a row `step,time,set` per change.
+pub fn resume_with(
+    dir: &Path,
+    steps: Option<u64>,
+    max_memory: crate::memory::Limit,
+    changes: &[crate::overrides::Override],
+) -> Result<Resumed, RunError> {
+    for c in changes {
+        if let Some(reason) = fixed_field(&c.path) {
+            return Err(CheckpointError::FixedField {
+                arg: c.to_string(),
+                path: c.path.to_string(),
+                reason,
+            }
+            .into());
+        }
+    }
     let (folder, out) = locate(dir)?;
     let read_text = |name: &str| {
         let path = folder.join(name);
@@ -899,7 +980,9 @@ pub fn resume(
         file: info.file.clone(),
         text,
         dir: info.dir.clone(),
-    };
+    }
+    .with_overrides(changes)?;
+    let changed = info.scene.as_deref().is_some_and(|was| was != src.text);
     let opts = LoadOptions {
         mesh_dir: if info.mesh_dir.as_os_str().is_empty() {
             crate::meshes::MeshDir::built_in()
@@ -910,7 +993,22 @@ pub fn resume(
     };
     let mut scene = crate::loaded::load(&src, &opts)?;
     let ckpt = read(&state_path)?;
+    // NOTE: the fluid's snapshot holds the body force (a run may change it as it goes); a
+    // change of it is the rebuilt scene's
+    let body_force = scene
+        .sim
+        .fluid()
+        .map(|f| f.lattice.params().body_force_density);
     ckpt.restore_into(&mut scene.sim, &state_path)?;
+    let forced = changes.iter().any(|c| {
+        matches!(&c.path.0[..], [crate::overrides::Segment::Field(a), crate::overrides::Segment::Field(b), ..] if a == "fluid" && b == "body_force_density")
+    });
+    if let (true, Some(f), Some(fluid)) = (forced, body_force, scene.sim.fluid_mut()) {
+        fluid.lattice.set_body_force_density(f);
+    }
+    if let Some(text) = &ckpt.outputs.series {
+        same_columns(text, &scene, changes)?;
+    }
     let at = scene.sim.step_count();
     let cap = match steps {
         Some(m) => at.saturating_add(m),
@@ -924,6 +1022,13 @@ pub fn resume(
         scene.stop.max_steps,
         info.checkpoint_every,
     );
+    if changed {
+        // NOTE: the checkpoint folder takes the changed scene at once, so that a resume of
+        // this checkpoint continues with the change whether or not this run writes another
+        write_durable(&folder.join(SCENE_FILE), src.text.as_bytes())?;
+        write_durable(&folder.join(RUN_FILE), checkpointer.info_json().as_bytes())?;
+        record_changes(&out.join(CHANGES_FILE), at, scene.sim.time(), changes)?;
+    }
     remove_later_vtk(&out.join("vtk"), at, &ckpt.outputs);
     // A checkpoint the stopped run did not finish writing.
     let _ = std::fs::remove_file(folder.join(format!("{STATE_FILE}.tmp")));
@@ -933,6 +1038,58 @@ pub fn resume(
         checkpointer,
         outputs: ckpt.outputs,
     })
+}
+
+/// Refuses `changes` that would change the columns of `series` (a checkpoint's series text)
+/// against those the rebuilt `scene` writes.
+fn same_columns(
+    series: &str,
+    scene: &Scene,
+    changes: &[crate::overrides::Override],
+) -> Result<(), CheckpointError> {
+    let units = crate::units::Units::new(&scene.units);
+    let mut fresh = crate::output::Series::new(&scene.sim, &units);
+    if let Some(spec) = scene.record.suspension {
+        fresh = fresh.with_suspension(&scene.sim, spec, &units);
+    }
+    let header = |t: &str| t.lines().next().unwrap_or("").to_owned();
+    let (was, now) = (header(series), header(fresh.text()));
+    if was == now {
+        return Ok(());
+    }
+    let cols = |h: &str| h.split(',').map(str::to_owned).collect::<Vec<_>>();
+    let (a, b) = (cols(&was), cols(&now));
+    let i = a.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    let none = || "none".to_owned();
+    Err(CheckpointError::ColumnsChanged {
+        args: changes
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join(" --set "),
+        was: a.len(),
+        now: b.len(),
+        first_was: a.get(i).cloned().unwrap_or_else(none),
+        first_now: b.get(i).cloned().unwrap_or_else(none),
+    })
+}
+
+/// Appends a row `step,time,set` per change to the run folder's [`CHANGES_FILE`] (its header
+/// first when it is new).
+fn record_changes(
+    path: &Path,
+    step: u64,
+    time: f64,
+    changes: &[crate::overrides::Override],
+) -> Result<(), RunError> {
+    let mut text = std::fs::read_to_string(path).unwrap_or_else(|_| "step,time,set\n".to_owned());
+    for c in changes {
+        text.push_str(&format!(
+            "{step},{time:e},{}\n",
+            crate::names::csv_field(&c.to_string())
+        ));
+    }
+    crate::outdir::write_atomic(path, text.as_bytes())
 }
 
 /// Removes the files `NAME_STEP.vtp` / `.vti` in `vtk` of a step at or after `step` that the

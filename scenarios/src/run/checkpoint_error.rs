@@ -98,9 +98,37 @@ pub enum CheckpointError {
         /// In the rebuilt scene.
         expected: String,
     },
+    /// `oif resume --set` of a field that only describes the initial state or the run's set-up.
+    #[error(
+        "`--set {arg}`: `{path}` cannot change in a running state: {reason}; hint: change it in the scene and run it from its start (`oif run SCENE --set {arg}`)"
+    )]
+    FixedField {
+        /// The `PATH=VALUE` given.
+        arg: String,
+        /// The field.
+        path: String,
+        /// Why it cannot change.
+        reason: &'static str,
+    },
+    /// `oif resume --set` changes that would change the columns of the run's `series.csv`.
+    #[error(
+        "`--set {args}`: the change would change the columns of `series.csv` ({was} columns so far, {now} with it; the first that differs: `{first_was}` → `{first_now}`), and a resumed run continues its series; hint: record it in a new run (`oif run SCENE --set …`), or change only values that keep the columns"
+    )]
+    ColumnsChanged {
+        /// The changes, joined.
+        args: String,
+        /// The series' columns so far.
+        was: usize,
+        /// With the change.
+        now: usize,
+        /// The first column that differs, so far (`none` past the end).
+        first_was: String,
+        /// That column with the change.
+        first_now: String,
+    },
     /// `scene.ron` is not the text the checkpointed run was built from.
     #[error(
-        "{}:{line}: the scene was edited after the checkpoint was written: line {line} was `{was}`, now `{now}`; a resume continues the scene it checkpointed, and its state would keep part of what the edit changes (the fluid's forcing, the objects' rest shapes); hint: undo the edit to resume it (`oif resume DIR --steps N` runs on for N more steps), or run the edited scene from its start (`oif run {}`)",
+        "{}:{line}: the scene was edited after the checkpoint was written: line {line} was `{was}`, now `{now}`; a resume continues the scene it checkpointed, and its state would keep part of what the edit changes (the fluid's forcing, the objects' rest shapes); hint: undo the edit to resume it (`oif resume DIR --steps N` runs on for N more steps; `oif resume DIR --set PATH=VALUE` continues with a change, applied whole), or run the edited scene from its start (`oif run {}`)",
         path.display(),
         path.display()
     )]

@@ -4,7 +4,7 @@
 //! `profile.csv` of another fluid).
 //!
 //! Only what a run writes is removed: `summary.json`, `series.csv`, `profile.csv`,
-//! `outlines.{png,svg,csv}`, their `.tmp` leftovers, and in `vtk/` the `.vtp`, `.vti` and `.pvd`
+//! `outlines.{png,svg,csv}`, `changes.csv` (of `oif resume --set`), their `.tmp` leftovers, and in `vtk/` the `.vtp`, `.vti` and `.pvd`
 //! files (the folder itself if that empties it). Other files in the folder are kept.
 
 use crate::run_error::RunError;
@@ -18,6 +18,7 @@ pub const OWNED: &[&str] = &[
     "outlines.png",
     "outlines.svg",
     "outlines.csv",
+    "changes.csv",
 ];
 
 /// The extensions of the files a run writes in `vtk/`.

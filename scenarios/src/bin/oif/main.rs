@@ -97,6 +97,13 @@ pub(crate) enum Command {
         /// Print the progress line on stderr even when it is not a terminal.
         #[arg(long)]
         progress: bool,
+        /// Continue with one field of the scene changed (repeatable; PATH=VALUE as for
+        /// `oif run --set`): values a running state can take (the stop rule, the record, the
+        /// checks, moduli, walls, masses, loads, interactions, coupling and integrator parameters, the
+        /// fluid's body force, viscosity and collision); applied whole from the resumed step,
+        /// kept in the checkpoint's scene and listed in DIR/changes.csv
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
     },
     /// Validate a scene; print its plan, units and the estimated stable time step.
     Check {
@@ -399,7 +406,8 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             dir,
             steps,
             progress,
-        } => run::resume(&dir, steps, progress, opts),
+            set,
+        } => run::resume(&dir, steps, progress, &set, opts),
         Command::Check { scene, set } => check::check(&scene, &set, opts),
         Command::Stability {
             scene,

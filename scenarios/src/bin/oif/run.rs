@@ -48,18 +48,33 @@ pub(crate) fn resume(
     dir: &Path,
     steps: Option<u64>,
     progress: bool,
+    set: &[String],
     opts: &LoadOptions,
 ) -> Result<(), RunError> {
     if steps == Some(0) {
         return Err(RunError::Usage("--steps must be ≥ 1".into()));
     }
-    let r = checkpoint::resume(dir, steps, opts.max_memory)?;
+    let changes = set
+        .iter()
+        .map(|a| oif_scenarios::overrides::Override::parse(a))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(oif_scenarios::SceneError::from)?;
+    let r = checkpoint::resume_with(dir, steps, opts.max_memory, &changes)?;
     for n in &r.scene.notices {
         eprintln!("notice: {n}");
     }
     let mut scene = r.scene;
+    let with = if set.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " with {} (listed in {})",
+            set.join(", "),
+            r.out.join(checkpoint::CHANGES_FILE).display()
+        )
+    };
     eprintln!(
-        "resuming `{}` at step {} (t = {}) up to step {}, outputs in {}",
+        "resuming `{}` at step {} (t = {}){with} up to step {}, outputs in {}",
         scene.name,
         scene.sim.step_count(),
         oif_scenarios::units::Units::new(&scene.units).time_text(scene.sim.time()),
