@@ -347,3 +347,38 @@ fn stokes_drag_of_a_small_capsule_gives_a_hydrodynamic_radius_near_its_radius() 
     // A wider kernel, a larger hydrodynamic radius (MODEL §5, Krüger, Varnik & Raabe 2011).
     assert!(radii[0] < radii[1] && radii[1] < radii[2], "{radii:?}");
 }
+
+#[test]
+fn the_stretch_study_pulls_the_cell_longer_and_thinner_beside_the_experiment() {
+    // The CI form of `oif study validation/stretch`: two of its thirteen forces.
+    let dir = tempfile::tempdir().unwrap();
+    let report = studies::stretch(dir.path(), &LoadOptions::default(), &[0.0, 38.0]).unwrap();
+    assert!(report.contains("2 forces"), "{report}");
+    let csv = std::fs::read_to_string(dir.path().join("stretch.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.starts_with("force_pN,axial_um,transverse_um,"),
+        "{header}"
+    );
+    let r = rows(&csv);
+    assert_eq!(r.len(), 2);
+    // At rest: the cell's diameter, 2 R0 = 7.82 µm, both ways.
+    assert!(
+        (r[0][1] - 7.82).abs() < 1e-9 && (r[0][2] - 7.82).abs() < 1e-9,
+        "{csv}"
+    );
+    // Pulled: longer along the pull, thinner across, converged.
+    assert!(r[1][1] > 8.0 && r[1][2] < 7.6, "{csv}");
+    assert!(csv.lines().nth(2).unwrap().contains(",true,"), "{csv}");
+    // The experiment's columns at 38 pN, its bounds around its centre line.
+    assert_eq!(&r[1][6..12], &[11.14, 10.08, 12.29, 5.44, 4.82, 5.99]);
+    for m in studies::MILLS_2004 {
+        assert!(
+            m[2] <= m[1] && m[1] <= m[3] && m[5] <= m[4] && m[4] <= m[6],
+            "{m:?}"
+        );
+    }
+    for ext in ["png", "svg"] {
+        assert!(dir.path().join(format!("stretch.{ext}")).is_file());
+    }
+}

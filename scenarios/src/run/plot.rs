@@ -118,6 +118,7 @@ fn draw_figure<DB: DrawingBackend>(
     if text {
         chart
             .configure_series_labels()
+            .position(legend_position(fig, (x0, x1), (y0 - pad, y1 + pad)))
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .draw()
@@ -125,6 +126,38 @@ fn draw_figure<DB: DrawingBackend>(
     }
     root.present().map_err(e)?;
     Ok(())
+}
+
+/// Where the legend of `fig` goes: of the middle of the right side (plotters' default) and
+/// the four corners, the first, in that order, that holds the fewest of the curves' points
+/// (each region a 40 % × 40 % box of the plot), so that the legend hides as little as it can.
+fn legend_position(fig: &Figure<'_>, x: (f64, f64), y: (f64, f64)) -> SeriesLabelPosition {
+    let (wx, wy) = ((x.1 - x.0).max(1e-300), (y.1 - y.0).max(1e-300));
+    let regions = [
+        (SeriesLabelPosition::MiddleRight, (0.6, 1.0), (0.3, 0.7)),
+        (SeriesLabelPosition::UpperRight, (0.6, 1.0), (0.6, 1.0)),
+        (SeriesLabelPosition::LowerRight, (0.6, 1.0), (0.0, 0.4)),
+        (SeriesLabelPosition::UpperLeft, (0.0, 0.4), (0.6, 1.0)),
+        (SeriesLabelPosition::LowerLeft, (0.0, 0.4), (0.0, 0.4)),
+    ];
+    let count = |(ux, uy): ((f64, f64), (f64, f64))| {
+        fig.curves
+            .iter()
+            .flat_map(|c| c.points.iter())
+            .filter(|&&(px, py)| {
+                let (u, v) = ((px - x.0) / wx, (py - y.0) / wy);
+                (ux.0..=ux.1).contains(&u) && (uy.0..=uy.1).contains(&v)
+            })
+            .count()
+    };
+    let mut best = (usize::MAX, SeriesLabelPosition::MiddleRight);
+    for (pos, ux, uy) in regions {
+        let n = count((ux, uy));
+        if n < best.0 {
+            best = (n, pos);
+        }
+    }
+    best.1
 }
 
 /// Something drawn the same way into a bitmap and an SVG.

@@ -80,6 +80,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "lb/channel-constriction",
         include_str!("../../scenes/lb/channel-constriction.ron"),
     ),
+    (
+        "validation/stretch",
+        include_str!("../../scenes/validation/stretch.ron"),
+    ),
 ];
 
 /// The names of the built-in scenes.

@@ -17,7 +17,7 @@ use std::path::Path;
 use std::time::Instant;
 
 /// The studies, with one line each.
-pub const STUDIES: [(&str, &str); 8] = [
+pub const STUDIES: [(&str, &str); 9] = [
     (
         "paper/triangle-sweep",
         "MODEL §6.1: relaxed Q_T of one triangle, both laws, φ = 0°…360°",
@@ -47,6 +47,10 @@ pub const STUDIES: [(&str, &str); 8] = [
         "the capsule-in-shear study at a = 9 (icosphere level 4): slower",
     ),
     (
+        "validation/stretch",
+        "Mills et al. 2004's optical-tweezers stretch: axial and transverse diameters of rbc(level: 3) at F = 0…193 pN beside the experiment's bounds",
+    ),
+    (
         "coupling/stokes-drag",
         "MODEL §5: a capsule dragged through a periodic box, drag vs 6πηaU·K(φ) (Hasimoto), hydrodynamic radius per kernel and radius",
     ),
@@ -66,6 +70,7 @@ pub fn run(name: &str, out: &Path, opts: &LoadOptions) -> Result<String, RunErro
             capsule_shear(out, opts, &ShearSetup::FINE, &CAPILLARY_NUMBERS)?
         }
         "coupling/stokes-drag" => stokes_drag(out, opts, &DragCase::study())?,
+        "validation/stretch" => stretch(out, opts, &stretch_forces())?,
         _ => {
             return Err(RunError::Usage(format!(
                 "no study `{name}`; studies: {}",
@@ -1124,4 +1129,152 @@ pub fn stokes_drag(out: &Path, opts: &LoadOptions, cases: &[DragCase]) -> Result
     write_atomic(&out.join("stokes-drag.csv"), csv.as_bytes())?;
     write_atomic(&out.join("stokes-drag.md"), md.as_bytes())?;
     Ok(md)
+}
+
+/// Mills, Qie, Dao, Lim & Suresh, Mech. Chem. Biosyst. 1 (2004) 169, the optical-tweezers
+/// stretch of red cells: per force F (pN, on each end), the axial diameter's mean, lower and
+/// upper bound, then the transverse diameter's (µm). Read off the paper's figure as
+/// HemoCell digitised it (`examples/stretchCell/validation/reference-bounds.dat` of
+/// UvaCsl/HemoCell, the experiment's scatter bounds and its centre line), forces rounded to
+/// the pN; at F = 0 both diameters are the resting cell's (7.18–8.58 µm, centre 7.92).
+// NOTE: 6.28 µm is a measured diameter, not τ
+#[allow(clippy::approx_constant)]
+pub const MILLS_2004: [[f64; 7]; 13] = [
+    [0.0, 7.92, 7.18, 8.58, 7.92, 7.18, 8.58],
+    [16.0, 9.26, 8.35, 10.10, 6.20, 5.58, 6.81],
+    [19.0, 9.58, 8.70, 10.45, 6.28, 5.64, 6.92],
+    [30.0, 10.53, 9.62, 11.39, 5.72, 5.13, 6.32],
+    [38.0, 11.14, 10.08, 12.29, 5.44, 4.82, 5.99],
+    [47.0, 11.86, 10.82, 12.97, 5.07, 4.29, 5.83],
+    [67.0, 12.87, 11.88, 13.87, 4.64, 3.94, 5.36],
+    [88.0, 13.77, 12.58, 14.98, 4.64, 4.00, 5.27],
+    [109.0, 14.35, 12.87, 15.82, 4.60, 3.98, 5.23],
+    [130.0, 15.19, 13.89, 16.62, 4.53, 3.88, 5.19],
+    [151.0, 15.60, 14.43, 16.87, 4.35, 3.78, 4.99],
+    [173.0, 16.07, 14.26, 17.88, 4.60, 4.08, 5.05],
+    [193.0, 16.30, 14.49, 18.02, 4.39, 3.75, 4.94],
+];
+
+/// One force of the stretch study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StretchRow {
+    /// The force on each end (pN).
+    pub force_pn: f64,
+    /// The cell's extent along x at the end (µm).
+    pub axial: f64,
+    /// Its extent along y (µm).
+    pub transverse: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Whether every node came below the scene's velocity tolerance.
+    pub converged: bool,
+    /// Wall seconds of the run.
+    pub seconds: f64,
+}
+
+/// The built-in `validation/stretch` pulled by `force_pn` on each end, run to equilibrium.
+pub fn stretch_member(force_pn: f64, opts: &LoadOptions) -> Result<StretchRow, RunError> {
+    use crate::overrides::Override;
+    let f = force_pn * 1e-3;
+    let set = [
+        format!("loads[0].total=({f:?}, 0.0, 0.0)"),
+        format!("loads[1].total=({:?}, 0.0, 0.0)", -f),
+        "record.vtk=false".to_owned(),
+    ];
+    let overrides = set
+        .iter()
+        .map(|s| Override::parse(s))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(crate::SceneError::from)?;
+    let src = SceneSource::find("validation/stretch")?.with_overrides(&overrides)?;
+    let mut scene = load(&src, opts)?;
+    let o = runner::run(&mut scene, None, &mut |_, _| {})?;
+    let e = scene.sim.object_state(0).extent;
+    Ok(StretchRow {
+        force_pn,
+        axial: e.x,
+        transverse: e.y,
+        steps: o.steps,
+        converged: o.converged,
+        seconds: o.wall_seconds,
+    })
+}
+
+/// `validation/stretch`: the cell at every force of `forces_pn` (pN on each end) beside
+/// [`MILLS_2004`] at the same force. Writes `stretch.csv` (`force_pN,axial_um,transverse_um`,
+/// then the run's steps, convergence and seconds and the experiment's mean and bounds where it
+/// has the force) and the plot `stretch.{png,svg}`.
+pub fn stretch(out: &Path, opts: &LoadOptions, forces_pn: &[f64]) -> Result<String, RunError> {
+    let mut csv = String::from(
+        "force_pN,axial_um,transverse_um,steps,converged,seconds,mills_axial_um,mills_axial_lo_um,mills_axial_hi_um,mills_transverse_um,mills_transverse_lo_um,mills_transverse_hi_um\n",
+    );
+    let mut rows = Vec::new();
+    let (mut within, mut compared) = (0usize, 0usize);
+    for &f in forces_pn {
+        let r = stretch_member(f, opts)?;
+        let m = MILLS_2004.iter().find(|m| (m[0] - f).abs() < 0.5);
+        write!(
+            csv,
+            "{f},{:.6},{:.6},{},{},{:.3}",
+            r.axial, r.transverse, r.steps, r.converged, r.seconds
+        )
+        .ok();
+        match m {
+            Some(m) => {
+                writeln!(
+                    csv,
+                    ",{},{},{},{},{},{}",
+                    m[1], m[2], m[3], m[4], m[5], m[6]
+                )
+                .ok();
+                if f > 0.0 {
+                    compared += 2;
+                    within += usize::from((m[2]..=m[3]).contains(&r.axial))
+                        + usize::from((m[5]..=m[6]).contains(&r.transverse));
+                }
+            }
+            None => {
+                csv.push_str(",,,,,,\n");
+            }
+        }
+        rows.push(r);
+    }
+    write_atomic(&out.join("stretch.csv"), csv.as_bytes())?;
+    let ours = |pick: fn(&StretchRow) -> f64| rows.iter().map(|r| (r.force_pn, pick(r))).collect();
+    let mills = |k: usize| MILLS_2004.iter().map(|m| (m[0], m[k])).collect();
+    let curve = |label: &str, points: Vec<(f64, f64)>, markers: bool| Curve {
+        label: label.into(),
+        points,
+        markers,
+    };
+    plot::write(
+        &out.join("stretch"),
+        &Figure {
+            title: "Optical-tweezers stretch: rbc(level: 3) beside Mills et al. 2004",
+            x_label: "force on each end (pN)",
+            y_label: "diameter (µm)",
+            curves: vec![
+                curve("oif axial", ours(|r| r.axial), true),
+                curve("oif transverse", ours(|r| r.transverse), true),
+                curve("Mills 2004 axial, upper bound", mills(3), false),
+                curve("Mills 2004 axial, centre", mills(1), false),
+                curve("Mills 2004 axial, lower bound", mills(2), false),
+                curve("Mills 2004 transverse, upper bound", mills(6), false),
+                curve("Mills 2004 transverse, centre", mills(4), false),
+                curve("Mills 2004 transverse, lower bound", mills(5), false),
+            ],
+        },
+    )?;
+    let unconverged = rows.iter().filter(|r| !r.converged).count();
+    let seconds: f64 = rows.iter().map(|r| r.seconds).sum();
+    Ok(format!(
+        "stretch: {} forces, {within} of {compared} diameters inside the experiment's bounds, {unconverged} not converged, {seconds:.1} s of runs",
+        rows.len()
+    ))
+}
+
+/// The forces of the `validation/stretch` study (pN on each end): every force of
+/// [`MILLS_2004`].
+pub fn stretch_forces() -> Vec<f64> {
+    MILLS_2004.iter().map(|m| m[0]).collect()
 }
