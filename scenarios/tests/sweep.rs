@@ -177,3 +177,62 @@ fn a_bad_vary_path_or_value_and_a_bad_observe_key_are_exit_2_naming_the_valid_ch
     assert_eq!(o.status.code(), Some(2), "{t}");
     assert!(t.contains("no `fluid`"), "{t}");
 }
+
+#[test]
+fn set_changes_the_scene_of_every_member_before_the_knobs() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = oif(
+        &[
+            "sweep",
+            "paper/tetrahedron-uniform",
+            "--set",
+            "stop=steps(40)",
+            "--set",
+            "dt=0.02",
+            "--vary",
+            "dt=0.01,0.005",
+            "--observe",
+            "objects.0.centroid_displacement.0",
+            "--out",
+            "s",
+        ],
+        dir.path(),
+    );
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    let out = dir.path().join("s");
+    let doc = read_json(&out.join("sweep.json"));
+    assert_eq!(doc["set"][0], "stop=steps(40)", "{doc}");
+    for (r, dt) in doc["rows"].as_array().unwrap().iter().zip([0.01, 0.005]) {
+        // the shared stop rule, the knob's dt (it wins over the shared one)
+        let s = read_json(&out.join(r["dir"].as_str().unwrap()).join("summary.json"));
+        assert_eq!(s["steps"], 40, "{s}");
+        assert!(
+            (s["time"].as_f64().unwrap() - 40.0 * dt).abs() < 1e-9,
+            "{s}"
+        );
+    }
+    let md = std::fs::read_to_string(out.join("sweep.md")).unwrap();
+    assert!(
+        md.contains("Every member with `--set stop=steps(40)`"),
+        "{md}"
+    );
+    // a bad --set is exit 2 before anything runs
+    let o = oif(
+        &[
+            "sweep",
+            "paper/tetrahedron-uniform",
+            "--set",
+            "nope=1",
+            "--vary",
+            "dt=0.01",
+            "--observe",
+            "steps",
+            "--out",
+            "t",
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(!dir.path().join("t/runs").exists());
+}

@@ -172,6 +172,10 @@ pub(crate) enum Command {
     Sweep {
         /// Scene file or built-in name.
         scene: String,
+        /// Change one field of the scene for every member (repeatable; see `oif run --help`),
+        /// before the knobs are applied (a knob on the same path wins).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
         /// A field and its values, PATH=V1,V2,… (any `--set` path, or the derived knobs
         /// `fluid.resolution`, `time_step` and `mesh.level`); repeatable: every combination runs.
         #[arg(long = "vary", value_name = "PATH=V1,V2,...", required = true)]
@@ -431,6 +435,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
         Command::List { what } => studies::list(what),
         Command::Sweep {
             scene,
+            set,
             vary,
             observe,
             exact,
@@ -440,6 +445,7 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             steps,
         } => studies::sweep(oif_scenarios::sweep::Options {
             scene,
+            set,
             vary,
             observe,
             exact,

@@ -765,6 +765,7 @@ fn rbc(out: &Path, opts: &LoadOptions) -> Result<(String, Option<Gain>), RunErro
     let dts = RBC_DT.map(|d| format!("{d}")).join(",");
     let options = sweep::Options {
         scene: "paper/rbc-opening".into(),
+        set: Vec::new(),
         vary: vec![
             format!("dt={dts}"),
             format!("stop=time({RBC_TIME:?})"),
@@ -1119,6 +1120,7 @@ mod tests {
         };
         let mut s = sweep::Sweep {
             scene: "paper/rbc-opening".into(),
+            set: Vec::new(),
             knobs,
             observables,
             rows: vec![row("done", 700.0)],

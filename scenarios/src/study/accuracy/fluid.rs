@@ -636,6 +636,7 @@ fn sweep_flow(flow: &FlowPlan, dir: &Path, launcher: &Launcher) -> Result<Vec<Po
     let out = dir.join(&flow.key);
     let s = sweep::run(&sweep::Options {
         scene,
+        set: Vec::new(),
         vary: vec![
             format!("fluid.collision={}", flow.collisions.join(",")),
             format!("fluid.precision={}", flow.precisions.join(",")),

@@ -123,6 +123,7 @@ pub fn run_sweep(
 ) -> Result<Sweep, RunError> {
     sweep::run(&sweep::Options {
         scene: scene.to_owned(),
+        set: Vec::new(),
         vary: vary.to_vec(),
         observe: observe.iter().map(|s| (*s).to_owned()).collect(),
         exact: Vec::new(),
@@ -1199,6 +1200,7 @@ mod tests {
             .collect();
         Sweep {
             scene: "s".into(),
+            set: Vec::new(),
             knobs: vec![knob],
             observables: vec![Observable::parse("rate:x").unwrap()],
             rows,

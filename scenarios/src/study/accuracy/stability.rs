@@ -312,6 +312,7 @@ pub fn run(out: &Path, opts: &LoadOptions) -> Result<Section, RunError> {
         let dir = out.join(name.replace('/', "-"));
         let s = sweep::run(&sweep::Options {
             scene: name.to_owned(),
+            set: Vec::new(),
             vary: vec![crate::sweep::knobs::vary_time_step(&dts)],
             observe: vec!["steps".into(), "time".into()],
             exact: Vec::new(),

@@ -38,6 +38,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 pub struct Options {
     /// Scene file or built-in name.
     pub scene: String,
+    /// `--set PATH=VALUE`: changes of the scene every member shares, applied before the knobs
+    /// (a knob on the same path wins).
+    pub set: Vec<String>,
     /// `--vary PATH=V1,V2,…`.
     pub vary: Vec<String>,
     /// `--observe KEY`.
@@ -146,6 +149,8 @@ impl Group {
 pub struct Sweep {
     /// The scene's name.
     pub scene: String,
+    /// The `--set` changes every member shares.
+    pub set: Vec<String>,
     /// The knobs.
     pub knobs: Vec<Knob>,
     /// The observables.
@@ -236,7 +241,13 @@ pub fn run(opts: &Options) -> Result<Sweep, RunError> {
             .ok_or_else(|| usage(format!("--exact {e}: `{}` is not a number", v.trim())))?;
         exact[i] = Some(v);
     }
-    let src = SceneSource::find(&opts.scene)?;
+    let base = opts
+        .set
+        .iter()
+        .map(|a| crate::overrides::Override::parse(a))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(crate::SceneError::from)?;
+    let src = SceneSource::find(&opts.scene)?.with_overrides(&base)?;
     // Every value alone, then every combination, applied and parsed: a bad path or value
     // names its knob before anything runs.
     for k in &knobs {
@@ -250,7 +261,7 @@ pub fn run(opts: &Options) -> Result<Sweep, RunError> {
     let combos = combinations(&knobs.iter().map(|k| k.values.len()).collect::<Vec<_>>());
     let mut sets = Vec::with_capacity(combos.len());
     for c in &combos {
-        let mut ov = Vec::new();
+        let mut ov = base.clone();
         for (k, &j) in knobs.iter().zip(c) {
             ov.extend(k.overrides(&src, j).map_err(|e| usage(e.0))?);
         }
@@ -316,6 +327,7 @@ pub fn run(opts: &Options) -> Result<Sweep, RunError> {
     let target = opts.target_error.map(|e| (e, cheapest(&rows, e)));
     let sweep = Sweep {
         scene: src.name.clone(),
+        set: opts.set.clone(),
         knobs,
         observables,
         rows,

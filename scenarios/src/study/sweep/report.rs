@@ -151,6 +151,10 @@ pub fn target_line(s: &Sweep) -> Option<String> {
 pub fn markdown(s: &Sweep) -> String {
     let mut t = String::new();
     let _ = writeln!(t, "# Sweep of `{}`\n", s.scene);
+    if !s.set.is_empty() {
+        let sets: Vec<String> = s.set.iter().map(|a| format!("`--set {a}`")).collect();
+        let _ = writeln!(t, "Every member with {}.\n", sets.join(", "));
+    }
     let _ = writeln!(
         t,
         "{}; wall seconds from the member's start to its exit (building the scene and writing its files included); run s is the run's own `wall_seconds` (the step loop and the outputs), predicted s what `oif check` predicts for it (the steps, run checks and outputs, from a probe of its first steps; the set-up not included); peak memory is the member process's resident high-water mark (VmHWM).\n",
@@ -282,6 +286,7 @@ pub fn json(s: &Sweep) -> serde_json::Value {
         .collect();
     json!({
         "scene": s.scene,
+        "set": s.set,
         "jobs": s.jobs,
         "knobs": s.knobs.iter().map(|k| json!({"name": k.name, "values": k.values})).collect::<Vec<_>>(),
         "observables": observables,
