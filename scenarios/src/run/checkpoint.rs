@@ -962,6 +962,7 @@ pub fn resume_with(
         .into());
     }
     let text = read_text(SCENE_FILE)?;
+    let original = text.clone();
     if let Some((line, was, now)) = info
         .scene
         .as_deref()
@@ -982,7 +983,9 @@ pub fn resume_with(
         dir: info.dir.clone(),
     }
     .with_overrides(changes)?;
-    let changed = info.scene.as_deref().is_some_and(|was| was != src.text);
+    // NOTE: against the checkpoint's own scene.ron, which older checkpoints (without the text
+    // in run.json) have too
+    let changed = src.text != original;
     let opts = LoadOptions {
         mesh_dir: if info.mesh_dir.as_os_str().is_empty() {
             crate::meshes::MeshDir::built_in()
