@@ -64,8 +64,21 @@ def check(folder):
     qu = s["quantity_units"]
     expect(qu["objects.area"] == f"{L}^2" and qu["time"] == T, "summary quantity_units")
     objects = {safe(o["name"]): o for o in s["objects"]}
+    by_name = {o["name"]: o for o in s["objects"]}
     cols = run.collections()
-    expected_cols = set(objects) | ({"fluid"} if s["fluid"] else set())
+    # The `table` layout: one collection per population (a template's copies, or one
+    # written-out object), named in cells.csv's `template` column (empty: the cell's own).
+    populations = None
+    if run.cells is not None:
+        populations = {}
+        for cell, template in zip(run.cells["cell"], run.cells["template"]):
+            members = populations.setdefault(safe(template or cell), [])
+            if cell not in members:
+                members.append(cell)
+        expected_cols = set(populations)
+    else:
+        expected_cols = set(objects)
+    expected_cols |= {"fluid"} if s["fluid"] else set()
     expect(set(cols) == expected_cols, f"collections {sorted(cols)} vs {sorted(expected_cols)}")
     files = 0
     for name, frames in cols.items():
@@ -103,6 +116,27 @@ def check(folder):
                     close(mass, fl["mass"], 1e-9, f"{where}: fluid mass")
                     vmax = float(np.max(np.linalg.norm(u[fluid], axis=1)))
                     close(vmax, fl["max_velocity"], 1e-9, f"{where}: max fluid speed")
+            elif populations is not None:
+                members = populations[name]
+                expect(f["cells"] == members, f"{where}: cells {f['cells']}, cells.csv {members}")
+                nodes = sum(by_name[m]["nodes"] for m in members)
+                expect(f["points"].shape == (nodes, 3), f"{where}: {f['points'].shape[0]} points, summary {nodes}")
+                ids = f["point_data"]["cell"]
+                expect(ids.shape == (nodes,), f"{where}: cell ids {ids.shape}")
+                check_units(
+                    f,
+                    {"points": L, "velocity": f"{L}/{T}", "area": f"{L}^2", "cell": "1"},
+                    where,
+                )
+                if i == len(frames) - 1:
+                    for m, part in oif_run.split_cells(f).items():
+                        o = by_name[m]
+                        expect(part["points"].shape == (o["nodes"], 3), f"{where}: cell {m} points")
+                        expect(part["triangles"].shape == (o["triangles"], 3), f"{where}: cell {m} triangles")
+                        areas = oif_run.triangle_areas(part["points"], part["triangles"])
+                        close(float(np.sum(areas)), o["area"], 1e-12, f"{where}: cell {m} area")
+                        vol = oif_run.enclosed_volume(part["points"], part["triangles"])
+                        close(vol, o["volume"], 1e-9, f"{where}: cell {m} volume")
             else:
                 o = objects[name]
                 x, tris = f["points"], f["triangles"]
@@ -131,9 +165,19 @@ def check(folder):
     expect(su["time"] == T, "series time unit")
     expect(int(series["step"][-1]) == s["steps"], "series' last step")
     close(float(series["time"][-1]), s["time"], 1e-12, "series' last time")
-    for o in s["objects"]:
-        close(float(series[f"{o['name']}.area"][-1]), o["area"], 1e-12, f"series {o['name']}.area")
-        expect(su[f"{o['name']}.area"] == f"{L}^2", "series area unit")
+    if run.cells is None:
+        for o in s["objects"]:
+            close(float(series[f"{o['name']}.area"][-1]), o["area"], 1e-12, f"series {o['name']}.area")
+            expect(su[f"{o['name']}.area"] == f"{L}^2", "series area unit")
+    else:
+        # cells.csv: every column has a unit, the last record holds every object at the end.
+        c, cu = run.cells, run.cells_units
+        expect(cu is not None and set(c) == set(cu), "cells.units.json does not list exactly the cells' columns")
+        expect(cu["area"] == f"{L}^2" and cu["time"] == T, "cells.csv units")
+        last = c["step"] == s["steps"]
+        expect(sorted(c["cell"][last]) == sorted(by_name), "cells.csv's last record lists every object")
+        for name, area in zip(c["cell"][last], c["area"][last]):
+            close(float(area), by_name[name]["area"], 1e-12, f"cells.csv {name} area")
     if s["fluid"]:
         close(float(series["fluid.mass"][-1]), s["fluid"]["mass"], 1e-12, "series fluid.mass")
     return files

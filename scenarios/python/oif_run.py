@@ -11,6 +11,15 @@ the VTK wheel). Put this folder on `sys.path` (or copy the file) and:
     cell = run.frame("uniform")            # the last frame as numpy arrays
     cell["points"], cell["triangles"], cell["point_data"]["velocity"], cell["units"]
 
+A scene of many cells (the `table` layout of `record.cells`) writes one row per cell per record
+to `cells.csv` and one collection per population (all copies of a template in one file per
+frame, with a `cell` id array and the names in `frame["cells"]`):
+
+    run = oif_run.Run("out/suspension")
+    run.cells["cell"], run.cells["centroid_y"], run.cells_units   # None without cells.csv
+    one = run.cell_rows("rbc_0001")                                # one cell's rows
+    parts = split_cells(run.frame("rbc"))                          # {name: points, triangles}
+
 `read_frame` reads one `.vtp` (points, triangles, point and cell data) or `.vti` (dimensions,
 origin, spacing, point data as flat arrays, x fastest) through VTK's own XML readers, so binary
 (compressed, appended) and ASCII files read alike.
@@ -47,6 +56,44 @@ def load_series_units(folder):
         return json.load(f)
 
 
+TEXT_COLUMNS = ("cell", "template")
+
+
+def load_cells(folder):
+    """`cells.csv` of a run folder as {column: numpy array}, in column order: `cell` and
+    `template` as arrays of str, every other column as float64. `None` without the file."""
+    path = os.path.join(folder, "cells.csv")
+    if not os.path.exists(path):
+        return None
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    out = {}
+    for i, name in enumerate(header):
+        column = [r[i] for r in body]
+        if name in TEXT_COLUMNS:
+            out[name] = np.array(column, dtype=str)
+        else:
+            out[name] = np.array([float(x) for x in column], dtype=np.float64)
+    return out
+
+
+def split_cells(frame):
+    """A population's frame (with the `cell` arrays) split into {name: {"points", "triangles"}},
+    each cell's triangles renumbered into its own points."""
+    ids = frame["point_data"]["cell"]
+    tri_ids = frame["cell_data"]["cell"]
+    out = {}
+    for k, name in enumerate(frame["cells"]):
+        nodes = np.flatnonzero(ids == k)
+        first = int(nodes[0]) if len(nodes) else 0
+        out[name] = {
+            "points": frame["points"][nodes],
+            "triangles": frame["triangles"][tri_ids == k] - first,
+        }
+    return out
+
+
 def load_collection(pvd):
     """The frames of a `.pvd` collection: [(time, absolute path)], in file order."""
     root = ET.parse(pvd).getroot()
@@ -70,6 +117,13 @@ def _arrays(data, vtk_to_numpy):
         data.GetArrayName(i): vtk_to_numpy(data.GetArray(i)).copy()
         for i in range(data.GetNumberOfArrays())
     }
+
+
+def _strings(field, name):
+    a = field.GetAbstractArray(name)
+    if a is None:
+        return None
+    return [a.GetValue(i) for i in range(a.GetNumberOfValues())]
 
 
 def _units(field):
@@ -104,6 +158,7 @@ def read_frame(path):
         "point_data": _arrays(out.GetPointData(), vtk_to_numpy),
         "cell_data": _arrays(out.GetCellData(), vtk_to_numpy),
         "units": _units(out.GetFieldData()),
+        "cells": _strings(out.GetFieldData(), "cells"),
     }
     if path.endswith(".vtp"):
         frame["points"] = vtk_to_numpy(out.GetPoints().GetData()).copy()
@@ -133,7 +188,8 @@ def enclosed_volume(points, triangles):
 
 
 class Run:
-    """A run folder: `summary`, `series`, `series_units`, and the VTK frames by collection."""
+    """A run folder: `summary`, `series`, `series_units`, `cells` and `cells_units` (`None`
+    without `cells.csv`), and the VTK frames by collection."""
 
     def __init__(self, folder):
         self.folder = folder
@@ -141,6 +197,21 @@ class Run:
         self.series = load_series(folder)
         units = os.path.join(folder, "series.units.json")
         self.series_units = load_series_units(folder) if os.path.exists(units) else {}
+        self.cells = load_cells(folder)
+        units = os.path.join(folder, "cells.units.json")
+        self.cells_units = None
+        if os.path.exists(units):
+            with open(units, encoding="utf-8") as f:
+                self.cells_units = json.load(f)
+
+    def cell_rows(self, name):
+        """The rows of `cells.csv` of the cell `name`, as {column: array}."""
+        if self.cells is None:
+            raise KeyError(f"{self.folder} has no cells.csv")
+        keep = self.cells["cell"] == name
+        if not np.any(keep):
+            raise KeyError(f"no cell `{name}` in {self.folder}/cells.csv")
+        return {k: v[keep] for k, v in self.cells.items()}
 
     def collections(self):
         """{collection name (the `.pvd` stem): [(time, path)]} of `vtk/`."""

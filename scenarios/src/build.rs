@@ -25,8 +25,8 @@ use crate::fluid::FluidState;
 use crate::meshes::Paths;
 use crate::scene::SceneSource;
 use crate::spec::{
-    DeformSpec, NodeSetSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec, TemplateSpec, UnitsSpec,
-    VtkFormat, WallsSpec,
+    CellsLayout, DeformSpec, NodeSetSpec, ObjectSpec, ProfileSpec, SceneSpec, StopSpec,
+    TemplateSpec, UnitsSpec, VtkFormat, WallsSpec,
 };
 use oif_core::engine::Layout;
 use oif_core::interaction::{Interaction, InteractionBuild, InteractionObject};
@@ -78,6 +78,70 @@ pub struct Record {
     pub profile: Option<ProfileSpec>,
     /// The suspension observables (`crate::suspension`).
     pub suspension: Option<crate::spec::SuspensionSpec>,
+    /// The populations of the `table` layout of `record.cells` (`cells.csv`, one `.pvd` per
+    /// population); `None` for the `columns` layout.
+    pub populations: Option<Vec<Population>>,
+}
+
+/// The objects written into one ParaView collection in the `table` layout: the copies of one
+/// template, or one written-out object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Population {
+    /// The template's name, or the written-out object's: the collection's file stem.
+    pub name: String,
+    /// Whether it holds the copies of a template (`name` is the template's).
+    pub template: bool,
+    /// Its objects' indices, in scene order.
+    pub members: Vec<usize>,
+}
+
+/// The populations of `spec`'s objects (after seeding), in order of first appearance; refuses
+/// populations whose collections would share a file (a written-out object named like a
+/// template, or names that differ only in characters a file name cannot hold).
+fn populations(spec: &SceneSpec) -> Result<Vec<Population>, BuildError> {
+    let mut out: Vec<Population> = Vec::new();
+    let mut index: std::collections::HashMap<(bool, &str), usize> =
+        std::collections::HashMap::new();
+    for (o, obj) in spec.objects.iter().enumerate() {
+        let key = match &obj.template {
+            Some(t) => (true, t.as_str()),
+            None => (false, obj.name.as_str()),
+        };
+        let p = *index.entry(key).or_insert_with(|| {
+            out.push(Population {
+                name: key.1.to_owned(),
+                template: key.0,
+                members: Vec::new(),
+            });
+            out.len() - 1
+        });
+        out[p].members.push(o);
+    }
+    let mut names: Vec<&str> = out.iter().map(|p| p.name.as_str()).collect();
+    if spec.fluid.is_some() {
+        names.push("fluid");
+    }
+    let clash = crate::names::check_unique(&names).or_else(|| {
+        // NOTE: a template and a written-out object of one name are two populations
+        (1..out.len()).find_map(|j| (0..j).find(|&i| out[i].name == out[j].name).map(|i| (i, j)))
+    });
+    if let Some((i, j)) = clash {
+        let what = |k: usize| match out.get(k) {
+            Some(p) if p.template => format!("template `{}`", p.name),
+            Some(p) => format!("object `{}`", p.name),
+            None => "the fluid".to_owned(),
+        };
+        let stem = crate::names::file_stem(names[i]);
+        return Err(invalid(
+            Near::text("cells"),
+            format!(
+                "in the `table` layout of `record.cells` {} and {} would write the same collection `vtk/{stem}.pvd` (one per template, one per written-out object; file names keep ASCII letters, digits, `-` and `_`, and case is ignored); hint: rename one, or set `record: (cells: columns)`",
+                what(i),
+                what(j)
+            ),
+        ));
+    }
+    Ok(out)
 }
 
 /// A validated scene: its sections built into runtime types, not yet assembled into a
@@ -858,6 +922,7 @@ fn object(
     let initial_centroid = positions.iter().sum::<Vec3>() / positions.len() as f64;
     Ok(Object {
         name: o.name.clone(),
+        template: o.template.clone(),
         mesh,
         rest,
         range,
@@ -973,6 +1038,14 @@ fn record(spec: &SceneSpec, has_fluid: bool) -> Result<Record, BuildError> {
         vtk_format: spec.record.vtk_format,
         profile: spec.record.profile,
         suspension: spec.record.suspension,
+        populations: match spec.record.cells {
+            CellsLayout::Columns => None,
+            CellsLayout::Table => Some(populations(spec)?),
+            CellsLayout::Auto if spec.objects.iter().any(|o| o.template.is_some()) => {
+                Some(populations(spec)?)
+            }
+            CellsLayout::Auto => None,
+        },
     })
 }
 

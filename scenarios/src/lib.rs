@@ -25,7 +25,7 @@ pub mod study;
 pub use analysis::{checks, stability};
 pub use build::{analytic, fluid, memory, meshes, seeding, tritri};
 pub use run::{
-    checkpoint, checkpoint_error, describe, loaded, outdir, outlines, output, plot, predict,
+    cells, checkpoint, checkpoint_error, describe, loaded, outdir, outlines, output, plot, predict,
     run_error, runner, suspension, vtk,
 };
 pub use schema::{error, moduli, names, overrides, scene, spec, units};

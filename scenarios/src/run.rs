@@ -2,6 +2,7 @@
 //! outlines, plots), checkpoints, the run-time prediction, the suspension observables and the
 //! run's errors.
 
+pub mod cells;
 pub mod checkpoint;
 pub mod checkpoint_error;
 pub mod describe;

@@ -10,10 +10,11 @@ use std::process::Command;
 
 const SETUP: &str = "python3 -m pip install -r scenarios/python/requirements.txt";
 
-fn run_scene(scene: &str, out: &Path, cwd: &Path) {
+fn run_scene(scene: &str, out: &Path, cwd: &Path, extra: &[&str]) {
     let o = Command::new(env!("CARGO_BIN_EXE_oif"))
         .args(["run", scene, "--steps", "3", "--out"])
         .arg(out)
+        .args(extra)
         .current_dir(cwd)
         .output()
         .expect("the oif binary runs");
@@ -31,7 +32,22 @@ fn every_built_in_scene_writes_files_that_vtk_and_the_python_reader_read_back() 
     let mut runs: Vec<PathBuf> = Vec::new();
     for (name, _) in oif_scenarios::scene::BUILTIN {
         let out = dir.path().join(name.replace('/', "-"));
-        run_scene(name, &out, dir.path());
+        run_scene(name, &out, dir.path(), &[]);
+        runs.push(out);
+    }
+    // The `table` layout on written-out objects (each its own population), and the `columns`
+    // layout on a seeded suspension.
+    for (name, layout) in [("default", "table"), ("suspension/channel", "columns")] {
+        let out = dir
+            .path()
+            .join(format!("{}-{layout}", name.replace('/', "-")));
+        let set = format!("record.cells={layout}");
+        run_scene(name, &out, dir.path(), &["--set", &set]);
+        assert_eq!(
+            out.join("cells.csv").exists(),
+            layout == "table",
+            "{name} with {set}"
+        );
         runs.push(out);
     }
     // The default scene (objects, fluid and coupling) once more with ASCII VTK.
@@ -47,7 +63,7 @@ fn every_built_in_scene_writes_files_that_vtk_and_the_python_reader_read_back() 
     let file = dir.path().join("default-ascii.ron");
     std::fs::write(&file, ascii).unwrap();
     let out = dir.path().join("default-ascii");
-    run_scene(file.to_str().unwrap(), &out, dir.path());
+    run_scene(file.to_str().unwrap(), &out, dir.path(), &[]);
     let vtp = std::fs::read_dir(out.join("vtk"))
         .unwrap()
         .map(|e| e.unwrap().path())

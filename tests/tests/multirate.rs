@@ -158,7 +158,7 @@ fn held_steps_apply_the_last_evaluated_forces_and_run_no_object_effect() {
         assert!(!r.is_empty(), "{prefix}");
         assert!(r.iter().all(|&x| x == runs), "{prefix}: runs {r:?}");
     }
-    let plan = oif_scenarios::describe::plan(&s);
+    let plan = oif_scenarios::describe::plan(&s, false);
     assert!(
         plan.contains("forces_every: 3") && plan.contains("(every 3 steps, held between)"),
         "{plan}"

@@ -251,41 +251,87 @@ fn held_forces_resume_bit_for_bit_between_evaluations() {
     two_n_equals_n_plus_n(&held(FRICTION, 3), 22, 5);
 }
 
-#[test]
-fn a_version_1_checkpoint_resumes_bit_for_bit() {
-    // Version 1 is version 2 without the held forces' list (its length, 0, after the forces).
-    let dir = tempfile::tempdir().unwrap();
-    let (whole, split) = (dir.path().join("whole"), dir.path().join("split"));
-    run_fresh(LANGEVIN, 16, 50, &whole, None, &mut |_, _| {}).unwrap();
-    run_fresh(LANGEVIN, 8, 50, &split, None, &mut |_, _| {}).unwrap();
-    damage(&split, |b| {
-        // No held forces, then the four words of the Langevin noise.
-        let mut pattern = vec![0u8; 8];
-        pattern.extend(4u64.to_le_bytes());
-        let at: Vec<usize> = (32..b.len() - 16)
-            .filter(|&i| b[i..i + 16] == pattern[..])
-            .collect();
-        assert_eq!(at.len(), 1, "{at:?}");
-        b.drain(at[0]..at[0] + 8);
-        b[8..12].copy_from_slice(&1u32.to_le_bytes());
+/// Rewrites the version-3 checkpoint of `out` (a run without a cell table) as one of version
+/// `v`: without the `cells.csv` flag (its last byte) for 2, and without the held forces' list
+/// too (its length, 0, after the forces) for 1.
+fn downgrade(out: &Path, v: u32) {
+    damage(out, |b| {
+        assert_eq!(
+            b.pop(),
+            Some(0),
+            "the version-3 file ends with no cells.csv"
+        );
+        if v == 1 {
+            // No held forces, then the four words of the Langevin noise.
+            let mut pattern = vec![0u8; 8];
+            pattern.extend(4u64.to_le_bytes());
+            let at: Vec<usize> = (32..b.len() - 16)
+                .filter(|&i| b[i..i + 16] == pattern[..])
+                .collect();
+            assert_eq!(at.len(), 1, "{at:?}");
+            b.drain(at[0]..at[0] + 8);
+        }
+        b[8..12].copy_from_slice(&v.to_le_bytes());
         let len = (b.len() - 32) as u64;
         b[16..24].copy_from_slice(&len.to_le_bytes());
         let sum = checkpoint::checksum(&b[32..]);
         b[24..32].copy_from_slice(&sum.to_le_bytes());
     });
-    let info = split.join("checkpoint/run.json");
+    let info = out.join("checkpoint/run.json");
     let text = std::fs::read_to_string(&info).unwrap();
-    assert!(text.contains("\"version\": 2"), "{text}");
-    std::fs::write(&info, text.replace("\"version\": 2", "\"version\": 1")).unwrap();
-    assert_eq!(
-        checkpoint::read(&split.join("checkpoint/state.bin"))
-            .unwrap()
-            .snapshot
-            .step(),
-        8
-    );
-    resume(&split, Some(8)).unwrap();
-    same_outputs(&whole, &split);
+    assert!(text.contains("\"version\": 3"), "{text}");
+    std::fs::write(
+        &info,
+        text.replace("\"version\": 3", &format!("\"version\": {v}")),
+    )
+    .unwrap();
+}
+
+#[test]
+fn version_1_and_2_checkpoints_resume_bit_for_bit() {
+    for v in [1, 2] {
+        let dir = tempfile::tempdir().unwrap();
+        let (whole, split) = (dir.path().join("whole"), dir.path().join("split"));
+        run_fresh(LANGEVIN, 16, 50, &whole, None, &mut |_, _| {}).unwrap();
+        run_fresh(LANGEVIN, 8, 50, &split, None, &mut |_, _| {}).unwrap();
+        downgrade(&split, v);
+        assert_eq!(
+            checkpoint::read(&split.join("checkpoint/state.bin"))
+                .unwrap()
+                .snapshot
+                .step(),
+            8
+        );
+        resume(&split, Some(8)).unwrap();
+        same_outputs(&whole, &split);
+    }
+}
+
+#[test]
+fn a_resume_keeps_the_layout_the_run_began_with() {
+    // A seeded suspension has the `table` layout (cells.csv, one collection per template);
+    // written with `columns` it keeps its columns. A resume that would switch is refused
+    // before anything is written, naming both layouts.
+    let columns = SUSPENSION.replace("record: (", "record: (cells: columns, ");
+    for (text, set, began) in [
+        (SUSPENSION.to_owned(), "record.cells=columns", "table"),
+        (columns, "record.cells=table", "columns"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run");
+        run_fresh(&text, 4, 2, &out, None, &mut |_, _| {}).unwrap();
+        assert_eq!(out.join("cells.csv").exists(), began == "table");
+        let e = resume_changed(&out, 2, &[set]).unwrap_err();
+        assert_eq!(e.exit_code(), 2, "{e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains(&format!("the run began with the `{began}` layout")),
+            "{msg}"
+        );
+        assert!(!out.join("changes.csv").exists());
+        // And without the change it goes on.
+        resume_changed(&out, 2, &[]).unwrap();
+    }
 }
 
 /// [`resume_with`] for `steps` more steps, the scene after the run.
@@ -482,14 +528,14 @@ fn another_format_version_a_damaged_file_and_another_scene_are_refused() {
             e,
             RunError::Checkpoint(CheckpointError::Version {
                 found: 7,
-                expected: 2,
+                expected: 3,
                 ..
             })
         ),
         "{msg}"
     );
     assert!(
-        msg.contains("state.bin") && msg.contains("version 7") && msg.contains("versions 1 to 2"),
+        msg.contains("state.bin") && msg.contains("version 7") && msg.contains("versions 1 to 3"),
         "{msg}"
     );
 

@@ -16,6 +16,8 @@ use std::sync::Arc;
 pub struct Object {
     /// Unique name.
     pub name: String,
+    /// The template it is a copy of (seeded, or written with `template:`).
+    pub template: Option<String>,
     /// Topology, shared by the copies of one template (`crate::seeding`).
     pub mesh: Arc<Mesh>,
     /// Rest geometry.

@@ -12,8 +12,8 @@
 //! The state is the simulation's one [`Snapshot`] (particle positions, velocities and forces,
 //! the held forces of multi-rate stepping, the integrator's [`IntegratorState`](oif_integrators::IntegratorState), the fluid's
 //! [`FluidSnapshot`], step and time) plus what the outputs have accumulated that the state
-//! cannot give back: the `series.csv` text, the files of the `.pvd` collections and the
-//! outline recorder's frames. Everything else (meshes, rest shapes, masses, the plan) is
+//! cannot give back: the `series.csv` and `cells.csv` texts, the files of the `.pvd`
+//! collections and the outline recorder's frames. Everything else (meshes, rest shapes, masses, the plan) is
 //! rebuilt from the scene; the scene's sizes (objects, their names and node counts, the
 //! integrator, the fluid's grid and precision) are stored too and checked against the rebuilt
 //! scene, so that a checkpoint of another scene is a typed error, not a wrong run.
@@ -50,11 +50,14 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The format version this build writes. Version 2 added the held forces of multi-rate
-/// stepping after the forces.
-pub const VERSION: u32 = 2;
+/// stepping after the forces; version 3 the `cells.csv` text of the `table` layout after the
+/// outline frames.
+pub const VERSION: u32 = 3;
 /// The format versions this build reads: version 1 is version 2 without the held forces
-/// (written before multi-rate stepping existed, by scenes that held none).
-pub const READS: [u32; 2] = [1, 2];
+/// (written before multi-rate stepping existed, by scenes that held none); version 2 is
+/// version 3 without `cells.csv` (written before the `table` layout existed: every run had the
+/// `columns` layout).
+pub const READS: [u32; 3] = [1, 2, 3];
 /// The state file in the checkpoint folder.
 pub const STATE_FILE: &str = "state.bin";
 /// The scene text in the checkpoint folder.
@@ -102,6 +105,8 @@ pub struct OutputState {
     pub vtk: Option<(Vec<Collection>, Collection)>,
     /// The outline recorder's progress: `at` times taken and frames.
     pub outlines: Option<(usize, Vec<Frame>)>,
+    /// The `cells.csv` text (header and rows so far) of the `table` layout.
+    pub cells: Option<String>,
 }
 
 /// What the outputs have recorded, borrowed from a running run for writing.
@@ -115,6 +120,8 @@ pub struct Outputs<'a> {
     pub vtk: Option<(&'a [Collection], &'a Collection)>,
     /// The outline recorder's progress ([`crate::outlines::Outlines::progress`]).
     pub outlines: Option<(usize, &'a [Frame])>,
+    /// The `cells.csv` text so far (the `table` layout).
+    pub cells: Option<&'a str>,
 }
 
 /// A checkpoint read from `state.bin`.
@@ -386,6 +393,10 @@ pub fn encode(sim: &Simulation, outputs: Outputs<'_>) -> Vec<u8> {
             }
         }
     }
+    e.u8(u8::from(outputs.cells.is_some()));
+    if let Some(c) = outputs.cells {
+        e.str(c);
+    }
     let payload = e.0;
     let mut file = Vec::with_capacity(HEADER + payload.len());
     file.extend_from_slice(MAGIC);
@@ -580,6 +591,9 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<Checkpoint, CheckpointError> 
             });
         }
         outputs.outlines = Some((next, frames));
+    }
+    if found >= 3 && d.flag("cells")? {
+        outputs.cells = Some(d.str("cells")?);
     }
     if d.at != payload.len() {
         return Err(d.damaged(format!(
@@ -1009,6 +1023,27 @@ pub fn resume_with(
     if let (true, Some(f), Some(fluid)) = (forced, body_force, scene.sim.fluid_mut()) {
         fluid.lattice.set_body_force_density(f);
     }
+    let table = scene.record.populations.is_some();
+    if ckpt.outputs.series.is_some()
+        && ckpt.outputs.cells.is_some() != table
+        && !scene.sim.objects().is_empty()
+    {
+        let layout = |t: bool| if t { "table" } else { "columns" };
+        return Err(CheckpointError::Layout {
+            dir: out.clone(),
+            detail: format!(
+                "the run began with the `{}` layout, the scene has the `{}` layout{}",
+                layout(!table),
+                layout(table),
+                if ckpt.outputs.cells.is_none() && info.version < 3 {
+                    " (the checkpoint was written before the `table` layout existed, and `auto` now chooses it for copies of templates)"
+                } else {
+                    ""
+                }
+            ),
+        }
+        .into());
+    }
     if let Some(text) = &ckpt.outputs.series {
         same_columns(text, &scene, changes)?;
     }
@@ -1051,7 +1086,8 @@ fn same_columns(
     changes: &[crate::overrides::Override],
 ) -> Result<(), CheckpointError> {
     let units = crate::units::Units::new(&scene.units);
-    let mut fresh = crate::output::Series::new(&scene.sim, &units);
+    let per_object = crate::output::Series::per_object(&scene.record);
+    let mut fresh = crate::output::Series::new(&scene.sim, &units, per_object);
     if let Some(spec) = scene.record.suspension {
         fresh = fresh.with_suspension(&scene.sim, spec, &units);
     }

@@ -110,6 +110,17 @@ pub enum CheckpointError {
         /// Why it cannot change.
         reason: &'static str,
     },
+    /// The checkpoint's outputs have another layout (`record.cells`) than the rebuilt scene's.
+    #[error(
+        "{}: the checkpoint's outputs do not fit the scene's layout of `record.cells`: {detail}; a resumed run continues its files as they began; hint: resume with the layout the run began with, `--set record.cells=columns` (the objects' columns in `series.csv`, one `.pvd` per object) or `--set record.cells=table` (`cells.csv`, one `.pvd` per population)",
+        dir.display()
+    )]
+    Layout {
+        /// The run folder.
+        dir: PathBuf,
+        /// What does not fit.
+        detail: String,
+    },
     /// `oif resume --set` changes that would change the columns of the run's `series.csv`.
     #[error(
         "`--set {args}`: the change would change the columns of `series.csv` ({was} columns so far, {now} with it; the first that differs: `{first_was}` → `{first_now}`), and a resumed run continues its series; hint: record it in a new run (`oif run SCENE --set …`), or change only values that keep the columns"

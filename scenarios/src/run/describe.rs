@@ -4,6 +4,7 @@
 use crate::loaded::Scene;
 use crate::meshes::MeshDir;
 use crate::plan;
+use crate::simulation::Simulation;
 use std::fmt::Write;
 
 /// `writeln!` into a `String`, which cannot fail.
@@ -13,10 +14,84 @@ macro_rules! w {
     }};
 }
 
+/// Consecutive objects that are copies of one template and run the same effects (the same
+/// moduli, walls and loads): the reports print them once, as `FIRST..LAST (N copies of
+/// `TEMPLATE`)`, unless asked for every object.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ObjectRun {
+    /// The objects, by index.
+    pub objects: std::ops::Range<usize>,
+    /// Their template (`None` for a written-out object, alone in its run).
+    pub template: Option<String>,
+}
+
+impl ObjectRun {
+    /// How the reports name the run's objects: the object's name alone, else
+    /// `FIRST..LAST (N copies of `TEMPLATE`)`.
+    pub fn label(&self, sim: &Simulation) -> String {
+        let objects = sim.objects();
+        let first = &objects[self.objects.start].name;
+        match (&self.template, self.objects.len()) {
+            (Some(t), n) if n > 1 => {
+                let last = &objects[self.objects.end - 1].name;
+                format!("{first}..{last} ({n} copies of `{t}`)")
+            }
+            _ => first.clone(),
+        }
+    }
+
+    /// [`ObjectRun::label`] with the names in backticks: `` `a` `` or
+    /// `` `FIRST`..`LAST` (N copies of `TEMPLATE`) ``.
+    pub fn quoted(&self, sim: &Simulation) -> String {
+        let objects = sim.objects();
+        let first = &objects[self.objects.start].name;
+        match (&self.template, self.objects.len()) {
+            (Some(t), n) if n > 1 => {
+                let last = &objects[self.objects.end - 1].name;
+                format!("`{first}`..`{last}` ({n} copies of `{t}`)")
+            }
+            _ => format!("`{first}`"),
+        }
+    }
+}
+
+/// The objects of `sim` in runs ([`ObjectRun`]); with `every`, one run per object.
+pub fn object_runs(sim: &Simulation, every: bool) -> Vec<ObjectRun> {
+    let objects = sim.objects();
+    // Each object's effects, named without the object's name.
+    let mut suffixes: Vec<Vec<&str>> = vec![Vec::new(); objects.len()];
+    for e in sim.plan().effects() {
+        if let Some(o) = e.kind.object()
+            && let Some(rest) = e.name.strip_prefix(objects[o].name.as_str())
+        {
+            suffixes[o].push(rest);
+        }
+    }
+    let mut runs: Vec<ObjectRun> = Vec::new();
+    for (o, obj) in objects.iter().enumerate() {
+        if let Some(r) = runs.last_mut()
+            && !every
+            && obj.template.is_some()
+            && r.template == obj.template
+            && suffixes[r.objects.start] == suffixes[o]
+            && objects[r.objects.start].mesh.nodes() == obj.mesh.nodes()
+        {
+            r.objects.end = o + 1;
+            continue;
+        }
+        runs.push(ObjectRun {
+            objects: o..o + 1,
+            template: obj.template.clone(),
+        });
+    }
+    runs
+}
+
 /// What `oif check` says of `scene` before its stability analysis and run-time prediction: that
 /// it is valid, the mesh folder `meshes` its `@meshes/` paths used (when they did), its units,
-/// plan, memory, fluid, objects and time step.
-pub fn check(scene: &Scene, meshes: Option<&MeshDir>) -> String {
+/// plan, memory, fluid, objects and time step; the copies of a template once per run of them
+/// ([`object_runs`]) unless `every` object is asked for.
+pub fn check(scene: &Scene, meshes: Option<&MeshDir>, every: bool) -> String {
     let mut out = String::new();
     w!(out, "scene `{}` ({}) is valid", scene.name, scene.file);
     if let Some(dir) = meshes {
@@ -56,8 +131,9 @@ pub fn check(scene: &Scene, meshes: Option<&MeshDir>) -> String {
             );
         }
     }
-    out.push_str(&plan(scene));
+    out.push_str(&plan(scene, every));
     w!(out, "memory: {}", scene.memory);
+    let runs = object_runs(&scene.sim, every);
     if let Some(f) = scene.sim.fluid() {
         let _ = write!(out, "{}", f.report);
         if !scene.sim.objects().is_empty() {
@@ -77,23 +153,33 @@ pub fn check(scene: &Scene, meshes: Option<&MeshDir>) -> String {
                 ),
             }
             if let Some(gamma) = scene.sim.coupling().and_then(|c| c.friction()) {
-                for o in scene.sim.objects() {
+                let objects = scene.sim.objects();
+                for r in split_by(&runs, |o| {
+                    (gamma * scene.sim.dt() / objects[o].mass).to_bits()
+                }) {
                     w!(
                         out,
-                        "  object `{}`: γ·dt/m = {:.4} (non-oscillatory below 1, unstable from 2)",
-                        o.name,
-                        gamma * scene.sim.dt() / o.mass
+                        "  object {}: γ·dt/m = {:.4} (non-oscillatory below 1, unstable from 2)",
+                        r.quoted(&scene.sim),
+                        gamma * scene.sim.dt() / objects[r.objects.start].mass
                     );
                 }
             }
         }
     }
     let carried = scene.sim.coupling().is_some_and(|c| c.carries_nodes());
-    for o in scene.sim.objects() {
+    let objects = scene.sim.objects();
+    // NOTE: copies at other scales or masses differ in stiffness or mass: lines of their own
+    let same = |o: usize| {
+        let obj = &objects[o];
+        (format!("{:.4e}", obj.node_stiffness()), obj.mass.to_bits())
+    };
+    for r in split_by(&runs, same) {
+        let o = &objects[r.objects.start];
         w!(
             out,
-            "object `{}`: {} nodes, {} triangles, node stiffness ≈ {:.4e}, {}",
-            o.name,
+            "object {}: {} nodes, {} triangles, node stiffness ≈ {:.4e}, {}",
+            r.quoted(&scene.sim),
             o.mesh.nodes(),
             o.mesh.triangles().len(),
             o.node_stiffness(),
@@ -124,8 +210,31 @@ pub fn check(scene: &Scene, meshes: Option<&MeshDir>) -> String {
     out
 }
 
-/// `oif plan`: the effects each step runs, in order, and the stop rule.
-pub fn plan(scene: &Scene) -> String {
+/// `runs` split further where `key` of consecutive objects differs.
+fn split_by<K: PartialEq>(runs: &[ObjectRun], key: impl Fn(usize) -> K) -> Vec<ObjectRun> {
+    let mut out = Vec::new();
+    for r in runs {
+        let mut start = r.objects.start;
+        for o in r.objects.clone().skip(1) {
+            if key(o) != key(start) {
+                out.push(ObjectRun {
+                    objects: start..o,
+                    template: r.template.clone(),
+                });
+                start = o;
+            }
+        }
+        out.push(ObjectRun {
+            objects: start..r.objects.end,
+            template: r.template.clone(),
+        });
+    }
+    out
+}
+
+/// `oif plan`: the effects each step runs, in order, and the stop rule; the effects of a run
+/// of copies of a template ([`object_runs`]) once, unless `every` object is asked for.
+pub fn plan(scene: &Scene, every: bool) -> String {
     let mut out = String::new();
     w!(out, "plan (each step, in order):");
     let k = scene.sim.plan().forces_every();
@@ -139,13 +248,35 @@ pub fn plan(scene: &Scene) -> String {
     } else if !scene.sim.objects().is_empty() {
         w!(out, "  zero forces");
     }
-    let effects = scene.sim.plan().effects();
-    // Pass names list their moduli and can be long: align the descriptions past the longest.
-    let w = effects
+    let objects = scene.sim.objects();
+    let runs = object_runs(&scene.sim, every);
+    let mut run_of = vec![0; objects.len()];
+    for (i, r) in runs.iter().enumerate() {
+        run_of[r.objects.clone()].fill(i);
+    }
+    // An object's effects are listed under its run's label, for the run's first object only.
+    let shown: Vec<(String, &plan::Effect)> = scene
+        .sim
+        .plan()
+        .effects()
         .iter()
-        .map(|e| e.name.chars().count() + 2)
+        .filter_map(|e| match e.kind.object() {
+            None => Some((e.name.clone(), e)),
+            Some(o) => {
+                let r = &runs[run_of[o]];
+                (r.objects.start == o).then(|| {
+                    let rest = e.name.strip_prefix(objects[o].name.as_str()).unwrap_or("");
+                    (format!("{}{rest}", r.label(&scene.sim)), e)
+                })
+            }
+        })
+        .collect();
+    // Pass names list their moduli and can be long: align the descriptions past the longest.
+    let w = shown
+        .iter()
+        .map(|(n, _)| n.chars().count() + 2)
         .fold(40, usize::max);
-    for e in effects {
+    for (name, e) in shown {
         let what = match &e.kind {
             plan::EffectKind::Quantities { needs, .. } => {
                 format!("reductions: {}", plan::describe_needs(*needs))
@@ -195,7 +326,7 @@ pub fn plan(scene: &Scene) -> String {
         } else {
             what
         };
-        w!(out, "  {:<w$}{what}", e.name);
+        w!(out, "  {name:<w$}{what}");
     }
     let s = &scene.stop;
     match (s.max_force, s.max_velocity) {
@@ -221,7 +352,7 @@ mod tests {
         let src = SceneSource::find("espresso/motivation").unwrap();
         let scene = load(&src, &LoadOptions::default()).unwrap();
         let dir = MeshDir::built_in();
-        let text = check(&scene, Some(&dir));
+        let text = check(&scene, Some(&dir), false);
         assert!(
             text.starts_with(
                 "scene `espresso/motivation` (builtin:espresso/motivation) is valid\n"
@@ -233,10 +364,10 @@ mod tests {
             "{text}"
         );
         // The plan's report is a part of the check's, line for line.
-        assert!(text.contains(&plan(&scene)), "{text}");
-        assert!(plan(&scene).starts_with("plan (each step, in order):\n"));
+        assert!(text.contains(&plan(&scene, false)), "{text}");
+        assert!(plan(&scene, false).starts_with("plan (each step, in order):\n"));
         let last = text.lines().last().unwrap();
         assert!(last.starts_with("time step: dt = "), "{last}");
-        assert!(!check(&scene, None).contains("meshes:"));
+        assert!(!check(&scene, None, false).contains("meshes:"));
     }
 }

@@ -3,8 +3,9 @@
 //! an object the new scene no longer has, an `outlines.png` the new scene does not draw, a
 //! `profile.csv` of another fluid).
 //!
-//! Only what a run writes is removed: `summary.json`, `series.csv`, `profile.csv`,
-//! `outlines.{png,svg,csv}`, `changes.csv` (of `oif resume --set`), their `.tmp` leftovers, and in `vtk/` the `.vtp`, `.vti` and `.pvd`
+//! Only what a run writes is removed: `summary.json`, `series.csv` and `cells.csv` with their
+//! `.units.json`, `profile.csv`, `outlines.{png,svg,csv}`, `changes.csv` (of
+//! `oif resume --set`), their `.tmp` leftovers, and in `vtk/` the `.vtp`, `.vti` and `.pvd`
 //! files (the folder itself if that empties it). Other files in the folder are kept.
 
 use crate::run_error::RunError;
@@ -14,6 +15,9 @@ use std::path::{Path, PathBuf};
 pub const OWNED: &[&str] = &[
     "summary.json",
     "series.csv",
+    "series.units.json",
+    "cells.csv",
+    "cells.units.json",
     "profile.csv",
     "outlines.png",
     "outlines.svg",

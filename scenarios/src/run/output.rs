@@ -193,10 +193,14 @@ pub struct Series {
     columns: Vec<(String, String)>,
     /// The suspension observables appended to each row (`crate::suspension`).
     suspension: Option<crate::spec::SuspensionSpec>,
+    /// Whether each object has its columns (the `columns` layout of `record.cells`; in the
+    /// `table` layout they are rows of `cells.csv`, [`crate::cells`]).
+    per_object: bool,
 }
 
-/// The `series.csv` columns of `sim` with their units.
-fn series_columns(sim: &Simulation, u: &Units) -> Vec<(String, String)> {
+/// The `series.csv` columns of `sim` with their units; the objects' own only with
+/// `per_object`.
+fn series_columns(sim: &Simulation, u: &Units, per_object: bool) -> Vec<(String, String)> {
     let mut c = vec![
         ("step".to_owned(), ONE.to_owned()),
         ("time".to_owned(), u.time()),
@@ -207,7 +211,7 @@ fn series_columns(sim: &Simulation, u: &Units) -> Vec<(String, String)> {
         c.push(("fluid.mass".to_owned(), u.mass()));
         c.push(("fluid.max_velocity".to_owned(), u.velocity()));
     }
-    for o in sim.objects() {
+    for o in sim.objects().iter().filter(|_| per_object) {
         let n = &o.name;
         let (l, v) = (u.length(), u.velocity());
         let per_object = [
@@ -241,9 +245,10 @@ fn series_columns(sim: &Simulation, u: &Units) -> Vec<(String, String)> {
 }
 
 impl Series {
-    /// A series with its header row; `units` gives the unit of each column.
-    pub fn new(sim: &Simulation, units: &Units) -> Self {
-        let columns = series_columns(sim, units);
+    /// A series with its header row; `units` gives the unit of each column, `per_object`
+    /// whether the objects have their own columns ([`Series::per_object`]).
+    pub fn new(sim: &Simulation, units: &Units, per_object: bool) -> Self {
+        let columns = series_columns(sim, units, per_object);
         let mut h = columns
             .iter()
             // NOTE: a name may hold a comma or a quote: each column is quoted as RFC 4180 says.
@@ -255,7 +260,14 @@ impl Series {
             text: h,
             columns,
             suspension: None,
+            per_object,
         }
+    }
+
+    /// Whether the objects of a scene recorded with `record` have their own columns: in the
+    /// `columns` layout of `record.cells`.
+    pub fn per_object(record: &crate::build::Record) -> bool {
+        record.populations.is_none()
     }
 
     /// Adds the suspension columns of `spec` (after every other column). On a series that
@@ -292,11 +304,12 @@ impl Series {
 
     /// A series that continues `text` (the header and rows of a checkpoint) of `sim`, whose
     /// columns have `units`.
-    pub fn resumed(text: String, sim: &Simulation, units: &Units) -> Self {
+    pub fn resumed(text: String, sim: &Simulation, units: &Units, per_object: bool) -> Self {
         Self {
             text,
-            columns: series_columns(sim, units),
+            columns: series_columns(sim, units, per_object),
             suspension: None,
+            per_object,
         }
     }
 
@@ -314,7 +327,7 @@ impl Series {
             )
             .ok();
         }
-        for o in 0..sim.objects().len() {
+        for o in (0..sim.objects().len()).filter(|_| self.per_object) {
             let s = sim.object_state(o);
             write!(
                 t,
@@ -365,8 +378,44 @@ impl Series {
 /// The files of one `.pvd` collection: the (time, file name) of each, in the order written.
 pub type Collection = Vec<(f64, String)>;
 
-/// Writes VTK PolyData files per object and ImageData files of the fluid, and keeps the
-/// `.pvd` collections up to date.
+/// One ParaView collection of objects: `vtk/STEM.pvd` listing the files `STEM_STEP.vtp`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Group {
+    /// The file stem ([`crate::names::file_stem`] of the object's or population's name).
+    pub stem: String,
+    /// Its objects, in scene order.
+    pub members: Vec<usize>,
+    /// Whether its files hold the `cell` arrays of the `table` layout (even for one member).
+    pub table: bool,
+}
+
+/// The collections of `sim` recorded with `record`: one per object in the `columns` layout of
+/// `record.cells`, one per population ([`crate::build::Population`]) in the `table` layout.
+pub fn groups(sim: &Simulation, record: &crate::build::Record) -> Vec<Group> {
+    match &record.populations {
+        None => sim
+            .objects()
+            .iter()
+            .enumerate()
+            .map(|(o, obj)| Group {
+                stem: safe(&obj.name),
+                members: vec![o],
+                table: false,
+            })
+            .collect(),
+        Some(pops) => pops
+            .iter()
+            .map(|p| Group {
+                stem: safe(&p.name),
+                members: p.members.clone(),
+                table: true,
+            })
+            .collect(),
+    }
+}
+
+/// Writes VTK PolyData files per collection of objects ([`Group`]) and ImageData files of the
+/// fluid, and keeps the `.pvd` collections up to date.
 ///
 /// A frame's arrays are copied out of the simulation on the caller's thread; a writer thread
 /// encodes and writes them (each file temp + rename, the frame's files before the collections
@@ -377,7 +426,9 @@ pub struct VtkWriter {
     dir: PathBuf,
     format: VtkFormat,
     units: Units,
-    /// Per object: (time, file name) of every file written.
+    /// The collections of objects.
+    groups: Vec<Group>,
+    /// Per group: (time, file name) of every file written.
     written: Vec<Vec<(f64, String)>>,
     /// The fluid's files.
     fluid: Vec<(f64, String)>,
@@ -393,7 +444,19 @@ enum FileJob {
     Text(String),
 }
 
-/// The arrays of one object at one step, copied out of the simulation.
+/// Which object each point and triangle of a frame of several objects belongs to.
+#[derive(Debug, Clone)]
+pub struct CellIds {
+    /// Per point: the index of its object in `names`.
+    pub point: Vec<i64>,
+    /// Per triangle: the index of its object in `names`.
+    pub triangle: Vec<i64>,
+    /// The objects' names, in the order of their ids.
+    pub names: Vec<String>,
+}
+
+/// The arrays of one object, or of the objects of one population, at one step, copied out of
+/// the simulation.
 #[derive(Debug, Clone)]
 pub struct CellFrame {
     /// Node positions.
@@ -404,6 +467,8 @@ pub struct CellFrame {
     pub velocities: Vec<oif_core::Vec3>,
     /// Triangles (node indices into `positions`).
     pub triangles: Vec<[usize; 3]>,
+    /// The objects of the points and triangles (a population's frame).
+    pub cells: Option<CellIds>,
 }
 
 impl CellFrame {
@@ -416,7 +481,49 @@ impl CellFrame {
             forces: p.forces[obj.range.clone()].to_vec(),
             velocities: p.velocities[obj.range.clone()].to_vec(),
             triangles: obj.mesh.triangles().iter().map(|t| t.0).collect(),
+            cells: None,
         }
+    }
+
+    /// The objects `members` of `sim` now, in one frame: their points one after another,
+    /// their triangles renumbered, and the `cell` id (the index in `members`) of every point
+    /// and triangle.
+    pub fn population(sim: &Simulation, members: &[usize]) -> Self {
+        let p = sim.particles();
+        let objects = sim.objects();
+        let nodes: usize = members.iter().map(|&o| objects[o].range.len()).sum();
+        let tris: usize = members
+            .iter()
+            .map(|&o| objects[o].mesh.triangles().len())
+            .sum();
+        let mut f = Self {
+            positions: Vec::with_capacity(nodes),
+            forces: Vec::with_capacity(nodes),
+            velocities: Vec::with_capacity(nodes),
+            triangles: Vec::with_capacity(tris),
+            cells: None,
+        };
+        let mut ids = CellIds {
+            point: Vec::with_capacity(nodes),
+            triangle: Vec::with_capacity(tris),
+            names: Vec::with_capacity(members.len()),
+        };
+        for (id, &o) in members.iter().enumerate() {
+            let obj = &objects[o];
+            let first = f.positions.len();
+            f.positions
+                .extend_from_slice(&p.positions[obj.range.clone()]);
+            f.forces.extend_from_slice(&p.forces[obj.range.clone()]);
+            f.velocities
+                .extend_from_slice(&p.velocities[obj.range.clone()]);
+            f.triangles
+                .extend(obj.mesh.triangles().iter().map(|t| t.0.map(|i| i + first)));
+            ids.point.resize(f.positions.len(), id as i64);
+            ids.triangle.resize(f.triangles.len(), id as i64);
+            ids.names.push(obj.name.clone());
+        }
+        f.cells = Some(ids);
+        f
     }
 }
 
@@ -476,14 +583,15 @@ fn safe(name: &str) -> String {
 }
 
 impl VtkWriter {
-    /// A writer into `dir` (created on first write) of files in `format`, whose arrays are
-    /// labelled with `units`.
-    pub fn new(dir: PathBuf, objects: usize, format: VtkFormat, units: Units) -> Self {
+    /// A writer into `dir` (created on first write) of the collections `groups` and the
+    /// fluid's, in `format`, whose arrays are labelled with `units`.
+    pub fn new(dir: PathBuf, groups: Vec<Group>, format: VtkFormat, units: Units) -> Self {
         Self {
             dir,
             format,
             units,
-            written: vec![Vec::new(); objects],
+            written: vec![Vec::new(); groups.len()],
+            groups,
             fluid: Vec::new(),
             pending: None,
         }
@@ -502,40 +610,41 @@ impl VtkWriter {
         }
     }
 
-    /// A writer into `dir` that continues the collections of a checkpoint: per object, then
-    /// for the fluid, the (time, file name) of every file written so far.
+    /// A writer into `dir` that continues the collections of a checkpoint: per group of
+    /// `groups`, then for the fluid, the (time, file name) of every file written so far.
+    /// `None` when the checkpoint lists another number of collections than `groups`.
     pub fn resumed(
         dir: PathBuf,
+        groups: Vec<Group>,
         written: Vec<Vec<(f64, String)>>,
         fluid: Vec<(f64, String)>,
         format: VtkFormat,
         units: Units,
-    ) -> Self {
-        Self {
+    ) -> Option<Self> {
+        (written.len() == groups.len()).then(|| Self {
             dir,
             format,
             units,
+            groups,
             written,
             fluid,
             pending: None,
-        }
+        })
     }
 
-    /// The (time, file name) of every file written so far: per object, then the fluid's.
+    /// The (time, file name) of every file written so far: per group, then the fluid's.
     pub fn written(&self) -> (&[Collection], &Collection) {
         (&self.written, &self.fluid)
     }
 
-    /// The `.pvd` collections written so far: one per object, then the fluid's.
+    /// The `.pvd` collections written so far: one per group, then the fluid's.
     pub fn collections(&self) -> Vec<PathBuf> {
         let mut v: Vec<PathBuf> = self
-            .written
+            .groups
             .iter()
-            .filter_map(|w| w.first())
-            .map(|(_, f)| {
-                let stem = f.rsplit_once('_').map_or(f.as_str(), |(s, _)| s);
-                self.dir.join(format!("{stem}.pvd"))
-            })
+            .zip(&self.written)
+            .filter(|(_, w)| !w.is_empty())
+            .map(|(g, _)| self.dir.join(format!("{}.pvd", g.stem)))
             .collect();
         if !self.fluid.is_empty() {
             v.push(self.dir.join("fluid.pvd"));
@@ -543,24 +652,29 @@ impl VtkWriter {
         v
     }
 
-    /// Writes every object (and the fluid) at the current step, then the `.pvd` collections:
-    /// copies the arrays now, waits for the previous frame (returning its error) and hands
-    /// this one to the writer thread.
+    /// Writes every group of objects (and the fluid) at the current step, then the `.pvd`
+    /// collections: copies the arrays now, waits for the previous frame (returning its error)
+    /// and hands this one to the writer thread.
     pub fn write(&mut self, sim: &Simulation) -> Result<(), RunError> {
         let mut jobs: Vec<(PathBuf, FileJob)> = Vec::new();
-        for (o, obj) in sim.objects().iter().enumerate() {
-            if self.written[o]
+        for (g, group) in self.groups.iter().enumerate() {
+            if self.written[g]
                 .last()
                 .is_some_and(|(t, _)| *t == sim.time())
             {
                 continue;
             }
-            let file = format!("{}_{:08}.vtp", safe(&obj.name), sim.step_count());
-            jobs.push((self.dir.join(&file), FileJob::Cell(CellFrame::of(sim, o))));
-            self.written[o].push((sim.time(), file));
+            let file = format!("{}_{:08}.vtp", group.stem, sim.step_count());
+            let frame = if group.table {
+                CellFrame::population(sim, &group.members)
+            } else {
+                CellFrame::of(sim, group.members[0])
+            };
+            jobs.push((self.dir.join(&file), FileJob::Cell(frame)));
+            self.written[g].push((sim.time(), file));
             jobs.push((
-                self.dir.join(format!("{}.pvd", safe(&obj.name))),
-                FileJob::Text(collection(&self.written[o])),
+                self.dir.join(format!("{}.pvd", group.stem)),
+                FileJob::Text(collection(&self.written[g])),
             ));
         }
         if let Some(f) = sim.fluid()
@@ -655,7 +769,9 @@ pub fn image_data(f: &FluidFrame, format: VtkFormat, units: &Units) -> Vec<u8> {
 
 /// The `.vtp` XML PolyData of a cell's frame in `format`: points, triangles, per-vertex force and
 /// velocity, per-triangle quality Q_T and area; the field data `units` maps each array (and
-/// `points`) to its unit as `NAME=UNIT`.
+/// `points`) to its unit as `NAME=UNIT`. A population's frame ([`CellFrame::population`]) also
+/// has the point and cell array `cell` (the object's index) and the field data `cells` (the
+/// objects' names, by index).
 pub fn polydata(cell: &CellFrame, format: VtkFormat, units: &Units) -> Vec<u8> {
     let (x, f, v) = (&cell.positions, &cell.forces, &cell.velocities);
     let tris = &cell.triangles;
@@ -665,17 +781,20 @@ pub fn polydata(cell: &CellFrame, format: VtkFormat, units: &Units) -> Vec<u8> {
     let mut d = Document::new("PolyData", format);
     d.line("  <PolyData>");
     d.line("    <FieldData>");
-    d.string_array(
-        "      ",
-        "units",
-        &[
-            format!("points={}", units.length()),
-            format!("force={}", units.force()),
-            format!("velocity={}", units.velocity()),
-            format!("quality={ONE}"),
-            format!("area={}", units.area()),
-        ],
-    );
+    let mut unit_list = vec![
+        format!("points={}", units.length()),
+        format!("force={}", units.force()),
+        format!("velocity={}", units.velocity()),
+        format!("quality={ONE}"),
+        format!("area={}", units.area()),
+    ];
+    if cell.cells.is_some() {
+        unit_list.push(format!("cell={ONE}"));
+    }
+    d.string_array("      ", "units", &unit_list);
+    if let Some(ids) = &cell.cells {
+        d.string_array("      ", "cells", &ids.names);
+    }
     d.line("    </FieldData>");
     d.line(&format!(
         "    <Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{}\">",
@@ -686,6 +805,9 @@ pub fn polydata(cell: &CellFrame, format: VtkFormat, units: &Units) -> Vec<u8> {
     d.line("      <PointData Vectors=\"force\">");
     d.array(indent, "force", 3, Values::F64(&flat(f)));
     d.array(indent, "velocity", 3, Values::F64(&flat(v)));
+    if let Some(ids) = &cell.cells {
+        d.array(indent, "cell", 1, Values::I64(&ids.point));
+    }
     d.line("      </PointData>");
     d.line("      <CellData Scalars=\"quality\">");
     let per_triangle = |g: fn(&oif_core::Vec3, &oif_core::Vec3, &oif_core::Vec3) -> f64| {
@@ -708,6 +830,9 @@ pub fn polydata(cell: &CellFrame, format: VtkFormat, units: &Units) -> Vec<u8> {
         1,
         Values::F64(&per_triangle(oif_core::geometry::area)),
     );
+    if let Some(ids) = &cell.cells {
+        d.array(indent, "cell", 1, Values::I64(&ids.triangle));
+    }
     d.line("      </CellData>");
     d.line("      <Points>");
     d.array(indent, "points", 3, Values::F64(&flat(x)));

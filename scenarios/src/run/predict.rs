@@ -55,6 +55,8 @@ pub struct EffectCost {
     pub runs_per_step: f64,
     /// Predicted seconds over the whole run.
     pub seconds: f64,
+    /// The object it runs on, for the effects of one object.
+    pub object: Option<usize>,
 }
 
 /// A scene's predicted run time.
@@ -78,6 +80,59 @@ impl Prediction {
     /// Predicted seconds per step.
     pub fn seconds_per_step(&self) -> f64 {
         self.seconds / self.steps.max(1) as f64
+    }
+
+    /// The prediction with the effects of each run of copies in `runs`
+    /// ([`crate::describe::object_runs`] of `sim`) summed into one line per effect: the
+    /// seconds and elements added, the cost per element their mean weighted by elements.
+    pub fn grouped(&self, sim: &Simulation, runs: &[crate::describe::ObjectRun]) -> Prediction {
+        let objects = sim.objects();
+        let mut run_of = vec![0; objects.len()];
+        for (i, r) in runs.iter().enumerate() {
+            run_of[r.objects.clone()].fill(i);
+        }
+        let mut out = self.clone();
+        out.effects.clear();
+        // Per (run, effect name without the object's): its line in `out.effects`.
+        let mut line: std::collections::HashMap<(usize, String), usize> = Default::default();
+        for e in &self.effects {
+            let Some(o) = e.object.filter(|&o| runs[run_of[o]].objects.len() > 1) else {
+                out.effects.push(e.clone());
+                continue;
+            };
+            let r = run_of[o];
+            let rest = e
+                .name
+                .strip_prefix(objects[o].name.as_str())
+                .unwrap_or(&e.name)
+                .to_owned();
+            match line.get(&(r, rest.clone())) {
+                Some(&k) => {
+                    let m = &mut out.effects[k];
+                    let n = m.elements + e.elements;
+                    if n > 0 {
+                        m.ns_per_element = (m.ns_per_element * m.elements as f64
+                            + e.ns_per_element * e.elements as f64)
+                            / n as f64;
+                    }
+                    m.elements = n;
+                    m.seconds += e.seconds;
+                }
+                None => {
+                    line.insert((r, rest.clone()), out.effects.len());
+                    out.effects.push(EffectCost {
+                        name: format!("{}{rest}", runs[r].label(sim)),
+                        ..e.clone()
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The report of `oif check`: [`Prediction::grouped`] by `runs`, as text.
+    pub fn report(&self, sim: &Simulation, runs: &[crate::describe::ObjectRun]) -> String {
+        self.grouped(sim, runs).to_string()
     }
 }
 
@@ -213,6 +268,7 @@ pub fn predict(sim: &mut Simulation, steps: u64) -> Result<Prediction, Unstable>
             ns_per_element: if n > 0 { per_run * 1e9 / n as f64 } else { 0.0 },
             runs_per_step: rps,
             seconds: per_run * rps * steps as f64,
+            object: e.kind.object(),
         });
     }
     let overhead = ((wall - in_effects) / taken as f64).max(0.0);
@@ -223,6 +279,7 @@ pub fn predict(sim: &mut Simulation, steps: u64) -> Result<Prediction, Unstable>
         ns_per_element: overhead * 1e9,
         runs_per_step: 1.0,
         seconds: overhead * steps as f64,
+        object: None,
     });
     let seconds = effects.iter().map(|e| e.seconds).sum();
     Ok(Prediction {
@@ -273,6 +330,7 @@ pub fn predict_run(scene: &mut Scene) -> Result<Prediction, Unstable> {
             ns_per_element: seconds_each * 1e9,
             runs_per_step: count as f64 / steps.max(1) as f64,
             seconds: seconds_each * count as f64,
+            object: None,
         });
     };
     let checks = check_steps(scene, steps);
@@ -283,24 +341,41 @@ pub fn predict_run(scene: &mut Scene) -> Result<Prediction, Unstable> {
     }
     let units = Units::new(&scene.units);
     let rows = steps / scene.record.series_every.max(1) + 2;
-    let mut series = Series::new(&scene.sim, &units);
+    let mut series = Series::new(&scene.sim, &units, Series::per_object(&scene.record));
+    let mut cells = scene
+        .record
+        .populations
+        .as_ref()
+        .map(|p| crate::cells::CellTable::new(p, &scene.sim));
     let each = fastest::<Unstable>(3, || {
         series.record(&scene.sim);
+        if let Some(c) = &mut cells {
+            c.record(&scene.sim);
+        }
         Ok(())
     })?;
-    add("series.csv rows", "row", rows, each);
+    let what = if cells.is_some() {
+        "series.csv and cells.csv rows"
+    } else {
+        "series.csv rows"
+    };
+    add(what, "row", rows, each);
     if scene.record.vtk {
         let frames = scene.record.vtk_every.map_or(0, |k| steps / k.max(1)) + 2;
         let dir = std::env::temp_dir().join(format!("oif-predict-{}", std::process::id()));
-        let mut w = VtkWriter::new(
-            dir.join("vtk"),
-            scene.sim.objects().len(),
-            scene.record.vtk_format,
-            units.clone(),
-        );
+        let groups = crate::output::groups(&scene.sim, &scene.record);
         let sim = &scene.sim;
-        // A frame whole: the copy, then the writer thread's encoding and write waited for.
-        let each = fastest(2, || w.write(sim).and_then(|()| w.finish()));
+        // A frame whole: the copy, then the writer thread's encoding and write waited for; a
+        // new writer each time (a writer skips a second frame of the same time).
+        let each = fastest(2, || {
+            let mut w = VtkWriter::new(
+                dir.join("vtk"),
+                groups.clone(),
+                scene.record.vtk_format,
+                units.clone(),
+            );
+            w.write(sim).and_then(|()| w.finish())
+        });
         let _ = std::fs::remove_dir_all(&dir);
         // A frame that cannot be written here (a full temporary folder) is left out, not an
         // error of the check.

@@ -1,5 +1,6 @@
 //! Running a scene to its stop rule, with observers writing the output contract.
 
+use crate::cells::CellTable;
 use crate::checkpoint::{Checkpointer, OutputState, Outputs};
 use crate::error::Unstable;
 use crate::loaded::Scene;
@@ -85,14 +86,63 @@ pub fn run_with(
     result
 }
 
-/// What a run writes as it goes: `series.csv` (its rows kept in memory, appended to the open
-/// file as they are recorded), the VTK collections, and the step of the last row.
+/// A file a run appends to as it goes, which holds whole rows at every moment: `series.csv`
+/// and `cells.csv` (their text kept in memory too, written whole at the end).
+struct Appended {
+    file: std::fs::File,
+    path: PathBuf,
+    /// How many bytes of the text the file holds.
+    flushed: usize,
+}
+
+impl Appended {
+    /// `dir/name`, created empty.
+    fn create(dir: &Path, name: &str) -> Result<Self, RunError> {
+        let path = dir.join(name);
+        let file = std::fs::create_dir_all(dir)
+            .and_then(|()| std::fs::File::create(&path))
+            .map_err(|source| RunError::Write {
+                path: path.clone(),
+                source,
+            })?;
+        Ok(Self {
+            file,
+            path,
+            flushed: 0,
+        })
+    }
+
+    /// Appends what `text` holds past the bytes flushed.
+    fn flush(&mut self, text: &str) -> Result<(), RunError> {
+        if text.len() > self.flushed {
+            self.file
+                .write_all(&text.as_bytes()[self.flushed..])
+                .and_then(|()| self.file.flush())
+                .map_err(|source| {
+                    // NOTE: a row written in part (a full disk) is cut off again, so that
+                    // the file holds whole rows; shortening a file needs no space
+                    let _ = self.file.set_len(self.flushed as u64);
+                    RunError::Write {
+                        path: self.path.clone(),
+                        source,
+                    }
+                })?;
+            self.flushed = text.len();
+        }
+        Ok(())
+    }
+}
+
+/// What a run writes as it goes: `series.csv` and, in the `table` layout, `cells.csv` (their
+/// rows kept in memory, appended to the open files as they are recorded), the VTK collections,
+/// and the step of the last row.
 struct Recorders {
     series: Option<Series>,
+    cells: Option<CellTable>,
     vtk: Option<VtkWriter>,
-    /// The open `series.csv` and its path, and how many bytes of the series it holds.
-    series_file: Option<(std::fs::File, PathBuf)>,
-    flushed: usize,
+    /// The open `series.csv` and `cells.csv`.
+    series_file: Option<Appended>,
+    cells_file: Option<Appended>,
     last_row: Option<u64>,
 }
 
@@ -101,49 +151,67 @@ impl Recorders {
     /// series and collections for a resumed run.
     fn new(scene: &Scene, out: Option<&Path>, resume: &OutputState) -> Result<Self, RunError> {
         let units = Units::new(&scene.units);
+        let per_object = Series::per_object(&scene.record);
         let series = out.map(|_| {
             let s = match resume.series.clone() {
-                Some(text) => Series::resumed(text, &scene.sim, &units),
-                None => Series::new(&scene.sim, &units),
+                Some(text) => Series::resumed(text, &scene.sim, &units, per_object),
+                None => Series::new(&scene.sim, &units, per_object),
             };
             match scene.record.suspension {
                 Some(spec) => s.with_suspension(&scene.sim, spec, &units),
                 None => s,
             }
         });
-        let format = scene.record.vtk_format;
-        let vtk = match out {
-            Some(dir) if scene.record.vtk => Some(match resume.vtk.clone() {
-                Some((objects, fluid)) => {
-                    VtkWriter::resumed(dir.join("vtk"), objects, fluid, format, units.clone())
-                }
-                None => VtkWriter::new(
-                    dir.join("vtk"),
-                    scene.sim.objects().len(),
-                    format,
-                    units.clone(),
-                ),
+        let cells = match (out, &scene.record.populations) {
+            (Some(_), Some(pops)) => Some(match resume.cells.clone() {
+                Some(text) => CellTable::resumed(text, pops, &scene.sim),
+                None => CellTable::new(pops, &scene.sim),
             }),
             _ => None,
         };
-        let mut series_file = None;
-        if let Some(dir) = out
-            && series.is_some()
-        {
-            let path = dir.join("series.csv");
-            let file = std::fs::create_dir_all(dir)
-                .and_then(|()| std::fs::File::create(&path))
-                .map_err(|source| RunError::Write {
-                    path: path.clone(),
-                    source,
-                })?;
-            series_file = Some((file, path));
+        let format = scene.record.vtk_format;
+        let groups = crate::output::groups(&scene.sim, &scene.record);
+        let vtk = match out {
+            Some(dir) if scene.record.vtk => Some(match resume.vtk.clone() {
+                Some((objects, fluid)) => {
+                    let n = objects.len();
+                    VtkWriter::resumed(
+                        dir.join("vtk"),
+                        groups,
+                        objects,
+                        fluid,
+                        format,
+                        units.clone(),
+                    )
+                    .ok_or_else(|| {
+                        RunError::Checkpoint(crate::checkpoint::CheckpointError::Layout {
+                            dir: dir.to_owned(),
+                            detail: format!(
+                                "it lists {n} VTK collections of objects, the scene writes {}",
+                                crate::output::groups(&scene.sim, &scene.record).len()
+                            ),
+                        })
+                    })?
+                }
+                None => VtkWriter::new(dir.join("vtk"), groups, format, units.clone()),
+            }),
+            _ => None,
+        };
+        let (mut series_file, mut cells_file) = (None, None);
+        if let Some(dir) = out {
+            if series.is_some() {
+                series_file = Some(Appended::create(dir, "series.csv")?);
+            }
+            if cells.is_some() {
+                cells_file = Some(Appended::create(dir, "cells.csv")?);
+            }
         }
         Ok(Recorders {
             series,
+            cells,
             vtk,
             series_file,
-            flushed: 0,
+            cells_file,
             last_row: resume.last_row,
         })
     }
@@ -157,6 +225,9 @@ impl Recorders {
             && self.last_row != Some(step)
         {
             s.record(&scene.sim);
+            if let Some(c) = &mut self.cells {
+                c.record(&scene.sim);
+            }
             self.last_row = Some(step);
         }
         if let Some(w) = &mut self.vtk
@@ -171,24 +242,13 @@ impl Recorders {
         Ok(())
     }
 
-    /// Appends what the series holds past the bytes flushed to the open `series.csv`.
+    /// Appends what the series and the cell table hold past the bytes flushed to their files.
     fn flush(&mut self) -> Result<(), RunError> {
-        if let (Some((f, path)), Some(s)) = (self.series_file.as_mut(), &self.series) {
-            let text = s.text();
-            if text.len() > self.flushed {
-                f.write_all(&text.as_bytes()[self.flushed..])
-                    .and_then(|()| f.flush())
-                    .map_err(|source| {
-                        // NOTE: a row written in part (a full disk) is cut off again, so that
-                        // the file holds whole rows; shortening a file needs no space
-                        let _ = f.set_len(self.flushed as u64);
-                        RunError::Write {
-                            path: path.clone(),
-                            source,
-                        }
-                    })?;
-                self.flushed = text.len();
-            }
+        if let (Some(f), Some(s)) = (self.series_file.as_mut(), &self.series) {
+            f.flush(s.text())?;
+        }
+        if let (Some(f), Some(c)) = (self.cells_file.as_mut(), &self.cells) {
+            f.flush(c.text())?;
         }
         Ok(())
     }
@@ -213,6 +273,7 @@ impl Recorders {
                     last_row: self.last_row,
                     vtk: self.vtk.as_ref().map(VtkWriter::written),
                     outlines: outlines.map(Outlines::progress),
+                    cells: self.cells.as_ref().map(CellTable::text),
                 },
             )?;
         }
@@ -225,6 +286,7 @@ impl Recorders {
         self.observe(scene, true)?;
         self.flush()?;
         self.series_file = None;
+        self.cells_file = None;
         if let Some(w) = self.vtk.as_mut() {
             w.finish()?;
         }
@@ -412,6 +474,12 @@ fn write_final(
         write_atomic(&dir.join("series.csv"), s.text().as_bytes())?;
         let text = serde_json::to_string_pretty(&s.units()).unwrap_or_default();
         write_atomic(&dir.join("series.units.json"), text.as_bytes())?;
+    }
+    if let Some(c) = &rec.cells {
+        write_atomic(&dir.join("cells.csv"), c.text().as_bytes())?;
+        let units = crate::cells::units(&Units::new(&scene.units));
+        let text = serde_json::to_string_pretty(&units).unwrap_or_default();
+        write_atomic(&dir.join("cells.units.json"), text.as_bytes())?;
     }
     if let (Some(p), Some(f)) = (&scene.record.profile, scene.sim.fluid()) {
         write_atomic(&dir.join("profile.csv"), profile_csv(f, p).as_bytes())?;

@@ -476,6 +476,27 @@ pub struct RecordSpec {
     /// volume-fraction profile, cell-free layers (`crate::suspension`).
     #[serde(default)]
     pub suspension: Option<SuspensionSpec>,
+    /// Where the per-object quantities go: `columns` (each object's columns in `series.csv`,
+    /// one `.pvd` per object), `table` (one row per cell per record in `cells.csv`, one `.pvd`
+    /// per population) or `auto` (the default: `table` when the scene has copies of templates,
+    /// `columns` otherwise).
+    #[serde(default)]
+    pub cells: CellsLayout,
+}
+
+/// Where a run writes its objects' quantities and frames (`record.cells`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CellsLayout {
+    /// `table` when any object is a copy of a template (seeded or written with `template:`),
+    /// `columns` otherwise.
+    #[default]
+    Auto,
+    /// Each object's columns in `series.csv` (`NAME.area`, ...), one `.pvd` per object.
+    Columns,
+    /// One row per object per record in `cells.csv`; one `.pvd` per population (the copies of
+    /// a template together, each written-out object alone).
+    Table,
 }
 
 /// What `record.suspension` asks for.
@@ -577,6 +598,7 @@ impl Default for RecordSpec {
             profile: None,
             outlines: None,
             suspension: None,
+            cells: CellsLayout::default(),
         }
     }
 }

@@ -67,6 +67,19 @@ pub enum EffectKind {
 }
 
 impl EffectKind {
+    /// The object the effect runs on, for the effects of one object.
+    pub fn object(&self) -> Option<usize> {
+        match self {
+            EffectKind::Quantities { object, .. }
+            | EffectKind::Forces { object, .. }
+            | EffectKind::Walls { object } => Some(*object),
+            EffectKind::Interaction { .. }
+            | EffectKind::Coupling { .. }
+            | EffectKind::Integrate
+            | EffectKind::Fluid { .. } => None,
+        }
+    }
+
     /// Whether the effect writes into the fluid's input from outside the fluid (a coupling
     /// spreading forces would). While no planned effect does, the fluid's future depends on
     /// its own state only, and the blow-up guard may replay LB steps instead of copying the

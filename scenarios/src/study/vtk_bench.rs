@@ -140,7 +140,7 @@ fn stall(
     let mut scene = loaded("default", (*text).to_owned())?;
     let mut w = VtkWriter::new(
         dir.join(format!("run-{format:?}")),
-        scene.sim.objects().len(),
+        crate::output::groups(&scene.sim, &scene.record),
         format,
         Units::new(&scene.units),
     );

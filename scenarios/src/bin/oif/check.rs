@@ -8,16 +8,27 @@ use std::io::Write;
 
 /// `oif check`: the scene validated, its units, plan, memory, fluid, objects and time step,
 /// the stability analysis and the run-time prediction.
-pub(crate) fn check(name: &str, set: &[String], opts: &LoadOptions) -> Result<(), RunError> {
+/// With `verbose`, one line per object and effect; else the copies of a template share theirs.
+pub(crate) fn check(
+    name: &str,
+    set: &[String],
+    verbose: bool,
+    opts: &LoadOptions,
+) -> Result<(), RunError> {
     let src = source(name, set)?;
     let meshes = src.text.contains("@meshes/").then_some(&opts.mesh_dir);
     let mut scene = load_source(&src, opts)?;
-    write!(std::io::stdout(), "{}", describe::check(&scene, meshes)).map_err(stdout_error)?;
+    write!(
+        std::io::stdout(),
+        "{}",
+        describe::check(&scene, meshes, verbose)
+    )
+    .map_err(stdout_error)?;
     if scene.sim.stable_dt().is_some() && !check_stability(&mut scene, name, &src, opts)? {
         warn_unstable_dt(&scene);
     }
     print_hold_limits(&mut scene)?;
-    print_prediction(&mut scene)
+    print_prediction(&mut scene, verbose)
 }
 
 /// The immersed-boundary step's stability ([`stability::immersed`]): whether the plain step
@@ -41,9 +52,12 @@ fn print_hold_limits(scene: &mut Scene) -> Result<(), RunError> {
 /// The run-time prediction of `oif check` ([`predict`]): a probe of the scene's first steps,
 /// run last because it advances the simulation. A probe step that goes unstable is a warning
 /// here (the scene is valid; its run would stop there too).
-fn print_prediction(scene: &mut Scene) -> Result<(), RunError> {
+fn print_prediction(scene: &mut Scene, verbose: bool) -> Result<(), RunError> {
+    let runs = describe::object_runs(&scene.sim, verbose);
     match predict::predict_run(scene) {
-        Ok(p) => write!(std::io::stdout(), "{p}").map_err(stdout_error)?,
+        Ok(p) => {
+            write!(std::io::stdout(), "{}", p.report(&scene.sim, &runs)).map_err(stdout_error)?
+        }
         Err(u) => say!(
             "predicted run time: none; warning: the probe run became unstable at step {} ({}): {} (hint: {})",
             u.step,
@@ -56,8 +70,8 @@ fn print_prediction(scene: &mut Scene) -> Result<(), RunError> {
 }
 
 /// `oif plan`'s report ([`describe::plan`]), printed.
-pub(crate) fn print_plan(scene: &Scene) -> Result<(), RunError> {
-    write!(std::io::stdout(), "{}", describe::plan(scene)).map_err(stdout_error)
+pub(crate) fn print_plan(scene: &Scene, verbose: bool) -> Result<(), RunError> {
+    write!(std::io::stdout(), "{}", describe::plan(scene, verbose)).map_err(stdout_error)
 }
 
 /// Prints the stability analysis's lines and warnings for `oif check`; whether it replaced

@@ -112,6 +112,10 @@ pub(crate) enum Command {
         /// Override one field of the scene (repeatable; see `oif run --help`).
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
+        /// One line per object and effect (by default the copies of a template that run the
+        /// same effects share one line, `FIRST..LAST (N copies of `TEMPLATE`)`)
+        #[arg(long)]
+        verbose: bool,
     },
     /// The stability analysis of a scene's membranes in detail: the extreme eigenvalues of
     /// the linearised dynamics, the stable dt, and for a dynamically unstable object each
@@ -139,6 +143,10 @@ pub(crate) enum Command {
         /// Override one field of the scene (repeatable; see `oif run --help`).
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
+        /// One line per effect of every object (by default the copies of a template that
+        /// run the same effects share their lines)
+        #[arg(long)]
+        verbose: bool,
     },
     /// Print a scene's RON (a built-in's or a file's), ready to copy and edit.
     Show {
@@ -412,7 +420,11 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             progress,
             set,
         } => run::resume(&dir, steps, progress, &set, opts),
-        Command::Check { scene, set } => check::check(&scene, &set, opts),
+        Command::Check {
+            scene,
+            set,
+            verbose,
+        } => check::check(&scene, &set, verbose, opts),
         Command::Stability {
             scene,
             set,
@@ -420,9 +432,13 @@ fn execute(command: Command, opts: &LoadOptions) -> Result<(), RunError> {
             steps,
             tolerance,
         } => check::stability(&scene, &set, bisect, steps, tolerance, opts),
-        Command::Plan { scene, set } => {
+        Command::Plan {
+            scene,
+            set,
+            verbose,
+        } => {
             let scene = load(&scene, &set, opts)?;
-            check::print_plan(&scene)
+            check::print_plan(&scene, verbose)
         }
         Command::Show { scene, set } => {
             let src = source(&scene, &set)?;
