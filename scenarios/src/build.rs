@@ -167,6 +167,9 @@ pub struct Built {
     pub notices: Vec<String>,
     /// The memory the scene was estimated to take before it was built.
     pub memory: crate::memory::Estimate,
+    /// The index of the first object the `placements` file or a seeding placed
+    /// ([`crate::seeding::Expanded`]).
+    pub placed_from: usize,
     /// The spec after seeding, for the sections the layers above build from it (the run
     /// checks, the outlines).
     pub spec: SceneSpec,
@@ -219,11 +222,11 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<B
     };
     let placed = |e: BuildError| e.into_scene_error(&src.file, &src.text);
     let mut spec = spec;
-    let seeded = crate::seeding::expand(&mut spec, &paths).map_err(placed)?;
+    let expanded = crate::seeding::expand(&mut spec, &paths).map_err(placed)?;
     sections(&spec).map_err(placed)?;
     let memory = memory(&spec, &paths, opts.max_memory).map_err(placed)?;
     let (fluid, dt, mut notices) = fluid_and_dt(&spec).map_err(placed)?;
-    notices.extend(seeded);
+    notices.extend(expanded.notices);
     let coupling = coupling(&spec).map_err(placed)?;
     object_requirements(&spec, coupling.as_deref()).map_err(placed)?;
     let (particles, objects, object_notices) = objects(&spec, &paths).map_err(placed)?;
@@ -256,6 +259,7 @@ pub fn build(src: &SceneSource, spec: SceneSpec, opts: &LoadOptions) -> Result<B
         },
         notices,
         memory,
+        placed_from: expanded.placed_from,
         spec,
     })
 }

@@ -47,11 +47,14 @@
 
 use crate::error::{BuildError, Near};
 use crate::meshes::{self, Paths, RawMesh};
-use crate::spec::{ObjectSpec, PlaceSpec, RegionSpec, RotateSpec, SceneSpec, SeedSpec, Triple};
+use crate::spec::{
+    ObjectSpec, PlaceSpec, Placement, RegionSpec, RotateSpec, SceneSpec, SeedSpec, Triple,
+};
 use crate::tritri;
 use oif_core::measure::winding_number;
 use oif_core::{Mesh, SignedDistance, Surface, Vec3};
 use std::collections::HashMap;
+use std::path::PathBuf;
 use std::sync::Arc;
 
 /// A seeding entry that could not place all its cells.
@@ -74,28 +77,154 @@ pub struct SeedingError {
     pub attempts: u64,
 }
 
-/// Resolves the copies of templates in `spec.objects` (their mesh, mass, walls and
-/// `max_step_move` from the template) and appends the cells of every `seeding` entry, in
-/// order; returns notices (what each seeding entry placed).
-pub fn expand(spec: &mut SceneSpec, paths: &Paths) -> Result<Vec<String>, BuildError> {
+/// What [`expand`] did besides filling `spec.objects`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Expanded {
+    /// What the placements file and each seeding entry placed.
+    pub notices: Vec<String>,
+    /// The index in `spec.objects` of the first copy the placements file or a seeding entry
+    /// placed (all after it are such copies): what a run writes to `placements.ron`.
+    pub placed_from: usize,
+}
+
+/// Appends the copies of the `placements` file to `spec.objects`, resolves the copies of
+/// templates in it (their mesh, mass, walls and `max_step_move` from the template) and
+/// appends the cells of every `seeding` entry, in order.
+pub fn expand(spec: &mut SceneSpec, paths: &Paths) -> Result<Expanded, BuildError> {
+    let written = spec.objects.len();
+    let mut notices = Vec::new();
+    if let Some(file) = spec.placements.clone() {
+        let (list, path) = read_placements(&file, paths)?;
+        let mut names: std::collections::HashSet<&str> =
+            spec.objects.iter().map(|o| o.name.as_str()).collect();
+        for p in &list {
+            if !names.insert(p.name.as_str()) {
+                return Err(BuildError::invalid(
+                    Near::text("placements"),
+                    format!(
+                        "placements file {}: two objects are named `{}` (an object of the scene or an earlier copy of the file); hint: object names must be unique: rename one",
+                        path.display(),
+                        p.name
+                    ),
+                ));
+            }
+            if !spec.templates.contains_key(&p.template) {
+                return Err(BuildError::invalid(
+                    Near::text("placements"),
+                    format!(
+                        "placements file {}: copy `{}` names template `{}`, which the scene does not define; the scene's templates: {}",
+                        path.display(),
+                        p.name,
+                        p.template,
+                        known(spec)
+                    ),
+                ));
+            }
+        }
+        notices.push(format!(
+            "placements: {} copies of templates read from {}",
+            list.len(),
+            path.display()
+        ));
+        spec.objects.extend(list.into_iter().map(|p| ObjectSpec {
+            name: p.name,
+            mesh: None,
+            place: p.place,
+            deform: Vec::new(),
+            moduli: Vec::new(),
+            mass: None,
+            max_step_move: None,
+            walls: None,
+            template: Some(p.template),
+        }));
+    }
     let mut objects = std::mem::take(&mut spec.objects);
     let resolved = objects.iter_mut().try_for_each(|o| resolve(o, spec));
     spec.objects = objects;
     resolved?;
-    let mut notices = Vec::new();
+    let done = |notices| Expanded {
+        notices,
+        placed_from: written,
+    };
     if spec.seeding.is_empty() {
-        return Ok(notices);
+        return Ok(done(notices));
     }
     let mut seeder = Seeder::new(spec, paths)?;
     // NOTE: errors of entry k point at occurrence `copies + k` of `template:`, which is the
     // entry's when the copies written out come before the `seeding` section.
-    let copies = spec.objects.iter().filter(|o| o.template.is_some()).count();
+    let copies = spec.objects[..written]
+        .iter()
+        .filter(|o| o.template.is_some())
+        .count();
     for (k, s) in spec.seeding.clone().iter().enumerate() {
         let (cells, notice) = seeder.seed(spec, paths, (k, copies + k), s)?;
         notices.push(notice);
         spec.objects.extend(cells);
     }
-    Ok(notices)
+    Ok(done(notices))
+}
+
+/// The copies listed in the placements file `file` (relative to the scene's folder), and
+/// the path read.
+fn read_placements(file: &str, paths: &Paths) -> Result<(Vec<Placement>, PathBuf), BuildError> {
+    let path = paths.scene_dir.join(file);
+    let near = || Near::text("placements");
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        BuildError::invalid(
+            near(),
+            format!(
+                "cannot read the placements file {}: {e}; hint: a relative path is read from the scene file's folder (built-in scenes: the current folder); a run whose scene seeds cells writes its `placements.ron` into its output folder",
+                path.display()
+            ),
+        )
+    })?;
+    let list: Vec<Placement> = crate::scene::ron_options().from_str(&text).map_err(|e| {
+        BuildError::invalid(
+            near(),
+            format!(
+                "placements file {}:{}:{}: {}; hint: it lists copies as `[(name: \"rbc_0001\", template: \"rbc\", place: (scale: (1.0, 1.0, 1.0), rotate: (axis: (0.0, 0.0, 1.0), degrees: 30.0), translate: (4.0, 5.0, 6.0))), ..]`, as a run writes its `placements.ron`",
+                path.display(),
+                e.span.start.line,
+                e.span.start.col,
+                e.code
+            ),
+        )
+    })?;
+    if list.is_empty() {
+        return Err(BuildError::invalid(
+            near(),
+            format!(
+                "the placements file {} lists no copy; hint: remove `placements`, or give a file a run wrote",
+                path.display()
+            ),
+        ));
+    }
+    Ok((list, path))
+}
+
+/// The `placements.ron` text of the copies `objects` (after the index an [`Expanded`] gives):
+/// a comment naming `scene`, then one copy per line, which `placements:` reads back to the
+/// same bits.
+pub fn placements_text(scene: &str, objects: &[ObjectSpec]) -> String {
+    let config = ron::ser::PrettyConfig::new().depth_limit(1);
+    let list: Vec<Placement> = objects
+        .iter()
+        .filter_map(|o| {
+            Some(Placement {
+                name: o.name.clone(),
+                template: o.template.clone()?,
+                place: o.place.clone(),
+            })
+        })
+        .collect();
+    // NOTE: in the scene dialect (`Some` left out), which `placements:` reads
+    let body = crate::scene::ron_options()
+        .to_string_pretty(&list, config)
+        .unwrap_or_default();
+    format!(
+        "// The copies of templates that scene `{scene}` placed (from its `placements` file and its `seeding`): {} copies.\n// A scene loads them with `placements: \"PATH\"` (relative to its folder), e.g.\n// `oif run SCENE --set 'seeding=[]' --set 'placements=\"PATH\"'`.\n{body}\n",
+        list.len()
+    )
 }
 
 /// Where to point for the object named `name`: its `template` keyword.

@@ -908,8 +908,8 @@ pub fn fixed_field(path: &crate::overrides::FieldPath) -> Option<&'static str> {
                 "the objects and templates are the state's objects: their number, names and meshes must stay",
             ),
         },
-        Some("seeding") => Some(
-            "the seeded cells' number, places and orientations are the initial state, which the checkpoint's positions replace",
+        Some("seeding" | "placements") => Some(
+            "the seeded or placed cells' number, places and orientations are the initial state, which the checkpoint's positions replace",
         ),
         Some("boundaries") => {
             Some("the boundaries make the lattice's solid nodes and links, set up once")

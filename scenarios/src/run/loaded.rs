@@ -36,6 +36,9 @@ pub struct Scene {
     pub outlines: Option<Outlines>,
     /// The run checks of the `checks` section (`crate::checks`), which the runner applies.
     pub checks: Checks,
+    /// The `placements.ron` text of the copies its `placements` file and `seeding` placed
+    /// (`crate::seeding::placements_text`), which a run writes into its output folder.
+    pub placements: Option<String>,
 }
 
 /// Parses and loads a scene: builds it ([`crate::build::build`]), assembles its simulation,
@@ -53,6 +56,9 @@ pub fn load(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> 
         .map(|o| Outlines::new(&o, &sim, &built.units))
         .transpose()
         .map_err(placed)?;
+    let copies = &built.spec.objects[built.placed_from..];
+    let placements =
+        (!copies.is_empty()).then(|| crate::seeding::placements_text(&built.name, copies));
     Ok(Scene {
         name: built.name,
         file: built.file,
@@ -65,5 +71,6 @@ pub fn load(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> 
         memory: built.memory,
         outlines,
         checks,
+        placements,
     })
 }

@@ -5,7 +5,7 @@
 //!
 //! Only what a run writes is removed: `summary.json`, `series.csv` and `cells.csv` with their
 //! `.units.json`, `profile.csv`, `outlines.{png,svg,csv}`, `changes.csv` (of
-//! `oif resume --set`), their `.tmp` leftovers, and in `vtk/` the `.vtp`, `.vti` and `.pvd`
+//! `oif resume --set`), `placements.ron`, their `.tmp` leftovers, and in `vtk/` the `.vtp`, `.vti` and `.pvd`
 //! files (the folder itself if that empties it). Other files in the folder are kept.
 
 use crate::run_error::RunError;
@@ -23,6 +23,7 @@ pub const OWNED: &[&str] = &[
     "outlines.svg",
     "outlines.csv",
     "changes.csv",
+    "placements.ron",
 ];
 
 /// The extensions of the files a run writes in `vtk/`.

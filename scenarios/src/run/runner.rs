@@ -321,6 +321,9 @@ fn run_recording(
     let resumed = resume.is_some();
     let resume = resume.unwrap_or_default();
     let mut rec = Recorders::new(scene, out, &resume)?;
+    if let (Some(dir), Some(text)) = (out, &scene.placements) {
+        write_atomic(&dir.join("placements.ron"), text.as_bytes())?;
+    }
     if let (Some(o), Some((next, frames))) = (outlines.as_deref_mut(), resume.outlines.clone()) {
         o.resume_from(next, frames);
     }

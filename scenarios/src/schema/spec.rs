@@ -5,7 +5,7 @@
 //! documents every field with examples.
 
 use crate::moduli::{CouplingEntry, IntegratorEntry, InteractionEntry, ModulusEntry};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// A point or vector `(x, y, z)`.
@@ -33,6 +33,11 @@ pub struct SceneSpec {
     /// The membranes (may be empty when the scene has a fluid).
     #[serde(default)]
     pub objects: Vec<ObjectSpec>,
+    /// A file of placed copies of templates, as a run writes them to `placements.ron`
+    /// ([`Placement`]): appended to `objects`, before `seeding`. A relative path is read
+    /// from the scene file's folder (built-in scenes and `--set`: the current folder).
+    #[serde(default)]
+    pub placements: Option<String>,
     /// Copies of templates placed at random without overlaps, after `objects`
     /// (`crate::seeding`).
     #[serde(default)]
@@ -352,8 +357,22 @@ fn rbc_radius() -> f64 {
     3.91
 }
 
+/// One copy of a template as a `placements.ron` file lists it (`placements:`): what a
+/// seeding (or an earlier placements file) put where, so that a packed suspension can be
+/// reused and shared.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Placement {
+    /// The copy's name.
+    pub name: String,
+    /// The template (a key of the scene's `templates`).
+    pub template: String,
+    /// Where it goes.
+    pub place: PlaceSpec,
+}
+
 /// Placement: scale, then rotate, then translate.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlaceSpec {
     /// Per-axis scale about the origin of the mesh's coordinates.
@@ -382,7 +401,7 @@ impl Default for PlaceSpec {
 }
 
 /// A rotation.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RotateSpec {
     /// The axis (any length but zero).
