@@ -173,6 +173,14 @@ pub trait Modulus: Send + Sync + Debug {
     fn node_stiffness(&self, _ctx: &BuildContext<'_>) -> f64 {
         0.0
     }
+
+    /// Sets the parameter `name` to `value` between steps (a scene's `protocol` ramping a
+    /// load): `Ok(true)` when the law has such a parameter and took the value, `Ok(false)` when
+    /// it has none of that name (the default: a law's parameters are fixed once built), an
+    /// error for a value outside its domain.
+    fn set_parameter(&mut self, _name: &str, _value: &[f64]) -> Result<bool, ModulusError> {
+        Ok(false)
+    }
 }
 
 /// Checks that the parameter `parameter` of modulus `modulus` is finite and non-negative, the

@@ -153,6 +153,26 @@ impl Modulus for Load {
             .map(|&i| self.per_node.dot(&(x[i] - x0[i])))
             .sum::<f64>()
     }
+
+    /// `total` (3 values: Fx, Fy, Fz), split over the nodes as when built.
+    fn set_parameter(&mut self, name: &str, value: &[f64]) -> Result<bool, ModulusError> {
+        if name != "total" {
+            return Ok(false);
+        }
+        match *value {
+            [x, y, z] => {
+                // NOTE: validated on a copy, so that a refused value leaves the law as it was
+                *self = Load::new(self.nodes.clone(), Vec3::new(x, y, z))?;
+                Ok(true)
+            }
+            _ => Err(ModulusError::Parameter {
+                modulus: NAME,
+                parameter: "total",
+                value: value.len() as f64,
+                expected: "three components (Fx, Fy, Fz)",
+            }),
+        }
+    }
 }
 
 #[cfg(test)]

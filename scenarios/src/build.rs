@@ -873,6 +873,7 @@ fn object(
         })?;
         moduli.push(m);
     }
+    let mut load_laws = Vec::new();
     for (k, l) in loads {
         let (axis, fraction, largest) = match l.nodes {
             NodeSetSpec::Largest { axis, fraction } => (axis, fraction, true),
@@ -888,6 +889,7 @@ fn object(
                 source,
             )
         })?;
+        load_laws.push((k, moduli.len()));
         moduli.push(oif_core::engine::Law::object(law));
     }
     let forces = match layout {
@@ -941,6 +943,7 @@ fn object(
         mass,
         walls,
         walls_cache: Default::default(),
+        loads: load_laws,
     })
 }
 

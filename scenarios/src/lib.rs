@@ -26,7 +26,7 @@ pub use analysis::{checks, stability};
 pub use build::{analytic, fluid, memory, meshes, seeding, tritri};
 pub use run::{
     cells, checkpoint, checkpoint_error, describe, loaded, outdir, outlines, output, plot, predict,
-    run_error, runner, suspension, vtk,
+    protocol, run_error, runner, session, suspension, vtk,
 };
 pub use schema::{error, moduli, names, overrides, scene, spec, units};
 pub use sim::{plan, simulation};

@@ -208,6 +208,18 @@ fn fluid_alone_resumes_bit_for_bit() {
 }
 
 #[test]
+fn a_protocol_resumes_bit_for_bit_with_its_log() {
+    // A ramp that ends at the split (step 10, t = 10) and a set after it: the resumed run
+    // applies and logs each once, as the run never stopped does.
+    let text = FLUID.replace(
+        "stop: steps(1000),",
+        "stop: steps(1000), protocol: [ramp(from: 3.0, to: 10.0, path: \"fluid.body_force_density\", value: (1e-4, 0.0, 0.0)), set(at: 15.0, path: \"fluid.body_force_density\", value: (-1e-4, 0.0, 0.0))],",
+    );
+    assert_ne!(text, FLUID);
+    two_n_equals_n_plus_n(&text, 10, 4);
+}
+
+#[test]
 fn langevin_noise_resumes_bit_for_bit() {
     two_n_equals_n_plus_n(LANGEVIN, 25, 7);
 }

@@ -41,6 +41,8 @@ pub struct Object {
     pub walls: Option<SoftSphere>,
     /// What the walls remember of each node to skip those far from every boundary.
     pub walls_cache: WallsCache,
+    /// Its loads: (index in the scene's `loads`, index of the law in `forces`' moduli).
+    pub loads: Vec<(usize, usize)>,
 }
 
 impl Object {

@@ -895,7 +895,7 @@ pub fn fixed_field(path: &crate::overrides::FieldPath) -> Option<&'static str> {
     match field(0) {
         Some(
             "stop" | "record" | "checks" | "interactions" | "coupling" | "integrator" | "loads"
-            | "description",
+            | "protocol" | "description",
         ) => None,
         Some("fluid") => match field(1) {
             Some("body_force_density" | "kinematic_viscosity" | "collision") => None,
@@ -1010,19 +1010,7 @@ pub fn resume_with(
     };
     let mut scene = crate::loaded::load(&src, &opts)?;
     let ckpt = read(&state_path)?;
-    // NOTE: the fluid's snapshot holds the body force (a run may change it as it goes); a
-    // change of it is the rebuilt scene's
-    let body_force = scene
-        .sim
-        .fluid()
-        .map(|f| f.lattice.params().body_force_density);
-    ckpt.restore_into(&mut scene.sim, &state_path)?;
-    let forced = changes.iter().any(|c| {
-        matches!(&c.path.0[..], [crate::overrides::Segment::Field(a), crate::overrides::Segment::Field(b), ..] if a == "fluid" && b == "body_force_density")
-    });
-    if let (true, Some(f), Some(fluid)) = (forced, body_force, scene.sim.fluid_mut()) {
-        fluid.lattice.set_body_force_density(f);
-    }
+    restore_changed(&ckpt, &mut scene, changes, &state_path)?;
     let table = scene.record.populations.is_some();
     if ckpt.outputs.series.is_some()
         && ckpt.outputs.cells.is_some() != table
@@ -1060,6 +1048,7 @@ pub fn resume_with(
         scene.stop.max_steps,
         info.checkpoint_every,
     );
+    drop_later_changes(&out.join(CHANGES_FILE), at)?;
     if changed {
         // NOTE: the checkpoint folder takes the changed scene at once, so that a resume of
         // this checkpoint continues with the change whether or not this run writes another
@@ -1078,6 +1067,30 @@ pub fn resume_with(
     })
 }
 
+/// Puts the state of `ckpt` (read from `path`) into `scene`, rebuilt from a scene text with
+/// `changes` applied: what the state holds comes back, except what the changes set (the
+/// fluid's snapshot holds the body force, which a run may change as it goes; a change of it is
+/// the rebuilt scene's).
+pub fn restore_changed(
+    ckpt: &Checkpoint,
+    scene: &mut Scene,
+    changes: &[crate::overrides::Override],
+    path: &Path,
+) -> Result<(), CheckpointError> {
+    let body_force = scene
+        .sim
+        .fluid()
+        .map(|f| f.lattice.params().body_force_density);
+    ckpt.restore_into(&mut scene.sim, path)?;
+    let forced = changes.iter().any(|c| {
+        matches!(&c.path.0[..], [crate::overrides::Segment::Field(a), crate::overrides::Segment::Field(b), ..] if a == "fluid" && b == "body_force_density")
+    });
+    if let (true, Some(f), Some(fluid)) = (forced, body_force, scene.sim.fluid_mut()) {
+        fluid.lattice.set_body_force_density(f);
+    }
+    Ok(())
+}
+
 /// Refuses `changes` that would change the columns of `series` (a checkpoint's series text)
 /// against those the rebuilt `scene` writes.
 fn same_columns(
@@ -1086,11 +1099,7 @@ fn same_columns(
     changes: &[crate::overrides::Override],
 ) -> Result<(), CheckpointError> {
     let units = crate::units::Units::new(&scene.units);
-    let per_object = crate::output::Series::per_object(&scene.record);
-    let mut fresh = crate::output::Series::new(&scene.sim, &units, per_object);
-    if let Some(spec) = scene.record.suspension {
-        fresh = fresh.with_suspension(&scene.sim, spec, &units);
-    }
+    let fresh = crate::output::Series::of_scene(scene, &units, None);
     let header = |t: &str| t.lines().next().unwrap_or("").to_owned();
     let (was, now) = (header(series), header(fresh.text()));
     if was == now {
@@ -1113,22 +1122,55 @@ fn same_columns(
     })
 }
 
-/// Appends a row `step,time,set` per change to the run folder's [`CHANGES_FILE`] (its header
-/// first when it is new).
+/// Appends a row `step,time,set` per change to the run folder's [`CHANGES_FILE`]
+/// (its header first when it is new).
 fn record_changes(
     path: &Path,
     step: u64,
     time: f64,
     changes: &[crate::overrides::Override],
 ) -> Result<(), RunError> {
+    let lines: Vec<String> = changes.iter().map(ToString::to_string).collect();
+    append_changes(path, step, time, &lines)
+}
+
+/// Appends a row `step,time,set` per line of `lines` to the changes file `path` (its header
+/// first when it is new): the `--set` of a resume, the changes of a protocol.
+pub fn append_changes(path: &Path, step: u64, time: f64, lines: &[String]) -> Result<(), RunError> {
     let mut text = std::fs::read_to_string(path).unwrap_or_else(|_| "step,time,set\n".to_owned());
-    for c in changes {
-        text.push_str(&format!(
-            "{step},{time:e},{}\n",
-            crate::names::csv_field(&c.to_string())
-        ));
+    for l in lines {
+        text.push_str(&format!("{step},{time:e},{}\n", crate::names::csv_field(l)));
     }
     crate::outdir::write_atomic(path, text.as_bytes())
+}
+
+/// Drops from the changes file `path` the rows a stopped run wrote after its checkpoint of
+/// step `step`: a protocol's (`protocol[..`) at `step` or later, any other after it. A
+/// resumed run writes them again as it passes those steps.
+fn drop_later_changes(path: &Path, step: u64) -> Result<(), RunError> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let mut kept = String::with_capacity(text.len());
+    for (i, line) in text.lines().enumerate() {
+        let later = line.split_once(',').and_then(|(s, rest)| {
+            let s: u64 = s.parse().ok()?;
+            let set = rest.split_once(',')?.1.trim_start_matches('"');
+            Some(if set.starts_with("protocol[") {
+                s >= step
+            } else {
+                s > step
+            })
+        });
+        if i == 0 || later != Some(true) {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    if kept != text {
+        crate::outdir::write_atomic(path, kept.as_bytes())?;
+    }
+    Ok(())
 }
 
 /// Removes the files `NAME_STEP.vtp` / `.vti` in `vtk` of a step at or after `step` that the
@@ -1170,5 +1212,33 @@ fn remove_later_vtk(vtk: &Path, step: u64, outputs: &OutputState) {
             // NOTE: a file that cannot be removed stays; the collections do not list it.
             let _ = std::fs::remove_file(entry.path());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A stopped run's log after its checkpoint goes: a protocol's rows from the checkpoint's
+    /// step on (the resumed run applies them again), a resume's `--set` rows after it.
+    #[test]
+    fn the_rows_a_stopped_run_logged_after_its_checkpoint_are_dropped() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(CHANGES_FILE);
+        let rows = [
+            "step,time,set",
+            "0,0e0,\"protocol[0]: a ramps from (0e0, 0e0, 0e0) at t = 0e0 to (1e0, 0e0, 0e0) at t = 1e1\"",
+            "8,8e0,stop=steps(40)",
+            "8,8e0,\"protocol[1]: b off\"",
+            "10,1e1,\"protocol[0]: a reached (1e0, 0e0, 0e0)\"",
+            "12,1.2e1,record.vtk=false",
+        ];
+        std::fs::write(&path, rows.join("\n") + "\n").unwrap();
+        drop_later_changes(&path, 8).unwrap();
+        let kept = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(kept, [rows[0], rows[1], rows[2]].join("\n") + "\n");
+        // Nothing to drop: the file stays as it is.
+        drop_later_changes(&path, 8).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), kept);
     }
 }

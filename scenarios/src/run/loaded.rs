@@ -36,6 +36,8 @@ pub struct Scene {
     pub outlines: Option<Outlines>,
     /// The run checks of the `checks` section (`crate::checks`), which the runner applies.
     pub checks: Checks,
+    /// The changes of the run at given times (`crate::protocol`), which the runner applies.
+    pub protocol: Option<crate::protocol::Protocol>,
     /// The `placements.ron` text of the copies its `placements` file and `seeding` placed
     /// (`crate::seeding::placements_text`), which a run writes into its output folder.
     pub placements: Option<String>,
@@ -53,9 +55,24 @@ pub fn load(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> 
         .spec
         .record
         .outlines
-        .map(|o| Outlines::new(&o, &sim, &built.units))
+        .as_ref()
+        .map(|o| Outlines::new(o, &sim, &built.units))
         .transpose()
         .map_err(placed)?;
+    let protocol = crate::protocol::Protocol::new(&built.spec, &sim).map_err(placed)?;
+    let mut sim = sim;
+    if let Some(p) = &protocol {
+        // NOTE: the initial forces are those of the values in effect at t = 0, so that a
+        // protocol's `set(at: 0.0, ..)` runs as the scene that gives the value
+        p.apply(&mut sim)
+            .and_then(|()| sim.setup_again().map_err(|u| u.to_string()))
+            .map_err(|e| {
+                placed(BuildError::invalid(
+                    crate::error::Near::text("protocol"),
+                    format!("the protocol's values at t = 0 cannot run: {e}"),
+                ))
+            })?;
+    }
     let copies = &built.spec.objects[built.placed_from..];
     let placements =
         (!copies.is_empty()).then(|| crate::seeding::placements_text(&built.name, copies));
@@ -71,6 +88,7 @@ pub fn load(src: &SceneSource, opts: &LoadOptions) -> Result<Scene, SceneError> 
         memory: built.memory,
         outlines,
         checks,
+        protocol,
         placements,
     })
 }

@@ -196,6 +196,8 @@ pub struct Series {
     /// Whether each object has its columns (the `columns` layout of `record.cells`; in the
     /// `table` layout they are rows of `cells.csv`, [`crate::cells`]).
     per_object: bool,
+    /// The protocol whose values in effect end each row (`crate::protocol`).
+    protocol: Option<crate::protocol::Protocol>,
 }
 
 /// The `series.csv` columns of `sim` with their units; the objects' own only with
@@ -261,7 +263,39 @@ impl Series {
             columns,
             suspension: None,
             per_object,
+            protocol: None,
         }
+    }
+
+    /// Adds the columns of `protocol` (after every other column), as
+    /// [`Series::with_suspension`] adds its own.
+    pub fn with_protocol(mut self, protocol: crate::protocol::Protocol, units: &Units) -> Self {
+        let header_only = self.text.matches('\n').count() == 1 && self.text.ends_with('\n');
+        if header_only {
+            self.text.pop();
+            self.text.push_str(&protocol.header(units));
+            self.text.push('\n');
+        }
+        self.columns.extend(protocol.columns(units));
+        self.protocol = Some(protocol);
+        self
+    }
+
+    /// The series of `scene`, in its layout of `record.cells`, with its suspension and
+    /// protocol columns: new, or continuing `resumed` (a checkpoint's text).
+    pub fn of_scene(scene: &crate::loaded::Scene, units: &Units, resumed: Option<String>) -> Self {
+        let per_object = Self::per_object(&scene.record);
+        let mut s = match resumed {
+            Some(text) => Self::resumed(text, &scene.sim, units, per_object),
+            None => Self::new(&scene.sim, units, per_object),
+        };
+        if let Some(spec) = scene.record.suspension {
+            s = s.with_suspension(&scene.sim, spec, units);
+        }
+        if let Some(p) = &scene.protocol {
+            s = s.with_protocol(p.clone(), units);
+        }
+        s
     }
 
     /// Whether the objects of a scene recorded with `record` have their own columns: in the
@@ -310,6 +344,7 @@ impl Series {
             columns: series_columns(sim, units, per_object),
             suspension: None,
             per_object,
+            protocol: None,
         }
     }
 
@@ -365,6 +400,9 @@ impl Series {
         }
         if let Some(spec) = &self.suspension {
             t.push_str(&crate::suspension::row(sim, spec));
+        }
+        if let Some(p) = &self.protocol {
+            t.push_str(&p.row(sim));
         }
         t.push('\n');
     }

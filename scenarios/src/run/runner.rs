@@ -144,6 +144,8 @@ struct Recorders {
     series_file: Option<Appended>,
     cells_file: Option<Appended>,
     last_row: Option<u64>,
+    /// The run folder's `changes.csv`, which a protocol's changes are logged to.
+    changes: Option<PathBuf>,
 }
 
 impl Recorders {
@@ -151,17 +153,7 @@ impl Recorders {
     /// series and collections for a resumed run.
     fn new(scene: &Scene, out: Option<&Path>, resume: &OutputState) -> Result<Self, RunError> {
         let units = Units::new(&scene.units);
-        let per_object = Series::per_object(&scene.record);
-        let series = out.map(|_| {
-            let s = match resume.series.clone() {
-                Some(text) => Series::resumed(text, &scene.sim, &units, per_object),
-                None => Series::new(&scene.sim, &units, per_object),
-            };
-            match scene.record.suspension {
-                Some(spec) => s.with_suspension(&scene.sim, spec, &units),
-                None => s,
-            }
-        });
+        let series = out.map(|_| Series::of_scene(scene, &units, resume.series.clone()));
         let cells = match (out, &scene.record.populations) {
             (Some(_), Some(pops)) => Some(match resume.cells.clone() {
                 Some(text) => CellTable::resumed(text, pops, &scene.sim),
@@ -213,6 +205,7 @@ impl Recorders {
             series_file,
             cells_file,
             last_row: resume.last_row,
+            changes: out.map(|d| d.join(crate::checkpoint::CHANGES_FILE)),
         })
     }
 
@@ -296,6 +289,25 @@ impl Recorders {
             .map(VtkWriter::collections)
             .unwrap_or_default())
     }
+}
+
+/// Sets the values of the scene's protocol for the next step (`crate::protocol`) and logs the
+/// changes that start, and the ramps that end, at this step to `changes` (`changes.csv`):
+/// step n logs those of times in ((n − 1)·dt, n·dt], step 0 those at or before 0.
+pub(crate) fn protocol_step(scene: &mut Scene, changes: Option<&Path>) -> Result<(), RunError> {
+    let Some(p) = scene.protocol.as_ref() else {
+        return Ok(());
+    };
+    let (n, dt, t) = (scene.sim.step_count(), scene.sim.dt(), scene.sim.time());
+    let events = p.events((n > 0).then(|| (n - 1) as f64 * dt), t);
+    p.apply(&mut scene.sim)
+        .map_err(|e| RunError::Usage(format!("protocol at step {n}: {e}")))?;
+    if let Some(path) = changes
+        && !events.is_empty()
+    {
+        crate::checkpoint::append_changes(path, n, t, &events)?;
+    }
+    Ok(())
 }
 
 /// How the step loop ended, for `summary.json` and the result.
@@ -420,6 +432,7 @@ fn step_loop(
                 break;
             }
         }
+        protocol_step(scene, rec.changes.as_deref())?;
         if let Err(u) = scene.sim.step() {
             unstable = Some(scene.checks.diagnose(u, &scene.sim));
             break;

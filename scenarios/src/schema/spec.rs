@@ -33,6 +33,10 @@ pub struct SceneSpec {
     /// The membranes (may be empty when the scene has a fluid).
     #[serde(default)]
     pub objects: Vec<ObjectSpec>,
+    /// Changes of the run at given times (`crate::protocol`): the fluid's body force or a
+    /// load's total set or ramped, an interaction switched off or on.
+    #[serde(default)]
+    pub protocol: Vec<ProtocolEntry>,
     /// A file of placed copies of templates, as a run writes them to `placements.ron`
     /// ([`Placement`]): appended to `objects`, before `seeding`. A relative path is read
     /// from the scene file's folder (built-in scenes and `--set`: the current folder).
@@ -355,6 +359,47 @@ pub enum MeshSpec {
 
 fn rbc_radius() -> f64 {
     3.91
+}
+
+/// One change of a scene's `protocol` (times in the scene's time unit, values in its units).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum ProtocolEntry {
+    /// From time `at` on, `path` (`fluid.body_force_density`, `loads[K].total`) has `value`.
+    Set {
+        /// When.
+        at: f64,
+        /// What.
+        path: String,
+        /// The value (x, y, z).
+        value: Triple,
+    },
+    /// From `from` to `to`, `path` goes linearly from the value it has at `from` to `value`,
+    /// and keeps `value` after.
+    Ramp {
+        /// The ramp's start.
+        from: f64,
+        /// Its end (after `from`).
+        to: f64,
+        /// What.
+        path: String,
+        /// The value reached at `to`.
+        value: Triple,
+    },
+    /// From time `at` on, the effect (an interaction: `interactions/NAME`) does not run.
+    Off {
+        /// When.
+        at: f64,
+        /// The effect's name in the plan (`oif plan`).
+        effect: String,
+    },
+    /// From time `at` on, the effect runs again.
+    On {
+        /// When.
+        at: f64,
+        /// The effect's name in the plan.
+        effect: String,
+    },
 }
 
 /// One copy of a template as a `placements.ron` file lists it (`placements:`): what a

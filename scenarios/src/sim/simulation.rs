@@ -148,6 +148,8 @@ struct State {
     coupling: Option<Box<dyn Coupling>>,
     /// The interactions between objects, in scene order.
     interactions: Vec<Box<dyn Interaction>>,
+    /// Per interaction: whether it runs (a scene's `protocol` switches them off and on).
+    interaction_on: Vec<bool>,
     /// The object of each particle, for the interactions.
     owner: Vec<u32>,
     /// The scene's boundaries: what the walls repel from and what no node may enter.
@@ -184,6 +186,8 @@ pub struct Simulation {
     state: State,
     plan: Plan,
     timing: Timing,
+    /// The totals set on loads by hand ([`Simulation::set_load_total`]): (load, total).
+    loads_set: Vec<(usize, Vec3)>,
     /// The one exact copy of the state with the lattice, while a fluid exists and
     /// `anchor_valid`: what every restore of a light record replays from ([`SNAPSHOT_EVERY`]).
     /// Its step is at or before that of every light record that may be restored.
@@ -282,6 +286,7 @@ impl Simulation {
                 time: 0.0,
                 fluid,
                 coupling,
+                interaction_on: vec![true; interactions.len()],
                 interactions,
                 owner,
                 boundaries,
@@ -292,6 +297,7 @@ impl Simulation {
                 seconds: vec![0.0; n],
                 runs: vec![0; n],
             },
+            loads_set: Vec::new(),
             anchor: Snapshot::default(),
             anchor_valid: false,
             last_good: Snapshot::default(),
@@ -336,6 +342,23 @@ impl Simulation {
             )?;
         }
         Ok(sim)
+    }
+
+    /// Computes the forces of the initial configuration again, after a change of parameters by
+    /// hand before the first step (a `protocol`'s values at t = 0), so that the first step
+    /// starts from the forces the changed scene has. Only before the first step.
+    pub fn setup_again(&mut self) -> Result<(), Unstable> {
+        assert_eq!(self.state.step, 0, "the set-up is that of the first step");
+        for &stage in self.plan.setup() {
+            run_stage(
+                stage,
+                &self.plan,
+                &mut self.state,
+                &mut self.timing,
+                &self.last_good,
+            )?;
+        }
+        Ok(())
     }
 
     /// The plan.
@@ -399,6 +422,69 @@ impl Simulation {
         &self.state.interactions
     }
 
+    /// Switches interaction `index` (scene order) on or off from the next step (a scene's
+    /// `protocol`); an interaction switched off adds no force and is not timed.
+    pub fn set_interaction_on(&mut self, index: usize, on: bool) {
+        if self.state.interaction_on[index] != on {
+            self.changed_by_hand();
+            self.state.interaction_on[index] = on;
+        }
+    }
+
+    /// Whether interaction `index` runs.
+    pub fn interaction_on(&self, index: usize) -> bool {
+        self.state.interaction_on[index]
+    }
+
+    /// Sets the fluid's body force density from the next step (a scene's `protocol`); a value
+    /// equal to the current one changes nothing, another is a change of the fluid as through
+    /// [`Simulation::fluid_mut`]. `false` without a fluid.
+    pub fn set_body_force_density(&mut self, f: Vec3) -> bool {
+        match self.state.fluid.as_ref() {
+            None => false,
+            Some(fl) if fl.lattice.params().body_force_density == f => true,
+            Some(_) => {
+                if let Some(fl) = self.fluid_mut() {
+                    fl.lattice.set_body_force_density(f);
+                }
+                true
+            }
+        }
+    }
+
+    /// Sets the total force of load `load` (its index in the scene's `loads`) from the next
+    /// evaluation of the forces (a scene's `protocol`). An error when no object has that
+    /// load, or the law refuses the value.
+    pub fn set_load_total(&mut self, load: usize, total: Vec3) -> Result<(), String> {
+        if self.loads_set.iter().any(|&(k, t)| k == load && t == total) {
+            return Ok(());
+        }
+        let Some(obj) = self
+            .state
+            .objects
+            .iter_mut()
+            .find(|o| o.loads.iter().any(|(k, _)| *k == load))
+        else {
+            return Err(format!("no object has loads[{load}]"));
+        };
+        let law = obj.loads.iter().find(|(k, _)| *k == load).map(|&(_, l)| l);
+        let Some(oif_core::engine::Law::Object(m)) = law.map(|l| &mut obj.forces.moduli_mut()[l])
+        else {
+            return Err(format!("loads[{load}] is not a whole-object law"));
+        };
+        match m.set_parameter("total", &[total.x, total.y, total.z]) {
+            Ok(true) => {}
+            Ok(false) => return Err(format!("loads[{load}] has no `total`")),
+            Err(e) => return Err(format!("loads[{load}] (object `{}`): {e}", obj.name)),
+        }
+        // NOTE: a replay of whole steps from an older record would apply the new total to
+        // steps taken with the old one
+        self.changed_by_hand();
+        self.loads_set.retain(|&(k, _)| k != load);
+        self.loads_set.push((load, total));
+        Ok(())
+    }
+
     /// The energy of each interaction at the current positions, in scene order. An interaction
     /// that cannot be evaluated there (the step after it would fail) reports NaN.
     pub fn interaction_energies(&self) -> Vec<(&'static str, f64)> {
@@ -424,13 +510,20 @@ impl Simulation {
     /// anchor is dropped, so that the next step copies the changed lattice instead of replaying
     /// from an older copy that lacks the change, and a mark moves to the changed state.
     pub fn fluid_mut(&mut self) -> Option<&mut FluidState> {
+        self.changed_by_hand();
+        self.state.fluid.as_mut()
+    }
+
+    /// What a change of the state or its parameters by hand requires: the records that
+    /// restores replay from predate it, so the anchor is dropped (the next step copies the
+    /// changed state) and a mark moves to the changed state at the next step.
+    fn changed_by_hand(&mut self) {
         self.anchor_valid = false;
         self.before_fluid_valid = false;
         self.last_good_is_previous = false;
         if self.mark.take().is_some() {
             self.mark_at_next_step = true;
         }
-        self.state.fluid.as_mut()
     }
 
     /// The fluid and the coupling, mutably, for an analysis that drives them by hand
@@ -1119,6 +1212,7 @@ fn run_stage(
                     kind: UnstableKind::BlowUp,
                 })?;
             }
+            EffectKind::Interaction { index } if !state.interaction_on[index] => {}
             EffectKind::Interaction { index } => {
                 let n = state.step + 1;
                 let p = &mut state.particles;
