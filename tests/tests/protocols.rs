@@ -51,6 +51,11 @@ fn a_ramped_body_force_drives_the_fluid_by_the_sum_of_its_steps() {
           stop: steps(100), record: (series_every: 10, vtk: false))"
     );
     let dir = tempfile::tempdir().unwrap();
+    let report = oif_scenarios::describe::check(&scene(&text), None, false);
+    assert!(
+        report.contains("protocol (each from the first step whose start time reaches it):\n  protocol[0]: fluid.body_force_density ramps from (0e0, 0e0, 0e0) at t = 1e1 to (1e-5, 0e0, 0e0) at t = 5e1\n"),
+        "oif check lists the protocol: {report}"
+    );
     let s = run(&text, dir.path());
     // The force applied in the step from t_n: the ramp's value at t_n.
     let f = |t: f64| match t {

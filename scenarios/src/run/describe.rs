@@ -29,28 +29,24 @@ impl ObjectRun {
     /// How the reports name the run's objects: the object's name alone, else
     /// `FIRST..LAST (N copies of `TEMPLATE`)`.
     pub fn label(&self, sim: &Simulation) -> String {
-        let objects = sim.objects();
-        let first = &objects[self.objects.start].name;
-        match (&self.template, self.objects.len()) {
-            (Some(t), n) if n > 1 => {
-                let last = &objects[self.objects.end - 1].name;
-                format!("{first}..{last} ({n} copies of `{t}`)")
-            }
-            _ => first.clone(),
-        }
+        self.named(sim, "")
     }
 
     /// [`ObjectRun::label`] with the names in backticks: `` `a` `` or
     /// `` `FIRST`..`LAST` (N copies of `TEMPLATE`) ``.
     pub fn quoted(&self, sim: &Simulation) -> String {
+        self.named(sim, "`")
+    }
+
+    fn named(&self, sim: &Simulation, q: &str) -> String {
         let objects = sim.objects();
         let first = &objects[self.objects.start].name;
         match (&self.template, self.objects.len()) {
             (Some(t), n) if n > 1 => {
                 let last = &objects[self.objects.end - 1].name;
-                format!("`{first}`..`{last}` ({n} copies of `{t}`)")
+                format!("{q}{first}{q}..{q}{last}{q} ({n} copies of `{t}`)")
             }
-            _ => format!("`{first}`"),
+            _ => format!("{q}{first}{q}"),
         }
     }
 }
@@ -132,6 +128,15 @@ pub fn check(scene: &Scene, meshes: Option<&MeshDir>, every: bool) -> String {
         }
     }
     out.push_str(&plan(scene, every));
+    if let Some(p) = &scene.protocol {
+        w!(
+            out,
+            "protocol (each from the first step whose start time reaches it):"
+        );
+        for e in p.events(None, f64::INFINITY) {
+            w!(out, "  {e}");
+        }
+    }
     w!(out, "memory: {}", scene.memory);
     let runs = object_runs(&scene.sim, every);
     if let Some(f) = scene.sim.fluid() {

@@ -332,21 +332,13 @@ impl Simulation {
                 }
             }
         }
-        for &stage in sim.plan.setup() {
-            run_stage(
-                stage,
-                &sim.plan,
-                &mut sim.state,
-                &mut sim.timing,
-                &sim.last_good,
-            )?;
-        }
+        sim.setup_again()?;
         Ok(sim)
     }
 
-    /// Computes the forces of the initial configuration again, after a change of parameters by
-    /// hand before the first step (a `protocol`'s values at t = 0), so that the first step
-    /// starts from the forces the changed scene has. Only before the first step.
+    /// Computes the forces of the initial configuration (again, after a change of parameters
+    /// by hand before the first step: a `protocol`'s values at t = 0), so that the first step
+    /// starts from the forces the scene has. Only before the first step.
     pub fn setup_again(&mut self) -> Result<(), Unstable> {
         assert_eq!(self.state.step, 0, "the set-up is that of the first step");
         for &stage in self.plan.setup() {
