@@ -12,6 +12,22 @@ pub mod fuzz;
 use oif_custom_modulus as _;
 use oif_forces as _;
 
+/// Asserts that each of `files` (paths relative to both) has the same bytes in run folder `a`
+/// as in `b`, naming the first that differs.
+pub fn assert_same_files(a: &std::path::Path, b: &std::path::Path, files: &[&str]) {
+    for f in files {
+        let read = |d: &std::path::Path| {
+            std::fs::read(d.join(f)).unwrap_or_else(|e| panic!("{}: {e}", d.join(f).display()))
+        };
+        assert!(
+            read(a) == read(b),
+            "{f} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
 /// A mesh with its rest shape taken at `positions`.
 pub struct Body {
     /// Topology.

@@ -199,17 +199,16 @@ fn the_cell_table_and_collections_have_the_same_bytes_for_1_and_2_threads() {
     let (a, b) = (dir.path().join("one"), dir.path().join("two"));
     run(&scene(""), &a, 1);
     run(&scene(""), &b, 2);
-    for f in [
-        "cells.csv",
-        "series.csv",
-        "vtk/rbc_00000006.vtp",
-        "vtk/rbc.pvd",
-    ] {
-        assert!(
-            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
-            "{f} differs"
-        );
-    }
+    oif_tests::assert_same_files(
+        &a,
+        &b,
+        &[
+            "cells.csv",
+            "series.csv",
+            "vtk/rbc_00000006.vtp",
+            "vtk/rbc.pvd",
+        ],
+    );
 }
 
 #[test]

@@ -62,18 +62,17 @@ fn a_seeded_run_writes_its_placements_and_a_run_from_them_has_the_same_bits() {
         &scene("[]", &format!(", placements: {:?}", file.to_str().unwrap())),
         &b,
     );
-    for f in [
-        "placements.ron",
-        "cells.csv",
-        "series.csv",
-        "vtk/rbc_00000006.vtp",
-        "vtk/fluid_00000006.vti",
-    ] {
-        assert!(
-            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
-            "{f} differs"
-        );
-    }
+    oif_tests::assert_same_files(
+        &a,
+        &b,
+        &[
+            "placements.ron",
+            "cells.csv",
+            "series.csv",
+            "vtk/rbc_00000006.vtp",
+            "vtk/fluid_00000006.vti",
+        ],
+    );
 }
 
 #[test]
