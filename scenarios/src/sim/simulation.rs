@@ -423,11 +423,6 @@ impl Simulation {
         }
     }
 
-    /// Whether interaction `index` runs.
-    pub fn interaction_on(&self, index: usize) -> bool {
-        self.state.interaction_on[index]
-    }
-
     /// Sets the fluid's body force density from the next step (a scene's `protocol`); a value
     /// equal to the current one changes nothing, another is a change of the fluid as through
     /// [`Simulation::fluid_mut`]. `false` without a fluid.
